@@ -1,0 +1,18 @@
+//! layered-ao: screen-space ambient occlusion from depth-peeled multi-layer G-buffers.
+//!
+//! See the README for the two commands that run the benchmark and the tests, and DESIGN.md
+//! (in the project's shared folder) for the definitions and conventions everything follows.
+
+pub mod camera;
+pub mod scene;
+pub mod vk;
+
+/// The SPIR-V of every shader in `shaders-glsl/`, compiled by build.rs.
+pub mod shaders {
+    include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
+
+    /// The module compiled from `shaders-glsl/<name>`, if there is one.
+    pub fn by_name(name: &str) -> Option<&'static [u32]> {
+        ALL.iter().find(|(n, _)| *n == name).map(|(_, words)| *words)
+    }
+}

@@ -1,0 +1,312 @@
+//! The scene model: triangle meshes under node transforms.
+//!
+//! Everything that consumes geometry (the depth-peeling pass, the CPU ray caster, the glTF
+//! exporter) works from [`Scene::flatten`], the world-space triangle soup, so that the
+//! rasteriser and the reference see bit-identical vertices.
+
+use glam::{Mat4, Vec3};
+
+
+/// One triangle mesh in its own object space. `normals` is either empty (use face normals) or
+/// has one entry per position.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    /// Triangle list; every index is `< positions.len()`.
+    pub indices: Vec<u32>,
+}
+
+/// A mesh placed in the world.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// Index into [`Scene::meshes`].
+    pub mesh: usize,
+    pub world_from_object: Mat4,
+}
+
+/// Axis-aligned bounding box in world units. An empty box has `min > max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Aabb {
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
+
+    pub fn grow(&mut self, p: Vec3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.min.cmpgt(self.max).any()
+    }
+
+    /// Length of the diagonal; 0 for an empty box.
+    pub fn diagonal(&self) -> f32 {
+        if self.is_empty() {
+            0.0
+        } else {
+            (self.max - self.min).length()
+        }
+    }
+}
+
+/// A set of meshes placed by nodes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Scene {
+    pub meshes: Vec<Mesh>,
+    pub nodes: Vec<Node>,
+}
+
+/// World-space triangles with one normal per vertex (face normals already expanded where the
+/// mesh had none), ready for upload or ray casting.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FlatMesh {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    pub indices: Vec<u32>,
+}
+
+impl FlatMesh {
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// The three world-space corners of triangle `t`.
+    pub fn triangle(&self, t: usize) -> [Vec3; 3] {
+        let i = &self.indices[3 * t..3 * t + 3];
+        [
+            self.positions[i[0] as usize],
+            self.positions[i[1] as usize],
+            self.positions[i[2] as usize],
+        ]
+    }
+
+    pub fn bounds(&self) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for &p in &self.positions {
+            b.grow(p);
+        }
+        b
+    }
+
+    /// A content hash of the geometry (FNV-1a 64 over the bit patterns of positions, normals
+    /// and indices). Stable across runs, platforms and compiler versions, unlike `std`'s hasher,
+    /// because it keys the on-disk reference cache.
+    pub fn content_hash(&self) -> u64 {
+        let mut h = Fnv1a::default();
+        h.write_u64(self.positions.len() as u64);
+        for p in &self.positions {
+            for c in p.to_array() {
+                h.write_u32(c.to_bits());
+            }
+        }
+        h.write_u64(self.normals.len() as u64);
+        for n in &self.normals {
+            for c in n.to_array() {
+                h.write_u32(c.to_bits());
+            }
+        }
+        h.write_u64(self.indices.len() as u64);
+        for &i in &self.indices {
+            h.write_u32(i);
+        }
+        h.finish()
+    }
+}
+
+impl Scene {
+    /// Transforms every node's mesh into world space. Normals go through the inverse transpose
+    /// (correct under non-uniform scale) and are renormalised; meshes without normals get the
+    /// face normal of each triangle, which needs unshared vertices.
+    pub fn flatten(&self) -> FlatMesh {
+        let mut out = FlatMesh::default();
+        for node in &self.nodes {
+            let Some(mesh) = self.meshes.get(node.mesh) else {
+                continue;
+            };
+            let m = node.world_from_object;
+            let normal_m = m.inverse().transpose();
+            // A mirroring transform flips the winding; face normals must follow the geometry.
+            let base = out.positions.len() as u32;
+            if mesh.normals.len() == mesh.positions.len() {
+                out.positions
+                    .extend(mesh.positions.iter().map(|&p| m.transform_point3(p)));
+                out.normals.extend(
+                    mesh.normals
+                        .iter()
+                        .map(|&n| normal_m.transform_vector3(n).normalize_or_zero()),
+                );
+                out.indices.extend(mesh.indices.iter().map(|&i| base + i));
+            } else {
+                for tri in mesh.indices.chunks_exact(3) {
+                    let p = [tri[0], tri[1], tri[2]].map(|i| m.transform_point3(mesh.positions[i as usize]));
+                    let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+                    let first = out.positions.len() as u32;
+                    out.positions.extend_from_slice(&p);
+                    out.normals.extend_from_slice(&[n, n, n]);
+                    out.indices.extend_from_slice(&[first, first + 1, first + 2]);
+                }
+            }
+        }
+        out
+    }
+
+    /// World-space bounds of every node's mesh.
+    pub fn bounds(&self) -> Aabb {
+        self.flatten().bounds()
+    }
+}
+
+/// FNV-1a, 64-bit: tiny, deterministic, good enough to key a cache (a collision only costs a
+/// recomputation, because cache entries also store and check their full key).
+#[derive(Clone, Copy)]
+pub struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    pub fn write_u32(&mut self, v: u32) {
+        self.write(&v.to_le_bytes());
+    }
+    pub fn write_u64(&mut self, v: u64) {
+        self.write(&v.to_le_bytes());
+    }
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+/// Why a scene's geometry is unusable (see [`Scene::validate`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum GeometryError {
+    /// A node refers to a mesh that does not exist.
+    MissingMesh { node: usize, mesh: usize },
+    /// A mesh's index count is not a multiple of 3.
+    IndexCount { mesh: usize, len: usize },
+    /// A mesh's index is not below its vertex count.
+    IndexOutOfRange {
+        mesh: usize,
+        index: u32,
+        vertex_count: usize,
+    },
+    /// A mesh has normals, but not one per position.
+    NormalCount {
+        mesh: usize,
+        normals: usize,
+        positions: usize,
+    },
+    /// A position or normal is NaN or infinite.
+    NonFinite { mesh: usize, vertex: usize },
+    /// A node transform has a NaN or infinite entry.
+    NonFiniteTransform { node: usize },
+}
+
+impl std::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GeometryError::MissingMesh { node, mesh } => {
+                write!(f, "node {node} refers to mesh {mesh}, which does not exist")
+            }
+            GeometryError::IndexCount { mesh, len } => {
+                write!(f, "mesh {mesh}: {len} indices is not a multiple of 3")
+            }
+            GeometryError::IndexOutOfRange {
+                mesh,
+                index,
+                vertex_count,
+            } => write!(
+                f,
+                "mesh {mesh}: index {index} is out of range ({vertex_count} vertices)"
+            ),
+            GeometryError::NormalCount {
+                mesh,
+                normals,
+                positions,
+            } => write!(f, "mesh {mesh}: {normals} normals for {positions} positions"),
+            GeometryError::NonFinite { mesh, vertex } => {
+                write!(f, "mesh {mesh}: vertex {vertex} is not finite")
+            }
+            GeometryError::NonFiniteTransform { node } => {
+                write!(f, "node {node} has a non-finite transform")
+            }
+        }
+    }
+}
+
+impl std::error::Error for GeometryError {}
+
+impl Scene {
+    /// Checks what [`Scene::flatten`] relies on: nodes name existing meshes, index lists are
+    /// whole triangles within range, normals are absent or one per position, and every
+    /// number is finite. Scenes built by hand should pass this before they are flattened.
+    pub fn validate(&self) -> Result<(), GeometryError> {
+        for (node, n) in self.nodes.iter().enumerate() {
+            if n.mesh >= self.meshes.len() {
+                return Err(GeometryError::MissingMesh { node, mesh: n.mesh });
+            }
+            if !n.world_from_object.is_finite() {
+                return Err(GeometryError::NonFiniteTransform { node });
+            }
+        }
+        for (index, mesh) in self.meshes.iter().enumerate() {
+            mesh.validate(index)?;
+        }
+        Ok(())
+    }
+}
+
+impl Mesh {
+    /// [`Scene::validate`] for one mesh; `index` only labels the error.
+    fn validate(&self, index: usize) -> Result<(), GeometryError> {
+        let mesh = index;
+        if self.indices.len() % 3 != 0 {
+            return Err(GeometryError::IndexCount {
+                mesh,
+                len: self.indices.len(),
+            });
+        }
+        if let Some(&bad) = self.indices.iter().find(|&&i| i as usize >= self.positions.len()) {
+            return Err(GeometryError::IndexOutOfRange {
+                mesh,
+                index: bad,
+                vertex_count: self.positions.len(),
+            });
+        }
+        if !self.normals.is_empty() && self.normals.len() != self.positions.len() {
+            return Err(GeometryError::NormalCount {
+                mesh,
+                normals: self.normals.len(),
+                positions: self.positions.len(),
+            });
+        }
+        let bad_vertex = self
+            .positions
+            .iter()
+            .chain(&self.normals)
+            .position(|v| !v.is_finite());
+        if let Some(k) = bad_vertex {
+            return Err(GeometryError::NonFinite {
+                mesh,
+                vertex: k % self.positions.len().max(1),
+            });
+        }
+        Ok(())
+    }
+}

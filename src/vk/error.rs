@@ -1,0 +1,90 @@
+//! The errors of the Vulkan layer. Every fallible driver call maps to [`VkError::Api`] with the
+//! name of the call, so a failure says where it happened.
+
+use ash::vk;
+use std::fmt;
+
+#[derive(Debug)]
+pub enum VkError {
+    /// The Vulkan loader (libvulkan) could not be found or loaded.
+    Loader(String),
+    /// A Vulkan call returned an error code.
+    Api { call: &'static str, result: vk::Result },
+    /// The instance or device lacks the Vulkan version the crate needs.
+    VersionTooOld { found: String, needed: &'static str },
+    /// A requested instance layer is not installed.
+    MissingLayer(&'static str),
+    /// A required instance or device extension is not available.
+    MissingExtension(&'static str),
+    /// No physical device fits the request; `devices` lists what exists and why each was refused.
+    NoSuitableDevice { request: String, devices: Vec<String> },
+    /// The chosen device lacks a feature the crate needs; `feature` is its Vulkan name.
+    MissingFeature { device: String, feature: &'static str },
+    /// Device memory could not be allocated (or another allocator failure).
+    Allocation(gpu_allocator::AllocationError),
+    /// No shader module of that name was compiled into the crate.
+    UnknownShader(String),
+    /// A call was made with arguments the layer refuses (sizes, formats, counts).
+    InvalidArgument(String),
+}
+
+impl fmt::Display for VkError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            VkError::Loader(e) => write!(f, "cannot load the Vulkan loader: {e}"),
+            VkError::Api { call, result } => write!(f, "{call} failed: {result}"),
+            VkError::VersionTooOld { found, needed } => {
+                write!(f, "Vulkan {found} found, {needed} or newer needed")
+            }
+            VkError::MissingLayer(l) => write!(
+                f,
+                "instance layer {l} is not installed (Debian/Ubuntu: apt-get install vulkan-validationlayers)"
+            ),
+            VkError::MissingExtension(e) => write!(f, "required extension {e} is not available"),
+            VkError::NoSuitableDevice { request, devices } => {
+                write!(f, "no Vulkan device fits {request}; devices:")?;
+                if devices.is_empty() {
+                    write!(f, " none (is a Vulkan driver installed?)")?;
+                }
+                for d in devices {
+                    write!(f, "\n  {d}")?;
+                }
+                Ok(())
+            }
+            VkError::MissingFeature { device, feature } => {
+                write!(f, "device {device} lacks the required feature {feature}")
+            }
+            VkError::Allocation(e) => write!(f, "device memory allocation failed: {e}"),
+            VkError::UnknownShader(n) => write!(f, "no shader named {n} was compiled into the crate"),
+            VkError::InvalidArgument(m) => write!(f, "invalid argument: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for VkError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            VkError::Allocation(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<gpu_allocator::AllocationError> for VkError {
+    fn from(e: gpu_allocator::AllocationError) -> Self {
+        VkError::Allocation(e)
+    }
+}
+
+/// Maps a raw Vulkan result to [`VkError::Api`] naming the call.
+pub(crate) trait Check<T> {
+    fn check(self, call: &'static str) -> Result<T, VkError>;
+}
+
+impl<T> Check<T> for Result<T, vk::Result> {
+    fn check(self, call: &'static str) -> Result<T, VkError> {
+        self.map_err(|result| VkError::Api { call, result })
+    }
+}
+
+pub type VkResult<T> = Result<T, VkError>;

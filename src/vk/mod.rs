@@ -1,0 +1,30 @@
+//! The thin Vulkan layer: the only module of the crate with `unsafe`.
+//!
+//! Owning wrappers (`Gpu`, `Buffer`, `Image`, `ComputePipeline`, `GpuTimer`) free what they own
+//! on drop; `Recorder` turns declared resource uses into synchronization2 barriers, so passes
+//! never place barriers by hand; `ValidationMonitor` counts what the validation layer reports.
+
+mod device;
+mod error;
+mod gpu;
+mod instance;
+mod memory;
+mod pipeline;
+mod recorder;
+mod submit;
+mod sync;
+mod timestamp;
+mod validation;
+
+pub use ash;
+pub use device::DeviceChoice;
+pub use error::{VkError, VkResult};
+pub use gpu::{Gpu, GpuOptions};
+pub use gpu_allocator::MemoryLocation;
+pub use instance::{validation_requested_by_env, VALIDATION_ENV};
+pub use memory::{texel_bytes, Buffer, Image, ImageDesc};
+pub use pipeline::{BindingKind, Bound, ComputePipeline, DescriptorSet};
+pub use recorder::{Recorder, Use};
+pub use sync::Access;
+pub use timestamp::{ticks_to_ms, GpuTimer, RegionTime};
+pub use validation::{ValidationCounts, ValidationMonitor};

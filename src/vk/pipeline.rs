@@ -1,0 +1,294 @@
+//! Compute pipelines from the embedded SPIR-V, their descriptor layouts and descriptor sets.
+
+use super::error::{Check, VkError, VkResult};
+use super::gpu::{Gpu, GpuShared};
+use super::memory::{Buffer, Image};
+use ash::vk;
+use std::sync::Arc;
+
+/// What a binding slot holds. The slot number is the position in the list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BindingKind {
+    StorageImage,
+    /// A sampled image with the pipeline's immutable nearest-filter sampler.
+    SampledImage,
+    StorageBuffer,
+    UniformBuffer,
+}
+
+impl BindingKind {
+    fn descriptor_type(self) -> vk::DescriptorType {
+        match self {
+            BindingKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
+            BindingKind::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
+            BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
+        }
+    }
+}
+
+/// A resource for one binding slot.
+pub enum Bound<'r> {
+    StorageImage(&'r Image),
+    /// Read in the layout SHADER_READ_ONLY_OPTIMAL.
+    SampledImage(&'r Image),
+    StorageBuffer(&'r Buffer),
+    UniformBuffer(&'r Buffer),
+}
+
+/// A compute pipeline with its set layout, pipeline layout and a descriptor pool.
+pub struct ComputePipeline {
+    gpu: Arc<GpuShared>,
+    pub(crate) raw: vk::Pipeline,
+    pub(crate) layout: vk::PipelineLayout,
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    sampler: vk::Sampler,
+    bindings: Vec<BindingKind>,
+    push_constant_bytes: u32,
+    pub name: &'static str,
+}
+
+/// A descriptor set allocated from a pipeline's pool; valid while the pipeline lives.
+pub struct DescriptorSet {
+    pub(crate) raw: vk::DescriptorSet,
+    pipeline: vk::Pipeline,
+}
+
+impl ComputePipeline {
+    /// `shader`: the file name under `shaders-glsl/` (e.g. `"roundtrip.comp"`).
+    /// `max_sets`: how many descriptor sets may be allocated from it.
+    pub fn new(
+        gpu: &Gpu,
+        shader: &'static str,
+        bindings: &[BindingKind],
+        push_constant_bytes: u32,
+        max_sets: u32,
+    ) -> VkResult<Self> {
+        let words =
+            crate::shaders::by_name(shader).ok_or_else(|| VkError::UnknownShader(shader.to_string()))?;
+        if push_constant_bytes > gpu.shared.properties.limits.max_push_constants_size
+            || push_constant_bytes % 4 != 0
+        {
+            return Err(VkError::InvalidArgument(format!(
+                "{shader}: push constants of {push_constant_bytes} bytes"
+            )));
+        }
+        let mut p = Self {
+            gpu: gpu.shared.clone(),
+            raw: vk::Pipeline::null(),
+            layout: vk::PipelineLayout::null(),
+            set_layout: vk::DescriptorSetLayout::null(),
+            pool: vk::DescriptorPool::null(),
+            sampler: vk::Sampler::null(),
+            bindings: bindings.to_vec(),
+            push_constant_bytes,
+            name: shader,
+        };
+        // Every handle is created into `p`, so an early return drops `p` and frees what exists.
+        p.create(words, max_sets.max(1))?;
+        Ok(p)
+    }
+
+    fn create(&mut self, words: &[u32], max_sets: u32) -> VkResult<()> {
+        let d = &self.gpu.device;
+        let sampler_info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::NEAREST)
+            .min_filter(vk::Filter::NEAREST)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .max_lod(0.0);
+        // SAFETY: valid device; destroyed in Drop.
+        self.sampler = unsafe { d.create_sampler(&sampler_info, None) }.check("vkCreateSampler")?;
+        let samplers = [self.sampler];
+        let layout_bindings: Vec<_> = self
+            .bindings
+            .iter()
+            .enumerate()
+            .map(|(i, k)| {
+                let b = vk::DescriptorSetLayoutBinding::default()
+                    .binding(i as u32)
+                    .descriptor_type(k.descriptor_type())
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE);
+                if *k == BindingKind::SampledImage {
+                    b.immutable_samplers(&samplers)
+                } else {
+                    b
+                }
+            })
+            .collect();
+        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings);
+        // SAFETY: valid device and create info; destroyed in Drop.
+        self.set_layout =
+            unsafe { d.create_descriptor_set_layout(&info, None) }.check("vkCreateDescriptorSetLayout")?;
+
+        let ranges = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::COMPUTE,
+            offset: 0,
+            size: self.push_constant_bytes,
+        }];
+        let set_layouts = [self.set_layout];
+        let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+        if self.push_constant_bytes > 0 {
+            layout_info = layout_info.push_constant_ranges(&ranges);
+        }
+        // SAFETY: as above.
+        self.layout =
+            unsafe { d.create_pipeline_layout(&layout_info, None) }.check("vkCreatePipelineLayout")?;
+
+        let module_info = vk::ShaderModuleCreateInfo::default().code(words);
+        // SAFETY: `words` is SPIR-V compiled by build.rs.
+        let module = unsafe { d.create_shader_module(&module_info, None) }.check("vkCreateShaderModule")?;
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main");
+        let info = [vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(self.layout)];
+        // SAFETY: module and layout are valid; the module may be destroyed once the pipeline exists.
+        let result = unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+        // SAFETY: no longer needed after pipeline creation, whatever its result.
+        unsafe { d.destroy_shader_module(module, None) };
+        self.raw = result.map_err(|(_, r)| r).check("vkCreateComputePipelines")?[0];
+
+        let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
+        for k in &self.bindings {
+            let ty = k.descriptor_type();
+            match sizes.iter_mut().find(|s| s.ty == ty) {
+                Some(s) => s.descriptor_count += max_sets,
+                None => sizes.push(vk::DescriptorPoolSize {
+                    ty,
+                    descriptor_count: max_sets,
+                }),
+            }
+        }
+        if sizes.is_empty() {
+            // A pool needs at least one size even for a pipeline without bindings.
+            sizes.push(vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_BUFFER,
+                descriptor_count: 1,
+            });
+        }
+        let pool_info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(max_sets)
+            .pool_sizes(&sizes);
+        // SAFETY: as above.
+        self.pool = unsafe { d.create_descriptor_pool(&pool_info, None) }.check("vkCreateDescriptorPool")?;
+        Ok(())
+    }
+
+    /// Allocates a descriptor set and writes `resources` into it, one per binding slot.
+    pub fn descriptor_set(&self, resources: &[Bound<'_>]) -> VkResult<DescriptorSet> {
+        if resources.len() != self.bindings.len() {
+            return Err(VkError::InvalidArgument(format!(
+                "{}: {} resources for {} bindings",
+                self.name,
+                resources.len(),
+                self.bindings.len()
+            )));
+        }
+        for (slot, (r, k)) in resources.iter().zip(&self.bindings).enumerate() {
+            let ok = matches!(
+                (r, k),
+                (Bound::StorageImage(i), BindingKind::StorageImage) if i.usage.contains(vk::ImageUsageFlags::STORAGE)
+            ) || matches!(
+                (r, k),
+                (Bound::SampledImage(i), BindingKind::SampledImage) if i.usage.contains(vk::ImageUsageFlags::SAMPLED)
+            ) || matches!(
+                (r, k),
+                (Bound::StorageBuffer(_), BindingKind::StorageBuffer)
+                    | (Bound::UniformBuffer(_), BindingKind::UniformBuffer)
+            );
+            if !ok {
+                return Err(VkError::InvalidArgument(format!(
+                    "{}: binding {slot} expects {k:?}, got a resource of another kind or without that usage",
+                    self.name
+                )));
+            }
+        }
+        let layouts = [self.set_layout];
+        let info = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(self.pool)
+            .set_layouts(&layouts);
+        // SAFETY: pool and layout are valid; exhaustion is reported as an error.
+        let raw =
+            unsafe { self.gpu.device.allocate_descriptor_sets(&info) }.check("vkAllocateDescriptorSets")?[0];
+
+        let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = resources
+            .iter()
+            .map(|r| match r {
+                Bound::StorageImage(i) => [vk::DescriptorImageInfo::default()
+                    .image_view(i.view)
+                    .image_layout(vk::ImageLayout::GENERAL)],
+                Bound::SampledImage(i) => [vk::DescriptorImageInfo::default()
+                    .image_view(i.view)
+                    .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
+                _ => [vk::DescriptorImageInfo::default()],
+            })
+            .collect();
+        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = resources
+            .iter()
+            .map(|r| match r {
+                Bound::StorageBuffer(b) | Bound::UniformBuffer(b) => [vk::DescriptorBufferInfo {
+                    buffer: b.raw,
+                    offset: 0,
+                    range: vk::WHOLE_SIZE,
+                }],
+                _ => [vk::DescriptorBufferInfo::default()],
+            })
+            .collect();
+        let writes: Vec<_> = resources
+            .iter()
+            .enumerate()
+            .map(|(slot, r)| {
+                let w = vk::WriteDescriptorSet::default()
+                    .dst_set(raw)
+                    .dst_binding(slot as u32)
+                    .descriptor_type(self.bindings[slot].descriptor_type());
+                match r {
+                    Bound::StorageImage(_) | Bound::SampledImage(_) => w.image_info(&image_infos[slot]),
+                    Bound::StorageBuffer(_) | Bound::UniformBuffer(_) => w.buffer_info(&buffer_infos[slot]),
+                }
+            })
+            .collect();
+        // SAFETY: the set is not in use by any command buffer yet; infos outlive the call.
+        unsafe { self.gpu.device.update_descriptor_sets(&writes, &[]) };
+        Ok(DescriptorSet {
+            raw,
+            pipeline: self.raw,
+        })
+    }
+
+    pub(crate) fn check_push_size(&self, bytes: usize) -> VkResult<()> {
+        if bytes as u32 != self.push_constant_bytes {
+            return Err(VkError::InvalidArgument(format!(
+                "{}: {} bytes of push constants, the layout has {}",
+                self.name, bytes, self.push_constant_bytes
+            )));
+        }
+        Ok(())
+    }
+
+    pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
+        set.pipeline == self.raw
+    }
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        let d = &self.gpu.device;
+        // SAFETY: the crate waits for its submissions, so nothing uses these any more; null
+        // handles (from a failed creation) are ignored by the destroy calls.
+        unsafe {
+            d.destroy_descriptor_pool(self.pool, None);
+            d.destroy_pipeline(self.raw, None);
+            d.destroy_pipeline_layout(self.layout, None);
+            d.destroy_descriptor_set_layout(self.set_layout, None);
+            d.destroy_sampler(self.sampler, None);
+        }
+    }
+}

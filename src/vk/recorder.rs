@@ -1,0 +1,265 @@
+//! Recording into a command buffer. Passes declare what they use; the recorder turns the
+//! declarations into synchronization2 barriers (see `sync`) and records the work.
+
+use super::error::VkResult;
+use super::gpu::GpuShared;
+use super::memory::{Buffer, Image};
+use super::pipeline::{ComputePipeline, DescriptorSet};
+use super::sync::{self, Access};
+use super::timestamp::GpuTimer;
+use ash::vk;
+use std::sync::Arc;
+
+/// One declared use of a resource by the next command.
+pub enum Use<'r> {
+    Image(&'r Image, Access),
+    Buffer(&'r Buffer, Access),
+}
+
+/// Records into a command buffer that is in the recording state.
+pub struct Recorder<'g> {
+    pub(crate) gpu: &'g Arc<GpuShared>,
+    pub(crate) cmd: vk::CommandBuffer,
+    image_barriers: Vec<vk::ImageMemoryBarrier2<'static>>,
+    buffer_barriers: Vec<vk::BufferMemoryBarrier2<'static>>,
+}
+
+impl<'g> Recorder<'g> {
+    pub(crate) fn new(gpu: &'g Arc<GpuShared>, cmd: vk::CommandBuffer) -> Self {
+        Self {
+            gpu,
+            cmd,
+            image_barriers: Vec::new(),
+            buffer_barriers: Vec::new(),
+        }
+    }
+
+    /// The command buffer being recorded (for engines that record their own commands between
+    /// the crate's; the recorder's tracked states stay correct as long as those commands do not
+    /// touch the crate's resources).
+    pub fn command_buffer(&self) -> vk::CommandBuffer {
+        self.cmd
+    }
+
+    /// Declares the uses of the next command; the barriers they need are placed before it.
+    pub fn declare(&mut self, uses: &[Use<'_>]) {
+        for u in uses {
+            match u {
+                Use::Image(image, access) => self.use_image(image, *access),
+                Use::Buffer(buffer, access) => self.use_buffer(buffer, *access),
+            }
+        }
+    }
+
+    fn use_image(&mut self, image: &Image, next: Access) {
+        let mut state = image.state.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(t) = sync::transition(&mut state, next, true) {
+            self.image_barriers.push(
+                vk::ImageMemoryBarrier2::default()
+                    .src_stage_mask(t.src_stage)
+                    .src_access_mask(t.src_access)
+                    .dst_stage_mask(t.dst_stage)
+                    .dst_access_mask(t.dst_access)
+                    .old_layout(t.old_layout)
+                    .new_layout(t.new_layout)
+                    .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .image(image.raw)
+                    .subresource_range(image.range()),
+            );
+        }
+    }
+
+    fn use_buffer(&mut self, buffer: &Buffer, next: Access) {
+        let mut state = buffer.state.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(t) = sync::transition(&mut state, next, false) {
+            self.buffer_barriers.push(
+                vk::BufferMemoryBarrier2::default()
+                    .src_stage_mask(t.src_stage)
+                    .src_access_mask(t.src_access)
+                    .dst_stage_mask(t.dst_stage)
+                    .dst_access_mask(t.dst_access)
+                    .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                    .buffer(buffer.raw)
+                    .offset(0)
+                    .size(vk::WHOLE_SIZE),
+            );
+        }
+    }
+
+    /// Places every pending barrier in one vkCmdPipelineBarrier2.
+    pub(crate) fn flush(&mut self) {
+        if self.image_barriers.is_empty() && self.buffer_barriers.is_empty() {
+            return;
+        }
+        let dep = vk::DependencyInfo::default()
+            .image_memory_barriers(&self.image_barriers)
+            .buffer_memory_barriers(&self.buffer_barriers);
+        // SAFETY: `cmd` is recording; the barriers name live resources of this device.
+        unsafe {
+            match &self.gpu.sync2_ext {
+                Some(ext) => ext.cmd_pipeline_barrier2(self.cmd, &dep),
+                None => self.gpu.device.cmd_pipeline_barrier2(self.cmd, &dep),
+            }
+        }
+        self.image_barriers.clear();
+        self.buffer_barriers.clear();
+    }
+
+    /// Dispatches `groups` workgroups of a compute pipeline with a descriptor set and push
+    /// constants, after the barriers of everything declared since the last command.
+    pub fn dispatch(
+        &mut self,
+        pipeline: &ComputePipeline,
+        set: &DescriptorSet,
+        push: &[u8],
+        groups: [u32; 3],
+    ) -> VkResult<()> {
+        pipeline.check_push_size(push.len())?;
+        if !pipeline.owns(set) {
+            return Err(crate::vk::VkError::InvalidArgument(format!(
+                "{}: descriptor set from another pipeline",
+                pipeline.name
+            )));
+        }
+        self.flush();
+        let d = &self.gpu.device;
+        // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device and the set
+        // was allocated with the pipeline's layout; push-constant size was checked above.
+        unsafe {
+            d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
+            d.cmd_bind_descriptor_sets(
+                self.cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                pipeline.layout,
+                0,
+                &[set.raw],
+                &[],
+            );
+            if !push.is_empty() {
+                d.cmd_push_constants(self.cmd, pipeline.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+            }
+            d.cmd_dispatch(self.cmd, groups[0], groups[1], groups[2]);
+        }
+        Ok(())
+    }
+
+    /// Copies one array layer of a colour image into a buffer, tightly packed.
+    pub fn copy_image_to_buffer(&mut self, image: &Image, layer: u32, buffer: &Buffer) {
+        self.declare(&[
+            Use::Image(image, Access::TRANSFER_READ),
+            Use::Buffer(buffer, Access::TRANSFER_WRITE),
+        ]);
+        self.flush();
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: image.aspect,
+                mip_level: 0,
+                base_array_layer: layer,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: image.width,
+                height: image.height,
+                depth: 1,
+            });
+        // SAFETY: `cmd` is recording, the image is in TRANSFER_SRC_OPTIMAL and the buffer was
+        // sized by the caller (checked in `Gpu::read_image_layer`).
+        unsafe {
+            self.gpu.device.cmd_copy_image_to_buffer(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer.raw,
+                &[region],
+            );
+        }
+    }
+
+    /// Copies `src` into `dst` (whole of `src`).
+    pub fn copy_buffer(&mut self, src: &Buffer, dst: &Buffer) {
+        self.declare(&[
+            Use::Buffer(src, Access::TRANSFER_READ),
+            Use::Buffer(dst, Access::TRANSFER_WRITE),
+        ]);
+        self.flush();
+        let region = vk::BufferCopy {
+            src_offset: 0,
+            dst_offset: 0,
+            size: src.size_bytes().min(dst.size_bytes()),
+        };
+        // SAFETY: both buffers are live, the region lies inside both.
+        unsafe {
+            self.gpu
+                .device
+                .cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region])
+        };
+    }
+
+    /// Fills a buffer with a repeated 32-bit word.
+    pub fn fill_buffer(&mut self, buffer: &Buffer, word: u32) {
+        self.declare(&[Use::Buffer(buffer, Access::TRANSFER_WRITE)]);
+        self.flush();
+        // SAFETY: `cmd` is recording; WHOLE_SIZE rounds down to a multiple of 4 as required.
+        unsafe {
+            self.gpu
+                .device
+                .cmd_fill_buffer(self.cmd, buffer.raw, 0, vk::WHOLE_SIZE, word)
+        };
+    }
+
+    /// Clears a colour image (all layers) to `value`.
+    pub fn clear_color(&mut self, image: &Image, value: [f32; 4]) {
+        self.declare(&[Use::Image(image, Access::TRANSFER_WRITE)]);
+        self.flush();
+        let color = vk::ClearColorValue { float32: value };
+        // SAFETY: `cmd` is recording, the image is in TRANSFER_DST_OPTIMAL.
+        unsafe {
+            self.gpu.device.cmd_clear_color_image(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &color,
+                &[image.range()],
+            );
+        }
+    }
+
+    /// Marks the start of a named timing region.
+    pub fn begin_region(&mut self, timer: &GpuTimer, name: &str) -> VkResult<()> {
+        let query = timer.open(name)?;
+        self.write_timestamp(timer, query);
+        Ok(())
+    }
+
+    /// Marks the end of the innermost open region of that name.
+    pub fn end_region(&mut self, timer: &GpuTimer, name: &str) -> VkResult<()> {
+        let query = timer.close(name)?;
+        self.write_timestamp(timer, query);
+        Ok(())
+    }
+
+    fn write_timestamp(&mut self, timer: &GpuTimer, query: u32) {
+        self.flush();
+        // ALL_COMMANDS: the timestamp is written once every earlier command has finished, so a
+        // region measures the work recorded inside it.
+        // SAFETY: `cmd` is recording; the query index is inside the pool and was reset on the host.
+        unsafe {
+            match &self.gpu.sync2_ext {
+                Some(ext) => ext.cmd_write_timestamp2(
+                    self.cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    timer.pool,
+                    query,
+                ),
+                None => self.gpu.device.cmd_write_timestamp2(
+                    self.cmd,
+                    vk::PipelineStageFlags2::ALL_COMMANDS,
+                    timer.pool,
+                    query,
+                ),
+            }
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! One-shot submission (record, submit, wait on a fence) and host readback.
+
+use super::error::{Check, VkError, VkResult};
+use super::gpu::Gpu;
+use super::memory::{texel_bytes, Buffer, Image};
+use super::recorder::{Recorder, Use};
+use super::sync::Access;
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+impl Gpu {
+    /// Records commands with `record`, submits them to the queue and waits for completion.
+    /// Used by the crate's own front ends and tests; engines record into their own command
+    /// buffers instead and submit nothing through the crate.
+    pub fn submit_once<T>(&self, record: impl FnOnce(&mut Recorder<'_>) -> VkResult<T>) -> VkResult<T> {
+        let shared = &self.shared;
+        let d = &shared.device;
+        let pool = shared.one_shot_pool.lock().unwrap_or_else(|p| p.into_inner());
+        let info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(*pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        // SAFETY: the pool is locked for the whole recording and submission.
+        let cmd = unsafe { d.allocate_command_buffers(&info) }.check("vkAllocateCommandBuffers")?[0];
+        let free = |cmd| {
+            // SAFETY: the command buffer is not pending (never submitted, or its fence signalled).
+            unsafe { d.free_command_buffers(*pool, &[cmd]) }
+        };
+        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        // SAFETY: freshly allocated command buffer.
+        if let Err(result) = unsafe { d.begin_command_buffer(cmd, &begin) } {
+            free(cmd);
+            return Err(VkError::Api {
+                call: "vkBeginCommandBuffer",
+                result,
+            });
+        }
+        let mut rec = Recorder::new(shared, cmd);
+        let recorded = record(&mut rec);
+        rec.flush();
+        // SAFETY: the command buffer is recording; ending it is required even on error.
+        let ended = unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer");
+        let value = match recorded.and_then(|v| ended.map(|()| v)) {
+            Ok(v) => v,
+            Err(e) => {
+                free(cmd);
+                return Err(e);
+            }
+        };
+        // SAFETY: valid device; the fence is destroyed below on every path.
+        let fence = match unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) } {
+            Ok(f) => f,
+            Err(result) => {
+                free(cmd);
+                return Err(VkError::Api {
+                    call: "vkCreateFence",
+                    result,
+                });
+            }
+        };
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        let result = {
+            let queue = shared.queue();
+            // SAFETY: the queue is locked; the command buffer is executable.
+            unsafe { d.queue_submit(*queue, &submit, fence) }.check("vkQueueSubmit")
+        }
+        // SAFETY: the fence belongs to this device.
+        .and_then(|()| unsafe { d.wait_for_fences(&[fence], true, u64::MAX) }.check("vkWaitForFences"));
+        if result.is_err() {
+            // A failed submit or wait (device lost) leaves the buffer's state unknown: wait for
+            // the device so that freeing it below is safe.
+            let _ = self.wait_idle();
+        }
+        // SAFETY: the fence has signalled (or the device is idle), so neither object is in use.
+        unsafe { d.destroy_fence(fence, None) };
+        free(cmd);
+        result.map(|()| value)
+    }
+
+    /// Reads one array layer of an image back to the host, tightly packed rows, row 0 first.
+    pub fn read_image_layer(&self, image: &Image, layer: u32) -> VkResult<Vec<u8>> {
+        let texel = texel_bytes(image.format).ok_or_else(|| {
+            VkError::InvalidArgument(format!("readback of format {:?} is not supported", image.format))
+        })?;
+        if layer >= image.layers {
+            return Err(VkError::InvalidArgument(format!(
+                "layer {layer} of an image with {} layers",
+                image.layers
+            )));
+        }
+        if !image.usage.contains(vk::ImageUsageFlags::TRANSFER_SRC) {
+            return Err(VkError::InvalidArgument(
+                "image lacks TRANSFER_SRC usage for readback".into(),
+            ));
+        }
+        let bytes = image.width as u64 * image.height as u64 * texel as u64;
+        let staging = Buffer::new(
+            self,
+            bytes,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+            "readback",
+        )?;
+        self.submit_once(|rec| {
+            rec.copy_image_to_buffer(image, layer, &staging);
+            rec.declare(&[Use::Buffer(&staging, Access::HOST_READ)]);
+            Ok(())
+        })?;
+        let mapped = staging
+            .mapped()
+            .ok_or_else(|| VkError::InvalidArgument("readback buffer is not host-visible".into()))?;
+        Ok(mapped[..bytes as usize].to_vec())
+    }
+
+    /// Reads an R32_SFLOAT (or other 4-byte) layer as f32 values.
+    pub fn read_image_f32(&self, image: &Image, layer: u32) -> VkResult<Vec<f32>> {
+        if texel_bytes(image.format) != Some(4) {
+            return Err(VkError::InvalidArgument(format!(
+                "{:?} is not a 32-bit format",
+                image.format
+            )));
+        }
+        let bytes = self.read_image_layer(image, layer)?;
+        Ok(bytes
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    }
+
+    /// Reads a whole buffer back (via a staging copy when it is not host-visible).
+    pub fn read_buffer(&self, buffer: &Buffer) -> VkResult<Vec<u8>> {
+        let staging = Buffer::new(
+            self,
+            buffer.size_bytes(),
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+            "readback",
+        )?;
+        self.submit_once(|rec| {
+            rec.copy_buffer(buffer, &staging);
+            rec.declare(&[Use::Buffer(&staging, Access::HOST_READ)]);
+            Ok(())
+        })?;
+        let mapped = staging
+            .mapped()
+            .ok_or_else(|| VkError::InvalidArgument("readback buffer is not host-visible".into()))?;
+        Ok(mapped.to_vec())
+    }
+
+    /// Creates a device-local buffer holding `data` (uploaded through a staging buffer, so it
+    /// works on GPUs whose device-local memory is not host-visible).
+    pub fn upload_buffer(&self, data: &[u8], usage: vk::BufferUsageFlags, name: &str) -> VkResult<Buffer> {
+        let mut staging = Buffer::new(
+            self,
+            data.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+            name,
+        )?;
+        staging.write_bytes(data)?;
+        let buffer = Buffer::new(
+            self,
+            data.len() as u64,
+            usage | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+            name,
+        )?;
+        self.submit_once(|rec| {
+            rec.copy_buffer(&staging, &buffer);
+            Ok(())
+        })?;
+        Ok(buffer)
+    }
+}

@@ -1,0 +1,54 @@
+//! Shared by the integration tests: a validated GPU context and the check that validation
+//! stayed silent, leaks included.
+#![allow(dead_code)] // each test binary uses a different subset
+
+use layered_ao::vk::{Gpu, GpuOptions, ValidationMonitor};
+use std::sync::Arc;
+
+/// A GPU with the Khronos validation layer and synchronization validation on.
+pub struct Validated {
+    pub gpu: Gpu,
+    pub monitor: Arc<ValidationMonitor>,
+}
+
+impl Validated {
+    pub fn new() -> Self {
+        let gpu = match Gpu::new(&GpuOptions {
+            validation: true,
+            ..Default::default()
+        }) {
+            Ok(g) => g,
+            Err(e) => panic!("cannot create a validated GPU context: {e}"),
+        };
+        let monitor = gpu.validation().expect("validation was requested");
+        Self { gpu, monitor }
+    }
+
+    /// Drops the context and fails if validation reported anything, including objects still
+    /// alive at device destruction (the layer reports those as errors), or if an allocation
+    /// was still live.
+    #[track_caller]
+    pub fn finish(self) {
+        let live = self.gpu.live_allocations();
+        assert_eq!(
+            live, 0,
+            "{live} device allocation(s) still live before the context was dropped"
+        );
+        let monitor = self.monitor;
+        drop(self.gpu);
+        monitor.assert_clean();
+    }
+}
+
+/// IEEE half -> f32 (the tests read RG16F images back).
+pub fn f16_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exp = ((h >> 10) & 0x1f) as i32;
+    let mant = (h & 0x3ff) as f32;
+    match exp {
+        0 => sign * mant * 2f32.powi(-24),
+        31 if mant == 0.0 => sign * f32::INFINITY,
+        31 => f32::NAN,
+        e => sign * (1.0 + mant / 1024.0) * 2f32.powi(e - 15),
+    }
+}
