@@ -6,7 +6,8 @@
 
 use layered_ao::vk::ash::vk;
 use layered_ao::vk::{
-    Access, BindingKind, Bound, ComputePipeline, DeviceChoice, Gpu, GpuOptions, GpuTimer, Image, ImageDesc, Use,
+    Access, BindingKind, Bound, ComputePipeline, DeviceChoice, Gpu, GpuOptions, GpuTimer, Image, ImageDesc,
+    Use,
 };
 use std::process::ExitCode;
 
@@ -32,7 +33,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let gpu = Gpu::new(&GpuOptions { validation: false, device })?;
+    let gpu = Gpu::new(&GpuOptions {
+        validation: false,
+        device,
+    })?;
     println!("device: {}", gpu.device_name());
     let (w, h) = (1920u32, 1080u32);
     let make = |format| {
@@ -48,9 +52,17 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             "selfcheck",
         )
     };
-    let (a, b, c) = (make(vk::Format::R32_SFLOAT)?, make(vk::Format::R16G16_SFLOAT)?, make(vk::Format::R8_UNORM)?);
+    let (a, b, c) = (
+        make(vk::Format::R32_SFLOAT)?,
+        make(vk::Format::R16G16_SFLOAT)?,
+        make(vk::Format::R8_UNORM)?,
+    );
     let pipeline = ComputePipeline::new(&gpu, "roundtrip.comp", &[BindingKind::StorageImage; 3], 8, 1)?;
-    let set = pipeline.descriptor_set(&[Bound::StorageImage(&a), Bound::StorageImage(&b), Bound::StorageImage(&c)])?;
+    let set = pipeline.descriptor_set(&[
+        Bound::StorageImage(&a),
+        Bound::StorageImage(&b),
+        Bound::StorageImage(&c),
+    ])?;
     let push = [(w as i32).to_le_bytes(), (h as i32).to_le_bytes()].concat();
     let timer = GpuTimer::new(&gpu, 1)?;
     let mut times_ms = Vec::new();
@@ -80,7 +92,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         times_ms[TIMED_FRAMES / 2]
     );
     if let Some(m) = gpu.validation() {
-        println!("validation: {} error(s), {} warning(s)", m.counts().errors, m.counts().warnings);
+        println!(
+            "validation: {} error(s), {} warning(s)",
+            m.counts().errors,
+            m.counts().warnings
+        );
     }
     if wrong > 0 {
         return Err(format!("{wrong} texels differ from the expected values").into());

@@ -4,6 +4,9 @@
 //! (in the project's shared folder) for the definitions and conventions everything follows.
 
 pub mod camera;
+#[cfg(feature = "images")]
+pub mod image_io;
+pub mod peel;
 pub mod scene;
 pub mod vk;
 

@@ -6,6 +6,9 @@
 
 use glam::{Mat4, Vec3};
 
+pub mod builtin;
+#[cfg(feature = "gltf")]
+pub mod gltf_io;
 
 /// One triangle mesh in its own object space. `normals` is either empty (use face normals) or
 /// has one entry per position.

@@ -38,7 +38,6 @@ pub(crate) struct GpuShared {
     pub timestamp_valid_bits: u32,
     /// `None` on devices whose core version has synchronization2 and dynamic rendering (1.3).
     pub sync2_ext: Option<ash::khr::synchronization2::Device>,
-    #[allow(dead_code)] // used by the graphics passes (depth peeling) on Vulkan 1.2 devices
     pub dynamic_rendering_ext: Option<ash::khr::dynamic_rendering::Device>,
     pub allocator: ManuallyDrop<Mutex<Allocator>>,
     /// A pool for one-shot command buffers (guarded: command pools are externally synchronised).

@@ -36,61 +36,66 @@ pub enum Bound<'r> {
     UniformBuffer(&'r Buffer),
 }
 
-/// A compute pipeline with its set layout, pipeline layout and a descriptor pool.
-pub struct ComputePipeline {
+/// The layout side of a pipeline: descriptor set layout, pipeline layout, a descriptor pool
+/// and the immutable sampler for sampled images. Shared by compute and graphics pipelines.
+pub(crate) struct ShaderInterface {
     gpu: Arc<GpuShared>,
-    pub(crate) raw: vk::Pipeline,
-    pub(crate) layout: vk::PipelineLayout,
+    pub layout: vk::PipelineLayout,
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     sampler: vk::Sampler,
     bindings: Vec<BindingKind>,
+    pub stages: vk::ShaderStageFlags,
     push_constant_bytes: u32,
+    pub name: &'static str,
+}
+
+/// A compute pipeline with its layout and descriptor pool.
+pub struct ComputePipeline {
+    pub(crate) iface: ShaderInterface,
+    pub(crate) raw: vk::Pipeline,
     pub name: &'static str,
 }
 
 /// A descriptor set allocated from a pipeline's pool; valid while the pipeline lives.
 pub struct DescriptorSet {
     pub(crate) raw: vk::DescriptorSet,
-    pipeline: vk::Pipeline,
+    pool: vk::DescriptorPool,
 }
 
-impl ComputePipeline {
-    /// `shader`: the file name under `shaders-glsl/` (e.g. `"roundtrip.comp"`).
-    /// `max_sets`: how many descriptor sets may be allocated from it.
+impl ShaderInterface {
     pub fn new(
         gpu: &Gpu,
-        shader: &'static str,
+        name: &'static str,
+        stages: vk::ShaderStageFlags,
         bindings: &[BindingKind],
         push_constant_bytes: u32,
         max_sets: u32,
     ) -> VkResult<Self> {
-        let words =
-            crate::shaders::by_name(shader).ok_or_else(|| VkError::UnknownShader(shader.to_string()))?;
         if push_constant_bytes > gpu.shared.properties.limits.max_push_constants_size
             || push_constant_bytes % 4 != 0
         {
             return Err(VkError::InvalidArgument(format!(
-                "{shader}: push constants of {push_constant_bytes} bytes"
+                "{name}: push constants of {push_constant_bytes} bytes"
             )));
         }
-        let mut p = Self {
+        let mut iface = Self {
             gpu: gpu.shared.clone(),
-            raw: vk::Pipeline::null(),
             layout: vk::PipelineLayout::null(),
             set_layout: vk::DescriptorSetLayout::null(),
             pool: vk::DescriptorPool::null(),
             sampler: vk::Sampler::null(),
             bindings: bindings.to_vec(),
+            stages,
             push_constant_bytes,
-            name: shader,
+            name,
         };
-        // Every handle is created into `p`, so an early return drops `p` and frees what exists.
-        p.create(words, max_sets.max(1))?;
-        Ok(p)
+        // Every handle is created into `iface`, so an early return drops it and frees what exists.
+        iface.create(max_sets.max(1))?;
+        Ok(iface)
     }
 
-    fn create(&mut self, words: &[u32], max_sets: u32) -> VkResult<()> {
+    fn create(&mut self, max_sets: u32) -> VkResult<()> {
         let d = &self.gpu.device;
         let sampler_info = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::NEAREST)
@@ -112,7 +117,7 @@ impl ComputePipeline {
                     .binding(i as u32)
                     .descriptor_type(k.descriptor_type())
                     .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE);
+                    .stage_flags(self.stages);
                 if *k == BindingKind::SampledImage {
                     b.immutable_samplers(&samplers)
                 } else {
@@ -126,7 +131,7 @@ impl ComputePipeline {
             unsafe { d.create_descriptor_set_layout(&info, None) }.check("vkCreateDescriptorSetLayout")?;
 
         let ranges = [vk::PushConstantRange {
-            stage_flags: vk::ShaderStageFlags::COMPUTE,
+            stage_flags: self.stages,
             offset: 0,
             size: self.push_constant_bytes,
         }];
@@ -138,22 +143,6 @@ impl ComputePipeline {
         // SAFETY: as above.
         self.layout =
             unsafe { d.create_pipeline_layout(&layout_info, None) }.check("vkCreatePipelineLayout")?;
-
-        let module_info = vk::ShaderModuleCreateInfo::default().code(words);
-        // SAFETY: `words` is SPIR-V compiled by build.rs.
-        let module = unsafe { d.create_shader_module(&module_info, None) }.check("vkCreateShaderModule")?;
-        let stage = vk::PipelineShaderStageCreateInfo::default()
-            .stage(vk::ShaderStageFlags::COMPUTE)
-            .module(module)
-            .name(c"main");
-        let info = [vk::ComputePipelineCreateInfo::default()
-            .stage(stage)
-            .layout(self.layout)];
-        // SAFETY: module and layout are valid; the module may be destroyed once the pipeline exists.
-        let result = unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
-        // SAFETY: no longer needed after pipeline creation, whatever its result.
-        unsafe { d.destroy_shader_module(module, None) };
-        self.raw = result.map_err(|(_, r)| r).check("vkCreateComputePipelines")?[0];
 
         let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
         for k in &self.bindings {
@@ -179,6 +168,24 @@ impl ComputePipeline {
         // SAFETY: as above.
         self.pool = unsafe { d.create_descriptor_pool(&pool_info, None) }.check("vkCreateDescriptorPool")?;
         Ok(())
+    }
+
+    /// A shader module from the embedded SPIR-V; the caller destroys it after pipeline creation.
+    pub fn module(&self, shader: &'static str) -> VkResult<vk::ShaderModule> {
+        let words =
+            crate::shaders::by_name(shader).ok_or_else(|| VkError::UnknownShader(shader.to_string()))?;
+        let info = vk::ShaderModuleCreateInfo::default().code(words);
+        // SAFETY: `words` is SPIR-V compiled by build.rs.
+        unsafe { self.gpu.device.create_shader_module(&info, None) }.check("vkCreateShaderModule")
+    }
+
+    pub fn destroy_module(&self, module: vk::ShaderModule) {
+        // SAFETY: modules are only needed during pipeline creation, which has returned.
+        unsafe { self.gpu.device.destroy_shader_module(module, None) };
+    }
+
+    pub fn device(&self) -> &ash::Device {
+        &self.gpu.device
     }
 
     /// Allocates a descriptor set and writes `resources` into it, one per binding slot.
@@ -257,10 +264,7 @@ impl ComputePipeline {
             .collect();
         // SAFETY: the set is not in use by any command buffer yet; infos outlive the call.
         unsafe { self.gpu.device.update_descriptor_sets(&writes, &[]) };
-        Ok(DescriptorSet {
-            raw,
-            pipeline: self.raw,
-        })
+        Ok(DescriptorSet { raw, pool: self.pool })
     }
 
     pub(crate) fn check_push_size(&self, bytes: usize) -> VkResult<()> {
@@ -274,21 +278,83 @@ impl ComputePipeline {
     }
 
     pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
-        set.pipeline == self.raw
+        set.pool == self.pool
     }
 }
 
-impl Drop for ComputePipeline {
+impl Drop for ShaderInterface {
     fn drop(&mut self) {
         let d = &self.gpu.device;
         // SAFETY: the crate waits for its submissions, so nothing uses these any more; null
         // handles (from a failed creation) are ignored by the destroy calls.
         unsafe {
             d.destroy_descriptor_pool(self.pool, None);
-            d.destroy_pipeline(self.raw, None);
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
             d.destroy_sampler(self.sampler, None);
         }
+    }
+}
+
+impl ComputePipeline {
+    /// `shader`: the file name under `shaders-glsl/` (e.g. `"roundtrip.comp"`).
+    /// `max_sets`: how many descriptor sets may be allocated from it.
+    pub fn new(
+        gpu: &Gpu,
+        shader: &'static str,
+        bindings: &[BindingKind],
+        push_constant_bytes: u32,
+        max_sets: u32,
+    ) -> VkResult<Self> {
+        let iface = ShaderInterface::new(
+            gpu,
+            shader,
+            vk::ShaderStageFlags::COMPUTE,
+            bindings,
+            push_constant_bytes,
+            max_sets,
+        )?;
+        let module = iface.module(shader)?;
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main");
+        let info = [vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(iface.layout)];
+        // SAFETY: module and layout are valid.
+        let result = unsafe {
+            iface
+                .device()
+                .create_compute_pipelines(vk::PipelineCache::null(), &info, None)
+        };
+        iface.destroy_module(module);
+        let raw = result.map_err(|(_, r)| r).check("vkCreateComputePipelines")?[0];
+        Ok(Self {
+            iface,
+            raw,
+            name: shader,
+        })
+    }
+
+    /// Allocates a descriptor set and writes `resources` into it, one per binding slot.
+    pub fn descriptor_set(&self, resources: &[Bound<'_>]) -> VkResult<DescriptorSet> {
+        self.iface.descriptor_set(resources)
+    }
+
+    pub(crate) fn check_push_size(&self, bytes: usize) -> VkResult<()> {
+        self.iface.check_push_size(bytes)
+    }
+
+    pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
+        self.iface.owns(set)
+    }
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        // SAFETY: the crate waits for its submissions, so the pipeline is idle; the interface
+        // (a field) is dropped after it.
+        unsafe { self.iface.device().destroy_pipeline(self.raw, None) };
     }
 }

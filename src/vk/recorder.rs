@@ -132,13 +132,19 @@ impl<'g> Recorder<'g> {
             d.cmd_bind_descriptor_sets(
                 self.cmd,
                 vk::PipelineBindPoint::COMPUTE,
-                pipeline.layout,
+                pipeline.iface.layout,
                 0,
                 &[set.raw],
                 &[],
             );
             if !push.is_empty() {
-                d.cmd_push_constants(self.cmd, pipeline.layout, vk::ShaderStageFlags::COMPUTE, 0, push);
+                d.cmd_push_constants(
+                    self.cmd,
+                    pipeline.iface.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    push,
+                );
             }
             d.cmd_dispatch(self.cmd, groups[0], groups[1], groups[2]);
         }

@@ -1,0 +1,31 @@
+#version 460
+// Counts the non-empty texels of one peeled layer (exactly, unlike an occlusion query, which
+// would also count fragments that a nearer one overwrote). Peeling stops at the first layer
+// with a count of zero.
+#include "common.glsl"
+#include "gbuffer.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(set = 0, binding = 0) uniform sampler2D layer_depth;
+layout(set = 0, binding = 1, std430) buffer Coverage {
+    uint covered_px;
+} coverage;
+
+layout(push_constant) uniform PeelCountParams {
+    ivec2 size_px;
+} params;
+
+shared uint group_covered;
+
+void main() {
+    if (gl_LocalInvocationIndex == 0u) group_covered = 0u;
+    barrier();
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (inside(p, params.size_px) && !is_empty_depth(texelFetch(layer_depth, p, 0).x)) {
+        atomicAdd(group_covered, 1u);
+    }
+    barrier();
+    // One global atomic per workgroup instead of one per texel.
+    if (gl_LocalInvocationIndex == 0u && group_covered > 0u) atomicAdd(coverage.covered_px, group_covered);
+}

@@ -1,0 +1,619 @@
+//! Depth peeling into a multi-layer G-buffer (DESIGN.md §4); shaders `peel.vert`, `peel.frag`
+//! and `peel_count.comp`.
+//!
+//! Each layer is one rasterisation of the whole mesh with culling off: the fragment shader
+//! discards everything not strictly behind the previous layer (by more than
+//! `max(RELATIVE_EPSILON * depth, min_separation)`), and the depth test keeps the nearest of
+//! what remains. After each layer a compute pass counts its covered pixels exactly; peeling
+//! stops at the first layer that covers nothing, so a request for K layers on a scene of depth
+//! complexity 2 peels 2 layers (plus the empty probe, which is freed at once).
+//!
+//! Coincident surfaces (z-fighting, duplicated triangles) land within the epsilon of each
+//! other, so the second one is peeled away together with the first: no duplicated layers.
+
+use crate::camera::{Camera, DepthMode, Projection};
+use crate::scene::FlatMesh;
+use crate::vk::ash::vk;
+use crate::vk::{
+    Access, BindingKind, Bound, Buffer, ComputePipeline, Draw, Gpu, GpuTimer, GraphicsDesc, GraphicsPipeline,
+    Image, ImageDesc, MemoryLocation, Use, VkError,
+};
+use glam::{Mat4, Vec3};
+use std::fmt;
+
+/// Sentinel view depth of an empty texel: +infinity sorts behind every surface, so it never
+/// occludes and never needs a special case in a depth comparison.
+pub const EMPTY_DEPTH: f32 = f32::INFINITY;
+
+/// Relative part of the peeling gap. Raster depth is interpolated in f32 and carries about
+/// 1e-6 relative error, so 1e-4 separates every real pair of surfaces in the built-in scenes
+/// while coincident ones (which differ only by that rounding) merge into one layer. The CPU
+/// ray caster merges hits within 1e-5 (`raycast::same_layer`); surfaces closer than 1e-4 of
+/// their depth would count as one layer here and two there.
+pub const RELATIVE_EPSILON: f32 = 1e-4;
+
+/// Upper bound on the layers one peel may produce; beyond this the cost of a peel pass per
+/// layer outweighs any AO benefit, and kernels bind at most this many layers.
+pub const MAX_LAYERS: u32 = 8;
+
+/// Formats of one layer: 4 bytes of signed linear depth + 4 bytes of octahedral normal.
+pub const DEPTH_FORMAT: vk::Format = vk::Format::R32_SFLOAT;
+pub const NORMAL_FORMAT: vk::Format = vk::Format::R16G16_SFLOAT;
+/// The depth attachment used for the nearest-fragment test (scratch, shared by all layers).
+pub const ZBUFFER_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+/// What to peel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeelSettings {
+    /// At most this many layers, 1..=MAX_LAYERS.
+    pub max_layers: u32,
+    /// Minimum gap between layers in world units; 0 is classic peeling (only the relative
+    /// epsilon), a positive value gives the deep-G-buffer variant that skips thin shells.
+    pub min_separation: f32,
+    /// Whether normal layers are written (Crytek SSAO needs none).
+    pub normals: bool,
+}
+
+impl Default for PeelSettings {
+    fn default() -> Self {
+        // Four layers cover the entry and exit of two nested objects, which is where the
+        // multi-layer kernels stop improving on the built-in scenes.
+        Self {
+            max_layers: 4,
+            min_separation: 0.0,
+            normals: true,
+        }
+    }
+}
+
+#[derive(Debug)]
+pub enum PeelError {
+    Vk(VkError),
+    InvalidSettings(String),
+    InvalidMesh(String),
+}
+
+impl fmt::Display for PeelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PeelError::Vk(e) => write!(f, "depth peeling: {e}"),
+            PeelError::InvalidSettings(m) => write!(f, "depth peeling: invalid settings: {m}"),
+            PeelError::InvalidMesh(m) => write!(f, "depth peeling: invalid mesh: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for PeelError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            PeelError::Vk(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<VkError> for PeelError {
+    fn from(e: VkError) -> Self {
+        PeelError::Vk(e)
+    }
+}
+
+/// A mesh on the GPU: interleaved world-space position and normal (2 x vec3 per vertex) and
+/// u32 indices.
+pub struct GpuMesh {
+    vertices: Buffer,
+    indices: Buffer,
+    index_count: u32,
+}
+
+impl GpuMesh {
+    /// Uploads a flattened mesh. Non-finite positions are refused: a NaN vertex would reach the
+    /// kernels as NaN depth.
+    pub fn upload(gpu: &Gpu, mesh: &FlatMesh) -> Result<Self, PeelError> {
+        if mesh.normals.len() != mesh.positions.len() {
+            return Err(PeelError::InvalidMesh(format!(
+                "{} normals for {} positions",
+                mesh.normals.len(),
+                mesh.positions.len()
+            )));
+        }
+        if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
+            return Err(PeelError::InvalidMesh(format!(
+                "vertex {i} has a non-finite position"
+            )));
+        }
+        if mesh.indices.len() % 3 != 0 {
+            return Err(PeelError::InvalidMesh(format!(
+                "{} indices is not a triangle list",
+                mesh.indices.len()
+            )));
+        }
+        if let Some(&i) = mesh.indices.iter().find(|&&i| i as usize >= mesh.positions.len()) {
+            return Err(PeelError::InvalidMesh(format!(
+                "index {i} >= {} vertices",
+                mesh.positions.len()
+            )));
+        }
+        let index_count = u32::try_from(mesh.indices.len())
+            .map_err(|_| PeelError::InvalidMesh("more than 2^32 indices".into()))?;
+        let mut vertex_bytes = Vec::with_capacity(mesh.positions.len() * 24);
+        for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
+            // A degenerate normal is replaced in the fragment shader; NaN is made zero here so
+            // it cannot survive interpolation.
+            let n = if n.is_finite() { *n } else { Vec3::ZERO };
+            for c in p.to_array().into_iter().chain(n.to_array()) {
+                vertex_bytes.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        let index_bytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        // An empty mesh still gets (unused) buffers so that the draw path has no special case.
+        let pad = |mut b: Vec<u8>| {
+            if b.is_empty() {
+                b.resize(4, 0);
+            }
+            b
+        };
+        let vertices = gpu.upload_buffer(
+            &pad(vertex_bytes),
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            "mesh vertices",
+        )?;
+        let indices = gpu.upload_buffer(
+            &pad(index_bytes),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+            "mesh indices",
+        )?;
+        Ok(Self {
+            vertices,
+            indices,
+            index_count,
+        })
+    }
+
+    pub fn triangle_count(&self) -> u32 {
+        self.index_count / 3
+    }
+}
+
+/// Host mirror of the GLSL `PeelParams` push-constant block (include/peel_params.glsl).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeelParams {
+    pub view_from_world: Mat4,
+    pub clip_scale: [f32; 4],
+    pub clip_w: [f32; 2],
+    pub relative_epsilon: f32,
+    pub min_separation_world: f32,
+    pub has_previous: i32,
+}
+
+impl PeelParams {
+    /// Byte offset of each member in std430/push-constant layout, in declaration order; the
+    /// layout test compares these against the SPIR-V of `peel.vert`.
+    pub const OFFSETS: [(&'static str, u32); 6] = [
+        ("view_from_world", 0),
+        ("clip_scale", 64),
+        ("clip_w", 80),
+        ("relative_epsilon", 88),
+        ("min_separation_world", 92),
+        ("has_previous", 96),
+    ];
+    /// Size rounded up to 16 bytes, the block's alignment.
+    pub const SIZE_BYTES: u32 = 112;
+
+    fn new(camera: &Camera, aspect: f32, settings: &PeelSettings, has_previous: bool) -> Self {
+        let m = camera.clip_from_view(aspect);
+        Self {
+            view_from_world: camera.view_from_world,
+            clip_scale: [m.x_axis.x, m.y_axis.y, m.z_axis.z, m.w_axis.z],
+            clip_w: [m.z_axis.w, m.w_axis.w],
+            relative_epsilon: RELATIVE_EPSILON,
+            min_separation_world: settings.min_separation,
+            has_previous: has_previous as i32,
+        }
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
+        for c in self.view_from_world.to_cols_array() {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+        for c in self.clip_scale.iter().chain(&self.clip_w) {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+        b.extend_from_slice(&self.relative_epsilon.to_le_bytes());
+        b.extend_from_slice(&self.min_separation_world.to_le_bytes());
+        b.extend_from_slice(&self.has_previous.to_le_bytes());
+        b.resize(Self::SIZE_BYTES as usize, 0);
+        b
+    }
+}
+
+/// One layer's images.
+pub struct Layer {
+    pub depth: Image,
+    /// `None` when the peel was asked for no normals.
+    pub normal: Option<Image>,
+}
+
+/// The result of a peel: the layers that have coverage, and what it cost.
+pub struct LayeredGBuffer {
+    pub width: u32,
+    pub height: u32,
+    pub layers: Vec<Layer>,
+    /// Covered pixels of every peeled layer, including the final empty probe when peeling
+    /// stopped before `max_layers`.
+    pub coverage_px: Vec<u64>,
+    /// GPU time of the whole peel (every layer's draw and count), from timestamps.
+    pub gbuffer_ms: f64,
+}
+
+/// One layer read back to the host (row 0 at the top).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayerData {
+    /// Linear view depth; EMPTY_DEPTH where the layer has no surface.
+    pub depth: Vec<f32>,
+    /// View-space unit normal as stored (not flipped); ZERO where empty or without normals.
+    pub normal: Vec<Vec3>,
+    pub front_facing: Vec<bool>,
+}
+
+impl LayeredGBuffer {
+    pub fn layers_used(&self) -> u32 {
+        self.layers.len() as u32
+    }
+
+    /// Device memory held by the layers (the scratch z-buffer is freed after the peel).
+    pub fn bytes(&self) -> u64 {
+        self.layers
+            .iter()
+            .map(|l| l.depth.size_bytes() + l.normal.as_ref().map_or(0, |n| n.size_bytes()))
+            .sum()
+    }
+
+    pub fn read_layer(&self, gpu: &Gpu, k: u32) -> Result<LayerData, PeelError> {
+        let layer = self
+            .layers
+            .get(k as usize)
+            .ok_or_else(|| PeelError::InvalidSettings(format!("layer {k} of {}", self.layers.len())))?;
+        let stored = gpu.read_image_f32(&layer.depth, 0)?;
+        let normal = match &layer.normal {
+            Some(img) => {
+                let bytes = gpu.read_image_layer(img, 0)?;
+                bytes
+                    .chunks_exact(4)
+                    .zip(&stored)
+                    .map(|(c, d)| {
+                        if d.is_infinite() {
+                            Vec3::ZERO
+                        } else {
+                            let x = half_to_f32(u16::from_le_bytes([c[0], c[1]]));
+                            let y = half_to_f32(u16::from_le_bytes([c[2], c[3]]));
+                            oct_decode(x, y)
+                        }
+                    })
+                    .collect()
+            }
+            None => vec![Vec3::ZERO; stored.len()],
+        };
+        Ok(LayerData {
+            depth: stored
+                .iter()
+                .map(|d| if d.is_infinite() { EMPTY_DEPTH } else { d.abs() })
+                .collect(),
+            front_facing: stored.iter().map(|d| d.is_sign_positive()).collect(),
+            normal,
+        })
+    }
+}
+
+/// The peeling pipelines, created once and reused for every frame and size.
+pub struct DepthPeeler {
+    with_normals: [GraphicsPipeline; 2],
+    depth_only: [GraphicsPipeline; 2],
+    count: ComputePipeline,
+}
+
+/// Descriptor sets allocated per peel: one per layer for the draw and one for the count.
+const SETS_PER_PIPELINE: u32 = 4 * MAX_LAYERS;
+
+impl DepthPeeler {
+    pub fn new(gpu: &Gpu) -> Result<Self, PeelError> {
+        let make = |normals: bool, compare| {
+            let mut colors = vec![DEPTH_FORMAT];
+            if normals {
+                colors.push(NORMAL_FORMAT);
+            }
+            GraphicsPipeline::new(
+                gpu,
+                &GraphicsDesc {
+                    vertex_shader: if normals {
+                        "peel.vert"
+                    } else {
+                        "peel_depth_only.vert"
+                    },
+                    fragment_shader: if normals {
+                        "peel.frag"
+                    } else {
+                        "peel_depth_only.frag"
+                    },
+                    vertex_stride_bytes: 24,
+                    vec3_attributes: if normals { 2 } else { 1 },
+                    color_formats: colors,
+                    depth_format: ZBUFFER_FORMAT,
+                    depth_compare: compare,
+                    bindings: vec![BindingKind::SampledImage],
+                    push_constant_bytes: PeelParams::SIZE_BYTES,
+                    max_sets: SETS_PER_PIPELINE,
+                },
+            )
+        };
+        Ok(Self {
+            with_normals: [
+                make(true, vk::CompareOp::LESS)?,
+                make(true, vk::CompareOp::GREATER)?,
+            ],
+            depth_only: [
+                make(false, vk::CompareOp::LESS)?,
+                make(false, vk::CompareOp::GREATER)?,
+            ],
+            count: ComputePipeline::new(
+                gpu,
+                "peel_count.comp",
+                &[BindingKind::SampledImage, BindingKind::StorageBuffer],
+                8,
+                SETS_PER_PIPELINE,
+            )?,
+        })
+    }
+
+    /// Peels up to `settings.max_layers` layers, stopping at the first empty one. One
+    /// submission per layer: the host reads each layer's coverage to decide whether to go on.
+    pub fn peel(
+        &self,
+        gpu: &Gpu,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        settings: &PeelSettings,
+    ) -> Result<LayeredGBuffer, PeelError> {
+        validate(settings, width, height)?;
+        let reversed = matches!(
+            camera.projection,
+            Projection::Perspective {
+                depth: DepthMode::Reversed | DepthMode::ReversedInfinite,
+                ..
+            }
+        );
+        let (pipeline, z_clear) = match (settings.normals, reversed) {
+            (true, false) => (&self.with_normals[0], 1.0),
+            (true, true) => (&self.with_normals[1], 0.0),
+            (false, false) => (&self.depth_only[0], 1.0),
+            (false, true) => (&self.depth_only[1], 0.0),
+        };
+        let aspect = width as f32 / height as f32;
+        let image = |format, usage, name: &str| {
+            Image::new(
+                gpu,
+                &ImageDesc {
+                    format,
+                    width,
+                    height,
+                    layers: 1,
+                    usage,
+                },
+                name,
+            )
+        };
+        let layer_usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC;
+        let zbuffer = image(
+            ZBUFFER_FORMAT,
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            "peel z-buffer",
+        )?;
+        // Sampled by layer 0's draw but never read (has_previous = 0); any sampled image will do.
+        let placeholder = image(
+            DEPTH_FORMAT,
+            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            "peel placeholder",
+        )?;
+        let counter = Buffer::new(
+            gpu,
+            4,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+            "peel coverage",
+        )?;
+        let timer = GpuTimer::new(gpu, 1)?;
+        let mut layers: Vec<Layer> = Vec::new();
+        let mut coverage_px = Vec::new();
+        let mut gbuffer_ms = 0.0;
+        let count_push: Vec<u8> = [(width as i32).to_le_bytes(), (height as i32).to_le_bytes()].concat();
+        let groups = [width.div_ceil(8), height.div_ceil(8), 1];
+
+        for k in 0..settings.max_layers {
+            let depth = image(DEPTH_FORMAT, layer_usage, "peel depth")?;
+            let normal = if settings.normals {
+                Some(image(NORMAL_FORMAT, layer_usage, "peel normal")?)
+            } else {
+                None
+            };
+            let previous = layers.last().map_or(&placeholder, |l| &l.depth);
+            let set = pipeline.descriptor_set(&[Bound::SampledImage(previous)])?;
+            let count_set = self
+                .count
+                .descriptor_set(&[Bound::SampledImage(&depth), Bound::StorageBuffer(&counter)])?;
+            let push = PeelParams::new(camera, aspect, settings, k > 0).to_bytes();
+            let mut colors = vec![(&depth, [EMPTY_DEPTH; 4])];
+            if let Some(n) = &normal {
+                colors.push((n, [0.0; 4]));
+            }
+            timer.reset();
+            gpu.submit_once(|rec| {
+                if k == 0 {
+                    rec.clear_color(&placeholder, [0.0; 4]);
+                }
+                rec.fill_buffer(&counter, 0);
+                rec.begin_region(&timer, "peel")?;
+                rec.declare(&[Use::Image(previous, Access::FRAGMENT_SAMPLED_READ)]);
+                rec.draw_indexed(&Draw {
+                    pipeline,
+                    set: &set,
+                    push: &push,
+                    colors: &colors,
+                    depth: (&zbuffer, z_clear),
+                    vertices: &mesh.vertices,
+                    indices: &mesh.indices,
+                    index_count: mesh.index_count,
+                })?;
+                rec.declare(&[
+                    Use::Image(&depth, Access::COMPUTE_SAMPLED_READ),
+                    Use::Buffer(&counter, Access::COMPUTE_STORAGE_READ_WRITE),
+                ]);
+                rec.dispatch(&self.count, &count_set, &count_push, groups)?;
+                rec.end_region(&timer, "peel")?;
+                rec.declare(&[Use::Buffer(&counter, Access::HOST_READ)]);
+                Ok(())
+            })?;
+            gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
+            let covered = counter
+                .mapped()
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64)
+                .ok_or_else(|| VkError::InvalidArgument("coverage buffer is not host-visible".into()))?;
+            coverage_px.push(covered);
+            if covered == 0 {
+                // The empty probe layer: it told us to stop and is freed here.
+                break;
+            }
+            layers.push(Layer { depth, normal });
+        }
+        Ok(LayeredGBuffer {
+            width,
+            height,
+            layers,
+            coverage_px,
+            gbuffer_ms,
+        })
+    }
+}
+
+fn validate(settings: &PeelSettings, width: u32, height: u32) -> Result<(), PeelError> {
+    if !(1..=MAX_LAYERS).contains(&settings.max_layers) {
+        return Err(PeelError::InvalidSettings(format!(
+            "max_layers {} outside 1..={MAX_LAYERS}",
+            settings.max_layers
+        )));
+    }
+    if !(settings.min_separation >= 0.0 && settings.min_separation.is_finite()) {
+        return Err(PeelError::InvalidSettings(format!(
+            "min_separation {} must be finite and >= 0",
+            settings.min_separation
+        )));
+    }
+    if width == 0 || height == 0 {
+        return Err(PeelError::InvalidSettings(format!("size {width}x{height}")));
+    }
+    Ok(())
+}
+
+/// IEEE binary16 -> f32.
+fn half_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exp = ((h >> 10) & 0x1f) as i32;
+    let mant = (h & 0x3ff) as f32;
+    match exp {
+        0 => sign * mant * 2f32.powi(-24),
+        31 if mant == 0.0 => sign * f32::INFINITY,
+        31 => f32::NAN,
+        e => sign * (1.0 + mant / 1024.0) * 2f32.powi(e - 15),
+    }
+}
+
+/// The host side of `oct_decode` in include/gbuffer.glsl.
+fn oct_decode(x: f32, y: f32) -> Vec3 {
+    let mut n = Vec3::new(x, y, 1.0 - x.abs() - y.abs());
+    if n.z < 0.0 {
+        let (ox, oy) = (n.x, n.y);
+        n.x = (1.0 - oy.abs()) * if ox >= 0.0 { 1.0 } else { -1.0 };
+        n.y = (1.0 - ox.abs()) * if oy >= 0.0 { 1.0 } else { -1.0 };
+    }
+    n.normalize_or_zero()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vk::push_constant_members;
+
+    #[test]
+    fn peel_params_match_the_glsl_block() {
+        for shader in ["peel.vert", "peel.frag", "peel_depth_only.frag"] {
+            let words = crate::shaders::by_name(shader).expect("compiled");
+            let members = push_constant_members(words).expect("a push-constant block");
+            let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
+            // The optimiser drops members a stage does not read; what remains must sit where
+            // the host writes it.
+            for m in &members {
+                let host = PeelParams::OFFSETS.iter().find(|(n, _)| *n == m.name);
+                match host {
+                    Some((_, off)) => assert_eq!(*off, m.offset_bytes, "{shader}: {}", m.name),
+                    None => assert!(
+                        m.name.is_empty(),
+                        "{shader}: member {} unknown to the host",
+                        m.name
+                    ),
+                }
+            }
+            if members.iter().all(|m| m.name.is_empty()) {
+                let host: Vec<u32> = PeelParams::OFFSETS.iter().map(|(_, o)| *o).collect();
+                assert_eq!(offsets, host[..offsets.len()], "{shader}");
+            }
+        }
+        assert_eq!(
+            PeelParams::new(&test_camera(), 1.0, &PeelSettings::default(), true)
+                .to_bytes()
+                .len(),
+            112
+        );
+    }
+
+    fn test_camera() -> Camera {
+        Camera::look_at(
+            Vec3::new(0.0, 0.0, 3.0),
+            Vec3::ZERO,
+            Vec3::Y,
+            Projection::Orthographic {
+                height: 2.0,
+                near: 0.1,
+                far: 10.0,
+            },
+        )
+    }
+
+    #[test]
+    fn oct_decode_inverts_the_glsl_encoding() {
+        // The GLSL encoder, transcribed for the test.
+        let encode = |n: Vec3| {
+            let n = n / (n.x.abs() + n.y.abs() + n.z.abs());
+            if n.z >= 0.0 {
+                (n.x, n.y)
+            } else {
+                ((1.0 - n.y.abs()) * n.x.signum(), (1.0 - n.x.abs()) * n.y.signum())
+            }
+        };
+        for n in [
+            Vec3::X,
+            Vec3::NEG_Z,
+            Vec3::new(0.3, -0.4, -0.866).normalize(),
+            Vec3::new(-1.0, 2.0, 0.5).normalize(),
+        ] {
+            let (x, y) = encode(n);
+            assert!((oct_decode(x, y) - n).length() < 1e-5, "{n:?}");
+        }
+        assert_eq!(half_to_f32(0x3c00), 1.0);
+        assert_eq!(half_to_f32(0xc000), -2.0);
+        assert_eq!(half_to_f32(0x7c00), f32::INFINITY);
+    }
+}
