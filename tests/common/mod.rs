@@ -41,14 +41,4 @@ impl Validated {
 }
 
 /// IEEE half -> f32 (the tests read RG16F images back).
-pub fn f16_to_f32(h: u16) -> f32 {
-    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
-    let exp = ((h >> 10) & 0x1f) as i32;
-    let mant = (h & 0x3ff) as f32;
-    match exp {
-        0 => sign * mant * 2f32.powi(-24),
-        31 if mant == 0.0 => sign * f32::INFINITY,
-        31 => f32::NAN,
-        e => sign * (1.0 + mant / 1024.0) * 2f32.powi(e - 15),
-    }
-}
+pub use layered_ao::peel::half_to_f32 as f16_to_f32;
