@@ -7,6 +7,10 @@ pub mod camera;
 #[cfg(feature = "images")]
 pub mod image_io;
 pub mod peel;
+#[cfg(feature = "reference")]
+pub mod raycast;
+#[cfg(feature = "reference")]
+pub mod reference;
 pub mod scene;
 pub mod vk;
 

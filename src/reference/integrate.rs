@@ -1,0 +1,123 @@
+//! The per-pixel estimator of DESIGN.md §2: primary hit, camera-facing normal, offset origin,
+//! N hemisphere rays, fraction unoccluded.
+
+use super::sampling::{direction, hammersley, pixel_rotation, Frame};
+use super::ReferenceSettings;
+use crate::camera::{Camera, Projection};
+use crate::raycast::RayCaster;
+use glam::Vec3;
+
+/// The visible surface of one pixel, as the reference sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelSurface {
+    /// Where the AO rays start: the hit point pushed off the surface towards the camera
+    /// ([`crate::raycast::Hit::spawn_origin`]).
+    pub origin: Vec3,
+    /// The shading normal, flipped to face the camera; the hemisphere is around it.
+    pub normal: Vec3,
+    /// Linear view depth (distance along the view -Z axis) of the hit, world units.
+    pub view_depth: f32,
+}
+
+/// One pixel's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PixelResult {
+    /// `None` for sky.
+    pub surface: Option<PixelSurface>,
+    pub ao: f32,
+    pub stderr: f32,
+    /// Primary plus AO rays cast for this pixel.
+    pub rays: u64,
+}
+
+/// Everything that is the same for every pixel of one image.
+pub(crate) struct Integrator<'a> {
+    pub caster: &'a RayCaster,
+    pub camera: &'a Camera,
+    pub width: u32,
+    pub height: u32,
+    pub settings: &'a ReferenceSettings,
+    points: Vec<[f32; 2]>,
+}
+
+impl<'a> Integrator<'a> {
+    pub fn new(
+        caster: &'a RayCaster,
+        camera: &'a Camera,
+        width: u32,
+        height: u32,
+        settings: &'a ReferenceSettings,
+    ) -> Self {
+        Self {
+            caster,
+            camera,
+            width,
+            height,
+            settings,
+            points: hammersley(settings.rays_per_pixel),
+        }
+    }
+
+    /// The primary hit through the pixel centre, clipped to the view volume like the
+    /// rasteriser clips (view depth in [near, far]), nearest triangle of either facing.
+    pub fn surface(&self, x: u32, y: u32) -> Option<PixelSurface> {
+        let view_ray = self.camera.primary_ray_view(x, y, self.width, self.height);
+        let ray = self.camera.primary_ray_world(x, y, self.width, self.height);
+        // View depth grows along the ray by this factor (the cosine to the view axis).
+        let depth_per_t = match self.camera.projection {
+            Projection::Perspective { .. } => -view_ray.dir.z,
+            Projection::Orthographic { .. } => 1.0,
+        };
+        if depth_per_t.is_nan() || depth_per_t <= 0.0 {
+            return None;
+        }
+        let t_min = self.camera.near().max(0.0) / depth_per_t;
+        let t_max = self.camera.far() / depth_per_t;
+        let hit = self.caster.nearest_between(ray.origin, ray.dir, t_min, t_max)?;
+        let toward_camera = -ray.dir;
+        let normal = if hit.shading_normal.dot(toward_camera) < 0.0 {
+            -hit.shading_normal
+        } else {
+            hit.shading_normal
+        };
+        Some(PixelSurface {
+            origin: hit.spawn_origin(toward_camera),
+            normal,
+            view_depth: hit.t * depth_per_t,
+        })
+    }
+
+    /// AO ray `i` of pixel (x, y) leaving `surface`.
+    pub fn ray_direction(&self, x: u32, y: u32, frame: &Frame, i: usize) -> Vec3 {
+        let rotation = pixel_rotation(x, y, self.settings.seed);
+        direction(&self.points, i, rotation, self.settings.variant, frame)
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> PixelResult {
+        let Some(surface) = self.surface(x, y) else {
+            return PixelResult {
+                surface: None,
+                ao: 1.0,
+                stderr: 0.0,
+                rays: 1,
+            };
+        };
+        let frame = Frame::around(surface.normal);
+        let rotation = pixel_rotation(x, y, self.settings.seed);
+        let n = self.points.len();
+        let radius = self.settings.radius;
+        let unoccluded = (0..n)
+            .filter(|&i| {
+                let w = direction(&self.points, i, rotation, self.settings.variant, &frame);
+                !self.caster.occluded(surface.origin, w, 0.0, radius)
+            })
+            .count();
+        let k = unoccluded as f64 / n as f64;
+        PixelResult {
+            surface: Some(surface),
+            ao: k as f32,
+            stderr: (k * (1.0 - k) / n as f64).sqrt() as f32,
+            rays: 1 + n as u64,
+        }
+    }
+}
