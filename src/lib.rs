@@ -3,6 +3,7 @@
 //! See the README for the two commands that run the benchmark and the tests, and DESIGN.md
 //! (in the project's shared folder) for the definitions and conventions everything follows.
 
+pub mod ao;
 pub mod camera;
 #[cfg(feature = "images")]
 pub mod image_io;

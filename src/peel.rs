@@ -378,6 +378,11 @@ impl DepthPeeler {
         settings: &PeelSettings,
     ) -> Result<LayeredGBuffer, PeelError> {
         validate(settings, width, height)?;
+        // Sets of the previous peel are not in use any more (every submission waited).
+        for p in self.with_normals.iter().chain(&self.depth_only) {
+            p.reset_descriptor_sets()?;
+        }
+        self.count.reset_descriptor_sets()?;
         let reversed = matches!(
             camera.projection,
             Projection::Perspective {

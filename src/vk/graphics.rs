@@ -139,6 +139,11 @@ impl GraphicsPipeline {
     pub fn descriptor_set(&self, resources: &[Bound<'_>]) -> VkResult<DescriptorSet> {
         self.iface.descriptor_set(resources)
     }
+
+    /// Frees every descriptor set of this pipeline (see `ComputePipeline::reset_descriptor_sets`).
+    pub fn reset_descriptor_sets(&self) -> VkResult<()> {
+        self.iface.reset_descriptor_sets()
+    }
 }
 
 impl Drop for GraphicsPipeline {

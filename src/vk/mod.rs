@@ -28,7 +28,7 @@ pub use instance::{validation_requested_by_env, VALIDATION_ENV};
 pub use memory::{texel_bytes, Buffer, Image, ImageDesc};
 pub use pipeline::{BindingKind, Bound, ComputePipeline, DescriptorSet};
 pub use recorder::{Recorder, Use};
-pub use reflect::{push_constant_members, BlockMember};
+pub use reflect::{push_constant_members, uniform_block_offsets, BlockMember};
 pub use sync::Access;
 pub use timestamp::{ticks_to_ms, GpuTimer, RegionTime};
 pub use validation::{ValidationCounts, ValidationMonitor};

@@ -12,15 +12,27 @@ pub enum BindingKind {
     StorageImage,
     /// A sampled image with the pipeline's immutable nearest-filter sampler.
     SampledImage,
+    /// An array of that many sampled images (GLSL `sampler2D name[N]`). Shaders index it with
+    /// constants only: dynamic indexing is an optional feature lavapipe lacks.
+    SampledImageArray(u32),
     StorageBuffer,
     UniformBuffer,
 }
 
 impl BindingKind {
+    fn count(self) -> u32 {
+        match self {
+            BindingKind::SampledImageArray(n) => n,
+            _ => 1,
+        }
+    }
+
     fn descriptor_type(self) -> vk::DescriptorType {
         match self {
             BindingKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
-            BindingKind::SampledImage => vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            BindingKind::SampledImage | BindingKind::SampledImageArray(_) => {
+                vk::DescriptorType::COMBINED_IMAGE_SAMPLER
+            }
             BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
             BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
         }
@@ -32,13 +44,15 @@ pub enum Bound<'r> {
     StorageImage(&'r Image),
     /// Read in the layout SHADER_READ_ONLY_OPTIMAL.
     SampledImage(&'r Image),
+    /// One image per array element; the count must equal the binding's.
+    SampledImages(&'r [&'r Image]),
     StorageBuffer(&'r Buffer),
     UniformBuffer(&'r Buffer),
 }
 
 /// The layout side of a pipeline: descriptor set layout, pipeline layout, a descriptor pool
 /// and the immutable sampler for sampled images. Shared by compute and graphics pipelines.
-pub(crate) struct ShaderInterface {
+pub struct ShaderInterface {
     gpu: Arc<GpuShared>,
     pub layout: vk::PipelineLayout,
     set_layout: vk::DescriptorSetLayout,
@@ -48,6 +62,9 @@ pub(crate) struct ShaderInterface {
     pub stages: vk::ShaderStageFlags,
     push_constant_bytes: u32,
     pub name: &'static str,
+    /// Guards the pool (externally synchronised in Vulkan) and counts its resets, so that a
+    /// set allocated before a reset is refused instead of used.
+    generation: std::sync::Mutex<u64>,
 }
 
 /// A compute pipeline with its layout and descriptor pool.
@@ -61,6 +78,7 @@ pub struct ComputePipeline {
 pub struct DescriptorSet {
     pub(crate) raw: vk::DescriptorSet,
     pool: vk::DescriptorPool,
+    generation: u64,
 }
 
 impl ShaderInterface {
@@ -89,6 +107,7 @@ impl ShaderInterface {
             stages,
             push_constant_bytes,
             name,
+            generation: std::sync::Mutex::new(0),
         };
         // Every handle is created into `iface`, so an early return drops it and frees what exists.
         iface.create(max_sets.max(1))?;
@@ -107,7 +126,9 @@ impl ShaderInterface {
             .max_lod(0.0);
         // SAFETY: valid device; destroyed in Drop.
         self.sampler = unsafe { d.create_sampler(&sampler_info, None) }.check("vkCreateSampler")?;
-        let samplers = [self.sampler];
+        // Immutable samplers need one entry per array element.
+        let max_count = self.bindings.iter().map(|k| k.count()).max().unwrap_or(1) as usize;
+        let samplers = vec![self.sampler; max_count];
         let layout_bindings: Vec<_> = self
             .bindings
             .iter()
@@ -116,10 +137,10 @@ impl ShaderInterface {
                 let b = vk::DescriptorSetLayoutBinding::default()
                     .binding(i as u32)
                     .descriptor_type(k.descriptor_type())
-                    .descriptor_count(1)
+                    .descriptor_count(k.count())
                     .stage_flags(self.stages);
-                if *k == BindingKind::SampledImage {
-                    b.immutable_samplers(&samplers)
+                if k.descriptor_type() == vk::DescriptorType::COMBINED_IMAGE_SAMPLER {
+                    b.immutable_samplers(&samplers[..k.count() as usize])
                 } else {
                     b
                 }
@@ -148,10 +169,10 @@ impl ShaderInterface {
         for k in &self.bindings {
             let ty = k.descriptor_type();
             match sizes.iter_mut().find(|s| s.ty == ty) {
-                Some(s) => s.descriptor_count += max_sets,
+                Some(s) => s.descriptor_count += max_sets * k.count(),
                 None => sizes.push(vk::DescriptorPoolSize {
                     ty,
-                    descriptor_count: max_sets,
+                    descriptor_count: max_sets * k.count(),
                 }),
             }
         }
@@ -207,6 +228,10 @@ impl ShaderInterface {
                 (Bound::SampledImage(i), BindingKind::SampledImage) if i.usage.contains(vk::ImageUsageFlags::SAMPLED)
             ) || matches!(
                 (r, k),
+                (Bound::SampledImages(list), BindingKind::SampledImageArray(n))
+                    if list.len() as u32 == *n && list.iter().all(|i| i.usage.contains(vk::ImageUsageFlags::SAMPLED))
+            ) || matches!(
+                (r, k),
                 (Bound::StorageBuffer(_), BindingKind::StorageBuffer)
                     | (Bound::UniformBuffer(_), BindingKind::UniformBuffer)
             );
@@ -221,20 +246,25 @@ impl ShaderInterface {
         let info = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(self.pool)
             .set_layouts(&layouts);
-        // SAFETY: pool and layout are valid; exhaustion is reported as an error.
+        let generation = self.generation.lock().unwrap_or_else(|p| p.into_inner());
+        // SAFETY: pool and layout are valid, the pool is locked; exhaustion is an error.
         let raw =
             unsafe { self.gpu.device.allocate_descriptor_sets(&info) }.check("vkAllocateDescriptorSets")?[0];
 
-        let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = resources
+        let sampled = |i: &Image| {
+            vk::DescriptorImageInfo::default()
+                .image_view(i.view)
+                .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
+        };
+        let image_infos: Vec<Vec<vk::DescriptorImageInfo>> = resources
             .iter()
             .map(|r| match r {
-                Bound::StorageImage(i) => [vk::DescriptorImageInfo::default()
+                Bound::StorageImage(i) => vec![vk::DescriptorImageInfo::default()
                     .image_view(i.view)
                     .image_layout(vk::ImageLayout::GENERAL)],
-                Bound::SampledImage(i) => [vk::DescriptorImageInfo::default()
-                    .image_view(i.view)
-                    .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
-                _ => [vk::DescriptorImageInfo::default()],
+                Bound::SampledImage(i) => vec![sampled(i)],
+                Bound::SampledImages(list) => list.iter().map(|i| sampled(i)).collect(),
+                _ => Vec::new(),
             })
             .collect();
         let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = resources
@@ -257,14 +287,20 @@ impl ShaderInterface {
                     .dst_binding(slot as u32)
                     .descriptor_type(self.bindings[slot].descriptor_type());
                 match r {
-                    Bound::StorageImage(_) | Bound::SampledImage(_) => w.image_info(&image_infos[slot]),
+                    Bound::StorageImage(_) | Bound::SampledImage(_) | Bound::SampledImages(_) => {
+                        w.image_info(&image_infos[slot])
+                    }
                     Bound::StorageBuffer(_) | Bound::UniformBuffer(_) => w.buffer_info(&buffer_infos[slot]),
                 }
             })
             .collect();
         // SAFETY: the set is not in use by any command buffer yet; infos outlive the call.
         unsafe { self.gpu.device.update_descriptor_sets(&writes, &[]) };
-        Ok(DescriptorSet { raw, pool: self.pool })
+        Ok(DescriptorSet {
+            raw,
+            pool: self.pool,
+            generation: *generation,
+        })
     }
 
     pub(crate) fn check_push_size(&self, bytes: usize) -> VkResult<()> {
@@ -278,7 +314,22 @@ impl ShaderInterface {
     }
 
     pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
-        set.pool == self.pool
+        set.pool == self.pool && set.generation == *self.generation.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Returns every set to the pool. Sets allocated before are refused from then on. Only call
+    /// when no submission using them is pending (the crate's own submissions always wait).
+    pub fn reset_descriptor_sets(&self) -> VkResult<()> {
+        let mut generation = self.generation.lock().unwrap_or_else(|p| p.into_inner());
+        // SAFETY: the pool is locked and, per the contract above, none of its sets is in use.
+        unsafe {
+            self.gpu
+                .device
+                .reset_descriptor_pool(self.pool, vk::DescriptorPoolResetFlags::empty())
+        }
+        .check("vkResetDescriptorPool")?;
+        *generation += 1;
+        Ok(())
     }
 }
 
@@ -348,6 +399,11 @@ impl ComputePipeline {
 
     pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
         self.iface.owns(set)
+    }
+
+    /// See [`ShaderInterface::reset_descriptor_sets`]: frees every set of this pipeline.
+    pub fn reset_descriptor_sets(&self) -> VkResult<()> {
+        self.iface.reset_descriptor_sets()
     }
 }
 

@@ -1,0 +1,159 @@
+// Shared by every AO kernel: the parameter block (mirrored by `AoParams` in src/ao/params.rs,
+// checked by a layout test), the bindings, view-space reconstruction and projection, the
+// multi-layer occupancy rule, and noise.
+#ifndef LAYERED_AO_AO_COMMON_GLSL
+#define LAYERED_AO_AO_COMMON_GLSL
+
+#include "common.glsl"
+#include "gbuffer.glsl"
+
+// The most layers a kernel reads (src/peel.rs MAX_LAYERS).
+#define MAX_LAYERS 8
+#define PI 3.14159265358979
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(set = 0, binding = 0, std140) uniform AoParams {
+    ivec2 size_px;
+    vec2 inv_size_px;
+    // View-space half extent of the image per unit of view depth (perspective: tan of the half
+    // field of view in x and y; 0 for orthographic) ...
+    vec2 half_extent_per_depth;
+    // ... and at depth 0 (orthographic: half the view width and height; 0 for perspective).
+    vec2 half_extent_const;
+    float radius_world;
+    // Screen-space radius clamp: a huge radius (close-up) would otherwise sample the whole
+    // screen and thrash the cache.
+    float radius_px_max;
+    // Method-specific bias: HBAO/GTAO an angle bias in radians, SSAO a depth bias as a fraction
+    // of the radius.
+    float bias;
+    // Exponent applied to the final k_A (1 = physically based, > 1 darkens).
+    float intensity;
+    int directions;
+    int steps;
+    // Layers actually present (1..MAX_LAYERS); slots above are bound to layer 0 and never read.
+    int layer_count;
+    // Rotates the per-pixel noise each frame (temporal filtering); 0 for a single frame.
+    uint frame_index;
+    // Thickness assumed behind a front face whose exit is not among the layers; +inf reproduces
+    // the single-layer "infinitely thick wall" assumption.
+    float thickness_world;
+    float reserved0;
+    float reserved1;
+    float reserved2;
+} ao;
+
+layout(set = 0, binding = 1, r32f) uniform writeonly image2D out_ao;
+layout(set = 0, binding = 2) uniform sampler2D layer_depth[MAX_LAYERS];
+#ifdef AO_USES_NORMALS
+layout(set = 0, binding = 3) uniform sampler2D layer0_normal;
+#endif
+
+// Stored depth of layer k at pixel q (EMPTY outside the image: off-screen never occludes).
+// The switch keeps every array index a constant: indexing a sampler array with a variable needs
+// shaderSampledImageArrayDynamicIndexing, which lavapipe does not have.
+float stored_depth(int k, ivec2 q) {
+    if (!inside(q, ao.size_px)) return 1.0 / 0.0;
+    switch (k) {
+    case 0: return texelFetch(layer_depth[0], q, 0).x;
+    case 1: return texelFetch(layer_depth[1], q, 0).x;
+    case 2: return texelFetch(layer_depth[2], q, 0).x;
+    case 3: return texelFetch(layer_depth[3], q, 0).x;
+    case 4: return texelFetch(layer_depth[4], q, 0).x;
+    case 5: return texelFetch(layer_depth[5], q, 0).x;
+    case 6: return texelFetch(layer_depth[6], q, 0).x;
+    default: return texelFetch(layer_depth[7], q, 0).x;
+    }
+}
+
+// View-space position of the point at view depth d on the primary ray through `pixel`
+// (fractional pixel coordinates; pixel centres at +0.5), DESIGN.md §3.
+vec3 view_position(vec2 pixel, float d) {
+    vec2 uv = pixel * ao.inv_size_px;
+    vec2 ndc = vec2(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+    return vec3(ndc * (ao.half_extent_per_depth * d + ao.half_extent_const), -d);
+}
+
+// Fractional pixel coordinates of a view-space point (the inverse of view_position).
+vec2 project_px(vec3 p) {
+    float d = -p.z;
+    vec2 ndc = p.xy / (ao.half_extent_per_depth * d + ao.half_extent_const);
+    return vec2(ndc.x * 0.5 + 0.5, 0.5 - 0.5 * ndc.y) * vec2(ao.size_px);
+}
+
+// Pixels per world unit at view depth d (vertically).
+float px_per_world(float d) {
+    return 0.5 * float(ao.size_px.y) / (ao.half_extent_per_depth.y * d + ao.half_extent_const.y);
+}
+
+// The multi-layer rule: is view depth d inside solid matter at pixel q?
+// Walking the layers front to back, a front-facing layer at depth z opens a solid interval that
+// ends at the next layer if that one is back-facing (the object's exit), and otherwise at
+// z + thickness_world (no exit among the layers: assumed thickness). Free space behind an exit
+// is free, so a floating object no longer darkens the wall behind it. A back face seen first
+// (the camera is inside an object) closes an interval that started before the near plane.
+bool inside_solid(ivec2 q, float d) {
+    float s = stored_depth(0, q);
+    if (is_empty_depth(s) || linear_depth(s) > d) return false;
+    if (!is_front_facing(s) && d <= linear_depth(s)) return true;
+    for (int k = 0; k < ao.layer_count; ++k) {
+        s = stored_depth(k, q);
+        if (is_empty_depth(s)) return false;
+        float z = linear_depth(s);
+        if (z > d) return false;
+        if (!is_front_facing(s)) continue;
+        float exit_depth = z + ao.thickness_world;
+        if (k + 1 < ao.layer_count) {
+            float next = stored_depth(k + 1, q);
+            if (!is_empty_depth(next) && !is_front_facing(next)) exit_depth = linear_depth(next);
+        }
+        if (d <= exit_depth) return true;
+    }
+    return false;
+}
+
+// Interleaved gradient noise in [0, 1) (Jimenez 2014), shifted per frame by a golden-ratio step.
+float pixel_noise(ivec2 p, uint salt) {
+    vec2 q = vec2(p) + 5.588238 * float(ao.frame_index + salt * 7u);
+    return fract(52.9829189 * fract(0.06711056 * q.x + 0.00583715 * q.y));
+}
+
+// A second, decorrelated noise value (R2 sequence offset of the first).
+float pixel_noise2(ivec2 p, uint salt) {
+    return fract(pixel_noise(p, salt) + 0.7548776662 * float((p.x * 3 + p.y * 5) & 15));
+}
+
+// Writes k_A, clamped to [0, 1] and made finite whatever happened upstream.
+void store_ao(ivec2 p, float k) {
+    k = (isnan(k) || isinf(k)) ? 1.0 : clamp(k, 0.0, 1.0);
+    k = pow(k, max(ao.intensity, 0.0));
+    imageStore(out_ao, p, vec4(k));
+}
+
+// Common prologue: returns false (after writing 1.0 for sky) when there is nothing to shade.
+bool load_receiver(ivec2 p, out vec3 position, out float depth) {
+    position = vec3(0.0);
+    depth = 0.0;
+    if (!inside(p, ao.size_px)) return false;
+    float s = stored_depth(0, p);
+    if (is_empty_depth(s)) {
+        imageStore(out_ao, p, vec4(1.0));
+        return false;
+    }
+    depth = linear_depth(s);
+    position = view_position(vec2(p) + 0.5, depth);
+    return true;
+}
+
+#ifdef AO_USES_NORMALS
+// The receiver's view-space normal, flipped to face the camera like the reference's.
+vec3 load_normal(ivec2 p, vec3 position) {
+    vec3 n = oct_decode(texelFetch(layer0_normal, p, 0).xy);
+    // Perspective: towards the eye is -position; orthographic: +Z.
+    vec3 to_eye = ao.half_extent_const.y > 0.0 ? vec3(0.0, 0.0, 1.0) : -position;
+    return dot(n, to_eye) < 0.0 ? -n : n;
+}
+#endif
+
+#endif

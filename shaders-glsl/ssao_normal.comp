@@ -1,0 +1,53 @@
+#version 460
+// Normal-oriented hemisphere SSAO, estimating the same k_A as the reference: `directions`
+// cosine-weighted directions around the normal, each marched in `steps` jittered points up to
+// the radius; a direction is blocked when any of its points lies inside solid matter by the
+// multi-layer rule (include/ao_common.glsl). k_A = fraction of unblocked directions.
+#define AO_USES_NORMALS
+#include "ao_common.glsl"
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    vec3 position;
+    float depth;
+    if (!load_receiver(p, position, depth)) return;
+    vec3 n = load_normal(p, position);
+    // Orthonormal basis around n (Duff et al. 2017, branchless).
+    float sgn = n.z >= 0.0 ? 1.0 : -1.0;
+    float a = -1.0 / (sgn + n.z);
+    float b = n.x * n.y * a;
+    vec3 t = vec3(1.0 + sgn * n.x * n.x * a, sgn * b, -sgn * n.x);
+    vec3 bt = vec3(b, sgn + n.y * n.y * a, -n.y);
+
+    float radius = min(ao.radius_world, ao.radius_px_max / max(px_per_world(depth), 1e-30));
+    // Below a pixel the hemisphere cannot be resolved: nothing to find (early out).
+    if (radius * px_per_world(depth) < 1.0) {
+        store_ao(p, 1.0);
+        return;
+    }
+    float rot = pixel_noise(p, 0u);
+    float jitter = pixel_noise2(p, 1u);
+    // Points closer than this to the receiver only see its own tessellation and depth rounding.
+    float start = max(ao.bias, 0.0) * radius + 2.0 / px_per_world(depth);
+    int blocked = 0;
+    int dirs = max(ao.directions, 1);
+    int steps = max(ao.steps, 1);
+    for (int i = 0; i < dirs; ++i) {
+        // Cosine-weighted direction from a rotated Fibonacci point set on the unit disc.
+        float u = (float(i) + 0.5) / float(dirs);
+        float phi = 2.0 * PI * fract(float(i) * 0.6180339887 + rot);
+        float r = sqrt(u);
+        vec3 dir = t * (r * cos(phi)) + bt * (r * sin(phi)) + n * sqrt(max(0.0, 1.0 - u));
+        for (int j = 0; j < steps; ++j) {
+            float dist = start + (radius - start) * (float(j) + jitter) / float(steps);
+            vec3 s = position + dir * dist;
+            if (-s.z <= 0.0) break;
+            ivec2 q = ivec2(floor(project_px(s)));
+            if (inside_solid(q, -s.z)) {
+                ++blocked;
+                break;
+            }
+        }
+    }
+    store_ao(p, 1.0 - float(blocked) / float(dirs));
+}

@@ -1,0 +1,381 @@
+//! Ambient occlusion kernels over the layered G-buffer (DESIGN.md §5).
+//!
+//! Every method writes k_A (1 = fully visible) into an R32F image, finite and in [0, 1]; sky
+//! pixels get 1. All methods share the parameter block [`AoParams`] and the multi-layer rule in
+//! `shaders-glsl/include/ao_common.glsl`: a front-facing layer starts solid matter that ends at
+//! the next layer when that one is back-facing (the exit), or after `thickness` when no exit was
+//! peeled; behind an exit is free space.
+
+mod params;
+pub mod ssao_normal;
+
+pub use params::AoParams;
+
+use crate::camera::Camera;
+use crate::peel::{LayeredGBuffer, MAX_LAYERS};
+use crate::vk::ash::vk;
+use crate::vk::{
+    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation,
+    Use, VkError,
+};
+use std::fmt;
+
+/// The AO methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AoMethod {
+    SsaoNormal,
+}
+
+impl AoMethod {
+    pub const ALL: [AoMethod; 1] = [AoMethod::SsaoNormal];
+
+    /// The command-line name (DESIGN.md §8).
+    pub fn name(self) -> &'static str {
+        match self {
+            AoMethod::SsaoNormal => "ssao-normal",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self, AoError> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| AoError::InvalidSettings(format!("unknown method {s:?}")))
+    }
+
+    pub fn uses_normals(self) -> bool {
+        match self {
+            AoMethod::SsaoNormal => ssao_normal::USES_NORMALS,
+        }
+    }
+
+    fn shader(self) -> &'static str {
+        match self {
+            AoMethod::SsaoNormal => ssao_normal::SHADER,
+        }
+    }
+
+    fn defaults(self, preset: Preset) -> MethodDefaults {
+        match self {
+            AoMethod::SsaoNormal => ssao_normal::defaults(preset),
+        }
+    }
+}
+
+/// Quality presets; each method documents its sample counts per preset in its own file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Preset {
+    Low,
+    Medium,
+    High,
+    Ultra,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 4] = [Preset::Low, Preset::Medium, Preset::High, Preset::Ultra];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Low => "low",
+            Preset::Medium => "medium",
+            Preset::High => "high",
+            Preset::Ultra => "ultra",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self, AoError> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| AoError::InvalidSettings(format!("unknown preset {s:?}")))
+    }
+}
+
+/// A method's sample counts and bias for one preset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MethodDefaults {
+    pub directions: u32,
+    pub steps: u32,
+    pub bias: f32,
+}
+
+/// Everything a kernel needs to know. Build with [`AoSettings::new`] and adjust fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AoSettings {
+    pub method: AoMethod,
+    pub preset: Preset,
+    /// Near-field radius R in world units (the reference's R).
+    pub radius: f32,
+    pub directions: u32,
+    pub steps: u32,
+    pub bias: f32,
+    /// Exponent on k_A; 1 keeps the quantity the reference computes.
+    pub intensity: f32,
+    /// World-unit thickness assumed behind a front face without a peeled exit; +inf is the
+    /// classic single-layer assumption (an open wall really is infinitely thick for AO).
+    pub thickness: f32,
+    /// Screen-space radius clamp in pixels.
+    pub radius_px_max: f32,
+    /// Rotates the noise (temporal filtering); 0 for single frames.
+    pub frame_index: u32,
+}
+
+/// Upper bound on directions x steps: beyond it a kernel takes seconds per frame on lavapipe.
+pub const MAX_SAMPLES_PER_PIXEL: u32 = 4096;
+
+impl AoSettings {
+    pub fn new(method: AoMethod, preset: Preset, radius: f32) -> Self {
+        let d = method.defaults(preset);
+        Self {
+            method,
+            preset,
+            radius,
+            directions: d.directions,
+            steps: d.steps,
+            bias: d.bias,
+            intensity: 1.0,
+            thickness: f32::INFINITY,
+            // A quarter of a 1080p screen: past that, samples stop resolving near-field contact
+            // and only cost bandwidth.
+            radius_px_max: 256.0,
+            frame_index: 0,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), AoError> {
+        let bad = |m: String| Err(AoError::InvalidSettings(m));
+        if !(self.radius > 0.0 && self.radius.is_finite()) {
+            return bad(format!("radius {} must be finite and > 0", self.radius));
+        }
+        if self.directions == 0 || self.steps == 0 {
+            return bad(format!(
+                "{} directions x {} steps: both must be >= 1",
+                self.directions, self.steps
+            ));
+        }
+        if self.directions.saturating_mul(self.steps) > MAX_SAMPLES_PER_PIXEL {
+            return bad(format!(
+                "{} x {} samples exceed {MAX_SAMPLES_PER_PIXEL}",
+                self.directions, self.steps
+            ));
+        }
+        if !self.bias.is_finite() || !(self.intensity > 0.0 && self.intensity.is_finite()) {
+            return bad(format!(
+                "bias {} / intensity {} must be finite, intensity > 0",
+                self.bias, self.intensity
+            ));
+        }
+        if !(self.thickness > 0.0) {
+            return bad(format!("thickness {} must be > 0 (+inf allowed)", self.thickness));
+        }
+        if !(self.radius_px_max >= 1.0) {
+            return bad(format!("radius_px_max {} must be >= 1", self.radius_px_max));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug)]
+pub enum AoError {
+    Vk(VkError),
+    InvalidSettings(String),
+    /// The G-buffer lacks what the method needs (e.g. normals).
+    MissingInput(String),
+}
+
+impl fmt::Display for AoError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            AoError::Vk(e) => write!(f, "ambient occlusion: {e}"),
+            AoError::InvalidSettings(m) => write!(f, "ambient occlusion: invalid settings: {m}"),
+            AoError::MissingInput(m) => write!(f, "ambient occlusion: missing input: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for AoError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            AoError::Vk(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<VkError> for AoError {
+    fn from(e: VkError) -> Self {
+        AoError::Vk(e)
+    }
+}
+
+/// The result of one AO run.
+pub struct AoOutput {
+    /// R32F k_A, row 0 at the top.
+    pub image: Image,
+    /// GPU time of the AO work, from timestamps.
+    pub ao_ms: f64,
+}
+
+/// The AO pipelines, created once.
+pub struct AoPass {
+    pipelines: Vec<(AoMethod, ComputePipeline)>,
+}
+
+impl AoPass {
+    pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
+        let mut pipelines = Vec::new();
+        for m in AoMethod::ALL {
+            let mut bindings = vec![
+                BindingKind::UniformBuffer,
+                BindingKind::StorageImage,
+                BindingKind::SampledImageArray(MAX_LAYERS),
+            ];
+            if m.uses_normals() {
+                bindings.push(BindingKind::SampledImage);
+            }
+            pipelines.push((m, ComputePipeline::new(gpu, m.shader(), &bindings, 0, 4)?));
+        }
+        Ok(Self { pipelines })
+    }
+
+    /// Computes AO for layer 0 of `gbuffer`, using all its layers.
+    pub fn run(
+        &self,
+        gpu: &Gpu,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+    ) -> Result<AoOutput, AoError> {
+        settings.validate()?;
+        let pipeline = self
+            .pipelines
+            .iter()
+            .find(|(m, _)| *m == settings.method)
+            .map(|(_, p)| p)
+            .ok_or_else(|| AoError::InvalidSettings(format!("{} not built", settings.method.name())))?;
+        let (width, height) = (gbuffer.width, gbuffer.height);
+        let image = Image::new(
+            gpu,
+            &ImageDesc {
+                format: vk::Format::R32_SFLOAT,
+                width,
+                height,
+                layers: 1,
+                usage: vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::TRANSFER_DST,
+            },
+            "ao",
+        )?;
+        let timer = GpuTimer::new(gpu, 1)?;
+        let Some(first) = gbuffer.layers.first() else {
+            // Nothing was peeled: the whole frame is sky, AO 1, and no kernel runs.
+            gpu.submit_once(|rec| {
+                rec.clear_color(&image, [1.0; 4]);
+                Ok(())
+            })?;
+            return Ok(AoOutput { image, ao_ms: 0.0 });
+        };
+        let normal = if settings.method.uses_normals() {
+            Some(first.normal.as_ref().ok_or_else(|| {
+                AoError::MissingInput(format!(
+                    "{} needs normals; peel with normals on",
+                    settings.method.name()
+                ))
+            })?)
+        } else {
+            None
+        };
+        let (per_depth, constant) = AoParams::projection(camera, width, height);
+        let params = AoParams {
+            size_px: [width as i32, height as i32],
+            inv_size_px: glam::Vec2::new(1.0 / width as f32, 1.0 / height as f32),
+            half_extent_per_depth: per_depth,
+            half_extent_const: constant,
+            radius_world: settings.radius,
+            radius_px_max: settings.radius_px_max,
+            bias: settings.bias,
+            intensity: settings.intensity,
+            directions: settings.directions as i32,
+            steps: settings.steps as i32,
+            layer_count: gbuffer.layers.len() as i32,
+            frame_index: settings.frame_index,
+            thickness_world: settings.thickness,
+        };
+        let mut ubo = Buffer::new(
+            gpu,
+            AoParams::SIZE_BYTES as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+            "ao params",
+        )?;
+        ubo.write_bytes(&params.to_bytes())?;
+        // Slots past the peeled layers are bound to layer 0; the kernels never read them.
+        let depths: Vec<&Image> = (0..MAX_LAYERS as usize)
+            .map(|k| &gbuffer.layers.get(k).unwrap_or(first).depth)
+            .collect();
+        pipeline.reset_descriptor_sets()?;
+        let mut resources = vec![
+            Bound::UniformBuffer(&ubo),
+            Bound::StorageImage(&image),
+            Bound::SampledImages(&depths),
+        ];
+        if let Some(n) = normal {
+            resources.push(Bound::SampledImage(n));
+        }
+        let set = pipeline.descriptor_set(&resources)?;
+        gpu.submit_once(|rec| {
+            rec.begin_region(&timer, "ao")?;
+            for layer in &gbuffer.layers {
+                rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
+            }
+            if let Some(n) = normal {
+                rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
+            }
+            rec.declare(&[Use::Image(&image, Access::COMPUTE_STORAGE_WRITE)]);
+            rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
+            rec.end_region(&timer, "ao")
+        })?;
+        let ao_ms = timer.read()?.first().map_or(0.0, |t| t.ms);
+        Ok(AoOutput { image, ao_ms })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ao_params_match_the_glsl_block() {
+        for m in AoMethod::ALL {
+            let words = crate::shaders::by_name(m.shader()).expect("compiled");
+            let offsets = crate::vk::uniform_block_offsets(words, 0, 0).expect("AoParams block");
+            let host: Vec<u32> = AoParams::OFFSETS.iter().map(|(_, o)| *o).collect();
+            assert_eq!(&offsets[..host.len()], &host[..], "{}", m.shader());
+        }
+        assert_eq!(
+            AoParams { ..test_params() }.to_bytes().len(),
+            AoParams::SIZE_BYTES,
+            "host buffer size"
+        );
+    }
+
+    fn test_params() -> AoParams {
+        AoParams {
+            size_px: [1, 1],
+            inv_size_px: glam::Vec2::ONE,
+            half_extent_per_depth: glam::Vec2::ONE,
+            half_extent_const: glam::Vec2::ZERO,
+            radius_world: 1.0,
+            radius_px_max: 1.0,
+            bias: 0.0,
+            intensity: 1.0,
+            directions: 1,
+            steps: 1,
+            layer_count: 1,
+            frame_index: 0,
+            thickness_world: 1.0,
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! Host mirror of the GLSL `AoParams` block (shaders-glsl/include/ao_common.glsl), std140.
+
+use crate::camera::{Camera, Projection};
+use glam::Vec2;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AoParams {
+    pub size_px: [i32; 2],
+    pub inv_size_px: Vec2,
+    pub half_extent_per_depth: Vec2,
+    pub half_extent_const: Vec2,
+    pub radius_world: f32,
+    pub radius_px_max: f32,
+    pub bias: f32,
+    pub intensity: f32,
+    pub directions: i32,
+    pub steps: i32,
+    pub layer_count: i32,
+    pub frame_index: u32,
+    pub thickness_world: f32,
+}
+
+impl AoParams {
+    /// std140 offsets in declaration order; the layout test compares them with the SPIR-V.
+    pub const OFFSETS: [(&'static str, u32); 13] = [
+        ("size_px", 0),
+        ("inv_size_px", 8),
+        ("half_extent_per_depth", 16),
+        ("half_extent_const", 24),
+        ("radius_world", 32),
+        ("radius_px_max", 36),
+        ("bias", 40),
+        ("intensity", 44),
+        ("directions", 48),
+        ("steps", 52),
+        ("layer_count", 56),
+        ("frame_index", 60),
+        ("thickness_world", 64),
+    ];
+    pub const SIZE_BYTES: usize = 80;
+
+    /// The projection part, from the camera and image size.
+    pub fn projection(camera: &Camera, width: u32, height: u32) -> (Vec2, Vec2) {
+        let aspect = width as f32 / height as f32;
+        match camera.projection {
+            Projection::Perspective { fov_y_rad, .. } => {
+                let t = (0.5 * fov_y_rad).tan();
+                (Vec2::new(aspect * t, t), Vec2::ZERO)
+            }
+            Projection::Orthographic { height: h, .. } => (Vec2::ZERO, Vec2::new(0.5 * h * aspect, 0.5 * h)),
+        }
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(Self::SIZE_BYTES);
+        out.extend_from_slice(&self.size_px[0].to_le_bytes());
+        out.extend_from_slice(&self.size_px[1].to_le_bytes());
+        for v in [
+            self.inv_size_px,
+            self.half_extent_per_depth,
+            self.half_extent_const,
+        ] {
+            out.extend_from_slice(&v.x.to_le_bytes());
+            out.extend_from_slice(&v.y.to_le_bytes());
+        }
+        for v in [self.radius_world, self.radius_px_max, self.bias, self.intensity] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [self.directions, self.steps, self.layer_count] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&self.frame_index.to_le_bytes());
+        out.extend_from_slice(&self.thickness_world.to_le_bytes());
+        out.resize(Self::SIZE_BYTES, 0);
+        out
+    }
+}
