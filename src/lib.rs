@@ -5,6 +5,7 @@
 
 pub mod ao;
 pub mod camera;
+pub mod dual;
 #[cfg(feature = "images")]
 pub mod image_io;
 pub mod peel;
@@ -12,7 +13,10 @@ pub mod peel;
 pub mod raycast;
 #[cfg(feature = "reference")]
 pub mod reference;
+#[cfg(feature = "images")]
+pub mod report;
 pub mod scene;
+pub mod timing;
 pub mod vk;
 
 /// The SPIR-V of every shader in `shaders-glsl/`, compiled by build.rs.

@@ -156,4 +156,77 @@ vec3 load_normal(ivec2 p, vec3 position) {
 }
 #endif
 
+// --- Solid intervals along a sample pixel's view ray (used by hbao and gtao) ---
+// The same rule as inside_solid, but enumerating the intervals instead of testing one depth,
+// so that a horizon kernel can see where each occluder starts and ends. Front to back:
+//
+//     int k = 0;
+//     float entry_depth, exit_depth;
+//     bool exit_peeled;
+//     while (next_solid_interval(q, k, entry_depth, exit_depth, exit_peeled)) { ... }
+//
+// entry_depth is a front-facing layer (0 when layer 0 is a back face: the camera is inside
+// the object), exit_depth the next layer when that one is back-facing (exit_peeled), else
+// entry + thickness_world (+inf by default: the single-layer assumption). An exit layer is consumed
+// with its entry, so each layer is fetched once unless two front faces follow each other.
+bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float exit_depth,
+                         out bool exit_peeled) {
+    entry_depth = 0.0;
+    exit_depth = 0.0;
+    exit_peeled = false;
+    while (k < ao.layer_count) {
+        float s = stored_depth(k, q);
+        ++k;
+        if (is_empty_depth(s)) {
+            // Layers are packed front to back: nothing lies behind an empty texel.
+            k = ao.layer_count;
+            return false;
+        }
+        if (!is_front_facing(s)) {
+            if (k == 1) {
+                exit_depth = linear_depth(s);
+                exit_peeled = true;
+                return true;
+            }
+            // A second exit in a row (overlapping objects): it ends no interval of its own.
+            continue;
+        }
+        entry_depth = linear_depth(s);
+        exit_depth = entry_depth + ao.thickness_world;
+        if (k < ao.layer_count) {
+            float next = stored_depth(k, q);
+            if (!is_empty_depth(next) && !is_front_facing(next)) {
+                exit_depth = linear_depth(next);
+                exit_peeled = true;
+                ++k;
+            }
+        }
+        return true;
+    }
+    return false;
+}
+
+// The view ray through the centre of pixel q as an affine function of view depth,
+// view_position(qc, d) = origin + d * axis (perspective: origin 0; orthographic: axis -Z), and
+// the view-depth range [d_near, d_far] of its chord through the sphere of radius `radius_world`
+// around `centre`. Returns false when the ray misses the sphere: no point seen through q can
+// then be within the radius, and the kernels skip the fetch. The chord is computed from the
+// closest point of the ray, not the textbook quadratic, which cancels catastrophically when
+// the receiver is far from the camera compared with the radius.
+bool view_ray_sphere(vec2 qc, vec3 centre, float radius_world, out vec3 origin, out vec3 axis,
+                     out vec2 chord_depth) {
+    origin = view_position(qc, 0.0);
+    axis = view_position(qc, 1.0) - origin;
+    chord_depth = vec2(0.0);
+    float axis_len2 = dot(axis, axis);
+    float closest_depth = dot(centre - origin, axis) / axis_len2;
+    vec3 off_ray = origin + closest_depth * axis - centre;
+    float half_chord2 = (radius_world * radius_world - dot(off_ray, off_ray)) / axis_len2;
+    // Also false for NaN (a degenerate axis).
+    if (!(half_chord2 > 0.0)) return false;
+    float half_chord = sqrt(half_chord2);
+    chord_depth = vec2(closest_depth - half_chord, closest_depth + half_chord);
+    return true;
+}
+
 #endif

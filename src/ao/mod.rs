@@ -6,9 +6,15 @@
 //! the next layer when that one is back-facing (the exit), or after `thickness` when no exit was
 //! peeled; behind an exit is free space.
 
+pub mod blur;
+pub mod floor;
+pub mod gtao;
+pub mod hbao;
 mod params;
+pub mod ssao;
 pub mod ssao_normal;
 
+pub use blur::BlurSettings;
 pub use params::AoParams;
 
 use crate::camera::Camera;
@@ -23,16 +29,31 @@ use std::fmt;
 /// The AO methods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum AoMethod {
+    /// Crytek-style sphere sampling, no normals.
+    Ssao,
+    /// Normal-oriented hemisphere, marched rays.
     SsaoNormal,
+    /// Horizon-based.
+    Hbao,
+    /// Ground-truth-based: cosine-weighted slices in closed form.
+    Gtao,
 }
 
 impl AoMethod {
-    pub const ALL: [AoMethod; 1] = [AoMethod::SsaoNormal];
+    pub const ALL: [AoMethod; 4] = [
+        AoMethod::Ssao,
+        AoMethod::SsaoNormal,
+        AoMethod::Hbao,
+        AoMethod::Gtao,
+    ];
 
     /// The command-line name (DESIGN.md §8).
     pub fn name(self) -> &'static str {
         match self {
+            AoMethod::Ssao => "ssao",
             AoMethod::SsaoNormal => "ssao-normal",
+            AoMethod::Hbao => "hbao",
+            AoMethod::Gtao => "gtao",
         }
     }
 
@@ -45,19 +66,28 @@ impl AoMethod {
 
     pub fn uses_normals(self) -> bool {
         match self {
+            AoMethod::Ssao => ssao::USES_NORMALS,
             AoMethod::SsaoNormal => ssao_normal::USES_NORMALS,
+            AoMethod::Hbao => hbao::USES_NORMALS,
+            AoMethod::Gtao => gtao::USES_NORMALS,
         }
     }
 
     fn shader(self) -> &'static str {
         match self {
+            AoMethod::Ssao => ssao::SHADER,
             AoMethod::SsaoNormal => ssao_normal::SHADER,
+            AoMethod::Hbao => hbao::SHADER,
+            AoMethod::Gtao => gtao::SHADER,
         }
     }
 
     fn defaults(self, preset: Preset) -> MethodDefaults {
         match self {
+            AoMethod::Ssao => ssao::defaults(preset),
             AoMethod::SsaoNormal => ssao_normal::defaults(preset),
+            AoMethod::Hbao => hbao::defaults(preset),
+            AoMethod::Gtao => gtao::defaults(preset),
         }
     }
 }
@@ -118,6 +148,10 @@ pub struct AoSettings {
     pub radius_px_max: f32,
     /// Rotates the noise (temporal filtering); 0 for single frames.
     pub frame_index: u32,
+    /// Bilateral blur after the kernel, inside the same "ao" timing region; `None` leaves the
+    /// kernel's raw output, so errors stay comparable with runs made before the blur existed
+    /// and each kernel's own noise is visible. [`BlurSettings::default`] is the usual choice.
+    pub blur: Option<BlurSettings>,
 }
 
 /// Upper bound on directions x steps: beyond it a kernel takes seconds per frame on lavapipe.
@@ -139,6 +173,7 @@ impl AoSettings {
             // and only cost bandwidth.
             radius_px_max: 256.0,
             frame_index: 0,
+            blur: None,
         }
     }
 
@@ -170,6 +205,9 @@ impl AoSettings {
         }
         if !(self.radius_px_max >= 1.0) {
             return bad(format!("radius_px_max {} must be >= 1", self.radius_px_max));
+        }
+        if let Some(blur) = &self.blur {
+            blur.validate()?;
         }
         Ok(())
     }
@@ -219,6 +257,7 @@ pub struct AoOutput {
 /// The AO pipelines, created once.
 pub struct AoPass {
     pipelines: Vec<(AoMethod, ComputePipeline)>,
+    blur: blur::BlurPass,
 }
 
 impl AoPass {
@@ -235,7 +274,10 @@ impl AoPass {
             }
             pipelines.push((m, ComputePipeline::new(gpu, m.shader(), &bindings, 0, 4)?));
         }
-        Ok(Self { pipelines })
+        Ok(Self {
+            pipelines,
+            blur: blur::BlurPass::new(gpu)?,
+        })
     }
 
     /// Computes AO for layer 0 of `gbuffer`, using all its layers.
@@ -245,6 +287,19 @@ impl AoPass {
         gbuffer: &LayeredGBuffer,
         camera: &Camera,
         settings: &AoSettings,
+    ) -> Result<AoOutput, AoError> {
+        self.run_layers(gpu, gbuffer, camera, settings, MAX_LAYERS)
+    }
+
+    /// As [`AoPass::run`], reading at most `max_layers` of the G-buffer's layers (dual
+    /// resolution's full-resolution term uses layer 0 only).
+    pub fn run_layers(
+        &self,
+        gpu: &Gpu,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        max_layers: u32,
     ) -> Result<AoOutput, AoError> {
         settings.validate()?;
         let pipeline = self
@@ -299,7 +354,7 @@ impl AoPass {
             intensity: settings.intensity,
             directions: settings.directions as i32,
             steps: settings.steps as i32,
-            layer_count: gbuffer.layers.len() as i32,
+            layer_count: gbuffer.layers.len().min(max_layers.max(1) as usize) as i32,
             frame_index: settings.frame_index,
             thickness_world: settings.thickness,
         };
@@ -325,6 +380,24 @@ impl AoPass {
             resources.push(Bound::SampledImage(n));
         }
         let set = pipeline.descriptor_set(&resources)?;
+        // The blur's ping-pong partner exists only while a blur is configured.
+        let blur_scratch = match &settings.blur {
+            Some(_) => {
+                self.blur.reset()?;
+                Some(Image::new(
+                    gpu,
+                    &ImageDesc {
+                        format: vk::Format::R32_SFLOAT,
+                        width,
+                        height,
+                        layers: 1,
+                        usage: blur::SCRATCH_USAGE,
+                    },
+                    "ao blur scratch",
+                )?)
+            }
+            None => None,
+        };
         gpu.submit_once(|rec| {
             rec.begin_region(&timer, "ao")?;
             for layer in &gbuffer.layers {
@@ -335,6 +408,18 @@ impl AoPass {
             }
             rec.declare(&[Use::Image(&image, Access::COMPUTE_STORAGE_WRITE)]);
             rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
+            if let (Some(blur_settings), Some(scratch)) = (&settings.blur, &blur_scratch) {
+                let targets = blur::BlurTargets {
+                    ao: &image,
+                    scratch,
+                    depth: &first.depth,
+                    // The blur uses normals whenever the G-buffer has them, also for a method
+                    // that does not: they separate the faces of a crease that depth alone
+                    // cannot.
+                    normal: first.normal.as_ref(),
+                };
+                self.blur.record(rec, &targets, camera, blur_settings)?;
+            }
             rec.end_region(&timer, "ao")
         })?;
         let ao_ms = timer.read()?.first().map_or(0.0, |t| t.ms);

@@ -39,6 +39,33 @@ impl AoParams {
     ];
     pub const SIZE_BYTES: usize = 80;
 
+    /// The parameters of one frame: projection from the camera and size, the rest from the
+    /// settings; `layer_count` is the number of peeled layers.
+    pub fn for_frame(
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        layer_count: u32,
+        settings: &super::AoSettings,
+    ) -> Self {
+        let (per_depth, constant) = Self::projection(camera, width, height);
+        AoParams {
+            size_px: [width as i32, height as i32],
+            inv_size_px: Vec2::new(1.0 / width as f32, 1.0 / height as f32),
+            half_extent_per_depth: per_depth,
+            half_extent_const: constant,
+            radius_world: settings.radius,
+            radius_px_max: settings.radius_px_max,
+            bias: settings.bias,
+            intensity: settings.intensity,
+            directions: settings.directions as i32,
+            steps: settings.steps as i32,
+            layer_count: layer_count as i32,
+            frame_index: settings.frame_index,
+            thickness_world: settings.thickness,
+        }
+    }
+
     /// The projection part, from the camera and image size.
     pub fn projection(camera: &Camera, width: u32, height: u32) -> (Vec2, Vec2) {
         let aspect = width as f32 / height as f32;

@@ -41,4 +41,6 @@ impl Validated {
 }
 
 /// IEEE half -> f32 (the tests read RG16F images back).
-pub use layered_ao::peel::half_to_f32 as f16_to_f32;
+pub fn f16_to_f32(h: u16) -> f32 {
+    layered_ao::peel::half_to_f32(h)
+}

@@ -1,0 +1,221 @@
+//! The sweep: for each scene, the reference (cached), then for each layer count the peel, then
+//! for each method and preset the AO, its fetch floor and its error.
+
+use crate::args::BenchArgs;
+use layered_ao::ao::floor::FetchFloor;
+use layered_ao::ao::{AoMethod, AoOutput, AoPass, AoSettings, Preset};
+use layered_ao::dual::{DualPass, DualSettings};
+use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
+use layered_ao::raycast::RayCaster;
+use layered_ao::reference::{
+    compute_reference, error_metrics, CacheKey, CacheOutcome, ErrorMetrics, ReferenceCache, ReferenceImage,
+    ReferenceSettings,
+};
+use layered_ao::scene::builtin::builtin;
+use layered_ao::timing::measure;
+use layered_ao::vk::{Gpu, GpuOptions};
+use std::error::Error;
+use std::io::IsTerminal;
+
+pub type BoxError = Box<dyn Error>;
+
+/// One measured configuration.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub scene: String,
+    pub method: AoMethod,
+    pub preset: Preset,
+    pub layers_requested: u32,
+    pub layers_used: u32,
+    pub resolution: &'static str,
+    pub width: u32,
+    pub height: u32,
+    pub directions: u32,
+    pub steps: u32,
+    pub gbuffer_ms: f64,
+    pub ao_ms: f64,
+    pub floor_ms: f64,
+    pub memory_bytes: u64,
+    pub metrics: ErrorMetrics,
+}
+
+impl Row {
+    pub fn total_ms(&self) -> f64 {
+        self.gbuffer_ms + self.ao_ms
+    }
+}
+
+/// What a scene contributes to the report besides its rows.
+pub struct SceneResult {
+    pub name: String,
+    pub reference: ReferenceImage,
+    /// AO images kept for the contact sheet: (label, values).
+    pub images: Vec<(String, Vec<f32>)>,
+}
+
+pub struct Results {
+    pub device: String,
+    pub rows: Vec<Row>,
+    pub scenes: Vec<SceneResult>,
+    pub reference_rays: u32,
+}
+
+pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
+    let gpu = Gpu::new(&GpuOptions {
+        validation: false,
+        device: args.device.clone(),
+    })?;
+    let peeler = DepthPeeler::new(&gpu)?;
+    let pass = AoPass::new(&gpu)?;
+    let floor = FetchFloor::new(&gpu)?;
+    let dual = DualPass::new(&gpu)?;
+    let cache = ReferenceCache::new(&args.cache);
+    let (w, h) = (args.width, args.height);
+    let total = (args.scenes.len()
+        * args.layers.len()
+        * args.methods.len()
+        * args.presets.len()
+        * args.resolutions.len()) as u64;
+    let progress = progress_bar(total);
+    eprintln!(
+        "bench: {} on {} configurations at {w}x{h}",
+        gpu.device_name(),
+        total
+    );
+
+    let mut rows = Vec::new();
+    let mut scenes = Vec::new();
+    for name in &args.scenes {
+        let scene = builtin(name).ok_or_else(|| format!("unknown scene {name}"))?;
+        let flat = scene.scene.flatten();
+        let mesh = GpuMesh::upload(&gpu, &flat)?;
+        let settings = ReferenceSettings::new(scene.radius, args.reference_rays);
+        let key = CacheKey::new(&flat, &scene.camera, w, h, &settings);
+        let (reference, outcome) = cache.get_or_compute(&key, || {
+            let caster = RayCaster::new(&flat);
+            compute_reference(&flat, &caster, &scene.camera, w, h, &settings)
+        })?;
+        if !matches!(outcome, CacheOutcome::Hit) {
+            eprintln!(
+                "bench: {name}: reference {:.1} Mrays/s, mean standard error {:.4}",
+                reference.rays_per_second * 1e-6,
+                reference.mean_stderr
+            );
+        }
+        let mut images = Vec::new();
+        let max_layers = args.layers.iter().copied().max().unwrap_or(1);
+        for &k in &args.layers {
+            // Methods without normals get a G-buffer without normals: its peel is cheaper, and
+            // that saving is theirs.
+            let mut peeled: Vec<(bool, LayeredGBuffer, f64)> = Vec::new();
+            for normals in [true, false] {
+                if !args.methods.iter().any(|m| m.uses_normals() == normals) {
+                    continue;
+                }
+                let peel = PeelSettings {
+                    max_layers: k,
+                    min_separation: 0.0,
+                    normals,
+                };
+                let (g, ms) = measure(args.warmup, args.frames, || {
+                    let g = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel)?;
+                    let ms = g.gbuffer_ms;
+                    Ok::<_, BoxError>((g, ms))
+                })?;
+                peeled.push((normals, g, ms));
+            }
+            for &method in &args.methods {
+                let Some((_, gbuffer, gbuffer_ms)) =
+                    peeled.iter().find(|(n, _, _)| *n == method.uses_normals())
+                else {
+                    continue;
+                };
+                for &preset in &args.presets {
+                    let ao_settings = AoSettings::new(method, preset, scene.radius);
+                    // The floor of the full-resolution kernel, measured once and shared by both
+                    // resolutions: for dual it is the same reference point, so its ratio shows
+                    // what dual saves.
+                    let (_, floor_ms) = measure(args.warmup, args.frames, || {
+                        let ms = floor.time_ms(&gpu, gbuffer, &scene.camera, &ao_settings)?;
+                        Ok::<_, BoxError>(((), ms))
+                    })?;
+                    for &resolution in &args.resolutions {
+                        let run_once = || -> Result<AoOutput, BoxError> {
+                            Ok(match resolution {
+                                "dual" => dual.run(
+                                    &gpu,
+                                    &pass,
+                                    gbuffer,
+                                    &scene.camera,
+                                    &ao_settings,
+                                    &DualSettings::default(),
+                                )?,
+                                _ => pass.run(&gpu, gbuffer, &scene.camera, &ao_settings)?,
+                            })
+                        };
+                        let (out, ao_ms) = measure(args.warmup, args.frames, || {
+                            let out = run_once()?;
+                            let ms = out.ao_ms;
+                            Ok::<_, BoxError>((out, ms))
+                        })?;
+                        let ao = gpu.read_image_f32(&out.image, 0)?;
+                        let metrics = error_metrics(&ao, &reference)?;
+                        if k == max_layers && preset == *args.presets.last().unwrap_or(&Preset::High) {
+                            images.push((
+                                format!("{} {} K={k} {resolution}", method.name(), preset.name()),
+                                ao.clone(),
+                            ));
+                        }
+                        rows.push(Row {
+                            scene: name.clone(),
+                            method,
+                            preset,
+                            layers_requested: k,
+                            layers_used: gbuffer.layers_used(),
+                            resolution,
+                            width: w,
+                            height: h,
+                            directions: ao_settings.directions,
+                            steps: ao_settings.steps,
+                            gbuffer_ms: *gbuffer_ms,
+                            ao_ms,
+                            floor_ms,
+                            memory_bytes: gbuffer.bytes() + out.image.size_bytes(),
+                            metrics,
+                        });
+                        if let Some(p) = &progress {
+                            p.inc(1);
+                        }
+                    }
+                }
+            }
+        }
+        scenes.push(SceneResult {
+            name: name.clone(),
+            reference,
+            images,
+        });
+    }
+    if let Some(p) = progress {
+        p.finish_and_clear();
+    }
+    Ok(Results {
+        device: gpu.device_name().to_string(),
+        rows,
+        scenes,
+        reference_rays: args.reference_rays,
+    })
+}
+
+fn progress_bar(total: u64) -> Option<indicatif::ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(total);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} configurations, {eta} left")
+    {
+        bar.set_style(style);
+    }
+    Some(bar)
+}

@@ -1,0 +1,271 @@
+//! Turning the command line into geometry and a camera: the scene (built-in or glTF file), its
+//! default camera, and the camera and projection overrides applied on top.
+
+use crate::cli::{CameraArgs, ProjectionKind};
+use crate::error::RenderError;
+use glam::Vec3;
+use layered_ao::camera::{Camera, DepthMode, Projection};
+use layered_ao::scene::builtin::{builtin, BUILTIN_NAMES};
+use layered_ao::scene::{gltf_io, FlatMesh, Scene};
+use std::path::Path;
+
+/// Vertical field of view of the camera made up for a glTF file without one: a moderate lens,
+/// the same as most built-in scenes use.
+const FILE_CAMERA_FOV_Y_DEG: f32 = 50.0;
+/// Direction (from the scene's centre) of that camera: in front, a little above, so floors
+/// and fronts are both visible.
+const FILE_CAMERA_DIRECTION: Vec3 = Vec3::new(0.35, 0.45, 1.0);
+/// `up` must be at least this far from parallel to the view direction (sine of the angle);
+/// closer, the roll is decided by rounding.
+const MIN_UP_SINE: f32 = 1e-4;
+
+/// The scene to render, flattened, with the camera it is seen through.
+pub struct Setup {
+    /// The built-in name, or the file name as given.
+    pub scene_name: String,
+    pub flat: FlatMesh,
+    pub camera: Camera,
+}
+
+pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Setup, RenderError> {
+    let (scene_name, scene, default_camera) = if let Some(b) = builtin(scene_arg) {
+        (b.name.to_string(), b.scene, Some(b.camera))
+    } else {
+        let path = Path::new(scene_arg);
+        let is_gltf = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+        if !is_gltf && !path.exists() {
+            return Err(RenderError::usage(format!(
+                "--scene {scene_arg:?}: neither a built-in scene ({}) nor a .gltf/.glb file",
+                BUILTIN_NAMES.join(", ")
+            )));
+        }
+        let loaded = gltf_io::load_gltf(path)?;
+        for w in &loaded.warnings {
+            crate::warn(&format!("{}: {w}", path.display()));
+        }
+        (scene_arg.to_string(), loaded.scene, None)
+    };
+    let flat = flatten_checked(&scene, &scene_name)?;
+    let base = match default_camera {
+        Some(c) => c,
+        None => camera_for_bounds(&flat, aspect)?,
+    };
+    let camera = apply_overrides(&base, camera_args, &flat)?;
+    Ok(Setup {
+        scene_name,
+        flat,
+        camera,
+    })
+}
+
+fn flatten_checked(scene: &Scene, name: &str) -> Result<FlatMesh, RenderError> {
+    scene
+        .validate()
+        .map_err(|e| RenderError::Scene(format!("scene {name}: {e}")))?;
+    let flat = scene.flatten();
+    if flat.triangle_count() == 0 || flat.bounds().is_empty() {
+        return Err(RenderError::Scene(format!("scene {name} has no triangles")));
+    }
+    Ok(flat)
+}
+
+/// A camera that frames the bounding sphere of `flat`, for files that bring no camera.
+fn camera_for_bounds(flat: &FlatMesh, aspect: f32) -> Result<Camera, RenderError> {
+    let b = flat.bounds();
+    let centre = 0.5 * (b.min + b.max);
+    let radius = 0.5 * b.diagonal();
+    if !(radius > 0.0 && radius.is_finite()) {
+        return Err(RenderError::Scene(
+            "the scene's bounds are degenerate (a point) or not finite; give --eye and --target".into(),
+        ));
+    }
+    let fov_y = FILE_CAMERA_FOV_Y_DEG.to_radians();
+    // The narrower of the two fields of view decides what fits; 10% margin.
+    let half_fov = (0.5 * fov_y).min((aspect * (0.5 * fov_y).tan()).atan());
+    let distance = 1.1 * radius / half_fov.sin();
+    let eye = centre + FILE_CAMERA_DIRECTION.normalize() * distance;
+    // The sphere spans distance -/+ radius along the view axis; the clip planes leave room on
+    // both sides (near at half the gap, so nearly flat scenes keep a sane depth range).
+    let near = (0.5 * (distance - radius)).max(1e-3 * distance);
+    let far = 1.5 * (distance + radius);
+    Ok(Camera::look_at(
+        eye,
+        centre,
+        Vec3::Y,
+        Projection::Perspective {
+            fov_y_rad: fov_y,
+            near,
+            far,
+            depth: DepthMode::Standard,
+        },
+    ))
+}
+
+/// The base camera with every given override applied. Nothing given: the base camera exactly.
+pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Result<Camera, RenderError> {
+    let world_from_view = base.view_from_world.inverse();
+    let eye0 = base.eye();
+    let forward0 = (-world_from_view.z_axis.truncate()).normalize();
+    let up0 = world_from_view.y_axis.truncate().normalize();
+    // Cameras do not store their target: the point on the view axis nearest the scene's centre
+    // stands in for it (the look direction is what matters; the distance sets the ortho default).
+    let b = flat.bounds();
+    let centre = 0.5 * (b.min + b.max);
+    let target0 = eye0 + forward0 * (centre - eye0).dot(forward0).max(base.near());
+
+    let view_from_world = if args.eye.is_none() && args.target.is_none() && args.up.is_none() {
+        base.view_from_world
+    } else {
+        let eye = args.eye.unwrap_or(eye0);
+        let target = args.target.unwrap_or(target0);
+        let up = args.up.unwrap_or(up0);
+        let dir = target - eye;
+        if dir.length() <= 1e-6 * eye.length().max(1.0) {
+            return Err(RenderError::usage(format!(
+                "the eye {eye} and the target {target} coincide"
+            )));
+        }
+        if up.length() == 0.0 || dir.normalize().cross(up.normalize()).length() < MIN_UP_SINE {
+            return Err(RenderError::usage(format!(
+                "--up {up} is zero or parallel to the view direction {}",
+                dir.normalize()
+            )));
+        }
+        layered_ao::camera::look_at(eye, target, up)
+    };
+    let eye = view_from_world.inverse().w_axis.truncate();
+    let target_distance = (args.target.unwrap_or(target0) - eye).length();
+
+    let (fov0, near0, far0, kind0) = match base.projection {
+        Projection::Perspective {
+            fov_y_rad,
+            near,
+            far,
+            depth,
+        } => {
+            let kind = match depth {
+                DepthMode::Standard => ProjectionKind::Standard,
+                DepthMode::Reversed => ProjectionKind::Reversed,
+                DepthMode::ReversedInfinite => ProjectionKind::Infinite,
+            };
+            (fov_y_rad, near, far, kind)
+        }
+        Projection::Orthographic { near, far, .. } => (
+            FILE_CAMERA_FOV_Y_DEG.to_radians(),
+            near,
+            far,
+            ProjectionKind::Ortho,
+        ),
+    };
+    let fov_y_rad = args.fov_y_deg.map_or(fov0, f32::to_radians);
+    let near = args.near.unwrap_or(near0);
+    let kind = args.projection.unwrap_or(kind0);
+    let far = args.far.unwrap_or(if far0.is_finite() {
+        far0
+    } else {
+        // A reversed-infinite base camera switched to a finite projection: far enough for the
+        // whole scene seen from the eye.
+        2.0 * ((centre - eye).length() + 0.5 * b.diagonal())
+    });
+    if kind == ProjectionKind::Infinite && args.far.is_some() {
+        crate::warn("--far is ignored by --projection infinite");
+    }
+    if kind != ProjectionKind::Ortho && args.ortho_height.is_some() {
+        crate::warn(&format!(
+            "--ortho-height is ignored by --projection {}",
+            kind.name()
+        ));
+    }
+    let depth_mode = match kind {
+        ProjectionKind::Standard => Some(DepthMode::Standard),
+        ProjectionKind::Reversed => Some(DepthMode::Reversed),
+        ProjectionKind::Infinite => Some(DepthMode::ReversedInfinite),
+        ProjectionKind::Ortho => None,
+    };
+    let projection = match depth_mode {
+        Some(depth) => {
+            if near <= 0.0 {
+                return Err(RenderError::usage(format!(
+                    "--near {near}: a perspective projection needs near > 0"
+                )));
+            }
+            if depth != DepthMode::ReversedInfinite && far <= near {
+                return Err(RenderError::usage(format!(
+                    "--far {far} must be greater than --near {near}"
+                )));
+            }
+            Projection::Perspective {
+                fov_y_rad,
+                near,
+                far,
+                depth,
+            }
+        }
+        None => {
+            if far <= near {
+                return Err(RenderError::usage(format!(
+                    "--far {far} must be greater than --near {near}"
+                )));
+            }
+            // The default frames what the perspective view shows at the target distance, so
+            // switching projection keeps the subject the same size.
+            let height = args
+                .ortho_height
+                .unwrap_or(2.0 * target_distance * (0.5 * fov_y_rad).tan());
+            if !(height > 0.0 && height.is_finite()) {
+                return Err(RenderError::usage(format!(
+                    "the orthographic height {height} is not usable; give --ortho-height"
+                )));
+            }
+            Projection::Orthographic { height, near, far }
+        }
+    };
+    Ok(Camera {
+        view_from_world,
+        projection,
+    })
+}
+
+/// The projection as the plan and metrics files report it; `None` where a value does not
+/// apply (no field of view for ortho, no far plane for infinite, no height for perspective).
+pub struct ProjectionInfo {
+    pub kind: ProjectionKind,
+    pub fov_y_deg: Option<f32>,
+    pub near: f32,
+    pub far: Option<f32>,
+    pub ortho_height: Option<f32>,
+}
+
+pub fn projection_info(camera: &Camera) -> ProjectionInfo {
+    match camera.projection {
+        Projection::Perspective {
+            fov_y_rad,
+            near,
+            far,
+            depth,
+        } => {
+            let kind = match depth {
+                DepthMode::Standard => ProjectionKind::Standard,
+                DepthMode::Reversed => ProjectionKind::Reversed,
+                DepthMode::ReversedInfinite => ProjectionKind::Infinite,
+            };
+            ProjectionInfo {
+                kind,
+                fov_y_deg: Some(fov_y_rad.to_degrees()),
+                near,
+                far: (kind != ProjectionKind::Infinite).then_some(far),
+                ortho_height: None,
+            }
+        }
+        Projection::Orthographic { height, near, far } => ProjectionInfo {
+            kind: ProjectionKind::Ortho,
+            fov_y_deg: None,
+            near,
+            far: Some(far),
+            ortho_height: Some(height),
+        },
+    }
+}

@@ -1,0 +1,28 @@
+#version 460
+// The fetch floor (DESIGN.md §10): per pixel, the same number of depth fetches as an AO
+// configuration (`directions` samples x `steps`, every layer at each sample), at positions
+// spread over the same projected radius, with no AO math. On lavapipe texel fetches dominate a
+// kernel's cost, so a kernel's time over this floor shows what its arithmetic costs.
+#include "ao_common.glsl"
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    vec3 position;
+    float depth;
+    if (!load_receiver(p, position, depth)) return;
+    float radius_px = min(ao.radius_world * px_per_world(depth), ao.radius_px_max);
+    float rot = pixel_noise(p, 0u);
+    float acc = 0.0;
+    int samples = max(ao.directions, 1) * max(ao.steps, 1);
+    for (int i = 0; i < samples; ++i) {
+        float phi = 2.0 * PI * fract(float(i) * 0.6180339887 + rot);
+        float r = radius_px * sqrt((float(i) + 0.5) / float(samples));
+        ivec2 q = p + ivec2(r * vec2(cos(phi), sin(phi)));
+        for (int k = 0; k < ao.layer_count; ++k) {
+            float s = stored_depth(k, q);
+            acc += is_empty_depth(s) ? 0.0 : s;
+        }
+    }
+    // The sum must reach memory, or the compiler would drop the fetches.
+    imageStore(out_ao, p, vec4(acc));
+}
