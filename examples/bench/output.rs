@@ -115,6 +115,10 @@ fn json(args: &BenchArgs, results: &Results) -> Json {
         ("warmup_frames", Json::uint(args.warmup as u64)),
         ("reference_rays_per_pixel", Json::uint(results.reference_rays)),
         ("quick", Json::Bool(args.quick)),
+        (
+            "validation_messages",
+            results.validation_messages.map_or(Json::Null, Json::uint),
+        ),
         ("rows", Json::Array(rows)),
     ])
 }

@@ -58,6 +58,8 @@ pub struct Results {
     pub rows: Vec<Row>,
     pub scenes: Vec<SceneResult>,
     pub reference_rays: u32,
+    /// Validation messages when run validated (LAYERED_AO_VALIDATION=1), else None.
+    pub validation_messages: Option<u64>,
 }
 
 pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
@@ -199,11 +201,23 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
     if let Some(p) = progress {
         p.finish_and_clear();
     }
+    let device = gpu.device_name().to_string();
+    let monitor = gpu.validation();
+    drop((peeler, pass, floor, dual));
+    drop(gpu);
+    // Counted after the device is gone, so that objects it still held are reported too.
+    let validation_messages = monitor.as_ref().map(|m| m.counts().total());
+    if let Some(m) = &monitor {
+        if m.counts().total() > 0 {
+            return Err(format!("validation reported:\n{}", m.messages().join("\n")).into());
+        }
+    }
     Ok(Results {
-        device: gpu.device_name().to_string(),
+        device,
         rows,
         scenes,
         reference_rays: args.reference_rays,
+        validation_messages,
     })
 }
 

@@ -31,7 +31,7 @@ const BAND_LINES: usize = 1 + GLYPH_HEIGHT as usize;
 const FALLBACK: u8 = b'?';
 
 /// One glyph: a row per entry, bit 4 is the leftmost pixel.
-type Glyph = [u8; GLYPH_HEIGHT as usize];
+pub type Glyph = [u8; GLYPH_HEIGHT as usize];
 
 #[rustfmt::skip]
 const ART: &str = r#"
