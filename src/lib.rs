@@ -16,6 +16,7 @@ pub mod reference;
 #[cfg(feature = "images")]
 pub mod report;
 pub mod scene;
+pub mod temporal;
 pub mod timing;
 pub mod vk;
 

@@ -183,6 +183,48 @@ impl<'g> Recorder<'g> {
         }
     }
 
+    /// Copies a whole single-layer colour image into another of the same format and size.
+    pub fn copy_image(&mut self, src: &Image, dst: &Image) -> VkResult<()> {
+        if (src.format, src.width, src.height, src.layers) != (dst.format, dst.width, dst.height, dst.layers)
+        {
+            return Err(crate::vk::VkError::InvalidArgument(
+                "copy_image: images differ in format or size".into(),
+            ));
+        }
+        self.declare(&[
+            Use::Image(src, Access::TRANSFER_READ),
+            Use::Image(dst, Access::TRANSFER_WRITE),
+        ]);
+        self.flush();
+        let layers = vk::ImageSubresourceLayers {
+            aspect_mask: src.aspect,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: src.layers,
+        };
+        let region = vk::ImageCopy::default()
+            .src_subresource(layers)
+            .dst_subresource(layers)
+            .extent(vk::Extent3D {
+                width: src.width,
+                height: src.height,
+                depth: 1,
+            });
+        // SAFETY: `cmd` is recording; both images are in the transfer layouts declared above and
+        // have the same format and extent (checked).
+        unsafe {
+            self.gpu.device.cmd_copy_image(
+                self.cmd,
+                src.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+        Ok(())
+    }
+
     /// Copies `src` into `dst` (whole of `src`).
     pub fn copy_buffer(&mut self, src: &Buffer, dst: &Buffer) {
         self.declare(&[

@@ -1,0 +1,88 @@
+#version 460
+// Temporal filtering (the seed's Battlefield 3 approach): reproject last frame's filtered AO
+// into this frame, keep it where the surface is the same one, and blend exponentially.
+//
+// For each pixel: its layer-0 view position now -> last frame's view space (one rigid matrix,
+// composed on the host in f64) -> last frame's pixel. The history is accepted when that pixel
+// lies on screen, its stored depth agrees with the reprojected depth within a relative
+// tolerance, and (when normals exist) its normal agrees; otherwise the pixel was disoccluded
+// (or the history is unusable) and takes this frame's value alone.
+// out = mix(current, history, history_weight): each frame's noise (rotated by frame_index in
+// the kernels) averages out with an effective window of 1 / (1 - history_weight) frames.
+#include "common.glsl"
+#include "gbuffer.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(set = 0, binding = 0) uniform sampler2D current_ao;
+layout(set = 0, binding = 1) uniform sampler2D current_depth;
+layout(set = 0, binding = 2) uniform sampler2D current_normal;
+layout(set = 0, binding = 3) uniform sampler2D history_ao;
+layout(set = 0, binding = 4) uniform sampler2D history_depth;
+layout(set = 0, binding = 5) uniform sampler2D history_normal;
+layout(set = 0, binding = 6, r32f) uniform writeonly image2D out_ao;
+
+layout(push_constant) uniform TemporalParams {
+    // Last frame's view space from this frame's view space.
+    mat4 previous_from_current;
+    // Projection of this frame and of the last one: half extent per unit depth and at depth 0
+    // (see include/ao_common.glsl).
+    vec4 current_projection;
+    vec4 previous_projection;
+    ivec2 size_px;
+    // Weight of the history, 0..1 (0: no filtering, 1: frozen history).
+    float history_weight;
+    // Relative view-depth difference above which the history belongs to another surface.
+    float depth_tolerance;
+    // Minimum cosine between the normals for the history to be kept.
+    float normal_min_cos;
+    // 0: no history yet (first frame, resize or camera cut); 1: history valid.
+    int history_valid;
+    int has_normals;
+    int reserved;
+} params;
+
+vec3 view_position(vec2 pixel, float d, vec4 projection) {
+    vec2 uv = pixel / vec2(params.size_px);
+    vec2 ndc = vec2(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
+    return vec3(ndc * (projection.xy * d + projection.zw), -d);
+}
+
+vec2 project_px(vec3 p, vec4 projection) {
+    float d = -p.z;
+    vec2 ndc = p.xy / (projection.xy * d + projection.zw);
+    return vec2(ndc.x * 0.5 + 0.5, 0.5 - 0.5 * ndc.y) * vec2(params.size_px);
+}
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p, params.size_px)) return;
+    float current = texelFetch(current_ao, p, 0).x;
+    float s = texelFetch(current_depth, p, 0).x;
+    if (params.history_valid == 0 || is_empty_depth(s)) {
+        imageStore(out_ao, p, vec4(current));
+        return;
+    }
+    float d = linear_depth(s);
+    vec3 v = view_position(vec2(p) + 0.5, d, params.current_projection);
+    vec3 prev = (params.previous_from_current * vec4(v, 1.0)).xyz;
+    float prev_depth = -prev.z;
+    bool keep = prev_depth > 0.0;
+    ivec2 q = ivec2(floor(project_px(prev, params.previous_projection)));
+    keep = keep && inside(q, params.size_px);
+    float history = current;
+    if (keep) {
+        float hs = texelFetch(history_depth, q, 0).x;
+        keep = !is_empty_depth(hs)
+            && abs(linear_depth(hs) - prev_depth) <= params.depth_tolerance * prev_depth;
+        if (keep && params.has_normals != 0) {
+            vec3 n_now = mat3(params.previous_from_current) * oct_decode(texelFetch(current_normal, p, 0).xy);
+            vec3 n_then = oct_decode(texelFetch(history_normal, q, 0).xy);
+            keep = dot(n_now, n_then) >= params.normal_min_cos;
+        }
+        history = texelFetch(history_ao, q, 0).x;
+    }
+    float k = keep ? mix(current, history, clamp(params.history_weight, 0.0, 1.0)) : current;
+    k = (isnan(k) || isinf(k)) ? current : clamp(k, 0.0, 1.0);
+    imageStore(out_ao, p, vec4(k));
+}

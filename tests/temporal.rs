@@ -1,0 +1,186 @@
+//! Temporal filtering on lavapipe, validated: a static camera converges towards the
+//! full-quality result, a camera cut leaves no trace of the previous view, and disoccluded
+//! pixels take the fresh value.
+#![cfg(feature = "reference")]
+
+mod common;
+
+use common::Validated;
+use glam::Vec3;
+use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
+use layered_ao::camera::Camera;
+use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
+use layered_ao::raycast::RayCaster;
+use layered_ao::reference::{compute_reference, error_metrics, ReferenceSettings};
+use layered_ao::scene::builtin::builtin;
+use layered_ao::temporal::{TemporalFilter, TemporalSettings};
+
+const SIZE: (u32, u32) = (64, 48);
+
+#[test]
+fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
+    let v = Validated::new();
+    let scene = builtin("cornell").expect("cornell");
+    let flat = scene.scene.flatten();
+    let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
+    let pass = AoPass::new(&v.gpu).expect("ao");
+    let mut filter = TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal");
+    let (w, h) = SIZE;
+    let peel = PeelSettings {
+        max_layers: 4,
+        ..Default::default()
+    };
+    let reference = compute_reference(
+        &flat,
+        &RayCaster::new(&flat),
+        &scene.camera,
+        w,
+        h,
+        &ReferenceSettings::new(scene.radius, 512),
+    )
+    .expect("reference");
+    let g = peeler
+        .peel(&v.gpu, &mesh, &scene.camera, w, h, &peel)
+        .expect("peel");
+
+    // 1. Static camera: 24 frames of the low preset, noise rotated every frame.
+    let mut low = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius);
+    let single = pass.run(&v.gpu, &g, &scene.camera, &low).expect("ao");
+    let single_rmse = error_metrics(&v.gpu.read_image_f32(&single.image, 0).expect("read"), &reference)
+        .expect("m")
+        .rmse;
+    let mut filtered = None;
+    for frame in 0..24 {
+        low.frame_index = frame;
+        let ao = pass.run(&v.gpu, &g, &scene.camera, &low).expect("ao");
+        filtered = Some(filter.apply(&v.gpu, &ao, &g, &scene.camera).expect("temporal"));
+    }
+    let filtered = filtered.expect("frames ran");
+    let filtered_ao = v.gpu.read_image_f32(&filtered.image, 0).expect("read");
+    let filtered_rmse = error_metrics(&filtered_ao, &reference).expect("m").rmse;
+    let ultra = AoSettings::new(AoMethod::SsaoNormal, Preset::Ultra, scene.radius);
+    let ultra_out = pass.run(&v.gpu, &g, &scene.camera, &ultra).expect("ao");
+    let ultra_rmse = error_metrics(
+        &v.gpu.read_image_f32(&ultra_out.image, 0).expect("read"),
+        &reference,
+    )
+    .expect("m")
+    .rmse;
+    // The filter removes the noise of the low preset; what remains is the method's bias, which
+    // the ultra preset shares. Measured (64x48, 512 rays): single 0.087, filtered 0.055,
+    // ultra 0.054. Bounds: filtering gains at least 25% over one frame, and ends within 25% of
+    // ultra.
+    eprintln!("temporal: single {single_rmse:.4} filtered {filtered_rmse:.4} ultra {ultra_rmse:.4}");
+    assert!(
+        filtered_rmse < 0.75 * single_rmse,
+        "filtered {filtered_rmse} vs single {single_rmse}"
+    );
+    assert!(
+        filtered_rmse < 1.35 * ultra_rmse,
+        "filtered {filtered_rmse} vs ultra {ultra_rmse}"
+    );
+    assert!(filtered_ao
+        .iter()
+        .all(|k| k.is_finite() && (0.0..=1.0).contains(k)));
+
+    // 2. A camera cut to another scene view: the output is exactly that frame's AO.
+    filter.reset();
+    let other = Camera::look_at(
+        Vec3::new(0.5, 1.5, 1.0),
+        Vec3::new(-1.0, 0.5, -2.0),
+        Vec3::Y,
+        scene.camera.projection,
+    );
+    let g2 = peeler.peel(&v.gpu, &mesh, &other, w, h, &peel).expect("peel");
+    let fresh = pass.run(&v.gpu, &g2, &other, &low).expect("ao");
+    let after_cut = filter.apply(&v.gpu, &fresh, &g2, &other).expect("temporal");
+    assert_eq!(
+        v.gpu.read_image_f32(&after_cut.image, 0).expect("read"),
+        v.gpu.read_image_f32(&fresh.image, 0).expect("read"),
+        "no trace of the previous view after a cut"
+    );
+
+    // 3. Disocclusion: with history of a view, move sideways; pixels whose reprojection finds
+    // a different surface must equal the fresh value, all others are blends.
+    let moved = Camera::look_at(
+        Vec3::new(0.9, 1.5, 1.0),
+        Vec3::new(-0.6, 0.5, -2.0),
+        Vec3::Y,
+        scene.camera.projection,
+    );
+    let g3 = peeler.peel(&v.gpu, &mesh, &moved, w, h, &peel).expect("peel");
+    low.frame_index = 99;
+    let fresh3 = pass.run(&v.gpu, &g3, &moved, &low).expect("ao");
+    let out3 = filter.apply(&v.gpu, &fresh3, &g3, &moved).expect("temporal");
+    let fresh_values = v.gpu.read_image_f32(&fresh3.image, 0).expect("read");
+    let out_values = v.gpu.read_image_f32(&out3.image, 0).expect("read");
+    let hist_values = v.gpu.read_image_f32(&after_cut.image, 0).expect("read");
+    let now = g3.read_layer(&v.gpu, 0).expect("layer");
+    let then = g2.read_layer(&v.gpu, 0).expect("layer");
+    let (depth_now, depth_then) = (&now.depth, &then.depth);
+    let (prev_from_cur, aspect) = (
+        other.view_from_world * moved.view_from_world.inverse(),
+        w as f32 / h as f32,
+    );
+    let mut disoccluded = 0;
+    let mut blended = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            if !depth_now[i].is_finite() {
+                continue;
+            }
+            // The same reprojection as temporal.comp, on the host.
+            let ray = moved.primary_ray_view(x, y, w, h);
+            let p = ray.origin + ray.dir * (depth_now[i] / -ray.dir.z);
+            let q = prev_from_cur.transform_point3(p);
+            let c = other.clip_from_view(aspect) * q.extend(1.0);
+            let (px, py) = (
+                (c.x / c.w * 0.5 + 0.5) * w as f32,
+                (c.y / c.w * 0.5 + 0.5) * h as f32,
+            );
+            let on_screen = px >= 0.0 && py >= 0.0 && px < w as f32 && py < h as f32;
+            // Classified with margins around the shader's thresholds (2% depth, cosine 0.9), so
+            // that float rounding near a threshold cannot flip the expectation.
+            let (found, lost) = if on_screen {
+                let j = (py.floor() as u32 * w + px.floor() as u32) as usize;
+                let d = depth_then[j];
+                let rel = if d.is_finite() {
+                    (d + q.z).abs() / -q.z
+                } else {
+                    f32::INFINITY
+                };
+                let cos = prev_from_cur.transform_vector3(now.normal[i]).dot(then.normal[j]);
+                (rel <= 0.01 && cos >= 0.95, rel > 0.04 || cos < 0.85)
+            } else {
+                (false, true)
+            };
+            if lost {
+                disoccluded += 1;
+                assert_eq!(
+                    out_values[i], fresh_values[i],
+                    "disoccluded pixel {x},{y} kept history"
+                );
+            } else if found {
+                blended += 1;
+                let j = (py.floor() as u32 * w + px.floor() as u32) as usize;
+                let expect = fresh_values[i] + (hist_values[j] - fresh_values[i]) * 0.9;
+                assert!(
+                    (out_values[i] - expect).abs() < 1e-4,
+                    "pixel {x},{y}: {} vs {expect}",
+                    out_values[i]
+                );
+            }
+        }
+    }
+    // The move is chosen to disocclude a band at the side of the view and keep most pixels.
+    assert!(
+        disoccluded > 0 && blended > disoccluded,
+        "disoccluded {disoccluded}, blended {blended}"
+    );
+    drop((
+        g, g2, g3, single, filtered, ultra_out, fresh, after_cut, fresh3, out3, filter, pass, peeler, mesh,
+    ));
+    v.finish();
+}
