@@ -129,6 +129,37 @@ impl DualPass {
         let small = pass.run_layers(gpu, gbuffer, camera, &small_settings, dual.small_layers)?;
         ms += small.ao_ms;
 
+        let (out, upsample_ms) =
+            self.upsample(gpu, first, &half.layers[0], &large.image, &small.image, dual)?;
+        ms += upsample_ms;
+        Ok(AoOutput {
+            image: out,
+            ao_ms: ms,
+        })
+    }
+
+    /// The joint bilateral upsample of `half_ao` (guided by layer 0 at both resolutions)
+    /// combined with `small_ao`; returns the full-resolution result and its GPU time.
+    pub fn upsample(
+        &self,
+        gpu: &Gpu,
+        first: &Layer,
+        half: &Layer,
+        half_ao: &Image,
+        small_ao: &Image,
+        dual: &DualSettings,
+    ) -> Result<(Image, f64), AoError> {
+        let (fw, fh) = (first.depth.width, first.depth.height);
+        let (hw, hh) = (half.depth.width, half.depth.height);
+        if (hw, hh) != (half_size(fw), half_size(fh))
+            || (half_ao.width, half_ao.height) != (hw, hh)
+            || (small_ao.width, small_ao.height) != (fw, fh)
+        {
+            return Err(AoError::InvalidSettings(
+                "upsample: inconsistent image sizes".into(),
+            ));
+        }
+        let has_normals = first.normal.is_some() && half.normal.is_some();
         let out = Image::new(
             gpu,
             &ImageDesc {
@@ -142,17 +173,16 @@ impl DualPass {
             },
             "dual ao",
         )?;
-        let half0 = &half.layers[0];
         let full_normal = first.normal.as_ref().unwrap_or(&first.depth);
-        let half_normal = half0.normal.as_ref().unwrap_or(&half0.depth);
+        let half_normal = half.normal.as_ref().unwrap_or(&half.depth);
         self.upsample.reset_descriptor_sets()?;
         let set = self.upsample.descriptor_set(&[
             Bound::SampledImage(&first.depth),
             Bound::SampledImage(full_normal),
-            Bound::SampledImage(&half0.depth),
+            Bound::SampledImage(&half.depth),
             Bound::SampledImage(half_normal),
-            Bound::SampledImage(&large.image),
-            Bound::SampledImage(&small.image),
+            Bound::SampledImage(half_ao),
+            Bound::SampledImage(small_ao),
             Bound::StorageImage(&out),
         ])?;
         let mut push = Vec::with_capacity(UPSAMPLE_PUSH_BYTES as usize);
@@ -168,10 +198,10 @@ impl DualPass {
             let mut inputs = vec![
                 &first.depth,
                 full_normal,
-                &half0.depth,
+                &half.depth,
                 half_normal,
-                &large.image,
-                &small.image,
+                half_ao,
+                small_ao,
             ];
             inputs.dedup_by(|a, b| std::ptr::eq(*a, *b));
             for img in inputs {
@@ -182,15 +212,12 @@ impl DualPass {
             rec.dispatch(&self.upsample, &set, &push, [fw.div_ceil(8), fh.div_ceil(8), 1])?;
             rec.end_region(&timer, "upsample")
         })?;
-        ms += timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok(AoOutput {
-            image: out,
-            ao_ms: ms,
-        })
+        let ms = timer.read()?.first().map_or(0.0, |t| t.ms);
+        Ok((out, ms))
     }
 
     /// Every layer at half resolution, by the rule in downsample.comp.
-    fn downsample_layers(
+    pub fn downsample_layers(
         &self,
         gpu: &Gpu,
         gbuffer: &LayeredGBuffer,

@@ -225,6 +225,38 @@ impl<'g> Recorder<'g> {
         Ok(())
     }
 
+    /// Copies tightly packed texels from a buffer into layer 0 of an image.
+    pub fn copy_buffer_to_image(&mut self, buffer: &Buffer, image: &Image) {
+        self.declare(&[
+            Use::Buffer(buffer, Access::TRANSFER_READ),
+            Use::Image(image, Access::TRANSFER_WRITE),
+        ]);
+        self.flush();
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: image.aspect,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: image.width,
+                height: image.height,
+                depth: 1,
+            });
+        // SAFETY: `cmd` is recording; the image is in TRANSFER_DST_OPTIMAL; the caller sized the
+        // buffer (checked in `Gpu::upload_image_f32`).
+        unsafe {
+            self.gpu.device.cmd_copy_buffer_to_image(
+                self.cmd,
+                buffer.raw,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+    }
+
     /// Copies `src` into `dst` (whole of `src`).
     pub fn copy_buffer(&mut self, src: &Buffer, dst: &Buffer) {
         self.declare(&[

@@ -128,6 +128,49 @@ impl Gpu {
             .collect())
     }
 
+    /// Creates an R32_SFLOAT image holding `values` (row 0 first), with `usage` plus
+    /// TRANSFER_DST.
+    pub fn upload_image_f32(
+        &self,
+        values: &[f32],
+        width: u32,
+        height: u32,
+        usage: vk::ImageUsageFlags,
+        name: &str,
+    ) -> VkResult<Image> {
+        if values.len() as u64 != width as u64 * height as u64 {
+            return Err(VkError::InvalidArgument(format!(
+                "{} values for a {width}x{height} image",
+                values.len()
+            )));
+        }
+        let image = Image::new(
+            self,
+            &super::memory::ImageDesc {
+                format: vk::Format::R32_SFLOAT,
+                width,
+                height,
+                layers: 1,
+                usage: usage | vk::ImageUsageFlags::TRANSFER_DST,
+            },
+            name,
+        )?;
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let mut staging = Buffer::new(
+            self,
+            bytes.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+            name,
+        )?;
+        staging.write_bytes(&bytes)?;
+        self.submit_once(|rec| {
+            rec.copy_buffer_to_image(&staging, &image);
+            Ok(())
+        })?;
+        Ok(image)
+    }
+
     /// Reads a whole buffer back (via a staging copy when it is not host-visible).
     pub fn read_buffer(&self, buffer: &Buffer) -> VkResult<Vec<u8>> {
         let staging = Buffer::new(
