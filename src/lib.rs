@@ -9,6 +9,7 @@ pub mod dual;
 #[cfg(feature = "images")]
 pub mod image_io;
 pub mod peel;
+pub mod plan;
 #[cfg(feature = "reference")]
 pub mod raycast;
 #[cfg(feature = "reference")]

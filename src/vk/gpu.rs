@@ -152,6 +152,17 @@ impl Gpu {
         self.shared.allocator().generate_report().allocations.len()
     }
 
+    /// Name and size in bytes of every live allocation (for leak reports).
+    pub fn live_allocation_list(&self) -> Vec<(String, u64)> {
+        self.shared
+            .allocator()
+            .generate_report()
+            .allocations
+            .into_iter()
+            .map(|a| (a.name, a.size))
+            .collect()
+    }
+
     /// Bytes of live allocations made through the crate's allocator.
     pub fn live_allocation_bytes(&self) -> u64 {
         self.shared
