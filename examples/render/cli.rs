@@ -3,6 +3,7 @@
 //! flag; nothing here panics on user input.
 
 use glam::Vec3;
+use layered_ao::ao::{AoMethod, Preset};
 use layered_ao::vk::DeviceChoice;
 use std::ffi::OsString;
 use std::fmt;
@@ -24,6 +25,14 @@ pub const MAX_LAYERS: u32 = layered_ao::peel::MAX_LAYERS;
 /// The built-in scene rendered when `--scene` is not given: the first one the benchmark sweeps.
 pub const DEFAULT_SCENE: &str = "cornell";
 pub const DEFAULT_OUT_DIR: &str = "out/render";
+/// GTAO by default: its cosine-weighted slice integral estimates k_A itself, the quantity the
+/// reference computes, so its error is the most meaningful single number.
+pub const DEFAULT_METHOD: AoMethod = AoMethod::Gtao;
+/// High by default: the quality a desktop title ships with; ultra is for convergence studies.
+pub const DEFAULT_PRESET: Preset = Preset::High;
+/// Shared with the benchmark's default, so a reference computed by one is a cache hit for the
+/// other.
+pub const DEFAULT_CACHE_DIR: &str = "out/cache";
 
 /// How depth is projected (`--projection`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,22 +67,61 @@ pub struct CameraArgs {
     pub ortho_height: Option<f32>,
 }
 
-/// The AO flags of DESIGN §8. They are parsed and checked now so that scripts written against
-/// the full contract fail with a clear message instead of "unknown flag"; the AO passes that
-/// use them come later (see `ao_request` in main.rs).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct AoArgs {
-    pub method: Option<String>,
-    pub preset: Option<String>,
-    pub resolution: Option<String>,
-    pub radius: Option<f32>,
-    /// Rays per pixel of the ground truth; 0 means none.
-    pub reference_rays: Option<u32>,
+/// Full or dual resolution (`--resolution`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Resolution {
+    /// Every kernel at the output size.
+    Full,
+    /// Large radius on every layer at half resolution, small radius at full resolution, joined
+    /// by a bilateral upsample (`layered_ao::dual`).
+    Dual,
 }
 
-const METHODS: &[&str] = &["ssao", "ssao-normal", "hbao", "gtao"];
-const PRESETS: &[&str] = &["low", "medium", "high", "ultra"];
-const RESOLUTIONS: &[&str] = &["full", "dual"];
+impl Resolution {
+    pub const ALL: [Resolution; 2] = [Resolution::Full, Resolution::Dual];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Resolution::Full => "full",
+            Resolution::Dual => "dual",
+        }
+    }
+}
+
+/// The AO flags of DESIGN §8, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AoArgs {
+    pub method: AoMethod,
+    pub preset: Preset,
+    /// Full resolution by default: dual is an optimisation, and its error is judged against
+    /// the full-resolution result.
+    pub resolution: Resolution,
+    /// Near-field radius R, world units; `None` takes the scene's default (see
+    /// `setup::ao_radius`).
+    pub radius: Option<f32>,
+    /// Rays per pixel of the ground truth; 0 (the default, since the reference costs seconds
+    /// to minutes of CPU time) means none.
+    pub reference_rays: u32,
+    /// Where computed references are cached (`--cache`).
+    pub cache_dir: PathBuf,
+    /// Frames rendered with temporal filtering (`--frames`); render runs only 1 so far.
+    pub frames: u32,
+}
+
+impl Default for AoArgs {
+    fn default() -> Self {
+        Self {
+            method: DEFAULT_METHOD,
+            preset: DEFAULT_PRESET,
+            resolution: Resolution::Full,
+            radius: None,
+            reference_rays: 0,
+            cache_dir: PathBuf::from(DEFAULT_CACHE_DIR),
+            // One frame: no temporal filter, so the result is a single frame's AO.
+            frames: 1,
+        }
+    }
+}
 
 /// Everything one run needs, checked.
 #[derive(Clone, Debug, PartialEq)]
@@ -134,9 +182,12 @@ impl fmt::Display for UsageError {
 pub const USAGE: &str = "\
 usage: render [flags]
 
-Renders one configuration: peels the scene into a multi-layer G-buffer and writes, into the
-output directory, depth_layer{k}.exr/.png for every layer used, normal_layer0.png, plan.json
-and metrics.json.
+Renders one configuration: peels the scene into a multi-layer G-buffer, computes ambient
+occlusion k_A (1 = fully visible) from it, and writes into the output directory ao.exr
+(32-bit float, one channel), ao.png, depth_layer{k}.exr/.png for every layer used,
+normal_layer0.png (methods that use normals), plan.json and metrics.json; with --reference
+also reference.exr and error.png (red: too dark, blue: too bright, saturated at 0.25).
+Peel and AO are each timed as the median GPU time of 20 frames after 3 warm-up frames.
 
 scene and image
   --scene NAME|PATH        built-in scene (cornell halo nested thin stairs spheres plane grazing)
@@ -152,19 +203,30 @@ camera (defaults: the scene's own camera)
 depth peeling
   --layers K               layers requested; peeling stops at the first empty one  [4]
   --min-separation S       minimum distance between layers, world units (0 = classic) [0]
+ambient occlusion
+  --method ssao|ssao-normal|hbao|gtao                                [gtao]
+                           ssao (Crytek) uses no normals, so none are peeled
+  --preset low|medium|high|ultra                                     [high]
+  --radius R               near-field radius, world units  [built-in scene: its own radius;
+                           .gltf/.glb: 5% of the bounding-box diagonal]
+  --resolution full|dual   dual: large radius on all layers at half resolution plus a
+                           quarter radius at full resolution, bilateral upsample  [full]
+  --frames N               frames of temporal filtering; only 1 is implemented  [1]
+ground truth
+  --reference N            also ray-trace the reference with N rays per pixel on the CPU and
+                           report the error against it (0 = none)    [0]
+  --cache DIR              reference cache directory                 [out/cache]
 output and device
   --out DIR                output directory                          [out/render]
-  --print-plan             print the layers peeled and their coverage
+  --print-plan             print the frame plan: layers, coverage, passes, memory
   --device NAME|INDEX      a device name substring or index           [best device]
   --export-gltf PATH       also write the scene's geometry as binary glTF (.glb)
   --validation             Khronos validation with synchronization validation (also
                            LAYERED_AO_VALIDATION=1); any message fails the run
-not implemented yet (accepted and checked, then refused)
-  --method ssao|ssao-normal|hbao|gtao  --preset low|medium|high|ultra
-  --resolution full|dual  --radius R  --reference N (0 = none, accepted)
   -h, --help               this text
 
 exit status: 0 success, 1 failure while rendering, 2 bad command line, 3 not implemented yet
+(--frames other than 1)
 ";
 
 /// Parses the arguments after the program name. `--flag value` and `--flag=value` both work;
@@ -251,11 +313,21 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Command, UsageE
             "--device" => o.device = DeviceChoice::parse(&value()?),
             "--export-gltf" => o.export_gltf = Some(non_empty_path(f, value()?)?),
             "--validation" => o.validation = no_value(f, &inline)?,
-            "--method" => o.ao.method = Some(one_of(f, value()?, METHODS)?),
-            "--preset" => o.ao.preset = Some(one_of(f, value()?, PRESETS)?),
-            "--resolution" => o.ao.resolution = Some(one_of(f, value()?, RESOLUTIONS)?),
+            "--method" => o.ao.method = named(f, &value()?, &AoMethod::ALL, AoMethod::name)?,
+            "--preset" => o.ao.preset = named(f, &value()?, &Preset::ALL, Preset::name)?,
+            "--resolution" => o.ao.resolution = named(f, &value()?, &Resolution::ALL, Resolution::name)?,
             "--radius" => o.ao.radius = Some(positive(f, &value()?)?),
-            "--reference" => o.ao.reference_rays = Some(uint(f, &value()?)?),
+            "--reference" => o.ao.reference_rays = uint(f, &value()?)?,
+            "--cache" => o.ao.cache_dir = non_empty_path(f, value()?)?,
+            "--frames" => {
+                let n = uint(f, &value()?)?;
+                if n == 0 {
+                    return Err(UsageError("--frames 0: must be at least 1".into()));
+                }
+                // Counts above 1 are valid requests that render cannot run yet; main
+                // refuses them as not implemented (exit 3), not as a usage mistake.
+                o.ao.frames = n;
+            }
             other if other.starts_with('-') => {
                 return Err(UsageError(format!("unknown flag {other}")));
             }
@@ -320,15 +392,12 @@ fn vec3(flag: &str, v: &str) -> Result<Vec3, UsageError> {
     Ok(Vec3::from_array(c))
 }
 
-fn one_of(flag: &str, v: String, allowed: &[&str]) -> Result<String, UsageError> {
-    if allowed.contains(&v.as_str()) {
-        Ok(v)
-    } else {
-        Err(UsageError(format!(
-            "{flag} {v:?}: expected one of {}",
-            allowed.join(", ")
-        )))
-    }
+/// The value of `all` whose `name` is `v`; the error lists the accepted names.
+fn named<T: Copy>(flag: &str, v: &str, all: &[T], name: fn(T) -> &'static str) -> Result<T, UsageError> {
+    all.iter().copied().find(|&t| name(t) == v).ok_or_else(|| {
+        let names: Vec<&str> = all.iter().map(|&t| name(t)).collect();
+        UsageError(format!("{flag} {v:?}: expected one of {}", names.join(", ")))
+    })
 }
 
 fn non_empty_path(flag: &str, v: String) -> Result<PathBuf, UsageError> {
@@ -358,6 +427,91 @@ mod tests {
     }
 
     #[test]
+    fn ao_defaults() {
+        let o = run(&[]).unwrap();
+        assert_eq!(o.ao.method, AoMethod::Gtao);
+        assert_eq!(o.ao.preset, Preset::High);
+        assert_eq!(o.ao.resolution, Resolution::Full);
+        assert_eq!(o.ao.radius, None);
+        assert_eq!(o.ao.reference_rays, 0);
+        assert_eq!(o.ao.cache_dir, PathBuf::from("out/cache"));
+        assert_eq!(o.ao.frames, 1);
+        assert_eq!(o.layers, 4);
+    }
+
+    #[test]
+    fn ao_flags_parse_in_both_forms() {
+        let o = run(&[
+            "--method",
+            "ssao-normal",
+            "--preset=ultra",
+            "--resolution",
+            "dual",
+            "--radius=0.25",
+            "--reference",
+            "1024",
+            "--cache",
+            "/tmp/c",
+            "--frames=1",
+            "--layers",
+            "1",
+        ])
+        .unwrap();
+        assert_eq!(o.ao.method, AoMethod::SsaoNormal);
+        assert_eq!(o.ao.preset, Preset::Ultra);
+        assert_eq!(o.ao.resolution, Resolution::Dual);
+        assert_eq!(o.ao.radius, Some(0.25));
+        assert_eq!(o.ao.reference_rays, 1024);
+        assert_eq!(o.ao.cache_dir, PathBuf::from("/tmp/c"));
+        assert_eq!(o.layers, 1);
+        // Every method and preset name of the library is accepted by its own name.
+        for m in AoMethod::ALL {
+            assert_eq!(run(&["--method", m.name()]).unwrap().ao.method, m);
+        }
+        for p in Preset::ALL {
+            assert_eq!(run(&["--preset", p.name()]).unwrap().ao.preset, p);
+        }
+        // `--reference 0` is "none"; a later repetition overrides an earlier one.
+        assert_eq!(run(&["--reference", "0"]).unwrap().ao.reference_rays, 0);
+        let o = run(&[
+            "--method",
+            "hbao",
+            "--method",
+            "ssao",
+            "--resolution=dual",
+            "--resolution=full",
+        ])
+        .unwrap();
+        assert_eq!((o.ao.method, o.ao.resolution), (AoMethod::Ssao, Resolution::Full));
+        // More frames parse (main refuses them as not implemented, exit 3).
+        assert_eq!(run(&["--frames", "8"]).unwrap().ao.frames, 8);
+    }
+
+    #[test]
+    fn help_wins_and_documents_every_ao_flag() {
+        assert_eq!(
+            parse(["--method", "gtao", "--help"].iter().map(OsString::from)),
+            Ok(Command::Help)
+        );
+        for flag in [
+            "--method",
+            "--preset",
+            "--radius",
+            "--resolution",
+            "--reference",
+            "--cache",
+            "--frames",
+            "--layers",
+        ] {
+            assert!(USAGE.contains(flag), "{flag} missing from --help");
+        }
+        assert!(
+            !USAGE.contains("not implemented yet (accepted"),
+            "stale help text"
+        );
+    }
+
+    #[test]
     fn mistakes_are_errors_naming_the_flag() {
         for (args, needle) in [
             (&["--bogus"][..], "unknown flag --bogus"),
@@ -370,7 +524,24 @@ mod tests {
             (&["--projection", "fisheye"], "--projection"),
             (&["--layers", "0"], "--layers 0"),
             (&["--min-separation", "-1"], "--min-separation"),
-            (&["--method", "xyz"], "--method"),
+            (
+                &["--method", "xyz"],
+                "--method \"xyz\": expected one of ssao, ssao-normal, hbao, gtao",
+            ),
+            (&["--method", "SSAO"], "--method"),
+            (
+                &["--preset", "extreme"],
+                "expected one of low, medium, high, ultra",
+            ),
+            (&["--resolution", "half"], "expected one of full, dual"),
+            (&["--radius", "0"], "--radius 0: must be greater than 0"),
+            (&["--radius", "-1"], "--radius"),
+            (&["--radius", "inf"], "--radius"),
+            (&["--reference", "-1"], "--reference"),
+            (&["--reference", "many"], "--reference"),
+            (&["--reference"], "--reference needs a value"),
+            (&["--cache", ""], "--cache needs a path"),
+            (&["--frames", "0"], "--frames 0"),
             (&["--print-plan=yes"], "takes no value"),
             (&["stray"], "unexpected argument"),
         ] {

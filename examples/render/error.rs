@@ -9,15 +9,24 @@ use std::process::ExitCode;
 pub enum RenderError {
     /// The command line is wrong (exit 2).
     Usage(UsageError),
-    /// A flag of the contract whose pass does not exist yet (exit 3).
+    /// A flag value this example cannot run yet (exit 3): `--frames` above 1, until temporal
+    /// filtering is wired in.
     NotImplemented {
         flag: &'static str,
+        value: String,
+        missing: &'static str,
     },
     /// The scene or camera cannot be used.
     Scene(String),
     Gltf(layered_ao::scene::gltf_io::GltfError),
     Gpu(layered_ao::vk::VkError),
     Peel(layered_ao::peel::PeelError),
+    Ao(layered_ao::ao::AoError),
+    #[cfg(feature = "reference")]
+    Reference(layered_ao::reference::ReferenceError),
+    /// The AO image and the reference could not be compared.
+    #[cfg(feature = "reference")]
+    Metrics(layered_ao::reference::MetricsError),
     Image(layered_ao::image_io::ImageIoError),
     Io {
         path: PathBuf,
@@ -44,15 +53,18 @@ impl fmt::Display for RenderError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RenderError::Usage(e) => write!(f, "{e} (run with --help for the flags)"),
-            RenderError::NotImplemented { flag } => write!(
-                f,
-                "{flag} is not implemented yet (the AO passes and the ground truth come later; \
-                 this build only peels the G-buffer)"
-            ),
+            RenderError::NotImplemented { flag, value, missing } => {
+                write!(f, "{flag} {value} is not implemented yet: {missing}")
+            }
             RenderError::Scene(m) => f.write_str(m),
             RenderError::Gltf(e) => write!(f, "{e}"),
             RenderError::Gpu(e) => write!(f, "{e}"),
             RenderError::Peel(e) => write!(f, "{e}"),
+            RenderError::Ao(e) => write!(f, "{e}"),
+            #[cfg(feature = "reference")]
+            RenderError::Reference(e) => write!(f, "reference: {e}"),
+            #[cfg(feature = "reference")]
+            RenderError::Metrics(e) => write!(f, "error metrics: {e}"),
             RenderError::Image(e) => write!(f, "{e}"),
             RenderError::Io { path, source } => write!(f, "{}: {source}", path.display()),
             RenderError::Validation { count, messages } => {
@@ -93,6 +105,23 @@ impl From<layered_ao::vk::VkError> for RenderError {
 impl From<layered_ao::peel::PeelError> for RenderError {
     fn from(e: layered_ao::peel::PeelError) -> Self {
         RenderError::Peel(e)
+    }
+}
+impl From<layered_ao::ao::AoError> for RenderError {
+    fn from(e: layered_ao::ao::AoError) -> Self {
+        RenderError::Ao(e)
+    }
+}
+#[cfg(feature = "reference")]
+impl From<layered_ao::reference::ReferenceError> for RenderError {
+    fn from(e: layered_ao::reference::ReferenceError) -> Self {
+        RenderError::Reference(e)
+    }
+}
+#[cfg(feature = "reference")]
+impl From<layered_ao::reference::MetricsError> for RenderError {
+    fn from(e: layered_ao::reference::MetricsError) -> Self {
+        RenderError::Metrics(e)
     }
 }
 impl From<layered_ao::image_io::ImageIoError> for RenderError {

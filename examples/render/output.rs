@@ -1,16 +1,27 @@
-//! What the example writes: the depth layers (EXR + PNG preview), the layer-0 normal preview,
-//! `plan.json`, `metrics.json`, the printed plan, and the optional glTF export.
+//! What the example writes: the AO image (EXR + PNG preview), the reference and error heat map,
+//! the depth layers (EXR + PNG preview), the layer-0 normal preview, `plan.json`,
+//! `metrics.json`, the printed plan, and the optional glTF export.
 
-use crate::cli::Options;
+use crate::cli::{Options, Resolution};
 use crate::error::RenderError;
 use crate::json::Json;
 use crate::setup::{projection_info, Setup};
-use crate::Measured;
-use layered_ao::image_io::{is_empty_depth, write_exr_gray_f32, write_png_depth_preview, write_png_rgba8};
-use layered_ao::peel::{self, LayeredGBuffer};
+use crate::{AoConfig, Measured};
+use layered_ao::ao::Preset;
+use layered_ao::dual::{half_size, Combine};
+use layered_ao::image_io::{
+    is_empty_depth, write_exr_gray_f32, write_png_depth_preview, write_png_gray8, write_png_rgba8,
+};
+use layered_ao::peel::{self, LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
 use layered_ao::scene::{gltf_io, FlatMesh};
-use layered_ao::vk::Gpu;
+use layered_ao::vk::ash::vk;
+use layered_ao::vk::{texel_bytes, Gpu};
 use std::path::Path;
+
+/// The normal preview's file name; only written when the G-buffer has normals.
+const NORMAL_PREVIEW: &str = "normal_layer0.png";
+/// The files only a `--reference` run writes.
+pub const REFERENCE_FILES: [&str; 2] = ["reference.exr", "error.png"];
 
 /// What [`write_layers`] did.
 pub struct Written {
@@ -24,11 +35,13 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), RenderError> {
     })
 }
 
-/// Writes `depth_layer{k}.exr` and `.png` for every layer used and `normal_layer0.png`, and
-/// removes `depth_layer{k}` files left by an earlier, deeper run into the same directory (a
-/// stale layer file would misstate how many layers this run peeled).
+/// Writes `depth_layer{k}.exr` and `.png` for every layer used and, when the G-buffer has
+/// normals, `normal_layer0.png`; removes `depth_layer{k}` files left by an earlier, deeper run
+/// into the same directory, and a normal preview left by a run with normals (a stale file would
+/// misstate what this run peeled).
 pub fn write_layers(gpu: &Gpu, gbuffer: &LayeredGBuffer, dir: &Path) -> Result<Written, RenderError> {
     let (w, h) = (gbuffer.width, gbuffer.height);
+    let has_normals = gbuffer.layers.first().is_some_and(|l| l.normal.is_some());
     let mut files_written = 0;
     for k in 0..gbuffer.layers_used() {
         let layer = gbuffer.read_layer(gpu, k)?;
@@ -36,7 +49,7 @@ pub fn write_layers(gpu: &Gpu, gbuffer: &LayeredGBuffer, dir: &Path) -> Result<W
         write_exr_gray_f32(&dir.join(format!("depth_layer{k}.exr")), w, h, &layer.depth)?;
         write_png_depth_preview(&dir.join(format!("depth_layer{k}.png")), w, h, &layer.depth)?;
         files_written += 2;
-        if k == 0 {
+        if k == 0 && has_normals {
             let rgba: Vec<u8> = layer
                 .depth
                 .iter()
@@ -51,12 +64,50 @@ pub fn write_layers(gpu: &Gpu, gbuffer: &LayeredGBuffer, dir: &Path) -> Result<W
                     }
                 })
                 .collect();
-            write_png_rgba8(&dir.join("normal_layer0.png"), w, h, &rgba)?;
+            write_png_rgba8(&dir.join(NORMAL_PREVIEW), w, h, &rgba)?;
             files_written += 1;
         }
     }
     remove_stale_layers(dir, gbuffer.layers_used())?;
+    if !has_normals {
+        remove_stale_files(dir, &[NORMAL_PREVIEW])?;
+    }
     Ok(Written { files_written })
+}
+
+/// Writes `ao.exr` (k_A as 32-bit float, bit-exact) and its 8-bit preview `ao.png`.
+pub fn write_ao(dir: &Path, width: u32, height: u32, ao: &[f32]) -> Result<Written, RenderError> {
+    write_exr_gray_f32(&dir.join("ao.exr"), width, height, ao)?;
+    write_png_gray8(&dir.join("ao.png"), width, height, ao)?;
+    Ok(Written { files_written: 2 })
+}
+
+/// Writes `reference.exr` (the ground truth's k_A, sky 1) and the heat map `error.png`.
+#[cfg(feature = "reference")]
+pub fn write_reference(
+    dir: &Path,
+    width: u32,
+    height: u32,
+    reference_ao: &[f32],
+    heatmap_rgba: &[u8],
+) -> Result<Written, RenderError> {
+    write_exr_gray_f32(&dir.join(REFERENCE_FILES[0]), width, height, reference_ao)?;
+    write_png_rgba8(&dir.join(REFERENCE_FILES[1]), width, height, heatmap_rgba)?;
+    Ok(Written { files_written: 2 })
+}
+
+/// Removes the named files from `dir` where they exist (an earlier run's outputs that this run
+/// does not produce); a missing file is not an error.
+pub fn remove_stale_files(dir: &Path, names: &[&str]) -> Result<(), RenderError> {
+    for name in names {
+        let path = dir.join(name);
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => return Err(RenderError::Io { path, source }),
+        }
+    }
+    Ok(())
 }
 
 /// Removes `depth_layer{k}.exr` / `.png` with `k >= layers_used`; touches no other file.
@@ -108,7 +159,7 @@ pub fn export_geometry(flat: &FlatMesh, path: &Path) -> Result<(), RenderError> 
     Ok(())
 }
 
-fn format_name(format: layered_ao::vk::ash::vk::Format) -> String {
+fn format_name(format: vk::Format) -> String {
     // ash prints formats by their Vulkan names without the VK_FORMAT_ prefix (R32_SFLOAT).
     format!("{format:?}")
 }
@@ -129,12 +180,200 @@ fn pixels(g: &LayeredGBuffer) -> u64 {
     u64::from(g.width) * u64::from(g.height)
 }
 
+const MIB: f64 = 1024.0 * 1024.0;
+
+/// One image the AO part of the frame creates.
+struct PlannedImage {
+    name: String,
+    format: vk::Format,
+    width: u32,
+    height: u32,
+    note: &'static str,
+}
+
+impl PlannedImage {
+    fn bytes(&self) -> u64 {
+        // Every format planned here is one texel_bytes knows; 0 would only understate memory.
+        u64::from(texel_bytes(self.format).unwrap_or(0)) * u64::from(self.width) * u64::from(self.height)
+    }
+
+    fn json(&self) -> Json {
+        Json::object([
+            ("name", Json::str(&self.name)),
+            ("format", Json::str(format_name(self.format))),
+            ("width", Json::uint(self.width)),
+            ("height", Json::uint(self.height)),
+            ("array_layers", Json::uint(1u32)),
+            ("bytes", Json::uint(self.bytes())),
+            ("note", Json::str(self.note)),
+        ])
+    }
+}
+
+/// The AO part of the frame plan: its passes, the images they create, and what was left out.
+struct AoPlan {
+    passes: Vec<String>,
+    images: Vec<PlannedImage>,
+    left_out: Vec<String>,
+}
+
+impl AoPlan {
+    fn bytes(&self) -> u64 {
+        self.images.iter().map(PlannedImage::bytes).sum()
+    }
+}
+
+fn combine_name(c: Combine) -> &'static str {
+    match c {
+        Combine::Min => "min",
+        Combine::Product => "product",
+    }
+}
+
+/// What `AoPass::run` or `DualPass::run` record for this G-buffer and these settings.
+fn ao_plan(config: &AoConfig, g: &LayeredGBuffer) -> AoPlan {
+    let s = &config.settings;
+    let (method, preset) = (s.method.name(), s.preset.name());
+    let used = g.layers_used();
+    let (w, h) = (g.width, g.height);
+    let r32 = |name: String, width, height, note| PlannedImage {
+        name,
+        format: vk::Format::R32_SFLOAT,
+        width,
+        height,
+        note,
+    };
+    let mut passes = Vec::new();
+    let mut images = Vec::new();
+    let mut left_out = Vec::new();
+    if used == 0 {
+        passes.push("clear ao to 1 (transfer)".to_string());
+        images.push(r32("ao".into(), w, h, "the output, k_A"));
+        left_out.push("ao kernels: no layer has coverage, the frame is sky".to_string());
+    } else {
+        match config.resolution {
+            Resolution::Full => {
+                passes.push(format!(
+                    "ao {method} {preset}, {used} layer(s), radius {} (compute)",
+                    s.radius
+                ));
+                images.push(r32("ao".into(), w, h, "the output, k_A"));
+                left_out.push("half-resolution targets: --resolution full".to_string());
+            }
+            Resolution::Dual => {
+                let (hw, hh) = (half_size(w), half_size(h));
+                let d = &config.dual;
+                let small_layers = used.min(d.small_layers.max(1));
+                for k in 0..used {
+                    passes.push(format!("downsample layer {k} to {hw} x {hh} (compute)"));
+                    images.push(PlannedImage {
+                        name: format!("half_depth_layer{k}"),
+                        format: DEPTH_FORMAT,
+                        width: hw,
+                        height: hh,
+                        note: "edge-keeping downsample of the layer's depth",
+                    });
+                    if s.method.uses_normals() {
+                        images.push(PlannedImage {
+                            name: format!("half_normal_layer{k}"),
+                            format: NORMAL_FORMAT,
+                            width: hw,
+                            height: hh,
+                            note: "the normal of the texel the depth downsample kept",
+                        });
+                    }
+                }
+                if !s.method.uses_normals() {
+                    // DualPass binds a half-size normal image even for a method without normals
+                    // (the downsample shader's layout has the slot); it is allocated, so it is
+                    // listed.
+                    images.push(PlannedImage {
+                        name: "half_normal_placeholder".into(),
+                        format: NORMAL_FORMAT,
+                        width: hw,
+                        height: hh,
+                        note: "bound in the normal slot of the downsample; never read",
+                    });
+                }
+                passes.push(format!(
+                    "ao {method} {preset} at half resolution, {used} layer(s), radius {} (compute)",
+                    s.radius
+                ));
+                images.push(r32(
+                    "ao_half".into(),
+                    hw,
+                    hh,
+                    "large-radius AO at half resolution",
+                ));
+                passes.push(format!(
+                    "ao {method} {} at full resolution, {small_layers} layer(s), radius {} (compute)",
+                    Preset::Low.name(),
+                    s.radius * d.small_radius_fraction
+                ));
+                images.push(r32("ao_small".into(), w, h, "small-radius AO at full resolution"));
+                passes.push(format!(
+                    "joint bilateral upsample, combine by {} (compute)",
+                    combine_name(d.combine)
+                ));
+                images.push(r32("ao".into(), w, h, "the output, k_A"));
+            }
+        }
+    }
+    if !s.method.uses_normals() {
+        left_out.push(format!("normal buffers: {method} uses no normals"));
+    }
+    if s.blur.is_none() {
+        left_out.push("blur: off, each kernel's own output is measured".to_string());
+    }
+    left_out.push("temporal history: no temporal filtering (--frames 1)".to_string());
+    AoPlan {
+        passes,
+        images,
+        left_out,
+    }
+}
+
+fn ao_settings_json(config: &AoConfig, g: &LayeredGBuffer) -> Json {
+    let s = &config.settings;
+    let mut fields = vec![
+        ("method", Json::str(s.method.name())),
+        ("preset", Json::str(s.preset.name())),
+        ("resolution", Json::str(config.resolution.name())),
+        ("radius", Json::f32(s.radius)),
+        ("radius_source", Json::str(config.radius_source.name())),
+        ("directions", Json::uint(s.directions)),
+        ("steps", Json::uint(s.steps)),
+        ("bias", Json::f32(s.bias)),
+        // +inf (no peeled exit means infinitely thick) prints as null.
+        ("thickness", Json::f32(s.thickness)),
+        ("radius_px_max", Json::f32(s.radius_px_max)),
+    ];
+    if config.resolution == Resolution::Dual {
+        let d = &config.dual;
+        fields.push((
+            "dual",
+            Json::object([
+                ("half_width", Json::uint(half_size(g.width))),
+                ("half_height", Json::uint(half_size(g.height))),
+                ("small_radius", Json::f32(s.radius * d.small_radius_fraction)),
+                // DualPass runs the small-radius term at the method's low preset.
+                ("small_preset", Json::str(Preset::Low.name())),
+                ("combine", Json::str(combine_name(d.combine))),
+                ("depth_tolerance", Json::f32(d.depth_tolerance)),
+                ("normal_power", Json::f32(d.normal_power)),
+            ]),
+        ));
+    }
+    Json::object(fields)
+}
+
 /// The frame plan as it was executed: layers requested and peeled, each layer's coverage, the
-/// resources the G-buffer holds, and what was left out.
-pub fn plan_json(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> Json {
+/// resources the G-buffer and the AO passes hold, and what was left out.
+pub fn plan_json(setup: &Setup, options: &Options, config: &AoConfig, g: &LayeredGBuffer) -> Json {
     let used = g.layers_used();
     let total_px = pixels(g);
     let probe_peeled = g.coverage_px.len() > used as usize;
+    let ao = ao_plan(config, g);
     let layers: Vec<Json> = g
         .coverage_px
         .iter()
@@ -163,6 +402,7 @@ pub fn plan_json(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> Json {
             ]));
         }
     }
+    resources.extend(ao.images.iter().map(PlannedImage::json));
     let mut left_out = Vec::new();
     if used < options.layers {
         left_out.push(Json::str(format!(
@@ -170,15 +410,17 @@ pub fn plan_json(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> Json {
             options.layers - 1
         )));
     }
-    if g.layers.iter().all(|l| l.normal.is_none()) {
-        left_out.push(Json::str("normal buffers: not needed"));
-    }
-    let bytes = g.bytes();
+    left_out.extend(ao.left_out.iter().map(Json::str));
+    let gbuffer_bytes = g.bytes();
     let per_px_layer = if used > 0 {
-        Json::Num(bytes as f64 / (total_px as f64 * f64::from(used)))
+        Json::Num(gbuffer_bytes as f64 / (total_px as f64 * f64::from(used)))
     } else {
         Json::Null
     };
+    let passes = peel_passes(g)
+        .into_iter()
+        .chain(ao.passes.iter().map(Json::str))
+        .collect();
     Json::object([
         ("scene", Json::str(&setup.scene_name)),
         ("width", Json::uint(g.width)),
@@ -191,10 +433,12 @@ pub fn plan_json(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> Json {
                 ("layers_used", Json::uint(used)),
                 ("min_separation", Json::f32(options.min_separation)),
                 ("relative_epsilon", Json::f32(peel::RELATIVE_EPSILON)),
+                ("normals", Json::Bool(config.settings.method.uses_normals())),
                 ("empty_probe_peeled", Json::Bool(probe_peeled)),
             ]),
         ),
-        ("passes", Json::Array(passes(g))),
+        ("ao", ao_settings_json(config, g)),
+        ("passes", Json::Array(passes)),
         ("layers", Json::Array(layers)),
         ("resources", Json::Array(resources)),
         (
@@ -210,14 +454,16 @@ pub fn plan_json(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> Json {
                 ),
             ])]),
         ),
-        ("total_bytes", Json::uint(bytes)),
+        ("gbuffer_bytes", Json::uint(gbuffer_bytes)),
+        ("ao_bytes", Json::uint(ao.bytes())),
+        ("total_bytes", Json::uint(gbuffer_bytes + ao.bytes())),
         ("bytes_per_pixel_per_layer", per_px_layer),
         ("left_out", Json::Array(left_out)),
     ])
 }
 
 /// One raster pass and one coverage count per peeled layer, the empty probe included.
-fn passes(g: &LayeredGBuffer) -> Vec<Json> {
+fn peel_passes(g: &LayeredGBuffer) -> Vec<Json> {
     (0..g.coverage_px.len())
         .flat_map(|k| {
             [
@@ -228,11 +474,12 @@ fn passes(g: &LayeredGBuffer) -> Vec<Json> {
         .collect()
 }
 
-/// The plan for `--print-plan`, one line per layer.
-pub fn plan_text(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> String {
+/// The plan for `--print-plan`: one line per layer, then the AO passes and what was left out.
+pub fn plan_text(setup: &Setup, options: &Options, config: &AoConfig, g: &LayeredGBuffer) -> String {
     use std::fmt::Write as _;
     let used = g.layers_used();
     let total_px = pixels(g);
+    let ao = ao_plan(config, g);
     let mut s = String::new();
     let p = projection_info(&setup.camera);
     let _ = writeln!(
@@ -254,7 +501,7 @@ pub fn plan_text(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> String
                     Some(n) => format!("{} + {}", format_name(layer.depth.format), format_name(n.format)),
                     None => format_name(layer.depth.format),
                 };
-                format!("{formats}, {:.2} MiB", bytes as f64 / (1024.0 * 1024.0))
+                format!("{formats}, {:.2} MiB", bytes as f64 / MIB)
             }
             None => "empty: peeling stops here; freed".to_string(),
         };
@@ -267,49 +514,246 @@ pub fn plan_text(setup: &Setup, options: &Options, g: &LayeredGBuffer) -> String
     let _ = writeln!(
         s,
         "  G-buffer memory: {:.2} MiB in {} layer(s)",
-        g.bytes() as f64 / (1024.0 * 1024.0),
+        g.bytes() as f64 / MIB,
         used
     );
+    for pass in &ao.passes {
+        let _ = writeln!(s, "  pass: {pass}");
+    }
+    for image in &ao.images {
+        let _ = writeln!(
+            s,
+            "  image: {} {} {} x {}, {:.2} MiB",
+            image.name,
+            format_name(image.format),
+            image.width,
+            image.height,
+            image.bytes() as f64 / MIB
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  AO memory: {:.2} MiB; total {:.2} MiB",
+        ao.bytes() as f64 / MIB,
+        (g.bytes() + ao.bytes()) as f64 / MIB
+    );
+    for what in &ao.left_out {
+        let _ = writeln!(s, "  left out: {what}");
+    }
     s
 }
 
-/// `metrics.json`: the DESIGN §8 fields that exist at this stage.
+/// What the ground truth and the comparison against it gave, for `metrics.json`. Plain
+/// numbers, so this file does not depend on the `reference` feature.
+pub struct ReferenceSummary {
+    pub rays_per_pixel: u32,
+    pub mean_stderr: f32,
+    pub rays_per_second: f64,
+    /// Wall-clock seconds of the computation (as stored, for a cache hit).
+    pub seconds: f64,
+    /// "hit", "computed", or "recomputed (why)".
+    pub cache: String,
+    pub rmse: f64,
+    pub mae: f64,
+    pub bias: f64,
+    pub psnr: f64,
+    pub p95: f64,
+    pub edge_rmse: Option<f64>,
+    pub pixels: usize,
+    pub edge_pixels: usize,
+    /// |AO - reference| at which error.png saturates.
+    pub heatmap_scale: f32,
+    pub noise_floor_warning: Option<String>,
+}
+
+/// `metrics.json`: the fields of DESIGN §8, and a few more that say how they were obtained.
 pub fn metrics_json(
     setup: &Setup,
     options: &Options,
-    layers_used: u32,
-    coverage_px: &[u64],
+    config: &AoConfig,
     measured: &Measured,
-    validation_messages: Option<u64>,
+    reference: Option<&ReferenceSummary>,
 ) -> Json {
-    Json::object([
+    let s = &config.settings;
+    let mut fields = vec![
         ("scene", Json::str(&setup.scene_name)),
         ("width", Json::uint(options.width_px)),
         ("height", Json::uint(options.height_px)),
+        ("method", Json::str(s.method.name())),
+        ("preset", Json::str(s.preset.name())),
+        ("layers_requested", Json::uint(options.layers)),
+        ("layers_used", Json::uint(measured.layers_used)),
+        ("resolution", Json::str(config.resolution.name())),
+        ("radius", Json::f32(s.radius)),
+        ("radius_source", Json::str(config.radius_source.name())),
         (
             "projection",
             Json::str(projection_info(&setup.camera).kind.name()),
         ),
-        ("layers_requested", Json::uint(options.layers)),
-        ("layers_used", Json::uint(layers_used)),
         ("min_separation", Json::f32(options.min_separation)),
         (
             "coverage_px",
-            Json::Array(coverage_px.iter().map(|&c| Json::uint(c)).collect()),
+            Json::Array(measured.coverage_px.iter().map(|&c| Json::uint(c)).collect()),
         ),
         ("device", Json::str(&measured.device)),
         (
             "timings_ms",
             Json::object([
                 ("gbuffer", Json::Num(measured.gbuffer_ms)),
-                // No AO pass exists yet: the frame is the G-buffer.
-                ("total", Json::Num(measured.gbuffer_ms)),
+                ("ao", Json::Num(measured.ao_ms)),
+                // The sum of the two medians (they are measured separately, DESIGN §10).
+                ("total", Json::Num(measured.gbuffer_ms + measured.ao_ms)),
             ]),
         ),
         ("frames_timed", Json::uint(measured.frames_timed as u64)),
+        ("warmup_frames", Json::uint(measured.warmup_frames as u64)),
         (
             "validation_messages",
-            validation_messages.map_or(Json::Null, Json::uint),
+            measured.validation_messages.map_or(Json::Null, Json::uint),
         ),
-    ])
+    ];
+    if let Some(r) = reference {
+        fields.push((
+            "reference",
+            Json::object([
+                ("rays_per_pixel", Json::uint(r.rays_per_pixel)),
+                ("mean_stderr", Json::f32(r.mean_stderr)),
+                ("rays_per_second", Json::Num(r.rays_per_second)),
+                ("seconds", Json::Num(r.seconds)),
+                ("cache", Json::str(&r.cache)),
+            ]),
+        ));
+        fields.push((
+            "error",
+            Json::object([
+                ("rmse", Json::Num(r.rmse)),
+                ("mae", Json::Num(r.mae)),
+                ("bias", Json::Num(r.bias)),
+                // +inf (an exact match) prints as null.
+                ("psnr", Json::Num(r.psnr)),
+                ("p95", Json::Num(r.p95)),
+                ("edge_rmse", r.edge_rmse.map_or(Json::Null, Json::Num)),
+                ("pixels", Json::uint(r.pixels as u64)),
+                ("edge_pixels", Json::uint(r.edge_pixels as u64)),
+                ("heatmap_scale", Json::f32(r.heatmap_scale)),
+                (
+                    "noise_floor_warning",
+                    r.noise_floor_warning.as_ref().map_or(Json::Null, Json::str),
+                ),
+            ]),
+        ));
+    }
+    Json::object(fields)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::CameraArgs;
+    use layered_ao::ao::{AoMethod, AoSettings};
+    use layered_ao::dual::DualSettings;
+
+    fn measured() -> Measured {
+        Measured {
+            device: "test device".into(),
+            gbuffer_ms: 1.5,
+            ao_ms: 2.25,
+            frames_timed: 20,
+            warmup_frames: 3,
+            layers_used: 2,
+            coverage_px: vec![10, 5, 0],
+            validation_messages: Some(0),
+        }
+    }
+
+    fn keys(j: &Json) -> Vec<&str> {
+        match j {
+            Json::Object(fields) => fields.iter().map(|(k, _)| k.as_str()).collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    fn field<'a>(j: &'a Json, key: &str) -> Option<&'a Json> {
+        match j {
+            Json::Object(fields) => fields.iter().find(|(k, _)| k == key).map(|(_, v)| v),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn metrics_hold_the_design_fields() {
+        let setup = crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0).unwrap();
+        let options = Options::default();
+        let config = AoConfig {
+            settings: AoSettings::new(AoMethod::Ssao, Preset::Low, 0.8),
+            resolution: Resolution::Dual,
+            dual: DualSettings::default(),
+            radius_source: crate::setup::RadiusSource::Scene,
+        };
+        let plain = metrics_json(&setup, &options, &config, &measured(), None);
+        for key in [
+            "scene",
+            "width",
+            "height",
+            "method",
+            "preset",
+            "layers_requested",
+            "layers_used",
+            "resolution",
+            "radius",
+            "device",
+            "timings_ms",
+            "frames_timed",
+            "validation_messages",
+        ] {
+            assert!(keys(&plain).contains(&key), "{key} missing");
+        }
+        assert!(field(&plain, "reference").is_none() && field(&plain, "error").is_none());
+        let timings = field(&plain, "timings_ms").unwrap();
+        assert_eq!(keys(timings), ["gbuffer", "ao", "total"]);
+        assert_eq!(field(timings, "total"), Some(&Json::Num(3.75)));
+        assert_eq!(field(&plain, "method"), Some(&Json::str("ssao")));
+        assert_eq!(field(&plain, "resolution"), Some(&Json::str("dual")));
+
+        let summary = ReferenceSummary {
+            rays_per_pixel: 64,
+            mean_stderr: 0.01,
+            rays_per_second: 1e6,
+            seconds: 2.0,
+            cache: "hit".into(),
+            rmse: 0.05,
+            mae: 0.02,
+            bias: -0.01,
+            psnr: 26.0,
+            p95: 0.1,
+            edge_rmse: None,
+            pixels: 15,
+            edge_pixels: 0,
+            heatmap_scale: 0.25,
+            noise_floor_warning: None,
+        };
+        let with = metrics_json(&setup, &options, &config, &measured(), Some(&summary));
+        let reference = field(&with, "reference").unwrap();
+        for key in ["rays_per_pixel", "mean_stderr", "rays_per_second"] {
+            assert!(keys(reference).contains(&key), "reference.{key} missing");
+        }
+        let error = field(&with, "error").unwrap();
+        for key in ["rmse", "mae", "bias", "psnr", "p95", "edge_rmse", "heatmap_scale"] {
+            assert!(keys(error).contains(&key), "error.{key} missing");
+        }
+        // An empty edge band is null, not a made-up number.
+        assert_eq!(field(error, "edge_rmse"), Some(&Json::Null));
+    }
+
+    #[test]
+    fn stale_files_go_and_missing_ones_are_fine() {
+        let dir = std::env::temp_dir().join(format!("render-stale-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("error.png"), b"old").unwrap();
+        std::fs::write(dir.join("keep.txt"), b"mine").unwrap();
+        remove_stale_files(&dir, &REFERENCE_FILES).unwrap();
+        assert!(!dir.join("error.png").exists());
+        assert!(dir.join("keep.txt").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -1,5 +1,5 @@
-//! Turning the command line into geometry and a camera: the scene (built-in or glTF file), its
-//! default camera, and the camera and projection overrides applied on top.
+//! Turning the command line into geometry, a camera and an AO radius: the scene (built-in or
+//! glTF file), its default camera and radius, and the overrides applied on top.
 
 use crate::cli::{CameraArgs, ProjectionKind};
 use crate::error::RenderError;
@@ -18,6 +18,33 @@ const FILE_CAMERA_DIRECTION: Vec3 = Vec3::new(0.35, 0.45, 1.0);
 /// `up` must be at least this far from parallel to the view direction (sine of the angle);
 /// closer, the roll is decided by rounding.
 const MIN_UP_SINE: f32 = 1e-4;
+/// Default AO radius of a glTF file, as a fraction of its bounding-box diagonal: files carry
+/// no radius, and a fraction of the scene's size works whatever the file's units are. 5% is
+/// where the built-in scenes' own radii lie (4% to 11% of their diagonals; grazing, whose
+/// ground runs to the horizon, aside): a near field that darkens creases and contacts while
+/// leaving open surfaces lit.
+pub const FILE_RADIUS_FRACTION_OF_DIAGONAL: f32 = 0.05;
+
+/// Where the AO radius came from (reported in metrics.json).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RadiusSource {
+    /// `--radius`.
+    Flag,
+    /// The built-in scene's own radius.
+    Scene,
+    /// [`FILE_RADIUS_FRACTION_OF_DIAGONAL`] of the file's bounding-box diagonal.
+    BoundingBox,
+}
+
+impl RadiusSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            RadiusSource::Flag => "--radius",
+            RadiusSource::Scene => "scene",
+            RadiusSource::BoundingBox => "5% of the bounding-box diagonal",
+        }
+    }
+}
 
 /// The scene to render, flattened, with the camera it is seen through.
 pub struct Setup {
@@ -25,11 +52,33 @@ pub struct Setup {
     pub scene_name: String,
     pub flat: FlatMesh,
     pub camera: Camera,
+    /// The AO radius without `--radius`, world units, and where it comes from.
+    pub default_radius_world: f32,
+    pub default_radius_source: RadiusSource,
+}
+
+/// The AO radius, world units: `--radius` when given, else the scene's default. Checked here
+/// rather than at load, because `--radius` makes a file's size irrelevant.
+pub fn ao_radius(setup: &Setup, flag: Option<f32>) -> Result<(f32, RadiusSource), RenderError> {
+    let (radius, source) = match flag {
+        Some(r) => (r, RadiusSource::Flag),
+        None => (setup.default_radius_world, setup.default_radius_source),
+    };
+    if !(radius > 0.0 && radius.is_finite()) {
+        // Only a default can get here (the parser checks --radius): a file whose bounding box
+        // has no size, or one so large its diagonal overflows.
+        return Err(RenderError::Scene(format!(
+            "scene {}: the default AO radius {radius} ({}) is not usable; give --radius",
+            setup.scene_name,
+            source.name()
+        )));
+    }
+    Ok((radius, source))
 }
 
 pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Setup, RenderError> {
-    let (scene_name, scene, default_camera) = if let Some(b) = builtin(scene_arg) {
-        (b.name.to_string(), b.scene, Some(b.camera))
+    let (scene_name, scene, default_camera, scene_radius) = if let Some(b) = builtin(scene_arg) {
+        (b.name.to_string(), b.scene, Some(b.camera), Some(b.radius))
     } else {
         let path = Path::new(scene_arg);
         let is_gltf = path
@@ -46,9 +95,17 @@ pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Se
         for w in &loaded.warnings {
             crate::warn(&format!("{}: {w}", path.display()));
         }
-        (scene_arg.to_string(), loaded.scene, None)
+        (scene_arg.to_string(), loaded.scene, None, None)
     };
     let flat = flatten_checked(&scene, &scene_name)?;
+    let (default_radius_world, default_radius_source) = match scene_radius {
+        Some(r) => (r, RadiusSource::Scene),
+        None => (
+            FILE_RADIUS_FRACTION_OF_DIAGONAL * flat.bounds().diagonal(),
+            RadiusSource::BoundingBox,
+        ),
+    };
+
     let base = match default_camera {
         Some(c) => c,
         None => camera_for_bounds(&flat, aspect)?,
@@ -58,6 +115,8 @@ pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Se
         scene_name,
         flat,
         camera,
+        default_radius_world,
+        default_radius_source,
     })
 }
 
@@ -267,5 +326,31 @@ pub fn projection_info(camera: &Camera) -> ProjectionInfo {
             far: Some(far),
             ortho_height: Some(height),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radius_defaults_to_the_scene_or_the_bounds() {
+        let aspect = 4.0 / 3.0;
+        let cornell = load("cornell", &CameraArgs::default(), aspect).unwrap();
+        let own = builtin("cornell").unwrap().radius;
+        assert_eq!(ao_radius(&cornell, None).unwrap(), (own, RadiusSource::Scene));
+        assert_eq!(ao_radius(&cornell, Some(0.2)).unwrap(), (0.2, RadiusSource::Flag));
+
+        // The same geometry as a file: no radius of its own, so 5% of the diagonal.
+        let path = std::env::temp_dir().join(format!("render-radius-{}.glb", std::process::id()));
+        gltf_io::export_glb(&cornell.flat, &path).unwrap();
+        let file = load(path.to_str().unwrap(), &CameraArgs::default(), aspect);
+        let _ = std::fs::remove_file(&path);
+        let file = file.unwrap();
+        let (r, source) = ao_radius(&file, None).unwrap();
+        assert_eq!(source, RadiusSource::BoundingBox);
+        let expected = FILE_RADIUS_FRACTION_OF_DIAGONAL * cornell.flat.bounds().diagonal();
+        assert!((r - expected).abs() <= 1e-5 * expected, "{r} vs {expected}");
+        assert_eq!(ao_radius(&file, Some(3.0)).unwrap(), (3.0, RadiusSource::Flag));
     }
 }
