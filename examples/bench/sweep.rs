@@ -6,6 +6,7 @@ use layered_ao::ao::floor::FetchFloor;
 use layered_ao::ao::{AoMethod, AoOutput, AoPass, AoSettings, Preset};
 use layered_ao::dual::{DualPass, DualSettings};
 use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
+use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{
     compute_reference, error_metrics, CacheKey, CacheOutcome, ErrorMetrics, ReferenceCache, ReferenceImage,
@@ -182,7 +183,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                             gbuffer_ms: *gbuffer_ms,
                             ao_ms,
                             floor_ms,
-                            memory_bytes: gbuffer.bytes() + out.image.size_bytes(),
+                            memory_bytes: planned_bytes(w, h, &peeled_settings(k, method), &ao_settings, resolution, gbuffer)?,
                             metrics,
                         });
                         if let Some(p) = &progress {
@@ -219,6 +220,41 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         reference_rays: args.reference_rays,
         validation_messages,
     })
+}
+
+fn peeled_settings(k: u32, method: AoMethod) -> PeelSettings {
+    PeelSettings { max_layers: k, min_separation: 0.0, normals: method.uses_normals() }
+}
+
+/// Peak device memory of one frame of this configuration, from the frame plan (with this
+/// frame's layer count as the scene facts). The G-buffer part is checked against what the peel
+/// really allocated, so the reported memory cannot drift from the truth.
+fn planned_bytes(
+    w: u32,
+    h: u32,
+    peel: &PeelSettings,
+    ao: &AoSettings,
+    resolution: &str,
+    gbuffer: &LayeredGBuffer,
+) -> Result<u64, BoxError> {
+    let request = FrameRequest {
+        width: w,
+        height: h,
+        peel: *peel,
+        ao: *ao,
+        resolution: if resolution == "dual" { Resolution::Dual(DualSettings::default()) } else { Resolution::Full },
+        temporal: None,
+    };
+    let plan = FramePlan::new(&request, &SceneFacts { layers_present: Some(gbuffer.layers_used()) })?;
+    if plan.gbuffer_bytes() != gbuffer.bytes() {
+        return Err(format!(
+            "frame plan says {} G-buffer bytes, the peel allocated {}",
+            plan.gbuffer_bytes(),
+            gbuffer.bytes()
+        )
+        .into());
+    }
+    Ok(plan.total_bytes())
 }
 
 fn progress_bar(total: u64) -> Option<indicatif::ProgressBar> {
