@@ -2,26 +2,31 @@
 // Ground-truth-based AO (Jimenez et al. 2016) with a visibility bitmask per slice (Therrien et
 // al. 2023), estimating the reference's k_A (DESIGN.md §2).
 //
-// Slices: `directions` screen directions over the half circle (rotated by per-pixel noise);
-// each defines the plane through the receiver P that holds the view vector v and the screen
-// direction (for perspective, the plane through the eye and the screen line, so the samples'
-// view rays lie in it). In the slice, an angle theta is measured from v; the receiver's normal
-// projects to angle gamma with length |n_p|, and the slice's hemisphere is
-// [gamma - pi/2, gamma + pi/2]. The cosine-weighted measure of visible directions in the slice
-// is the integral of cos(theta - gamma) |sin theta| over them (|sin theta| is the Jacobian of
-// slicing around v), and k_A = E[|n_p| * visible] over the slice angle.
+// Slices: `directions` screen directions over the half circle (rotated by per-pixel noise),
+// each marched both ways. A slice is the plane through the receiver P that holds the view
+// vector v and the screen direction (for perspective, the plane through the eye and the screen
+// line, so the samples' view rays lie in it). In it, an angle theta is measured from v (signed,
+// positive towards the screen direction); the normal projects to angle gamma with length |n_p|,
+// and the slice's hemisphere is [gamma - pi/2, gamma + pi/2]. The cosine-weighted measure of
+// the visible directions of a slice is |n_p| times the integral of cos(theta - gamma) |sin theta|
+// over them (|sin theta| is the Jacobian of slicing around v), and k_A is its mean over slices.
 //
-// Occluders: `steps` samples per side, marched in screen space out to the projected radius
-// (quadratic spacing: contact needs dense samples near P). A sample pixel q holds solid
-// intervals along its view ray (front face to exit layer, or to front face + thickness;
-// include/ao_common.glsl next_solid_interval). Each is clipped to the radius sphere around P
-// (the reference counts hits within R only), and the directions from P to the clipped part span
-// the angle band [theta(near end), theta(far end)] (monotonic along a line through the
-// slice). The band's sectors are marked in a bitmask of SECTORS sectors over the hemisphere.
-// Occlusion within `bias` radians of the tangent plane is ignored (depth rounding and normal
-// interpolation live there).
+// Occluders: `steps` samples per side at equal screen steps (with a per-pixel start offset) out
+// to the projected radius. A sample pixel q holds solid intervals along its view ray (front face
+// to exit layer, or to front face + thickness; include/ao_common.glsl next_solid_interval), each
+// clipped to the radius sphere around P: the reference counts hits within R only, so the cut at
+// R is hard (a falloff, tried over the last 10% and 30% of R, only raised the error). The
+// directions from P to the clipped part span the band [theta(near end), theta(far end)]
+// (monotonic along a line in the slice), and the band's sectors are marked in a 32-sector
+// bitmask over the hemisphere. Occlusion within `bias` radians of the tangent plane is
+// ignored (depth rounding and normal interpolation live there; 0 is enough for the built-in
+// scenes, see src/ao/gtao.rs). Behind a visible surface, matter is known up to a peeled exit
+// (or, for an open surface with nothing peeled behind it, the whole assumed thickness); where
+// the layers end before the exit, the assumed thickness counts only behind a surface seen
+// inside the radius, as in classic GTAO: a pillar far in front of a wall must not darken the
+// wall through the assumption alone.
 //
-// Visibility: the unmarked runs of sectors are integrated in closed form,
+// Visibility: the unmarked runs of sectors are integrated in closed form, with
 // G(theta) = sign(theta) (2 theta sin gamma + cos gamma - cos(2 theta - gamma)) / 4, the inner
 // integral of GTAO. The estimate is the ratio sum |n_p| visible / sum |n_p| (cos gamma +
 // gamma sin gamma), the second sum being the same integral with nothing marked: its
@@ -29,22 +34,21 @@
 // slice count, where the plain mean would scatter around 1 with few slices.
 //
 // With one layer and infinite thickness an interval runs from the visible surface to the far
-// end of the sphere chord, every band reaches the far end of its side, and the marked sectors
+// end of the sphere's chord, every band reaches the far end of its side, and the marked sectors
 // on each side are everything beyond the highest sample: classic GTAO's two horizons (up to the
-// sector quantisation), with a hard cut at R as in the reference instead of a falloff.
+// sector quantisation, which measured no different from 64 or 128 sectors).
 //
 // Cost: directions x 2 steps pixel visits, each fetching layers until one lies behind the
 // radius sphere; a pixel whose view ray misses the sphere fetches nothing.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
 
-// Sectors of the bitmask over the slice's hemisphere, in 32-bit words: 64 sectors of 2.8
-// degrees keep the quantisation of a horizon below the noise of a few slices.
-#define SECTOR_WORDS 2
-const int SECTORS = 32 * SECTOR_WORDS;
-// Samples closer than this to the receiver's pixel only see its own depth rounding.
-const float START_PX = 1.5;
-// Steps are at least this far apart (in the mean) when the projected radius is small.
+// Sectors of the bitmask over the slice's hemisphere: one 32-bit word, 5.6 degrees each.
+const int SECTORS = 32;
+// The first sample is the nearest neighbour: closer ones would only fetch the receiver itself.
+const float START_PX = 1.0;
+// Steps are at least this far apart (in the mean) when the projected radius is small: fewer
+// steps, not repeated fetches of the same texel.
 const float MIN_STEP_PX = 1.0;
 
 // The antiderivative of cos(theta - gamma) |sin theta| (zero at theta = 0).
@@ -53,42 +57,23 @@ float slice_integral(float theta, float gamma) {
     return theta < 0.0 ? -f : f;
 }
 
-// Slice angle of the direction to = S - P of a sample on `side`. The side of the projected
-// normal comes from the projection onto the slice (angles on this side's half of the slice,
-// so a sample snapped just across the centre line counts as on it), but the distance from the
-// normal comes from the 3D cosine, dot(to, n) = |n_p| cos(theta - gamma) in the slice: a pixel
-// centre is off the slice line by up to half a pixel, and projecting it would tilt a sample on
-// the receiver's own plane into the hemisphere (self-occlusion on every flat surface), whereas
-// the cosine keeps it exactly on the tangent plane.
-float slice_angle(vec3 to, int side, vec3 e, vec3 v, vec3 n, vec2 n_slice, float gamma) {
-    float s = float(side);
-    float projected = s * atan(max(s * dot(to, e), 0.0), dot(to, v));
-    float n_len = length(n_slice);
-    float len = length(to);
-    if (!(n_len > 1e-3 && len > 0.0)) return projected;
-    float from_normal = acos(clamp(dot(to, n) / (len * n_len), -1.0, 1.0));
-    return gamma + (projected >= gamma ? from_normal : -from_normal);
+// Sectors [first, end) as bits.
+uint sector_bits(int first, int end) {
+    first = clamp(first, 0, SECTORS);
+    end = clamp(end, first, SECTORS);
+    uint run = end - first == 32 ? ~0u : ((1u << uint(end - first)) - 1u);
+    return run << uint(min(first, 31));
 }
 
-// First sector at or after `from` whose bit is `marked`, or SECTORS when there is none.
-int find_sector(uint mask[SECTOR_WORDS], int from, bool marked) {
-    for (int w = from >> 5; w < SECTOR_WORDS; ++w) {
-        uint bits = marked ? mask[w] : ~mask[w];
-        if (w == (from >> 5)) bits &= ~0u << uint(from & 31);
-        if (bits != 0u) return 32 * w + findLSB(bits);
-    }
-    return SECTORS;
+// First sector at or after `from` (< SECTORS) whose bit is set in `bits`, or SECTORS.
+int next_sector(uint bits, int from) {
+    bits &= ~0u << uint(from);
+    return bits == 0u ? SECTORS : findLSB(bits);
 }
 
-// Marks sectors [first, end).
-void mark_sectors(inout uint mask[SECTOR_WORDS], int first, int end) {
-    for (int w = 0; w < SECTOR_WORDS; ++w) {
-        int lo = max(first - 32 * w, 0);
-        int hi = min(end - 32 * w, 32);
-        if (hi <= lo) continue;
-        uint run = hi - lo == 32 ? ~0u : ((1u << uint(hi - lo)) - 1u);
-        mask[w] |= run << uint(lo);
-    }
+// Angle from v towards e_own, in [0, pi], of to = S - P for a point S in the plane of v and e_own.
+float own_slice_angle(vec3 to, vec3 e_own, vec3 v) {
+    return atan(max(dot(to, e_own), 0.0), dot(to, v));
 }
 
 void main() {
@@ -105,15 +90,17 @@ void main() {
         store_ao(p, 1.0);
         return;
     }
+    // The pixel clamp shrinks the world radius too, so the cut is where sampling ends.
     float radius_world = radius_px / px_per_unit;
     // Towards the eye: perspective -P, orthographic +Z (as load_normal).
     vec3 v = ao.half_extent_const.y > 0.0 ? vec3(0.0, 0.0, 1.0) : normalize(-position);
 
     float rotation = pixel_noise(p, 0u);
     float jitter = pixel_noise2(p, 1u);
-    float span_px = max(radius_px - START_PX, 0.0);
     // Dithered step count (see hbao.comp): fewer steps when the radius spans few pixels.
+    float span_px = max(radius_px - START_PX, 0.0);
     int steps = clamp(int(floor(span_px / MIN_STEP_PX + pixel_noise(p, 2u))), 1, max(ao.steps, 1));
+    float step_px = span_px / float(steps);
     // Sector coordinates are (theta - gamma + pi/2) * SECTORS / pi; the bias keeps the first
     // and last bias / pi of the hemisphere unmarkable.
     float bias_sectors = clamp(ao.bias, 0.0, 0.5 * PI) * float(SECTORS) / PI;
@@ -125,8 +112,8 @@ void main() {
     for (int i = 0; i < dirs; ++i) {
         float angle_rad = PI * (float(i) + rotation) / float(dirs);
         vec2 dir_px = vec2(cos(angle_rad), sin(angle_rad));
-        // Slice basis: v and e, the unit vector in the slice perpendicular to v on the side of
-        // dir_px. view_position at P's depth one pixel along dir_px stays in the slice plane.
+        // Slice basis: v and e, the unit vector in the slice perpendicular to v towards dir_px.
+        // view_position at P's depth one pixel along dir_px stays in the slice plane.
         vec3 along = view_position(pc + dir_px, depth) - position;
         vec3 e = normalize(along - dot(along, v) * v);
         vec2 n_slice = vec2(dot(n, e), dot(n, v));
@@ -135,40 +122,53 @@ void main() {
         float gamma = atan(n_slice.x, max(n_slice.y, 0.0));
         float sector_origin = gamma - 0.5 * PI;
 
-        uint mask[SECTOR_WORDS];
-        for (int w = 0; w < SECTOR_WORDS; ++w) mask[w] = 0u;
+        uint marked = 0u;
         for (int side = -1; side <= 1; side += 2) {
+            float s = float(side);
             for (int j = 0; j < steps; ++j) {
-                float t = (float(j) + jitter) / float(steps);
-                vec2 qc_raw = pc + float(side) * dir_px * (START_PX + span_px * t * t);
+                vec2 qc_raw = pc + s * dir_px * (START_PX + step_px * (float(j) + jitter));
                 ivec2 q = ivec2(floor(qc_raw));
                 if (q == p) continue;
                 if (!inside(q, ao.size_px)) break;
                 vec3 origin, axis;
                 vec2 chord_depth;
                 if (!view_ray_sphere(vec2(q) + 0.5, position, radius_world, origin, axis, chord_depth)) continue;
+                // The sample's own slice: its pixel centre is off the slice line by up to half a
+                // pixel, but its whole view ray lies in one plane through P that holds v (for
+                // perspective, the plane through the eye, P and the ray). Angles measured there
+                // and carried over as offsets from that slice's own projected normal keep a
+                // sample on the receiver's tangent plane exactly on the hemisphere's edge;
+                // projecting it onto the slice instead would tilt it into the hemisphere
+                // (self-occlusion on every flat surface).
+                vec3 beside = origin + depth * axis - position;
+                vec3 e_own = beside - dot(beside, v) * v;
+                float e_own_len = length(e_own);
+                if (!(e_own_len > 0.0)) continue;
+                e_own /= e_own_len;
+                float gamma_own = atan(dot(n, e_own), max(dot(n, v), 0.0));
                 int k = 0;
                 float entry_depth, exit_depth;
-                bool exit_peeled;
-                while (next_solid_interval(q, k, entry_depth, exit_depth, exit_peeled)) {
+                int exit_kind;
+                while (next_solid_interval(q, k, entry_depth, exit_depth, exit_kind)) {
+                    // Intervals come front to back: once one starts behind the sphere, so do
+                    // the rest.
                     if (entry_depth >= chord_depth.y) break;
-                    // Matter behind a visible surface is known only up to a peeled exit; an
-                    // assumed thickness is trusted only behind a surface inside the radius,
-                    // as in classic GTAO (else a pillar far in front of a wall would darken
-                    // it through the assumption alone).
-                    //TMP if (!exit_peeled && entry_depth < chord_depth.x) continue;
+                    if (exit_kind == EXIT_UNKNOWN && entry_depth < chord_depth.x) continue;
                     float near_depth = max(entry_depth, chord_depth.x);
                     float far_depth = min(exit_depth, chord_depth.y);
                     if (!(far_depth > near_depth)) continue;
-                    float theta_near = slice_angle(origin + near_depth * axis - position, side, e, v, n, n_slice, gamma);
-                    float theta_far = slice_angle(origin + far_depth * axis - position, side, e, v, n, n_slice, gamma);
+                    float theta_near =
+                        gamma + s * (own_slice_angle(origin + near_depth * axis - position, e_own, v) - gamma_own);
+                    float theta_far =
+                        gamma + s * (own_slice_angle(origin + far_depth * axis - position, e_own, v) - gamma_own);
                     float lo = (min(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
                     float hi = (max(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
                     lo = max(lo, bias_sectors);
                     hi = min(hi, float(SECTORS) - bias_sectors);
-                    // A sector is marked when its centre lies in the band (unbiased rounding).
+                    // Also false for NaN.
                     if (!(hi > lo)) continue;
-                    mark_sectors(mask, int(floor(lo + 0.5)), int(floor(hi + 0.5)));
+                    // A sector is marked when its centre lies in the band (unbiased rounding).
+                    marked |= sector_bits(int(floor(lo + 0.5)), int(floor(hi + 0.5)));
                 }
             }
         }
@@ -177,9 +177,9 @@ void main() {
         float visible = 0.0;
         int at = 0;
         while (at < SECTORS) {
-            int run_start = find_sector(mask, at, false);
+            int run_start = next_sector(~marked, at);
             if (run_start >= SECTORS) break;
-            int run_end = find_sector(mask, run_start, true);
+            int run_end = run_start + 1 < SECTORS ? next_sector(marked, run_start + 1) : SECTORS;
             visible += slice_integral(sector_origin + PI * float(run_end) / float(SECTORS), gamma) -
                        slice_integral(sector_origin + PI * float(run_start) / float(SECTORS), gamma);
             at = run_end;

@@ -6,6 +6,16 @@
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
 
+// View depth of the receiver's tangent plane (through p, normal n) on the primary ray through
+// `pixel`. The difference between two pixels' values is how much a surface like the receiver's
+// changes depth between them.
+float plane_depth_at(vec2 pixel, vec3 p, vec3 n) {
+    vec3 o = view_position(pixel, 0.0);
+    vec3 r = view_position(pixel, 1.0) - o;
+    float denom = dot(r, n);
+    return abs(denom) < 1e-6 ? 0.0 : dot(p - o, n) / denom;
+}
+
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     vec3 position;
@@ -42,8 +52,18 @@ void main() {
             float dist = start + (radius - start) * (float(j) + jitter) / float(steps);
             vec3 s = position + dir * dist;
             if (-s.z <= 0.0) break;
-            ivec2 q = ivec2(floor(project_px(s)));
-            if (inside_solid(q, -s.z)) {
+            vec2 f = project_px(s);
+            ivec2 q = ivec2(floor(f));
+            // The layers hold depths at pixel centres, the point lies somewhere inside its
+            // pixel: move its depth to the centre along the receiver's slope, or a point just
+            // above a sloped surface reads as below it (self-occlusion on a tilted plane).
+            // Only where pixel q shows the receiver's own plane (within 1% of depth): elsewhere
+            // the receiver's slope says nothing about the surface found there.
+            float centre_depth = plane_depth_at(vec2(q) + 0.5, position, n);
+            float at_q = linear_depth(stored_depth(0, q));
+            bool coplanar = abs(at_q - centre_depth) <= 0.01 * centre_depth;
+            float to_centre = coplanar ? centre_depth - plane_depth_at(f, position, n) : 0.0;
+            if (inside_solid(q, -s.z + to_centre)) {
                 ++blocked;
                 break;
             }

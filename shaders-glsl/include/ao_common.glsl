@@ -162,18 +162,25 @@ vec3 load_normal(ivec2 p, vec3 position) {
 //
 //     int k = 0;
 //     float entry_depth, exit_depth;
-//     bool exit_peeled;
-//     while (next_solid_interval(q, k, entry_depth, exit_depth, exit_peeled)) { ... }
+//     int exit_kind;
+//     while (next_solid_interval(q, k, entry_depth, exit_depth, exit_kind)) { ... }
 //
 // entry_depth is a front-facing layer (0 when layer 0 is a back face: the camera is inside
-// the object), exit_depth the next layer when that one is back-facing (exit_peeled), else
-// entry + thickness_world (+inf by default: the single-layer assumption). An exit layer is consumed
-// with its entry, so each layer is fetched once unless two front faces follow each other.
+// the object), exit_depth the next layer when that one is back-facing, else entry +
+// thickness_world (+inf by default: the single-layer assumption). exit_kind says how much the
+// layers know about the exit:
+#define EXIT_PEELED 0  // the exit is a peeled back face
+#define EXIT_OPEN 1    // the next layer was peeled and is empty: an open surface (a wall, a
+                       // floor) with nothing behind it, so the assumed thickness is all there is
+#define EXIT_UNKNOWN 2 // the next layer was not peeled (the last layer, every layer when K = 1),
+                       // or it is another front face: what lies behind is not known
+// An exit layer is consumed with its entry, so each layer is fetched once unless two front
+// faces follow each other.
 bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float exit_depth,
-                         out bool exit_peeled) {
+                         out int exit_kind) {
     entry_depth = 0.0;
     exit_depth = 0.0;
-    exit_peeled = false;
+    exit_kind = EXIT_UNKNOWN;
     while (k < ao.layer_count) {
         float s = stored_depth(k, q);
         ++k;
@@ -185,7 +192,7 @@ bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float 
         if (!is_front_facing(s)) {
             if (k == 1) {
                 exit_depth = linear_depth(s);
-                exit_peeled = true;
+                exit_kind = EXIT_PEELED;
                 return true;
             }
             // A second exit in a row (overlapping objects): it ends no interval of its own.
@@ -195,9 +202,12 @@ bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float 
         exit_depth = entry_depth + ao.thickness_world;
         if (k < ao.layer_count) {
             float next = stored_depth(k, q);
-            if (!is_empty_depth(next) && !is_front_facing(next)) {
+            if (is_empty_depth(next)) {
+                exit_kind = EXIT_OPEN;
+                k = ao.layer_count;
+            } else if (!is_front_facing(next)) {
                 exit_depth = linear_depth(next);
-                exit_peeled = true;
+                exit_kind = EXIT_PEELED;
                 ++k;
             }
         }
