@@ -194,16 +194,21 @@ impl AoSettings {
                 self.directions, self.steps
             ));
         }
-        if !self.bias.is_finite() || !(self.intensity > 0.0 && self.intensity.is_finite()) {
+        let intensity_ok = self.intensity > 0.0 && self.intensity.is_finite();
+        if !(self.bias.is_finite() && intensity_ok) {
             return bad(format!(
                 "bias {} / intensity {} must be finite, intensity > 0",
                 self.bias, self.intensity
             ));
         }
-        if !(self.thickness > 0.0) {
+        // Written as "not greater" so that NaN is refused too.
+        if self.thickness.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return bad(format!("thickness {} must be > 0 (+inf allowed)", self.thickness));
         }
-        if !(self.radius_px_max >= 1.0) {
+        if !matches!(
+            self.radius_px_max.partial_cmp(&1.0),
+            Some(std::cmp::Ordering::Greater | std::cmp::Ordering::Equal)
+        ) {
             return bad(format!("radius_px_max {} must be >= 1", self.radius_px_max));
         }
         if let Some(blur) = &self.blur {
