@@ -1,34 +1,49 @@
 #version 460
 // Crytek-style SSAO (Mittring 2007, the seed slides): no normals. `directions` points in a sphere
-// of radius R around the receiver's view position are tested against the depth layers; k_A is
-// twice the unoccluded fraction, clamped to 1, because on a flat surface half of any sphere
+// of radius R around the receiver's view position are tested against the depth layers; twice
+// the unoccluded fraction, clamped to 1, is k_A, because on a flat surface half of any sphere
 // around the point lies inside the surface.
 //
 // - Samples come in antithetic pairs (s, -s): on a plane exactly one point of each pair lies
-//   below it, so a plane gives exactly half occluded, k_A = 1, whatever the pattern.
-// - The pattern is a fixed set of pairs (spherical Fibonacci directions, stratified radii),
-//   reflected about a random unit vector taken from a tiled 4 x 4 pattern ("positions from a
-//   randomised texture to avoid banding"), which also jitters the radius strata. A 4 x 4 tile is
-//   what the bilateral blur (radius >= 2 px) averages out.
+//   below it, so a plane gives exactly half occluded, k_A = 1, whatever the pattern. That holds
+//   only if the depth test itself is exact on the receiver's own surface; see sample_occlusion
+//   for how the half-pixel lookup error is removed there.
+// - The pattern is a fixed set of pairs (spherical Fibonacci directions over a hemisphere,
+//   radii from a low-discrepancy sequence), reflected about a random unit vector taken from a
+//   tiled 4 x 4 pattern ("positions from a randomised texture to avoid banding"), which also
+//   offsets the radius sequence. The bilateral blur's default 4 px radius spans two periods of
+//   the tile, so it averages the pattern out.
 // - Occupancy is the multi-layer rule `inside_solid` (include/ao_common.glsl): with one layer and
 //   infinite thickness this is the classic "sample behind the depth buffer" test; with layers,
 //   free space behind an object's exit does not occlude.
 // - The occlusion of a sample inside solid matter is a function of its depth delta, the view
 //   depth by which it lies behind the surface where that solid begins at its pixel:
-//     delta <= eps           -> 0  (not behind it: in front, or within the depth error of a
-//                                   pixel-centre lookup, see `depth_error`)
-//     eps < delta <= R       -> 1  (a near occluder)
-//     R < delta < 2R         -> 1 - smoothstep(R, 2R, delta)
-//     delta >= 2R            -> 0  (the range check: the surface that covers the sample is much
+//     delta <= eps           -> 0  (not behind it: in front, or within f32 rounding; plus the
+//                                   configured bias as a fraction of R)
+//     eps < delta <= 2R      -> 1  (a near occluder)
+//     2R < delta < 4R        -> 1 - smoothstep(2R, 4R, delta)
+//     delta >= 4R            -> 0  (the range check: the surface that covers the sample is far
 //                                   nearer than the sample, so it is a foreground object and
-//                                   not near field; with one layer this removes most halos)
-//   The smooth fall-off avoids a visible contour where an object's depth crosses 2R.
+//                                   not near field; with one layer this is what keeps a distant
+//                                   object from darkening the wall behind it)
+//   The fall-off starts at 2R, not R: a point R below a surface seen at incidence theta lies
+//   R / cos(theta) behind it in view depth, 2R at 60 degrees, and a range check at R was
+//   measured to lose the occlusion of oblique floors and walls (cornell, one layer, 96 x 72,
+//   preset high: RMSE 0.136 against 0.128). The smooth fall-off avoids a visible contour where a depth crosses 4R.
+// - k_A per pair is clamp(2 - occlusion(s) - occlusion(-s), 0, 1), the mean over pairs the
+//   result: on a plane that is 1, and it is the seed's clamp(2 x unoccluded fraction) applied
+//   per pair instead of over the whole sphere. The whole-sphere clamp lets a convex edge within
+//   R (free space on both sides of a pair) cancel a crease's occlusion (measured: a box face
+//   stayed at 1 next to the floor it stands on; cornell, one layer, 96 x 72, preset high:
+//   RMSE 0.176 against 0.137).
 #include "ao_common.glsl"
 
-// Volume-uniform stratified radii (r = R cbrt(t)) put most samples near the rim, where they
-// say least about the near field; linear strata in r weight all distances alike, which tracks
-// the reference's visibility of near occluders better (measured on `spheres` and `cornell`).
-float sample_radius(float t) { return t; }
+// Radius fraction for a uniform t in [0, 1): cbrt makes the samples uniform in the ball's
+// volume, the classic estimator of the fraction of the sphere inside matter. Concentrating them
+// near the centre (r ~ t) was measured worse with layers (cornell, four layers, 96 x 72, preset
+// high: RMSE 0.124 against 0.114): a sample is inside only beyond the occluder's entry, so near
+// samples miss occluders that a ray would meet within R.
+float sample_radius(float t) { return pow(t, 1.0 / 3.0); }
 
 // A 32-bit integer hash (PCG output permutation) for the tiled pattern.
 uint pcg_hash(uint v) {
@@ -39,31 +54,48 @@ uint pcg_hash(uint v) {
 
 float hash_unit(uint v) { return float(pcg_hash(v) >> 8) * (1.0 / 16777216.0); }
 
+bool orthographic() { return ao.half_extent_const.y > 0.0; }
+
+// The form of a depth that is affine in screen space on a plane: 1/d for perspective, d for
+// orthographic; and its inverse (+inf where an extrapolated plane has passed the horizon).
+float affine(float d) { return orthographic() ? d : 1.0 / d; }
+float from_affine(float a) { return orthographic() ? a : (a > 0.0 ? 1.0 / a : 1.0 / 0.0); }
+
 // Layer-0 view depth at q; +inf outside the image or where nothing was drawn.
 float depth0(ivec2 q) {
     float s = stored_depth(0, q);
     return is_empty_depth(s) ? 1.0 / 0.0 : linear_depth(s);
 }
 
-// Of two one-sided differences, the one of smaller magnitude: at a depth edge one side jumps,
-// the other still follows the receiver's own surface.
-float min_abs(float a, float b) { return abs(a) < abs(b) ? a : b; }
-
-// Depth error of the lookup per unit of (sample depth / receiver depth)^2: a sample is compared
-// with the stored depth at the centre of the pixel it projects into, up to half a pixel away in
-// x and y, so on the receiver's own plane the stored depth may differ from the true one by up
-// to 0.5 (|dz/dx| + |dz/dy|). The receiver's gradient comes from one-sided differences, which
-// on a curved or perspective surface are off by a second-order term; twice the first-order
-// bound covers it. Perspective depth gradients grow with depth squared (1/z is affine in
-// screen space), hence the scale the caller applies.
-float depth_error(ivec2 p, float d) {
-    float gx = min_abs(depth0(p + ivec2(1, 0)) - d, d - depth0(p - ivec2(1, 0)));
-    float gy = min_abs(depth0(p + ivec2(0, 1)) - d, d - depth0(p - ivec2(0, 1)));
-    // Both neighbours empty (an isolated pixel): no slope to follow.
-    gx = isinf(gx) || isnan(gx) ? 0.0 : gx;
-    gy = isinf(gy) || isnan(gy) ? 0.0 : gy;
-    return abs(gx) + abs(gy);
+// Slope of the receiver's affine depth along one axis: of the two one-sided differences, the
+// one of smaller magnitude (at a depth edge one side jumps, the other still follows the
+// receiver's own surface); 0 where both neighbours are empty.
+float affine_slope(ivec2 p, ivec2 axis, float a) {
+    float ahead = depth0(p + axis);
+    float behind = depth0(p - axis);
+    float fa = affine(ahead) - a;
+    float fb = a - affine(behind);
+    if (!isinf(ahead) && !isinf(behind)) return abs(fa) < abs(fb) ? fa : fb;
+    if (!isinf(ahead)) return fa;
+    if (!isinf(behind)) return fb;
+    return 0.0;
 }
+
+// The receiver's tangent plane as seen in the depth buffer: affine depth at the receiver's
+// pixel centre and its screen gradient per pixel. Exact on a plane; on a curved surface the
+// local fit.
+struct ReceiverPlane {
+    vec2 centre_px;
+    float affine_depth;
+    vec2 gradient;
+};
+
+// How far (relative to the receiver's depth) the stored depth at a sample's pixel may be from
+// the receiver's plane for the sample to be judged against that plane. Above the f32 error of
+// a plane's depths (~1e-6) and a curved surface's deviation from its tangent plane within a
+// few pixels; below any real step (the peel separates layers by 1e-4 relative, a box on a
+// floor stands out by far more).
+const float OWN_PLANE_TOLERANCE = 1e-3;
 
 // View depth at which the solid matter containing depth d at pixel q begins: the nearest
 // front-facing layer at or in front of d. 0 when there is none (the camera is inside an object:
@@ -80,18 +112,33 @@ float entry_depth(ivec2 q, float d) {
     return entry;
 }
 
-// Occlusion of one sample point (view space) for a receiver at view depth d.
-float sample_occlusion(vec3 s, float d, float radius, float eps_scale, float eps_const) {
+// Occlusion of one sample point s (view space) for a receiver at view depth d.
+//
+// The sample is looked up at the centre of the pixel it projects into, up to half a pixel from
+// where it really is. On a sloped surface that shift alone changes the depth comparison by
+// half a pixel's worth of slope, which is enough to put both points of a pair that lie close
+// to the receiver's own surface inside it (a flat wall would darken). So where the stored depth
+// at that pixel is the receiver's own plane, the sample's depth is moved by the plane's depth
+// difference between the sample's exact position and the pixel centre: judged against its own
+// plane the test is then exact, and every other surface is judged as stored.
+float sample_occlusion(vec3 s, float d, float radius, ReceiverPlane plane) {
     float ds = -s.z;
     // Behind the camera (perspective): in front of every surface, never occluded.
     if (ds <= 0.0) return 0.0;
-    ivec2 q = ivec2(floor(project_px(s)));
+    vec2 f = project_px(s);
+    ivec2 q = ivec2(floor(f));
+    float at_centre = from_affine(plane.affine_depth + dot(plane.gradient, vec2(q) + 0.5 - plane.centre_px));
+    float at_sample = from_affine(plane.affine_depth + dot(plane.gradient, f - plane.centre_px));
+    float stored = depth0(q);
+    if (abs(stored - at_centre) <= OWN_PLANE_TOLERANCE * d && !isinf(at_sample)) {
+        ds += stored - at_sample;
+    }
     if (!inside_solid(q, ds)) return 0.0;
     float delta = ds - entry_depth(q, ds);
-    float ratio = ds / d;
-    float eps = eps_scale * ratio * ratio + eps_const;
+    // f32 rounding of the depths (a few ulps; 1e-5 relative is ample) and the configured bias.
+    float eps = 1e-5 * ds + max(ao.bias, 0.0) * radius;
     if (delta <= eps) return 0.0;
-    return 1.0; //RANGE
+    return 1.0 - smoothstep(2.0 * radius, 4.0 * radius, delta);
 }
 
 void main() {
@@ -106,10 +153,11 @@ void main() {
         store_ao(p, 1.0);
         return;
     }
-    // Depth tolerance: the lookup error (see depth_error), the f32 rounding of depths (a few
-    // ulps, 1e-5 relative is ample) and the configured bias as a fraction of the radius.
-    float eps_scale = depth_error(p, depth);
-    float eps_const = 1e-5 * depth + max(ao.bias, 0.0) * radius;
+    ReceiverPlane plane;
+    plane.centre_px = vec2(p) + 0.5;
+    plane.affine_depth = affine(depth);
+    plane.gradient = vec2(affine_slope(p, ivec2(1, 0), plane.affine_depth),
+                          affine_slope(p, ivec2(0, 1), plane.affine_depth));
     // Points nearer than a pixel to the receiver only see its own depth quantisation.
     float start = min(1.0 / px_per_world(depth), 0.5 * radius);
 
@@ -125,11 +173,12 @@ void main() {
     // ceil(directions / 2) pairs: an odd count is rounded up so that every sample has its
     // antithetic partner.
     int pairs = max((ao.directions + 1) / 2, 1);
-    float occlusion = 0.0;
+    float visible = 0.0;
     for (int i = 0; i < pairs; ++i) {
-        // Spherical Fibonacci direction i of `pairs` over the whole sphere (its partner is the
-        // opposite point, so the pair set is symmetric whatever the count).
-        float z = 1.0 - (2.0 * float(i) + 1.0) / float(pairs);
+        // Spherical Fibonacci direction i of `pairs` over one hemisphere (z > 0): with their
+        // antithetic partners the 2 x pairs points cover the whole sphere evenly, where a
+        // whole-sphere set would put partners next to other points of the set.
+        float z = 1.0 - (float(i) + 0.5) / float(pairs);
         float phi = 2.0 * PI * fract(float(i) * 0.6180339887);
         float rxy = sqrt(max(0.0, 1.0 - z * z));
         vec3 dir = vec3(rxy * cos(phi), rxy * sin(phi), z);
@@ -143,9 +192,9 @@ void main() {
         float t = fract(float(i) * 0.5698402910 + stratum_offset);
         float r = start + (radius - start) * sample_radius(t);
         vec3 offset = dir * r;
-        occlusion += sample_occlusion(position + offset, depth, radius, eps_scale, eps_const);
-        occlusion += sample_occlusion(position - offset, depth, radius, eps_scale, eps_const);
+        float pair_occlusion = sample_occlusion(position + offset, depth, radius, plane)
+            + sample_occlusion(position - offset, depth, radius, plane);
+        visible += clamp(2.0 - pair_occlusion, 0.0, 1.0);
     }
-    float unoccluded = 1.0 - occlusion / float(2 * pairs);
-    store_ao(p, clamp(2.0 * unoccluded, 0.0, 1.0));
+    store_ao(p, visible / float(pairs));
 }

@@ -3,10 +3,13 @@
 // into this frame, keep it where the surface is the same one, and blend exponentially.
 //
 // For each pixel: its layer-0 view position now -> last frame's view space (one rigid matrix,
-// composed on the host in f64) -> last frame's pixel. The history is accepted when that pixel
-// lies on screen, its stored depth agrees with the reprojected depth within a relative
-// tolerance, and (when normals exist) its normal agrees; otherwise the pixel was disoccluded
-// (or the history is unusable) and takes this frame's value alone.
+// composed on the host in f64) -> a fractional position in last frame's image. The history is
+// read bilinearly from the four texels around that position, each tap kept only when it lies
+// on screen, its stored depth agrees with the reprojected depth within a relative tolerance and
+// (when normals exist) its normal agrees; the kept taps' bilinear weights are renormalised.
+// Bilinear reads matter under sub-pixel motion: a nearest read resamples the history by up
+// to half a pixel every frame, which smears gradients and costs the filter its gain. When no
+// tap is kept the pixel was disoccluded and takes this frame's value alone.
 // out = mix(current, history, history_weight): each frame's noise (rotated by frame_index in
 // the kernels) averages out with an effective window of 1 / (1 - history_weight) frames.
 #include "common.glsl"
@@ -67,22 +70,34 @@ void main() {
     vec3 v = view_position(vec2(p) + 0.5, d, params.current_projection);
     vec3 prev = (params.previous_from_current * vec4(v, 1.0)).xyz;
     float prev_depth = -prev.z;
-    bool keep = prev_depth > 0.0;
-    ivec2 q = ivec2(floor(project_px(prev, params.previous_projection)));
-    keep = keep && inside(q, params.size_px);
-    float history = current;
-    if (keep) {
-        float hs = texelFetch(history_depth, q, 0).x;
-        keep = !is_empty_depth(hs)
-            && abs(linear_depth(hs) - prev_depth) <= params.depth_tolerance * prev_depth;
-        if (keep && params.has_normals != 0) {
-            vec3 n_now = mat3(params.previous_from_current) * oct_decode(texelFetch(current_normal, p, 0).xy);
-            vec3 n_then = oct_decode(texelFetch(history_normal, q, 0).xy);
-            keep = dot(n_now, n_then) >= params.normal_min_cos;
-        }
-        history = texelFetch(history_ao, q, 0).x;
+    vec3 n_now = vec3(0.0);
+    if (params.has_normals != 0) {
+        n_now = mat3(params.previous_from_current) * oct_decode(texelFetch(current_normal, p, 0).xy);
     }
-    float k = keep ? mix(current, history, clamp(params.history_weight, 0.0, 1.0)) : current;
+    vec2 f = project_px(prev, params.previous_projection) - 0.5;
+    ivec2 base = ivec2(floor(f));
+    vec2 t = f - vec2(base);
+    float sum_w = 0.0;
+    float sum_h = 0.0;
+    for (int i = 0; i < 4; ++i) {
+        ivec2 o = ivec2(i & 1, i >> 1);
+        ivec2 q = base + o;
+        if (!(prev_depth > 0.0) || !inside(q, params.size_px)) continue;
+        float hs = texelFetch(history_depth, q, 0).x;
+        if (is_empty_depth(hs) || abs(linear_depth(hs) - prev_depth) > params.depth_tolerance * prev_depth) continue;
+        if (params.has_normals != 0 && dot(n_now, oct_decode(texelFetch(history_normal, q, 0).xy)) < params.normal_min_cos) {
+            continue;
+        }
+        float tap_w = (o.x == 1 ? t.x : 1.0 - t.x) * (o.y == 1 ? t.y : 1.0 - t.y);
+        sum_w += tap_w;
+        sum_h += tap_w * texelFetch(history_ao, q, 0).x;
+    }
+    // A tap with a tiny weight alone is not a history worth trusting.
+    bool keep = sum_w > 1e-3;
+    float history = keep ? sum_h / sum_w : current;
+    // Written out rather than mix() so that weights 0 and 1 give exactly current and history.
+    float w = clamp(params.history_weight, 0.0, 1.0);
+    float k = keep ? current * (1.0 - w) + history * w : current;
     k = (isnan(k) || isinf(k)) ? current : clamp(k, 0.0, 1.0);
     imageStore(out_ao, p, vec4(k));
 }

@@ -8,6 +8,7 @@ pub mod camera;
 pub mod dual;
 #[cfg(feature = "images")]
 pub mod image_io;
+pub mod json;
 pub mod peel;
 pub mod plan;
 #[cfg(feature = "reference")]

@@ -6,7 +6,8 @@
 //! the allocator), so the plan is also the memory report of the benchmark and `render`.
 
 use crate::ao::{AoMethod, AoSettings};
-use crate::dual::{half_size, DualSettings};
+use crate::dual::{half_size, Combine, DualSettings};
+use crate::json::Json;
 use crate::peel::{PeelSettings, DEPTH_FORMAT, MAX_LAYERS, NORMAL_FORMAT, ZBUFFER_FORMAT};
 use crate::temporal::TemporalSettings;
 use crate::vk::ash::vk;
@@ -132,6 +133,15 @@ impl FramePlan {
                 });
             }
             plan.layers_planned = planned;
+            if present == 0 {
+                // The AO pass clears a frame without layers to 1 instead of dispatching a kernel
+                // (`AoPass::run_layers`); the kernel passes below stay listed because the probe
+                // may find a surface this frame.
+                plan.left_out.push(LeftOut {
+                    what: "AO kernels (unless the probe layer finds a surface)".into(),
+                    why: "the scene was all sky last frame: the AO image is cleared to 1".into(),
+                });
+            }
         }
         let (w, h) = (r.width, r.height);
         let k = plan.layers_planned;
@@ -315,6 +325,136 @@ impl FramePlan {
         self.gbuffer_bytes() as f64
             / (self.request.width as f64 * self.request.height as f64 * self.layers_kept().max(1) as f64)
     }
+
+    /// The plan as JSON, for `plan.json`: the request it was derived from, the passes, the
+    /// images (format by its Vulkan name, extent, bytes, whether scratch), what was left out
+    /// and why, and the totals. Fields keep the order of the [`fmt::Display`] text.
+    pub fn to_json(&self) -> Json {
+        let passes = self
+            .passes
+            .iter()
+            .map(|p| {
+                Json::object([
+                    ("name", Json::str(p.name)),
+                    ("shader", Json::str(p.shader)),
+                    ("width", Json::uint(p.extent.0)),
+                    ("height", Json::uint(p.extent.1)),
+                    ("repeats", Json::uint(p.repeats)),
+                ])
+            })
+            .collect();
+        let images = self
+            .images
+            .iter()
+            .map(|i| {
+                Json::object([
+                    ("name", Json::str(&i.name)),
+                    ("format", Json::str(format_name(i.format))),
+                    ("width", Json::uint(i.width)),
+                    ("height", Json::uint(i.height)),
+                    ("layers", Json::uint(i.layers)),
+                    ("bytes", Json::uint(i.bytes)),
+                    ("written_by", Json::str(i.written_by)),
+                    ("scratch", Json::Bool(i.scratch)),
+                ])
+            })
+            .collect();
+        let left_out = self
+            .left_out
+            .iter()
+            .map(|l| Json::object([("what", Json::str(&l.what)), ("why", Json::str(&l.why))]))
+            .collect();
+        Json::object([
+            ("request", request_json(&self.request)),
+            ("layers_planned", Json::uint(self.layers_planned)),
+            ("layers_kept", Json::uint(self.layers_kept())),
+            ("passes", Json::Array(passes)),
+            ("images", Json::Array(images)),
+            ("left_out", Json::Array(left_out)),
+            ("total_bytes", Json::uint(self.total_bytes())),
+            ("gbuffer_bytes", Json::uint(self.gbuffer_bytes())),
+            (
+                "bytes_per_pixel_per_layer",
+                Json::Num(self.bytes_per_pixel_per_layer()),
+            ),
+        ])
+    }
+}
+
+/// A format by its Vulkan name without the `VK_FORMAT_` prefix (`R32_SFLOAT`), as ash prints it.
+fn format_name(format: vk::Format) -> String {
+    format!("{format:?}")
+}
+
+fn combine_name(c: Combine) -> &'static str {
+    match c {
+        Combine::Min => "min",
+        Combine::Product => "product",
+    }
+}
+
+/// Everything of a [`FrameRequest`] that changes what the frame computes.
+fn request_json(r: &FrameRequest) -> Json {
+    let a = &r.ao;
+    let resolution = match r.resolution {
+        Resolution::Full => Json::object([("mode", Json::str("full"))]),
+        Resolution::Dual(d) => Json::object([
+            ("mode", Json::str("dual")),
+            ("half_width", Json::uint(half_size(r.width))),
+            ("half_height", Json::uint(half_size(r.height))),
+            ("small_radius", Json::f32(a.radius * d.small_radius_fraction)),
+            // DualPass runs the small-radius term at the method's low preset.
+            ("small_preset", Json::str(crate::ao::Preset::Low.name())),
+            ("small_layers", Json::uint(d.small_layers)),
+            ("combine", Json::str(combine_name(d.combine))),
+            ("depth_tolerance", Json::f32(d.depth_tolerance)),
+            ("normal_power", Json::f32(d.normal_power)),
+        ]),
+    };
+    let blur = a.blur.map_or(Json::Null, |b| {
+        Json::object([
+            ("radius_px", Json::uint(b.radius_px)),
+            ("sharpness", Json::f32(b.sharpness)),
+        ])
+    });
+    let temporal = r.temporal.map_or(Json::Null, |t| {
+        Json::object([
+            ("history_weight", Json::f32(t.history_weight)),
+            ("depth_tolerance", Json::f32(t.depth_tolerance)),
+            ("normal_min_cos", Json::f32(t.normal_min_cos)),
+        ])
+    });
+    Json::object([
+        ("width", Json::uint(r.width)),
+        ("height", Json::uint(r.height)),
+        (
+            "peel",
+            Json::object([
+                ("max_layers", Json::uint(r.peel.max_layers)),
+                ("min_separation", Json::f32(r.peel.min_separation)),
+                ("normals", Json::Bool(r.peel.normals)),
+            ]),
+        ),
+        (
+            "ao",
+            Json::object([
+                ("method", Json::str(a.method.name())),
+                ("preset", Json::str(a.preset.name())),
+                ("radius", Json::f32(a.radius)),
+                ("directions", Json::uint(a.directions)),
+                ("steps", Json::uint(a.steps)),
+                ("bias", Json::f32(a.bias)),
+                ("intensity", Json::f32(a.intensity)),
+                // +inf (no peeled exit means infinitely thick) prints as null.
+                ("thickness", Json::f32(a.thickness)),
+                ("radius_px_max", Json::f32(a.radius_px_max)),
+                ("frame_index", Json::uint(a.frame_index)),
+                ("blur", blur),
+            ]),
+        ),
+        ("resolution", resolution),
+        ("temporal", temporal),
+    ])
 }
 
 impl fmt::Display for FramePlan {
@@ -450,6 +590,98 @@ mod tests {
             .expect("half depth");
         assert_eq!((half.width, half.height), (321, 240));
         assert!(!plan.left_out.iter().any(|l| l.what == "half-resolution targets"));
+    }
+
+    /// The value under `key` of a JSON object.
+    fn field<'a>(j: &'a Json, key: &str) -> Option<&'a Json> {
+        match j {
+            Json::Object(fields) => fields.iter().find(|(k, _)| k == key).map(|(_, v)| v),
+            _ => None,
+        }
+    }
+
+    fn items(j: Option<&Json>) -> &[Json] {
+        match j {
+            Some(Json::Array(items)) => items,
+            _ => &[],
+        }
+    }
+
+    #[test]
+    fn json_lists_every_image_and_every_left_out_item() {
+        let mut r = request(AoMethod::Ssao, 4, Resolution::Dual(DualSettings::default()));
+        r.temporal = Some(TemporalSettings::default());
+        let plan = FramePlan::new(
+            &r,
+            &SceneFacts {
+                layers_present: Some(2),
+            },
+        )
+        .expect("plan");
+        let j = plan.to_json();
+        let images = items(field(&j, "images"));
+        assert_eq!(images.len(), plan.images.len());
+        for (json, image) in images.iter().zip(&plan.images) {
+            assert_eq!(field(json, "name"), Some(&Json::str(&image.name)));
+            assert_eq!(field(json, "bytes"), Some(&Json::uint(image.bytes)));
+            assert_eq!(field(json, "scratch"), Some(&Json::Bool(image.scratch)));
+        }
+        let placeholder = images
+            .iter()
+            .find(|i| field(i, "name") == Some(&Json::str("half normal placeholder")))
+            .expect("the dual placeholder is listed");
+        assert_eq!(field(placeholder, "format"), Some(&Json::str("R16G16_SFLOAT")));
+        assert!(images
+            .iter()
+            .any(|i| field(i, "name") == Some(&Json::str("history ao"))));
+        let left_out = items(field(&j, "left_out"));
+        assert_eq!(left_out.len(), plan.left_out.len());
+        for (json, l) in left_out.iter().zip(&plan.left_out) {
+            assert_eq!(field(json, "what"), Some(&Json::str(&l.what)));
+            assert_eq!(field(json, "why"), Some(&Json::str(&l.why)));
+        }
+        assert!(left_out
+            .iter()
+            .any(|l| field(l, "what") == Some(&Json::str("normal buffers"))));
+        assert_eq!(field(&j, "total_bytes"), Some(&Json::uint(plan.total_bytes())));
+        assert_eq!(
+            field(&j, "gbuffer_bytes"),
+            Some(&Json::uint(plan.gbuffer_bytes()))
+        );
+        assert_eq!(field(&j, "layers_planned"), Some(&Json::uint(3u32)));
+        assert_eq!(items(field(&j, "passes")).len(), plan.passes.len());
+        let asked = field(&j, "request").expect("request");
+        let resolution = field(asked, "resolution").expect("resolution");
+        assert_eq!(field(resolution, "mode"), Some(&Json::str("dual")));
+        assert!(field(asked, "temporal").is_some_and(|t| *t != Json::Null));
+        // Without temporal filtering the request says so, and the history is left out.
+        let plain = FramePlan::new(
+            &request(AoMethod::Gtao, 4, Resolution::Full),
+            &SceneFacts::default(),
+        )
+        .expect("plan")
+        .to_json();
+        assert_eq!(
+            field(field(&plain, "request").expect("request"), "temporal"),
+            Some(&Json::Null)
+        );
+        assert!(items(field(&plain, "left_out"))
+            .iter()
+            .any(|l| field(l, "what") == Some(&Json::str("history"))));
+    }
+
+    #[test]
+    fn a_sky_frame_plans_one_probe_and_says_the_kernels_may_not_run() {
+        let plan = FramePlan::new(
+            &request(AoMethod::Gtao, 4, Resolution::Full),
+            &SceneFacts {
+                layers_present: Some(0),
+            },
+        )
+        .expect("plan");
+        assert_eq!((plan.layers_planned, plan.layers_kept()), (1, 0));
+        assert_eq!(plan.gbuffer_bytes(), 0);
+        assert!(plan.left_out.iter().any(|l| l.what.starts_with("AO kernels")));
     }
 
     #[test]

@@ -7,10 +7,6 @@
 //! `sheet_<scene>.png` (reference, each method's AO and error heat map). References are cached
 //! in `out/cache/`, so a second run only measures the GPU.
 
-#[path = "../render/json.rs"]
-#[allow(dead_code)]
-mod json;
-
 mod args;
 mod output;
 mod pictures;

@@ -2,9 +2,9 @@
 //! the contact sheets.
 
 use crate::args::BenchArgs;
-use crate::json::Json;
 use crate::sweep::{BoxError, Results, Row};
 use layered_ao::ao::{AoMethod, Preset};
+use layered_ao::json::Json;
 use std::fmt::Write as _;
 use std::path::Path;
 

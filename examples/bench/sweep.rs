@@ -183,7 +183,14 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                             gbuffer_ms: *gbuffer_ms,
                             ao_ms,
                             floor_ms,
-                            memory_bytes: planned_bytes(w, h, &peeled_settings(k, method), &ao_settings, resolution, gbuffer)?,
+                            memory_bytes: planned_bytes(
+                                w,
+                                h,
+                                &peeled_settings(k, method),
+                                &ao_settings,
+                                resolution,
+                                gbuffer,
+                            )?,
                             metrics,
                         });
                         if let Some(p) = &progress {
@@ -223,7 +230,11 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
 }
 
 fn peeled_settings(k: u32, method: AoMethod) -> PeelSettings {
-    PeelSettings { max_layers: k, min_separation: 0.0, normals: method.uses_normals() }
+    PeelSettings {
+        max_layers: k,
+        min_separation: 0.0,
+        normals: method.uses_normals(),
+    }
 }
 
 /// Peak device memory of one frame of this configuration, from the frame plan (with this
@@ -242,10 +253,19 @@ fn planned_bytes(
         height: h,
         peel: *peel,
         ao: *ao,
-        resolution: if resolution == "dual" { Resolution::Dual(DualSettings::default()) } else { Resolution::Full },
+        resolution: if resolution == "dual" {
+            Resolution::Dual(DualSettings::default())
+        } else {
+            Resolution::Full
+        },
         temporal: None,
     };
-    let plan = FramePlan::new(&request, &SceneFacts { layers_present: Some(gbuffer.layers_used()) })?;
+    let plan = FramePlan::new(
+        &request,
+        &SceneFacts {
+            layers_present: Some(gbuffer.layers_used()),
+        },
+    )?;
     if plan.gbuffer_bytes() != gbuffer.bytes() {
         return Err(format!(
             "frame plan says {} G-buffer bytes, the peel allocated {}",

@@ -4,6 +4,7 @@
 
 use glam::Vec3;
 use layered_ao::ao::{AoMethod, Preset};
+use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::DeviceChoice;
 use std::ffi::OsString;
 use std::fmt;
@@ -33,6 +34,17 @@ pub const DEFAULT_PRESET: Preset = Preset::High;
 /// Shared with the benchmark's default, so a reference computed by one is a cache hit for the
 /// other.
 pub const DEFAULT_CACHE_DIR: &str = "out/cache";
+/// Most frames one run renders: every frame's AO is kept on the host until the references are
+/// computed (8 bytes per pixel per frame with --reference), and a longer run is a soak test,
+/// not a configuration.
+pub const MAX_FRAMES: u32 = 1024;
+/// Default total orbit: 10 degrees over the run, a slow pan that keeps most pixels' history
+/// valid (the temporal filter's case) while every pixel still moves.
+pub const DEFAULT_ORBIT_DEG: f32 = 10.0;
+/// Default dolly: a tenth of the eye-target distance over the run.
+pub const DEFAULT_DOLLY_FRACTION: f32 = 0.1;
+/// Largest accepted |--path-degrees|: more than a full turn revisits the same views.
+pub const MAX_ORBIT_DEG: f32 = 360.0;
 
 /// How depth is projected (`--projection`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,6 +100,35 @@ impl Resolution {
     }
 }
 
+/// How the camera moves over a multi-frame run (`--path`); frame 0 is always the scene's camera
+/// and the last frame is at the full amount.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CameraPath {
+    /// Rotate the eye about the vertical axis through the target by `total_deg` degrees
+    /// (`--path-degrees`); positive is counter-clockwise seen from above.
+    Orbit { total_deg: f32 },
+    /// Move the eye towards the target by `fraction` of their distance (`--path-fraction`),
+    /// 0 <= fraction < 1.
+    Dolly { fraction: f32 },
+}
+
+impl CameraPath {
+    pub fn name(self) -> &'static str {
+        match self {
+            CameraPath::Orbit { .. } => "orbit",
+            CameraPath::Dolly { .. } => "dolly",
+        }
+    }
+}
+
+impl Default for CameraPath {
+    fn default() -> Self {
+        CameraPath::Orbit {
+            total_deg: DEFAULT_ORBIT_DEG,
+        }
+    }
+}
+
 /// The AO flags of DESIGN §8, checked.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AoArgs {
@@ -104,8 +145,13 @@ pub struct AoArgs {
     pub reference_rays: u32,
     /// Where computed references are cached (`--cache`).
     pub cache_dir: PathBuf,
-    /// Frames rendered with temporal filtering (`--frames`); render runs only 1 so far.
+    /// Frames rendered (`--frames`): 1 is a single, median-timed frame; more run along
+    /// [`AoArgs::path`] with the noise rotated every frame.
     pub frames: u32,
+    /// The camera path of a multi-frame run (`--path`).
+    pub path: CameraPath,
+    /// The temporal filter of a multi-frame run; `None` for one frame or `--no-temporal`.
+    pub temporal: Option<TemporalSettings>,
 }
 
 impl Default for AoArgs {
@@ -119,6 +165,8 @@ impl Default for AoArgs {
             cache_dir: PathBuf::from(DEFAULT_CACHE_DIR),
             // One frame: no temporal filter, so the result is a single frame's AO.
             frames: 1,
+            path: CameraPath::default(),
+            temporal: None,
         }
     }
 }
@@ -187,7 +235,8 @@ occlusion k_A (1 = fully visible) from it, and writes into the output directory 
 (32-bit float, one channel), ao.png, depth_layer{k}.exr/.png for every layer used,
 normal_layer0.png (methods that use normals), plan.json and metrics.json; with --reference
 also reference.exr and error.png (red: too dark, blue: too bright, saturated at 0.25).
-Peel and AO are each timed as the median GPU time of 20 frames after 3 warm-up frames.
+Peel and AO are each timed as the median GPU time of 20 frames after 3 warm-up frames;
+with --frames N > 1 every frame is timed once and frames.csv lists them.
 
 scene and image
   --scene NAME|PATH        built-in scene (cornell halo nested thin stairs spheres plane grazing)
@@ -211,28 +260,42 @@ ambient occlusion
                            .gltf/.glb: 5% of the bounding-box diagonal]
   --resolution full|dual   dual: large radius on all layers at half resolution plus a
                            quarter radius at full resolution, bilateral upsample  [full]
-  --frames N               frames of temporal filtering; only 1 is implemented  [1]
+temporal filtering (with --frames N > 1)
+  --frames N               frames to render, 1 to 1024; above 1 the camera moves along --path,
+                           the kernels' noise rotates every frame and a temporal filter blends
+                           the frames; each frame is timed once (no median)  [1]
+  --path orbit|dolly       orbit: the eye turns about the vertical axis through the target;
+                           dolly: the eye moves towards the target      [orbit]
+  --path-degrees D         total orbit over the run, degrees, -360 to 360  [10]
+  --path-fraction F        total dolly over the run, a fraction of the eye-target distance,
+                           0 to below 1                                  [0.1]
+  --temporal-weight W      history weight of the filter, 0 to 1          [0.9]
+  --no-temporal            run the same frames unfiltered (for comparison)
 ground truth
   --reference N            also ray-trace the reference with N rays per pixel on the CPU and
-                           report the error against it (0 = none)    [0]
+                           report the error against it (0 = none); with --frames N > 1,
+                           one reference per frame, errors in frames.csv  [0]
   --cache DIR              reference cache directory                 [out/cache]
 output and device
   --out DIR                output directory                          [out/render]
-  --print-plan             print the frame plan: layers, coverage, passes, memory
+  --print-plan             print the frame plan (passes, images, memory, what is left out)
+                           of the first and the next frame, and each layer's coverage
   --device NAME|INDEX      a device name substring or index           [best device]
   --export-gltf PATH       also write the scene's geometry as binary glTF (.glb)
   --validation             Khronos validation with synchronization validation (also
                            LAYERED_AO_VALIDATION=1); any message fails the run
   -h, --help               this text
 
-exit status: 0 success, 1 failure while rendering, 2 bad command line, 3 not implemented yet
-(--frames other than 1)
+exit status: 0 success, 1 failure while rendering, 2 bad command line
 ";
 
 /// Parses the arguments after the program name. `--flag value` and `--flag=value` both work;
 /// a repeated flag keeps its last value (so scripts can append overrides).
 pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Command, UsageError> {
     let mut o = Options::default();
+    // The multi-frame flags are checked against each other once all are read, so that their
+    // order does not matter.
+    let mut sequence = SequenceFlags::default();
     let mut args = args.into_iter();
     while let Some(raw) = args.next() {
         let arg = raw
@@ -321,13 +384,44 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Command, UsageE
             "--cache" => o.ao.cache_dir = non_empty_path(f, value()?)?,
             "--frames" => {
                 let n = uint(f, &value()?)?;
-                if n == 0 {
-                    return Err(UsageError("--frames 0: must be at least 1".into()));
+                if !(1..=MAX_FRAMES).contains(&n) {
+                    return Err(UsageError(format!("--frames {n}: must be 1 to {MAX_FRAMES}")));
                 }
-                // Counts above 1 are valid requests that render cannot run yet; main
-                // refuses them as not implemented (exit 3), not as a usage mistake.
                 o.ao.frames = n;
             }
+            "--path" => {
+                sequence.path = Some(match value()?.as_str() {
+                    "orbit" => PathKind::Orbit,
+                    "dolly" => PathKind::Dolly,
+                    other => return Err(UsageError(format!("--path {other:?}: expected orbit or dolly"))),
+                })
+            }
+            "--path-degrees" => {
+                let deg = finite(f, &value()?)?;
+                if deg.abs() > MAX_ORBIT_DEG {
+                    return Err(UsageError(format!(
+                        "--path-degrees {deg}: must be -{MAX_ORBIT_DEG} to {MAX_ORBIT_DEG}"
+                    )));
+                }
+                sequence.degrees = Some(deg);
+            }
+            "--path-fraction" => {
+                let fraction = finite(f, &value()?)?;
+                if !(0.0..1.0).contains(&fraction) {
+                    return Err(UsageError(format!(
+                        "--path-fraction {fraction}: must be at least 0 and below 1 (1 puts the eye on the target)"
+                    )));
+                }
+                sequence.fraction = Some(fraction);
+            }
+            "--temporal-weight" => {
+                let w = finite(f, &value()?)?;
+                if !(0.0..=1.0).contains(&w) {
+                    return Err(UsageError(format!("--temporal-weight {w}: must be 0 to 1")));
+                }
+                sequence.weight = Some(w);
+            }
+            "--no-temporal" => sequence.no_temporal = no_value(f, &inline)?,
             other if other.starts_with('-') => {
                 return Err(UsageError(format!("unknown flag {other}")));
             }
@@ -338,7 +432,80 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Command, UsageE
             }
         }
     }
+    (o.ao.path, o.ao.temporal) = sequence.resolve(o.ao.frames)?;
     Ok(Command::Run(Box::new(o)))
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PathKind {
+    Orbit,
+    Dolly,
+}
+
+/// The multi-frame flags as given, before they are checked against each other.
+#[derive(Default)]
+struct SequenceFlags {
+    path: Option<PathKind>,
+    degrees: Option<f32>,
+    fraction: Option<f32>,
+    weight: Option<f32>,
+    no_temporal: bool,
+}
+
+impl SequenceFlags {
+    /// The path and the filter for `frames` frames. A flag that cannot take effect is an error
+    /// rather than silently ignored: it says the run is not the one the user meant.
+    fn resolve(&self, frames: u32) -> Result<(CameraPath, Option<TemporalSettings>), UsageError> {
+        let given = [
+            ("--path", self.path.is_some()),
+            ("--path-degrees", self.degrees.is_some()),
+            ("--path-fraction", self.fraction.is_some()),
+            ("--temporal-weight", self.weight.is_some()),
+            ("--no-temporal", self.no_temporal),
+        ];
+        if frames == 1 {
+            if let Some((flag, _)) = given.iter().find(|(_, set)| *set) {
+                return Err(UsageError(format!(
+                    "{flag} needs --frames N with N > 1 (one frame has no camera path and no temporal filter)"
+                )));
+            }
+        }
+        let path = match self.path.unwrap_or(PathKind::Orbit) {
+            PathKind::Orbit => {
+                if self.fraction.is_some() {
+                    return Err(UsageError(
+                        "--path-fraction applies to --path dolly; an orbit takes --path-degrees".into(),
+                    ));
+                }
+                CameraPath::Orbit {
+                    total_deg: self.degrees.unwrap_or(DEFAULT_ORBIT_DEG),
+                }
+            }
+            PathKind::Dolly => {
+                if self.degrees.is_some() {
+                    return Err(UsageError(
+                        "--path-degrees applies to --path orbit; a dolly takes --path-fraction".into(),
+                    ));
+                }
+                CameraPath::Dolly {
+                    fraction: self.fraction.unwrap_or(DEFAULT_DOLLY_FRACTION),
+                }
+            }
+        };
+        if self.no_temporal && self.weight.is_some() {
+            return Err(UsageError(
+                "--temporal-weight and --no-temporal contradict each other".into(),
+            ));
+        }
+        let temporal = (frames > 1 && !self.no_temporal).then(|| {
+            let mut t = TemporalSettings::default();
+            if let Some(w) = self.weight {
+                t.history_weight = w;
+            }
+            t
+        });
+        Ok((path, temporal))
+    }
 }
 
 fn no_value(flag: &str, inline: &Option<String>) -> Result<bool, UsageError> {
@@ -483,8 +650,82 @@ mod tests {
         ])
         .unwrap();
         assert_eq!((o.ao.method, o.ao.resolution), (AoMethod::Ssao, Resolution::Full));
-        // More frames parse (main refuses them as not implemented, exit 3).
-        assert_eq!(run(&["--frames", "8"]).unwrap().ao.frames, 8);
+        // More frames run along the default path (a 10-degree orbit) with the default filter.
+        let o = run(&["--frames", "8"]).unwrap();
+        assert_eq!(o.ao.frames, 8);
+        assert_eq!(o.ao.path, CameraPath::Orbit { total_deg: 10.0 });
+        assert_eq!(o.ao.temporal, Some(TemporalSettings::default()));
+    }
+
+    #[test]
+    fn camera_path_and_temporal_flags_parse() {
+        let o = run(&["--path", "orbit", "--path-degrees=-30", "--frames", "4"]).unwrap();
+        assert_eq!(o.ao.path, CameraPath::Orbit { total_deg: -30.0 });
+        // Order does not matter: --frames may come last.
+        let o = run(&["--path=dolly", "--path-fraction", "0.25", "--frames=3"]).unwrap();
+        assert_eq!(o.ao.path, CameraPath::Dolly { fraction: 0.25 });
+        let o = run(&["--frames", "2", "--path", "dolly"]).unwrap();
+        assert_eq!(o.ao.path, CameraPath::Dolly { fraction: 0.1 });
+        let o = run(&["--frames", "2", "--temporal-weight", "0.5"]).unwrap();
+        let t = o.ao.temporal.unwrap();
+        assert_eq!(t.history_weight, 0.5);
+        assert_eq!(t.depth_tolerance, TemporalSettings::default().depth_tolerance);
+        let o = run(&["--frames", "2", "--no-temporal"]).unwrap();
+        assert_eq!(o.ao.temporal, None);
+        // A single frame has no filter.
+        assert_eq!(run(&["--frames", "1"]).unwrap().ao.temporal, None);
+    }
+
+    #[test]
+    fn bad_camera_path_and_temporal_values_are_usage_errors() {
+        for (args, needle) in [
+            (
+                &["--frames", "4", "--path", "spiral"][..],
+                "--path \"spiral\": expected orbit or dolly",
+            ),
+            (&["--frames", "4", "--path"], "--path needs a value"),
+            (&["--frames", "4", "--path-degrees", "abc"], "--path-degrees"),
+            (&["--frames", "4", "--path-degrees", "inf"], "--path-degrees"),
+            (&["--frames", "4", "--path-degrees", "400"], "--path-degrees 400"),
+            (
+                &["--frames", "4", "--path", "dolly", "--path-fraction", "1"],
+                "--path-fraction 1",
+            ),
+            (
+                &["--frames", "4", "--path", "dolly", "--path-fraction", "-0.1"],
+                "--path-fraction",
+            ),
+            (
+                &["--frames", "4", "--path-fraction", "0.2"],
+                "applies to --path dolly",
+            ),
+            (
+                &["--frames", "4", "--path", "dolly", "--path-degrees", "5"],
+                "applies to --path orbit",
+            ),
+            (
+                &["--frames", "4", "--temporal-weight", "1.5"],
+                "--temporal-weight 1.5",
+            ),
+            (
+                &["--frames", "4", "--temporal-weight", "nan"],
+                "--temporal-weight",
+            ),
+            (&["--frames", "4", "--no-temporal=yes"], "takes no value"),
+            (
+                &["--frames", "4", "--no-temporal", "--temporal-weight", "0.5"],
+                "contradict",
+            ),
+            (&["--path", "orbit"], "--path needs --frames N with N > 1"),
+            (
+                &["--frames", "1", "--no-temporal"],
+                "--no-temporal needs --frames",
+            ),
+            (&["--frames", "1025"], "--frames 1025"),
+        ] {
+            let e = run(args).unwrap_err();
+            assert!(e.0.contains(needle), "{args:?}: {e}");
+        }
     }
 
     #[test]
@@ -502,13 +743,15 @@ mod tests {
             "--cache",
             "--frames",
             "--layers",
+            "--path",
+            "--path-degrees",
+            "--path-fraction",
+            "--temporal-weight",
+            "--no-temporal",
         ] {
             assert!(USAGE.contains(flag), "{flag} missing from --help");
         }
-        assert!(
-            !USAGE.contains("not implemented yet (accepted"),
-            "stale help text"
-        );
+        assert!(!USAGE.contains("not implemented"), "stale help text");
     }
 
     #[test]

@@ -9,19 +9,14 @@ use std::process::ExitCode;
 pub enum RenderError {
     /// The command line is wrong (exit 2).
     Usage(UsageError),
-    /// A flag value this example cannot run yet (exit 3): `--frames` above 1, until temporal
-    /// filtering is wired in.
-    NotImplemented {
-        flag: &'static str,
-        value: String,
-        missing: &'static str,
-    },
     /// The scene or camera cannot be used.
     Scene(String),
     Gltf(layered_ao::scene::gltf_io::GltfError),
     Gpu(layered_ao::vk::VkError),
     Peel(layered_ao::peel::PeelError),
     Ao(layered_ao::ao::AoError),
+    /// The frame plan refused the request.
+    Plan(layered_ao::plan::PlanError),
     #[cfg(feature = "reference")]
     Reference(layered_ao::reference::ReferenceError),
     /// The AO image and the reference could not be compared.
@@ -43,7 +38,6 @@ impl RenderError {
     pub fn exit_code(&self) -> ExitCode {
         match self {
             RenderError::Usage(_) => ExitCode::from(2),
-            RenderError::NotImplemented { .. } => ExitCode::from(3),
             _ => ExitCode::FAILURE,
         }
     }
@@ -53,14 +47,12 @@ impl fmt::Display for RenderError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RenderError::Usage(e) => write!(f, "{e} (run with --help for the flags)"),
-            RenderError::NotImplemented { flag, value, missing } => {
-                write!(f, "{flag} {value} is not implemented yet: {missing}")
-            }
             RenderError::Scene(m) => f.write_str(m),
             RenderError::Gltf(e) => write!(f, "{e}"),
             RenderError::Gpu(e) => write!(f, "{e}"),
             RenderError::Peel(e) => write!(f, "{e}"),
             RenderError::Ao(e) => write!(f, "{e}"),
+            RenderError::Plan(e) => write!(f, "{e}"),
             #[cfg(feature = "reference")]
             RenderError::Reference(e) => write!(f, "reference: {e}"),
             #[cfg(feature = "reference")]
@@ -110,6 +102,11 @@ impl From<layered_ao::peel::PeelError> for RenderError {
 impl From<layered_ao::ao::AoError> for RenderError {
     fn from(e: layered_ao::ao::AoError) -> Self {
         RenderError::Ao(e)
+    }
+}
+impl From<layered_ao::plan::PlanError> for RenderError {
+    fn from(e: layered_ao::plan::PlanError) -> Self {
+        RenderError::Plan(e)
     }
 }
 #[cfg(feature = "reference")]

@@ -1,27 +1,31 @@
 //! What the example writes: the AO image (EXR + PNG preview), the reference and error heat map,
-//! the depth layers (EXR + PNG preview), the layer-0 normal preview, `plan.json`,
-//! `metrics.json`, the printed plan, and the optional glTF export.
+//! the depth layers (EXR + PNG preview), the layer-0 normal preview, `plan.json` (the library's
+//! frame plans with the measured coverage), `metrics.json`, `frames.csv` of a multi-frame run,
+//! the printed plan and summary, and the optional glTF export.
 
-use crate::cli::{Options, Resolution};
+use crate::cli::{CameraPath, Options};
 use crate::error::RenderError;
-use crate::json::Json;
+use crate::sequence::FrameRun;
 use crate::setup::{projection_info, Setup};
-use crate::{AoConfig, Measured};
-use layered_ao::ao::Preset;
-use layered_ao::dual::{half_size, Combine};
+use crate::{AoConfig, BytesCheck, Measured};
 use layered_ao::image_io::{
     is_empty_depth, write_exr_gray_f32, write_png_depth_preview, write_png_gray8, write_png_rgba8,
 };
-use layered_ao::peel::{self, LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
+use layered_ao::json::Json;
+use layered_ao::peel::{self, LayeredGBuffer};
+use layered_ao::plan::FramePlan;
 use layered_ao::scene::{gltf_io, FlatMesh};
-use layered_ao::vk::ash::vk;
-use layered_ao::vk::{texel_bytes, Gpu};
+use layered_ao::temporal::TemporalSettings;
+use layered_ao::vk::Gpu;
+use std::fmt::Write as _;
 use std::path::Path;
 
 /// The normal preview's file name; only written when the G-buffer has normals.
 const NORMAL_PREVIEW: &str = "normal_layer0.png";
 /// The files only a `--reference` run writes.
 pub const REFERENCE_FILES: [&str; 2] = ["reference.exr", "error.png"];
+/// The per-frame table of a `--frames N > 1` run.
+pub const FRAMES_CSV: &str = "frames.csv";
 
 /// What [`write_layers`] did.
 pub struct Written {
@@ -159,11 +163,6 @@ pub fn export_geometry(flat: &FlatMesh, path: &Path) -> Result<(), RenderError> 
     Ok(())
 }
 
-fn format_name(format: vk::Format) -> String {
-    // ash prints formats by their Vulkan names without the VK_FORMAT_ prefix (R32_SFLOAT).
-    format!("{format:?}")
-}
-
 fn projection_json(setup: &Setup) -> Json {
     let p = projection_info(&setup.camera);
     let opt = |v: Option<f32>| v.map_or(Json::Null, Json::f32);
@@ -180,201 +179,69 @@ fn pixels(g: &LayeredGBuffer) -> u64 {
     u64::from(g.width) * u64::from(g.height)
 }
 
-const MIB: f64 = 1024.0 * 1024.0;
-
-/// One image the AO part of the frame creates.
-struct PlannedImage {
-    name: String,
-    format: vk::Format,
-    width: u32,
-    height: u32,
-    note: &'static str,
+/// How the GPU times were taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Timing {
+    /// One frame: the median of `frames_timed` runs after `warmup_frames` (DESIGN §10).
+    Median {
+        frames_timed: usize,
+        warmup_frames: usize,
+    },
+    /// A sequence: every frame timed once; the reported times are the medians over the frames.
+    PerFrame { frames: u32 },
 }
 
-impl PlannedImage {
-    fn bytes(&self) -> u64 {
-        // Every format planned here is one texel_bytes knows; 0 would only understate memory.
-        u64::from(texel_bytes(self.format).unwrap_or(0)) * u64::from(self.width) * u64::from(self.height)
-    }
-
-    fn json(&self) -> Json {
-        Json::object([
-            ("name", Json::str(&self.name)),
-            ("format", Json::str(format_name(self.format))),
-            ("width", Json::uint(self.width)),
-            ("height", Json::uint(self.height)),
-            ("array_layers", Json::uint(1u32)),
-            ("bytes", Json::uint(self.bytes())),
-            ("note", Json::str(self.note)),
-        ])
-    }
-}
-
-/// The AO part of the frame plan: its passes, the images they create, and what was left out.
-struct AoPlan {
-    passes: Vec<String>,
-    images: Vec<PlannedImage>,
-    left_out: Vec<String>,
-}
-
-impl AoPlan {
-    fn bytes(&self) -> u64 {
-        self.images.iter().map(PlannedImage::bytes).sum()
-    }
-}
-
-fn combine_name(c: Combine) -> &'static str {
-    match c {
-        Combine::Min => "min",
-        Combine::Product => "product",
-    }
-}
-
-/// What `AoPass::run` or `DualPass::run` record for this G-buffer and these settings.
-fn ao_plan(config: &AoConfig, g: &LayeredGBuffer) -> AoPlan {
-    let s = &config.settings;
-    let (method, preset) = (s.method.name(), s.preset.name());
-    let used = g.layers_used();
-    let (w, h) = (g.width, g.height);
-    let r32 = |name: String, width, height, note| PlannedImage {
-        name,
-        format: vk::Format::R32_SFLOAT,
-        width,
-        height,
-        note,
-    };
-    let mut passes = Vec::new();
-    let mut images = Vec::new();
-    let mut left_out = Vec::new();
-    if used == 0 {
-        passes.push("clear ao to 1 (transfer)".to_string());
-        images.push(r32("ao".into(), w, h, "the output, k_A"));
-        left_out.push("ao kernels: no layer has coverage, the frame is sky".to_string());
-    } else {
-        match config.resolution {
-            Resolution::Full => {
-                passes.push(format!(
-                    "ao {method} {preset}, {used} layer(s), radius {} (compute)",
-                    s.radius
-                ));
-                images.push(r32("ao".into(), w, h, "the output, k_A"));
-                left_out.push("half-resolution targets: --resolution full".to_string());
-            }
-            Resolution::Dual => {
-                let (hw, hh) = (half_size(w), half_size(h));
-                let d = &config.dual;
-                let small_layers = used.min(d.small_layers.max(1));
-                for k in 0..used {
-                    passes.push(format!("downsample layer {k} to {hw} x {hh} (compute)"));
-                    images.push(PlannedImage {
-                        name: format!("half_depth_layer{k}"),
-                        format: DEPTH_FORMAT,
-                        width: hw,
-                        height: hh,
-                        note: "edge-keeping downsample of the layer's depth",
-                    });
-                    if s.method.uses_normals() {
-                        images.push(PlannedImage {
-                            name: format!("half_normal_layer{k}"),
-                            format: NORMAL_FORMAT,
-                            width: hw,
-                            height: hh,
-                            note: "the normal of the texel the depth downsample kept",
-                        });
-                    }
-                }
-                if !s.method.uses_normals() {
-                    // DualPass binds a half-size normal image even for a method without normals
-                    // (the downsample shader's layout has the slot); it is allocated, so it is
-                    // listed.
-                    images.push(PlannedImage {
-                        name: "half_normal_placeholder".into(),
-                        format: NORMAL_FORMAT,
-                        width: hw,
-                        height: hh,
-                        note: "bound in the normal slot of the downsample; never read",
-                    });
-                }
-                passes.push(format!(
-                    "ao {method} {preset} at half resolution, {used} layer(s), radius {} (compute)",
-                    s.radius
-                ));
-                images.push(r32(
-                    "ao_half".into(),
-                    hw,
-                    hh,
-                    "large-radius AO at half resolution",
-                ));
-                passes.push(format!(
-                    "ao {method} {} at full resolution, {small_layers} layer(s), radius {} (compute)",
-                    Preset::Low.name(),
-                    s.radius * d.small_radius_fraction
-                ));
-                images.push(r32("ao_small".into(), w, h, "small-radius AO at full resolution"));
-                passes.push(format!(
-                    "joint bilateral upsample, combine by {} (compute)",
-                    combine_name(d.combine)
-                ));
-                images.push(r32("ao".into(), w, h, "the output, k_A"));
-            }
+impl Timing {
+    fn name(self) -> &'static str {
+        match self {
+            Timing::Median { .. } => "median",
+            Timing::PerFrame { .. } => "per frame",
         }
     }
-    if !s.method.uses_normals() {
-        left_out.push(format!("normal buffers: {method} uses no normals"));
+
+    fn frames_timed(self) -> u64 {
+        match self {
+            Timing::Median { frames_timed, .. } => frames_timed as u64,
+            Timing::PerFrame { frames } => u64::from(frames),
+        }
     }
-    if s.blur.is_none() {
-        left_out.push("blur: off, each kernel's own output is measured".to_string());
-    }
-    left_out.push("temporal history: no temporal filtering (--frames 1)".to_string());
-    AoPlan {
-        passes,
-        images,
-        left_out,
+
+    fn warmup_frames(self) -> u64 {
+        match self {
+            Timing::Median { warmup_frames, .. } => warmup_frames as u64,
+            // The moving camera's frames are the measurement; none is thrown away.
+            Timing::PerFrame { .. } => 0,
+        }
     }
 }
 
-fn ao_settings_json(config: &AoConfig, g: &LayeredGBuffer) -> Json {
-    let s = &config.settings;
-    let mut fields = vec![
-        ("method", Json::str(s.method.name())),
-        ("preset", Json::str(s.preset.name())),
-        ("resolution", Json::str(config.resolution.name())),
-        ("radius", Json::f32(s.radius)),
-        ("radius_source", Json::str(config.radius_source.name())),
-        ("directions", Json::uint(s.directions)),
-        ("steps", Json::uint(s.steps)),
-        ("bias", Json::f32(s.bias)),
-        // +inf (no peeled exit means infinitely thick) prints as null.
-        ("thickness", Json::f32(s.thickness)),
-        ("radius_px_max", Json::f32(s.radius_px_max)),
-    ];
-    if config.resolution == Resolution::Dual {
-        let d = &config.dual;
-        fields.push((
-            "dual",
-            Json::object([
-                ("half_width", Json::uint(half_size(g.width))),
-                ("half_height", Json::uint(half_size(g.height))),
-                ("small_radius", Json::f32(s.radius * d.small_radius_fraction)),
-                // DualPass runs the small-radius term at the method's low preset.
-                ("small_preset", Json::str(Preset::Low.name())),
-                ("combine", Json::str(combine_name(d.combine))),
-                ("depth_tolerance", Json::f32(d.depth_tolerance)),
-                ("normal_power", Json::f32(d.normal_power)),
-            ]),
-        ));
+fn path_json(options: &Options) -> Json {
+    if options.ao.frames <= 1 {
+        return Json::Null;
     }
-    Json::object(fields)
+    let path = options.ao.path;
+    let amount = match path {
+        CameraPath::Orbit { total_deg } => ("total_deg", Json::f32(total_deg)),
+        CameraPath::Dolly { fraction } => ("fraction", Json::f32(fraction)),
+    };
+    Json::object([("kind", Json::str(path.name())), amount])
 }
 
-/// The frame plan as it was executed: layers requested and peeled, each layer's coverage, the
-/// resources the G-buffer and the AO passes hold, and what was left out.
-pub fn plan_json(setup: &Setup, options: &Options, config: &AoConfig, g: &LayeredGBuffer) -> Json {
+fn temporal_json(t: Option<TemporalSettings>) -> Json {
+    t.map_or(Json::Null, |t| {
+        Json::object([
+            ("history_weight", Json::f32(t.history_weight)),
+            ("depth_tolerance", Json::f32(t.depth_tolerance)),
+            ("normal_min_cos", Json::f32(t.normal_min_cos)),
+        ])
+    })
+}
+
+/// The measured coverage of the (last) peel: every peeled layer, the empty probe included.
+fn coverage_json(g: &LayeredGBuffer, frame: u32) -> Json {
     let used = g.layers_used();
     let total_px = pixels(g);
-    let probe_peeled = g.coverage_px.len() > used as usize;
-    let ao = ao_plan(config, g);
-    let layers: Vec<Json> = g
+    let layers = g
         .coverage_px
         .iter()
         .enumerate()
@@ -387,159 +254,99 @@ pub fn plan_json(setup: &Setup, options: &Options, config: &AoConfig, g: &Layere
             ])
         })
         .collect();
-    let mut resources = Vec::new();
-    for (k, layer) in g.layers.iter().enumerate() {
-        let images =
-            std::iter::once(("depth", &layer.depth)).chain(layer.normal.as_ref().map(|n| ("normal", n)));
-        for (what, image) in images {
-            resources.push(Json::object([
-                ("name", Json::str(format!("{what}_layer{k}"))),
-                ("format", Json::str(format_name(image.format))),
-                ("width", Json::uint(image.width)),
-                ("height", Json::uint(image.height)),
-                ("array_layers", Json::uint(image.layers)),
-                ("bytes", Json::uint(image.size_bytes())),
-            ]));
-        }
-    }
-    resources.extend(ao.images.iter().map(PlannedImage::json));
-    let mut left_out = Vec::new();
-    if used < options.layers {
-        left_out.push(Json::str(format!(
-            "layers {used}..{}: layer {used} covers no pixel (the scene has no more surfaces)",
-            options.layers - 1
-        )));
-    }
-    left_out.extend(ao.left_out.iter().map(Json::str));
-    let gbuffer_bytes = g.bytes();
-    let per_px_layer = if used > 0 {
-        Json::Num(gbuffer_bytes as f64 / (total_px as f64 * f64::from(used)))
-    } else {
-        Json::Null
-    };
-    let passes = peel_passes(g)
-        .into_iter()
-        .chain(ao.passes.iter().map(Json::str))
-        .collect();
+    Json::object([
+        ("frame", Json::uint(frame)),
+        ("layers_used", Json::uint(used)),
+        (
+            "empty_probe_peeled",
+            Json::Bool(g.coverage_px.len() > used as usize),
+        ),
+        ("layers", Json::Array(layers)),
+    ])
+}
+
+/// `plan.json`: what was asked (the flags that are not part of the library's request), the
+/// library's plan of the first frame (made before anything was allocated) and of the frame
+/// after the last (made from the layers its peel found), the measured coverage, and the
+/// G-buffer bytes the peel allocated against the plan's.
+pub fn plan_json(
+    setup: &Setup,
+    options: &Options,
+    config: &AoConfig,
+    first: &FramePlan,
+    next: &FramePlan,
+    g: &LayeredGBuffer,
+    check: BytesCheck,
+) -> Json {
     Json::object([
         ("scene", Json::str(&setup.scene_name)),
         ("width", Json::uint(g.width)),
         ("height", Json::uint(g.height)),
         ("projection", projection_json(setup)),
         (
-            "peel",
+            "request",
             Json::object([
                 ("layers_requested", Json::uint(options.layers)),
-                ("layers_used", Json::uint(used)),
-                ("min_separation", Json::f32(options.min_separation)),
+                ("radius_source", Json::str(config.radius_source.name())),
                 ("relative_epsilon", Json::f32(peel::RELATIVE_EPSILON)),
-                ("normals", Json::Bool(config.settings.method.uses_normals())),
-                ("empty_probe_peeled", Json::Bool(probe_peeled)),
+                ("frames", Json::uint(options.ao.frames)),
+                ("camera_path", path_json(options)),
             ]),
         ),
-        ("ao", ao_settings_json(config, g)),
-        ("passes", Json::Array(passes)),
-        ("layers", Json::Array(layers)),
-        ("resources", Json::Array(resources)),
-        (
-            "transient",
-            Json::Array(vec![Json::object([
-                ("name", Json::str("peel z-buffer")),
-                ("format", Json::str(format_name(peel::ZBUFFER_FORMAT))),
-                ("width", Json::uint(g.width)),
-                ("height", Json::uint(g.height)),
-                (
-                    "note",
-                    Json::str("scratch depth test of every layer, freed after the peel"),
-                ),
-            ])]),
-        ),
-        ("gbuffer_bytes", Json::uint(gbuffer_bytes)),
-        ("ao_bytes", Json::uint(ao.bytes())),
-        ("total_bytes", Json::uint(gbuffer_bytes + ao.bytes())),
-        ("bytes_per_pixel_per_layer", per_px_layer),
-        ("left_out", Json::Array(left_out)),
+        ("first_frame", first.to_json()),
+        ("next_frame", next.to_json()),
+        ("coverage", coverage_json(g, options.ao.frames - 1)),
+        ("gbuffer_allocated_bytes", Json::uint(check.allocated)),
+        ("gbuffer_bytes_match_plan", Json::Bool(check.matches())),
     ])
 }
 
-/// One raster pass and one coverage count per peeled layer, the empty probe included.
-fn peel_passes(g: &LayeredGBuffer) -> Vec<Json> {
-    (0..g.coverage_px.len())
-        .flat_map(|k| {
-            [
-                Json::str(format!("peel layer {k} (raster)")),
-                Json::str(format!("count layer {k} coverage (compute)")),
-            ]
-        })
-        .collect()
-}
-
-/// The plan for `--print-plan`: one line per layer, then the AO passes and what was left out.
-pub fn plan_text(setup: &Setup, options: &Options, config: &AoConfig, g: &LayeredGBuffer) -> String {
-    use std::fmt::Write as _;
+/// `--print-plan`: the library's plan of the first frame, the coverage the (last) peel found,
+/// and the plan of the next frame.
+pub fn plan_text(
+    options: &Options,
+    first: &FramePlan,
+    next: &FramePlan,
+    g: &LayeredGBuffer,
+    check: BytesCheck,
+) -> String {
     let used = g.layers_used();
     let total_px = pixels(g);
-    let ao = ao_plan(config, g);
     let mut s = String::new();
-    let p = projection_info(&setup.camera);
     let _ = writeln!(
         s,
-        "plan: {} at {} x {}, {} projection; {} layer(s) requested, {} used",
-        setup.scene_name,
-        g.width,
-        g.height,
-        p.kind.name(),
-        options.layers,
-        used
+        "first frame (planned before the peel; nothing known about the scene):"
     );
+    let _ = write!(s, "{first}");
+    let which = if options.ao.frames > 1 {
+        format!(" of the last frame ({})", options.ao.frames - 1)
+    } else {
+        String::new()
+    };
+    let _ = writeln!(s, "coverage{which}: {used} of {} layer(s) kept", options.layers);
     for (k, &c) in g.coverage_px.iter().enumerate() {
         let percent = 100.0 * c as f64 / total_px as f64;
-        let what = match g.layers.get(k) {
-            Some(layer) => {
-                let bytes = layer.depth.size_bytes() + layer.normal.as_ref().map_or(0, |n| n.size_bytes());
-                let formats = match &layer.normal {
-                    Some(n) => format!("{} + {}", format_name(layer.depth.format), format_name(n.format)),
-                    None => format_name(layer.depth.format),
-                };
-                format!("{formats}, {:.2} MiB", bytes as f64 / MIB)
-            }
-            None => "empty: peeling stops here; freed".to_string(),
+        let what = if k < used as usize {
+            "kept"
+        } else {
+            "empty: peeling stops here; freed"
         };
         let _ = writeln!(s, "  layer {k}: {c:>9} px covered ({percent:5.1}%)  {what}");
     }
-    if used < options.layers && g.coverage_px.len() == used as usize {
-        // Cannot happen with the probe recorded, but say so rather than print nothing.
-        let _ = writeln!(s, "  (peeling stopped after layer {})", used.saturating_sub(1));
+    match check.warning() {
+        None => {
+            let _ = writeln!(
+                s,
+                "G-buffer allocated: {} bytes, as the next frame's plan counts",
+                check.allocated
+            );
+        }
+        Some(text) => {
+            let _ = writeln!(s, "{text}");
+        }
     }
-    let _ = writeln!(
-        s,
-        "  G-buffer memory: {:.2} MiB in {} layer(s)",
-        g.bytes() as f64 / MIB,
-        used
-    );
-    for pass in &ao.passes {
-        let _ = writeln!(s, "  pass: {pass}");
-    }
-    for image in &ao.images {
-        let _ = writeln!(
-            s,
-            "  image: {} {} {} x {}, {:.2} MiB",
-            image.name,
-            format_name(image.format),
-            image.width,
-            image.height,
-            image.bytes() as f64 / MIB
-        );
-    }
-    let _ = writeln!(
-        s,
-        "  AO memory: {:.2} MiB; total {:.2} MiB",
-        ao.bytes() as f64 / MIB,
-        (g.bytes() + ao.bytes()) as f64 / MIB
-    );
-    for what in &ao.left_out {
-        let _ = writeln!(s, "  left out: {what}");
-    }
+    let _ = writeln!(s, "next frame (planned from the {used} layer(s) found):");
+    let _ = write!(s, "{next}");
     s
 }
 
@@ -566,15 +373,123 @@ pub struct ReferenceSummary {
     pub noise_floor_warning: Option<String>,
 }
 
+/// RMSE over all pixels and over the edge band (`None`: the frame has no edge pixel).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorPair {
+    pub rmse: f64,
+    pub edge_rmse: Option<f64>,
+}
+
+/// One frame of a sequence against its own reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameErrors {
+    pub unfiltered: ErrorPair,
+    /// `None` with `--no-temporal`.
+    pub filtered: Option<ErrorPair>,
+    pub mean_stderr: f32,
+    /// How the cache answered for this frame's camera.
+    pub cache: String,
+}
+
+impl FrameErrors {
+    fn filtered_rmse(&self) -> Option<f64> {
+        self.filtered.map(|f| f.rmse)
+    }
+
+    fn filtered_edge_rmse(&self) -> Option<f64> {
+        self.filtered.and_then(|f| f.edge_rmse)
+    }
+}
+
+fn opt_num(v: Option<f64>) -> Json {
+    v.map_or(Json::Null, Json::Num)
+}
+
+fn frames_json(frames: &[FrameRun]) -> Json {
+    Json::Array(
+        frames
+            .iter()
+            .map(|f| {
+                let e = f.errors.as_ref();
+                let eye = f.camera.eye();
+                Json::object([
+                    ("frame", Json::uint(f.frame)),
+                    (
+                        "eye",
+                        Json::Array(vec![Json::f32(eye.x), Json::f32(eye.y), Json::f32(eye.z)]),
+                    ),
+                    ("layers_planned", Json::uint(f.layers_planned)),
+                    ("layers_used", Json::uint(f.layers_used)),
+                    ("gbuffer_ms", Json::Num(f.gbuffer_ms)),
+                    ("ao_ms", Json::Num(f.ao_ms)),
+                    ("temporal_ms", opt_num(f.temporal_ms)),
+                    ("rmse_unfiltered", opt_num(e.map(|e| e.unfiltered.rmse))),
+                    ("rmse_filtered", opt_num(e.and_then(FrameErrors::filtered_rmse))),
+                    (
+                        "edge_rmse_unfiltered",
+                        opt_num(e.and_then(|e| e.unfiltered.edge_rmse)),
+                    ),
+                    (
+                        "edge_rmse_filtered",
+                        opt_num(e.and_then(FrameErrors::filtered_edge_rmse)),
+                    ),
+                    (
+                        "reference_mean_stderr",
+                        e.map_or(Json::Null, |e| Json::f32(e.mean_stderr)),
+                    ),
+                    ("reference_cache", e.map_or(Json::Null, |e| Json::str(&e.cache))),
+                ])
+            })
+            .collect(),
+    )
+}
+
+/// `frames.csv`: one row per frame; error columns are empty without `--reference`, the
+/// filtered ones and `temporal_ms` also with `--no-temporal`.
+pub fn frames_csv(frames: &[FrameRun]) -> String {
+    let cell = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
+    let mut s = String::from(
+        "frame,rmse_unfiltered,rmse_filtered,edge_rmse_unfiltered,edge_rmse_filtered,ao_ms,temporal_ms\n",
+    );
+    for f in frames {
+        let e = f.errors.as_ref();
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{}",
+            f.frame,
+            cell(e.map(|e| e.unfiltered.rmse)),
+            cell(e.and_then(FrameErrors::filtered_rmse)),
+            cell(e.and_then(|e| e.unfiltered.edge_rmse)),
+            cell(e.and_then(FrameErrors::filtered_edge_rmse)),
+            f.ao_ms,
+            cell(f.temporal_ms),
+        );
+    }
+    s
+}
+
 /// `metrics.json`: the fields of DESIGN §8, and a few more that say how they were obtained.
+/// For a sequence, `error` is the last frame's result (`ao.exr`: filtered unless
+/// `--no-temporal`) and `frames` lists every frame.
 pub fn metrics_json(
     setup: &Setup,
     options: &Options,
     config: &AoConfig,
     measured: &Measured,
     reference: Option<&ReferenceSummary>,
+    frames: &[FrameRun],
 ) -> Json {
     let s = &config.settings;
+    let mut timings = vec![
+        ("gbuffer", Json::Num(measured.gbuffer_ms)),
+        ("ao", Json::Num(measured.ao_ms)),
+    ];
+    if let Some(t) = measured.temporal_ms {
+        timings.push(("temporal", Json::Num(t)));
+    }
+    // The sum of the parts' medians (they are measured separately, DESIGN §10).
+    let total_ms = measured.gbuffer_ms + measured.ao_ms + measured.temporal_ms.unwrap_or(0.0);
+    timings.push(("total", Json::Num(total_ms)));
     let mut fields = vec![
         ("scene", Json::str(&setup.scene_name)),
         ("width", Json::uint(options.width_px)),
@@ -583,7 +498,7 @@ pub fn metrics_json(
         ("preset", Json::str(s.preset.name())),
         ("layers_requested", Json::uint(options.layers)),
         ("layers_used", Json::uint(measured.layers_used)),
-        ("resolution", Json::str(config.resolution.name())),
+        ("resolution", Json::str(options.ao.resolution.name())),
         ("radius", Json::f32(s.radius)),
         ("radius_source", Json::str(config.radius_source.name())),
         (
@@ -596,17 +511,13 @@ pub fn metrics_json(
             Json::Array(measured.coverage_px.iter().map(|&c| Json::uint(c)).collect()),
         ),
         ("device", Json::str(&measured.device)),
-        (
-            "timings_ms",
-            Json::object([
-                ("gbuffer", Json::Num(measured.gbuffer_ms)),
-                ("ao", Json::Num(measured.ao_ms)),
-                // The sum of the two medians (they are measured separately, DESIGN §10).
-                ("total", Json::Num(measured.gbuffer_ms + measured.ao_ms)),
-            ]),
-        ),
-        ("frames_timed", Json::uint(measured.frames_timed as u64)),
-        ("warmup_frames", Json::uint(measured.warmup_frames as u64)),
+        ("timings_ms", Json::object(timings)),
+        ("timing", Json::str(measured.timing.name())),
+        ("frames_timed", Json::uint(measured.timing.frames_timed())),
+        ("warmup_frames", Json::uint(measured.timing.warmup_frames())),
+        ("frames_rendered", Json::uint(options.ao.frames)),
+        ("camera_path", path_json(options)),
+        ("temporal", temporal_json(options.ao.temporal)),
         (
             "validation_messages",
             measured.validation_messages.map_or(Json::Null, Json::uint),
@@ -623,16 +534,22 @@ pub fn metrics_json(
                 ("cache", Json::str(&r.cache)),
             ]),
         ));
+        let error_of = match (frames.is_empty(), options.ao.temporal.is_some()) {
+            (true, _) => "the frame",
+            (false, true) => "the last frame, filtered",
+            (false, false) => "the last frame, unfiltered (--no-temporal)",
+        };
         fields.push((
             "error",
             Json::object([
+                ("of", Json::str(error_of)),
                 ("rmse", Json::Num(r.rmse)),
                 ("mae", Json::Num(r.mae)),
                 ("bias", Json::Num(r.bias)),
                 // +inf (an exact match) prints as null.
                 ("psnr", Json::Num(r.psnr)),
                 ("p95", Json::Num(r.p95)),
-                ("edge_rmse", r.edge_rmse.map_or(Json::Null, Json::Num)),
+                ("edge_rmse", opt_num(r.edge_rmse)),
                 ("pixels", Json::uint(r.pixels as u64)),
                 ("edge_pixels", Json::uint(r.edge_pixels as u64)),
                 ("heatmap_scale", Json::f32(r.heatmap_scale)),
@@ -643,23 +560,167 @@ pub fn metrics_json(
             ]),
         ));
     }
+    if !frames.is_empty() {
+        fields.push(("frames", frames_json(frames)));
+    }
     Json::object(fields)
+}
+
+/// The mean of the values that are there; `None` when none is.
+fn mean(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let v: Vec<f64> = values.flatten().collect();
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+fn fixed(v: Option<f64>) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.4}"))
+}
+
+/// The lines printed after a run.
+pub fn summary(
+    setup: &Setup,
+    options: &Options,
+    config: &AoConfig,
+    m: &Measured,
+    reference: Option<&ReferenceSummary>,
+    frames: &[FrameRun],
+) -> String {
+    let s = &config.settings;
+    let mut text = format!(
+        "{}: {} x {}, {} {} {}, radius {} ({}), {} of {} layers\n",
+        setup.scene_name,
+        options.width_px,
+        options.height_px,
+        s.method.name(),
+        s.preset.name(),
+        options.ao.resolution.name(),
+        s.radius,
+        config.radius_source.name(),
+        m.layers_used,
+        options.layers,
+    );
+    match m.timing {
+        Timing::Median {
+            frames_timed,
+            warmup_frames,
+        } => {
+            let _ = writeln!(
+                text,
+                "G-buffer {:.3} ms + AO {:.3} ms = {:.3} ms (medians of {frames_timed} after \
+                 {warmup_frames} warm-up on {})",
+                m.gbuffer_ms,
+                m.ao_ms,
+                m.gbuffer_ms + m.ao_ms,
+                m.device
+            );
+        }
+        Timing::PerFrame { frames: n } => {
+            let path = match options.ao.path {
+                CameraPath::Orbit { total_deg } => format!("a {total_deg}-degree orbit"),
+                CameraPath::Dolly { fraction } => format!("a dolly of {fraction} of the distance"),
+            };
+            let filter = match options.ao.temporal {
+                Some(t) => format!("temporal filter (history weight {})", t.history_weight),
+                None => "no temporal filter (--no-temporal)".to_string(),
+            };
+            let temporal = m
+                .temporal_ms
+                .map_or(String::new(), |t| format!(" + temporal {t:.3} ms"));
+            let _ = writeln!(
+                text,
+                "{n} frames along {path}, {filter}\n\
+                 G-buffer {:.3} ms + AO {:.3} ms{temporal} = {:.3} ms (medians over the frames, each \
+                 timed once, on {})",
+                m.gbuffer_ms,
+                m.ao_ms,
+                m.gbuffer_ms + m.ao_ms + m.temporal_ms.unwrap_or(0.0),
+                m.device
+            );
+        }
+    }
+    if !frames.is_empty() {
+        let _ = writeln!(
+            text,
+            "frame  layers  rmse unfiltered  rmse filtered  edge unfiltered  edge filtered    ao ms  temporal ms"
+        );
+        for f in frames {
+            let e = f.errors.as_ref();
+            let _ = writeln!(
+                text,
+                "{:>5}  {:>6}  {:>15}  {:>13}  {:>15}  {:>13}  {:>7.3}  {:>11}",
+                f.frame,
+                f.layers_used,
+                fixed(e.map(|e| e.unfiltered.rmse)),
+                fixed(e.and_then(FrameErrors::filtered_rmse)),
+                fixed(e.and_then(|e| e.unfiltered.edge_rmse)),
+                fixed(e.and_then(FrameErrors::filtered_edge_rmse)),
+                f.ao_ms,
+                f.temporal_ms.map_or("-".to_string(), |t| format!("{t:.3}")),
+            );
+        }
+        let errors = || frames.iter().map(|f| f.errors.as_ref());
+        let unfiltered = mean(errors().map(|e| e.map(|e| e.unfiltered.rmse)));
+        let filtered = mean(errors().map(|e| e.and_then(FrameErrors::filtered_rmse)));
+        let edge_unfiltered = mean(errors().map(|e| e.and_then(|e| e.unfiltered.edge_rmse)));
+        let edge_filtered = mean(errors().map(|e| e.and_then(FrameErrors::filtered_edge_rmse)));
+        if let Some(u) = unfiltered {
+            let _ = write!(
+                text,
+                "mean over {} frames: RMSE unfiltered {u:.4}, edge RMSE unfiltered {}",
+                frames.len(),
+                fixed(edge_unfiltered)
+            );
+            if let Some(f) = filtered {
+                let ratio = |a: f64, b: Option<f64>| match b {
+                    Some(b) if b > 0.0 => format!(" ({:.2} x unfiltered)", a / b),
+                    _ => String::new(),
+                };
+                let _ = write!(
+                    text,
+                    "; RMSE filtered {f:.4}{}, edge RMSE filtered {}{}",
+                    ratio(f, Some(u)),
+                    fixed(edge_filtered),
+                    edge_filtered.map_or(String::new(), |e| ratio(e, edge_unfiltered)),
+                );
+            }
+            text.push('\n');
+        }
+    }
+    if let Some(r) = reference {
+        let edge = r.edge_rmse.map_or("n/a".to_string(), |e| format!("{e:.4}"));
+        let of = if frames.is_empty() {
+            ""
+        } else {
+            " (last frame's result)"
+        };
+        let _ = writeln!(
+            text,
+            "reference {} rays/px ({}), mean standard error {:.4}; RMSE {:.4}, MAE {:.4}, \
+             bias {:+.4}, PSNR {:.1} dB, p95 {:.4}, edge RMSE {edge}{of}",
+            r.rays_per_pixel, r.cache, r.mean_stderr, r.rmse, r.mae, r.bias, r.psnr, r.p95
+        );
+    }
+    text
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::cli::CameraArgs;
-    use layered_ao::ao::{AoMethod, AoSettings};
-    use layered_ao::dual::DualSettings;
+    use crate::output::ErrorPair;
+    use crate::sequence::FrameRun;
+    use layered_ao::ao::{AoMethod, AoSettings, Preset};
 
     fn measured() -> Measured {
         Measured {
             device: "test device".into(),
             gbuffer_ms: 1.5,
             ao_ms: 2.25,
-            frames_timed: 20,
-            warmup_frames: 3,
+            temporal_ms: None,
+            timing: Timing::Median {
+                frames_timed: 20,
+                warmup_frames: 3,
+            },
             layers_used: 2,
             coverage_px: vec![10, 5, 0],
             validation_messages: Some(0),
@@ -680,17 +741,20 @@ mod tests {
         }
     }
 
+    fn config() -> AoConfig {
+        AoConfig {
+            settings: AoSettings::new(AoMethod::Ssao, Preset::Low, 0.8),
+            radius_source: crate::setup::RadiusSource::Scene,
+        }
+    }
+
     #[test]
     fn metrics_hold_the_design_fields() {
         let setup = crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0).unwrap();
-        let options = Options::default();
-        let config = AoConfig {
-            settings: AoSettings::new(AoMethod::Ssao, Preset::Low, 0.8),
-            resolution: Resolution::Dual,
-            dual: DualSettings::default(),
-            radius_source: crate::setup::RadiusSource::Scene,
-        };
-        let plain = metrics_json(&setup, &options, &config, &measured(), None);
+        let mut options = Options::default();
+        options.ao.resolution = crate::cli::Resolution::Dual;
+        let config = config();
+        let plain = metrics_json(&setup, &options, &config, &measured(), None, &[]);
         for key in [
             "scene",
             "width",
@@ -709,6 +773,8 @@ mod tests {
             assert!(keys(&plain).contains(&key), "{key} missing");
         }
         assert!(field(&plain, "reference").is_none() && field(&plain, "error").is_none());
+        assert!(field(&plain, "frames").is_none(), "one frame has no frames array");
+        assert_eq!(field(&plain, "timing"), Some(&Json::str("median")));
         let timings = field(&plain, "timings_ms").unwrap();
         assert_eq!(keys(timings), ["gbuffer", "ao", "total"]);
         assert_eq!(field(timings, "total"), Some(&Json::Num(3.75)));
@@ -732,7 +798,7 @@ mod tests {
             heatmap_scale: 0.25,
             noise_floor_warning: None,
         };
-        let with = metrics_json(&setup, &options, &config, &measured(), Some(&summary));
+        let with = metrics_json(&setup, &options, &config, &measured(), Some(&summary), &[]);
         let reference = field(&with, "reference").unwrap();
         for key in ["rays_per_pixel", "mean_stderr", "rays_per_second"] {
             assert!(keys(reference).contains(&key), "reference.{key} missing");
@@ -743,6 +809,66 @@ mod tests {
         }
         // An empty edge band is null, not a made-up number.
         assert_eq!(field(error, "edge_rmse"), Some(&Json::Null));
+    }
+
+    fn frame_run(frame: u32, errors: Option<FrameErrors>) -> FrameRun {
+        FrameRun {
+            frame,
+            camera: crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0)
+                .unwrap()
+                .camera,
+            layers_planned: 3,
+            layers_used: 2,
+            gbuffer_ms: 1.0,
+            ao_ms: 0.5,
+            temporal_ms: Some(0.25),
+            images: None,
+            errors,
+        }
+    }
+
+    #[test]
+    fn a_sequence_reports_every_frame_timed_once() {
+        let setup = crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0).unwrap();
+        let mut options = Options::default();
+        options.ao.frames = 2;
+        options.ao.temporal = Some(TemporalSettings::default());
+        let errors = FrameErrors {
+            unfiltered: ErrorPair {
+                rmse: 0.1,
+                edge_rmse: Some(0.2),
+            },
+            filtered: Some(ErrorPair {
+                rmse: 0.05,
+                edge_rmse: None,
+            }),
+            mean_stderr: 0.01,
+            cache: "hit".into(),
+        };
+        let frames = [frame_run(0, Some(errors)), frame_run(1, None)];
+        let mut m = measured();
+        m.timing = Timing::PerFrame { frames: 2 };
+        m.temporal_ms = Some(0.25);
+        let j = metrics_json(&setup, &options, &config(), &m, None, &frames);
+        assert_eq!(field(&j, "timing"), Some(&Json::str("per frame")));
+        assert_eq!(field(&j, "frames_timed"), Some(&Json::uint(2u32)));
+        let timings = field(&j, "timings_ms").unwrap();
+        assert_eq!(keys(timings), ["gbuffer", "ao", "temporal", "total"]);
+        let Some(Json::Array(list)) = field(&j, "frames") else {
+            panic!("no frames array")
+        };
+        assert_eq!(list.len(), 2);
+        assert_eq!(field(&list[0], "rmse_filtered"), Some(&Json::Num(0.05)));
+        assert_eq!(field(&list[0], "edge_rmse_filtered"), Some(&Json::Null));
+        assert_eq!(field(&list[1], "rmse_unfiltered"), Some(&Json::Null));
+        let csv = frames_csv(&frames);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(
+            lines[0],
+            "frame,rmse_unfiltered,rmse_filtered,edge_rmse_unfiltered,edge_rmse_filtered,ao_ms,temporal_ms"
+        );
+        assert_eq!(lines[1], "0,0.1,0.05,0.2,,0.5,0.25");
+        assert_eq!(lines[2], "1,,,,,0.5,0.25");
     }
 
     #[test]

@@ -52,6 +52,12 @@ pub struct Setup {
     pub scene_name: String,
     pub flat: FlatMesh,
     pub camera: Camera,
+    /// The point the camera looks at: `--target`, else the point of the view axis nearest the
+    /// scene's centre. A multi-frame path orbits about it or dollies towards it.
+    pub target: Vec3,
+    /// World up, unit length: `--up`, else +Y (the built-in scenes' and glTF's up). An orbit
+    /// turns about this axis through the target.
+    pub vertical: Vec3,
     /// The AO radius without `--radius`, world units, and where it comes from.
     pub default_radius_world: f32,
     pub default_radius_source: RadiusSource,
@@ -110,11 +116,15 @@ pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Se
         Some(c) => c,
         None => camera_for_bounds(&flat, aspect)?,
     };
-    let camera = apply_overrides(&base, camera_args, &flat)?;
+    let Placed { camera, target } = apply_overrides(&base, camera_args, &flat)?;
+    // `--up` was checked to be non-zero by `apply_overrides`.
+    let vertical = camera_args.up.map_or(Vec3::Y, Vec3::normalize);
     Ok(Setup {
         scene_name,
         flat,
         camera,
+        target,
+        vertical,
         default_radius_world,
         default_radius_source,
     })
@@ -163,8 +173,14 @@ fn camera_for_bounds(flat: &FlatMesh, aspect: f32) -> Result<Camera, RenderError
     ))
 }
 
+/// A camera and the point it looks at.
+pub struct Placed {
+    pub camera: Camera,
+    pub target: Vec3,
+}
+
 /// The base camera with every given override applied. Nothing given: the base camera exactly.
-pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Result<Camera, RenderError> {
+pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Result<Placed, RenderError> {
     let world_from_view = base.view_from_world.inverse();
     let eye0 = base.eye();
     let forward0 = (-world_from_view.z_axis.truncate()).normalize();
@@ -196,7 +212,8 @@ pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Res
         layered_ao::camera::look_at(eye, target, up)
     };
     let eye = view_from_world.inverse().w_axis.truncate();
-    let target_distance = (args.target.unwrap_or(target0) - eye).length();
+    let target = args.target.unwrap_or(target0);
+    let target_distance = (target - eye).length();
 
     let (fov0, near0, far0, kind0) = match base.projection {
         Projection::Perspective {
@@ -282,9 +299,12 @@ pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Res
             Projection::Orthographic { height, near, far }
         }
     };
-    Ok(Camera {
-        view_from_world,
-        projection,
+    Ok(Placed {
+        camera: Camera {
+            view_from_world,
+            projection,
+        },
+        target,
     })
 }
 

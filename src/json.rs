@@ -1,5 +1,7 @@
-//! A tiny JSON value and pretty printer for `plan.json` and `metrics.json` (the crate has no
-//! serde dependency, and these two files need nothing more than this).
+//! A tiny JSON value and pretty printer, for the frame plan ([`crate::plan::FramePlan::to_json`])
+//! and the files the examples write (`plan.json`, `metrics.json`, the benchmark's results).
+//! The crate has no serde dependency, and these files need nothing more than this; it uses
+//! only `std`, so it is part of the feature-free core.
 
 use std::fmt::Write as _;
 
