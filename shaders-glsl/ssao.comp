@@ -141,13 +141,24 @@ float sample_occlusion(vec3 s, float d, float radius, ReceiverPlane plane) {
     return 1.0 - smoothstep(2.0 * radius, 4.0 * radius, delta);
 }
 
+// Whether a view-space point projects inside the image (points behind a perspective camera
+// count as on screen: sample_occlusion treats them as unoccluded, which they are).
+bool on_screen(vec3 s) {
+    if (-s.z <= 0.0) return true;
+    vec2 f = project_px(s);
+    return all(greaterThanEqual(f, vec2(0.0))) && all(lessThan(f, vec2(ao.size_px)));
+}
+
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     vec3 position;
     float depth;
     if (!load_receiver(p, position, depth)) return;
 
-    float radius = min(ao.radius_world, ao.radius_px_max / max(px_per_world(depth), 1e-30));
+    // The sphere is also clamped to half the image's smaller side: beyond that most of it lies
+    // off screen, where the layers say nothing (see on_screen below).
+    float radius_px_cap = min(ao.radius_px_max, 0.5 * float(min(ao.size_px.x, ao.size_px.y)));
+    float radius = min(ao.radius_world, radius_px_cap / max(px_per_world(depth), 1e-30));
     // Below a pixel the sphere cannot be resolved: nothing to find (early out).
     if (radius * px_per_world(depth) < 1.0) {
         store_ao(p, 1.0);
@@ -174,6 +185,7 @@ void main() {
     // antithetic partner.
     int pairs = max((ao.directions + 1) / 2, 1);
     float visible = 0.0;
+    int used = 0;
     for (int i = 0; i < pairs; ++i) {
         // Spherical Fibonacci direction i of `pairs` over one hemisphere (z > 0): with their
         // antithetic partners the 2 x pairs points cover the whole sphere evenly, where a
@@ -192,9 +204,15 @@ void main() {
         float t = fract(float(i) * 0.5698402910 + stratum_offset);
         float r = start + (radius - start) * sample_radius(t);
         vec3 offset = dir * r;
+        // A point off screen says nothing (the layers do not reach there), and counting it as
+        // unoccluded would brighten every pair it belongs to: such pairs are left out. With a
+        // radius larger than the screen most pairs are, and the estimate rests on the rest.
+        if (!on_screen(position + offset) || !on_screen(position - offset)) continue;
         float pair_occlusion = sample_occlusion(position + offset, depth, radius, plane)
             + sample_occlusion(position - offset, depth, radius, plane);
         visible += clamp(2.0 - pair_occlusion, 0.0, 1.0);
+        ++used;
     }
-    store_ao(p, visible / float(pairs));
+    // No pair on screen: nothing is known, and AO 1 (no occlusion found) is the safe answer.
+    store_ao(p, used > 0 ? visible / float(used) : 1.0);
 }

@@ -75,6 +75,13 @@ void main() {
         n_now = mat3(params.previous_from_current) * oct_decode(texelFetch(current_normal, p, 0).xy);
     }
     vec2 f = project_px(prev, params.previous_projection) - 0.5;
+    // A reprojection within 1e-3 px of a texel centre is that texel. The round trip
+    // view_position -> project_px costs a few ulps of the pixel coordinate, so on a static
+    // camera the bilinear taps would otherwise blend a ~1e-6 share of the neighbours into the
+    // history every frame: a drift of ulps per frame that never settles, and with
+    // history_weight 1 the documented frozen history would creep (tests/stability.rs).
+    vec2 nearest_texel = round(f);
+    f = mix(f, nearest_texel, lessThan(abs(f - nearest_texel), vec2(1e-3)));
     ivec2 base = ivec2(floor(f));
     vec2 t = f - vec2(base);
     float sum_w = 0.0;

@@ -6,8 +6,40 @@
 //!   `u = (x + 0.5) / W`, `v = (y + 0.5) / H`.
 //! - Clip space is Vulkan's: depth in 0..1 and framebuffer y pointing down, so the projection
 //!   matrices here flip y (view +Y lands on row 0).
+//!
+//! ## Large worlds: camera-relative coordinates
+//!
+//! Everything the GPU and the ray caster see is f32. f32 world coordinates have a spacing of
+//! `|x| * 2^-23`: 0.008 units at 1e5 and a whole unit at 1e7, so a scene flattened to world
+//! space in f32 that far from the origin has lost its shape before the first pixel is drawn,
+//! and a view matrix whose translation column holds -1e7 cancels it away in f32 arithmetic.
+//! The remedy is to pick an origin near the camera, do every large subtraction in f64 and
+//! hand the GPU coordinates relative to it:
+//!
+//! ```
+//! use glam::DVec3;
+//! use layered_ao::camera::{Projection, WorldCamera};
+//! use layered_ao::scene::builtin::builtin;
+//! let b = builtin("cornell").unwrap();
+//! let far = DVec3::splat(1e7);
+//! let world = WorldCamera::look_at(far + DVec3::new(0.0, 2.0, 6.2), far, DVec3::Y, b.camera.projection);
+//! let origin = world.eye; // the recommended origin: the eye itself
+//! let camera = world.relative_to(origin); // f32 camera in origin-relative coordinates
+//! let mesh = b.scene.flatten_relative(origin); // geometry in the same coordinates
+//! # let _ = (camera, mesh);
+//! ```
+//!
+//! With the eye as origin, the relative view matrix is a pure rotation and every relative
+//! coordinate is small where precision matters (near the camera), so the result is that of the
+//! same scene and camera at the world origin: `tests/stability.rs` finds it bit-identical at
+//! offsets of 1e5 and 1e7, where the naive f32 path puts half the pixels' depth off by more
+//! than 1%. Everything that
+//! meets in one computation must use the same origin: the mesh, the camera, the reference. For
+//! temporal filtering keep one origin for consecutive frames (both cameras relative to it) and
+//! move it only together with a history reset, or when the camera has moved far enough that
+//! the relative coordinates grow large.
 
-use glam::{Mat4, Vec3, Vec4};
+use glam::{DMat4, DVec3, DVec4, Mat4, Vec3, Vec4};
 
 /// How perspective depth is mapped into the 0..1 depth range.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -160,6 +192,62 @@ impl Camera {
     }
 }
 
+/// A camera placed in f64 world coordinates (see "Large worlds" in the module docs). It is
+/// never given to the GPU itself: [`WorldCamera::relative_to`] turns it into the f32 [`Camera`]
+/// of the same view in coordinates relative to an origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldCamera {
+    /// Eye position, world units.
+    pub eye: DVec3,
+    /// The point looked at, world units.
+    pub target: DVec3,
+    /// Picks the roll; not parallel to `target - eye`.
+    pub up: DVec3,
+    pub projection: Projection,
+}
+
+impl WorldCamera {
+    /// The f64 counterpart of [`Camera::look_at`].
+    pub fn look_at(eye: DVec3, target: DVec3, up: DVec3, projection: Projection) -> Self {
+        Self {
+            eye,
+            target,
+            up,
+            projection,
+        }
+    }
+
+    /// View-from-world in f64, for world coordinates.
+    pub fn view_from_world(&self) -> DMat4 {
+        look_at_f64(self.eye, self.target, self.up)
+    }
+
+    /// The same camera in coordinates relative to `origin` (a world point `p` has relative
+    /// coordinates `p - origin`): its rotation comes from `target - eye` in f64 and its
+    /// translation is `-R (eye - origin)`, also in f64, so nothing large is ever rounded to
+    /// f32. With `origin = eye` (the recommended use) the translation is exactly zero.
+    pub fn relative_to(&self, origin: DVec3) -> Camera {
+        Camera {
+            view_from_world: look_at_f64(self.eye - origin, self.target - origin, self.up).as_mat4(),
+            projection: self.projection,
+        }
+    }
+}
+
+/// [`look_at`] in f64. Shared by [`WorldCamera`]; written out rather than taken from glam so
+/// that it is the same formula as the f32 version, operation for operation.
+fn look_at_f64(eye: DVec3, target: DVec3, up: DVec3) -> DMat4 {
+    let f = (target - eye).normalize();
+    let s = f.cross(up).normalize();
+    let u = s.cross(f);
+    DMat4::from_cols(
+        DVec4::new(s.x, u.x, -f.x, 0.0),
+        DVec4::new(s.y, u.y, -f.y, 0.0),
+        DVec4::new(s.z, u.z, -f.z, 0.0),
+        DVec4::new(-s.dot(eye), -u.dot(eye), f.dot(eye), 1.0),
+    )
+}
+
 /// Right-handed view matrix: the camera at `eye` looks down -Z towards `target`, +Y as close
 /// to `up` as the view direction allows.
 pub fn look_at(eye: Vec3, target: Vec3, up: Vec3) -> Mat4 {
@@ -219,6 +307,30 @@ mod tests {
         assert!(v.transform_point3(eye).length() < 1e-5);
         // Up stays up.
         assert!(v.transform_vector3(Vec3::Y).y > 0.0);
+    }
+
+    #[test]
+    fn world_camera_relative_to_its_eye_is_a_rotation_of_the_same_view() {
+        let projection = persp(DepthMode::Standard).projection;
+        let (eye, target) = (Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 0.0, -1.0));
+        let plain = Camera::look_at(eye, target, Vec3::Y, projection);
+        for offset in [0.0, 1e5, 1e7, 1e12] {
+            let o = DVec3::splat(offset);
+            let world = WorldCamera::look_at(eye.as_dvec3() + o, target.as_dvec3() + o, DVec3::Y, projection);
+            let rel = world.relative_to(world.eye);
+            // Zero translation, and the rotation of the untranslated camera to f32 rounding
+            // (the f64 formula rounds once, the f32 one at every step: a few ulps apart).
+            assert_eq!(rel.view_from_world.w_axis, Vec4::W, "offset {offset}");
+            let d = (rel.view_from_world - plain.view_from_world.mul_mat4(&Mat4::from_translation(eye)))
+                .to_cols_array()
+                .iter()
+                .fold(0f32, |m, v| m.max(v.abs()));
+            assert!(d < 1e-6, "offset {offset}: rotation differs by {d}");
+            // The offset cancels exactly in f64 for these values: every offset gives the same
+            // relative camera, bit for bit.
+            let at_zero = WorldCamera::look_at(eye.as_dvec3(), target.as_dvec3(), DVec3::Y, projection);
+            assert_eq!(rel, at_zero.relative_to(at_zero.eye), "offset {offset}");
+        }
     }
 
     #[test]

@@ -71,6 +71,15 @@ pub enum PeelError {
     Vk(VkError),
     InvalidSettings(String),
     InvalidMesh(String),
+    /// The requested G-buffer is larger than the device can render: `max_width_px` and
+    /// `max_height_px` are the smallest of its 2D image, framebuffer and viewport limits in
+    /// each direction (see [`max_size_px`]).
+    TooLarge {
+        width_px: u32,
+        height_px: u32,
+        max_width_px: u32,
+        max_height_px: u32,
+    },
 }
 
 impl fmt::Display for PeelError {
@@ -79,6 +88,16 @@ impl fmt::Display for PeelError {
             PeelError::Vk(e) => write!(f, "depth peeling: {e}"),
             PeelError::InvalidSettings(m) => write!(f, "depth peeling: invalid settings: {m}"),
             PeelError::InvalidMesh(m) => write!(f, "depth peeling: invalid mesh: {m}"),
+            PeelError::TooLarge {
+                width_px,
+                height_px,
+                max_width_px,
+                max_height_px,
+            } => write!(
+                f,
+                "depth peeling: {width_px}x{height_px} px is larger than this device can render \
+                 ({max_width_px}x{max_height_px} px at most)"
+            ),
         }
     }
 }
@@ -378,6 +397,18 @@ impl DepthPeeler {
         settings: &PeelSettings,
     ) -> Result<LayeredGBuffer, PeelError> {
         validate(settings, width, height)?;
+        let (max_width_px, max_height_px) = max_size_px(gpu);
+        if width > max_width_px || height > max_height_px {
+            // Refused before anything is created: the image limit alone would surface as a
+            // generic `VkError::InvalidArgument` from the first image, and the framebuffer and
+            // viewport limits only as validation messages at the draw.
+            return Err(PeelError::TooLarge {
+                width_px: width,
+                height_px: height,
+                max_width_px,
+                max_height_px,
+            });
+        }
         // Sets of the previous peel are not in use any more (every submission waited).
         for p in self.with_normals.iter().chain(&self.depth_only) {
             p.reset_descriptor_sets()?;
@@ -418,10 +449,18 @@ impl DepthPeeler {
             vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
             "peel z-buffer",
         )?;
-        // Sampled by layer 0's draw but never read (has_previous = 0); any sampled image will do.
-        let placeholder = image(
-            DEPTH_FORMAT,
-            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        // Sampled by layer 0's draw but never read (has_previous = 0); any sampled image will
+        // do, so one texel: a full-size one would cost another layer's worth of memory at the
+        // peak, which decides whether a G-buffer near the device's size limit fits at all.
+        let placeholder = Image::new(
+            gpu,
+            &ImageDesc {
+                format: DEPTH_FORMAT,
+                width: 1,
+                height: 1,
+                layers: 1,
+                usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            },
             "peel placeholder",
         )?;
         let counter = Buffer::new(
@@ -502,6 +541,22 @@ impl DepthPeeler {
             gbuffer_ms,
         })
     }
+}
+
+/// The largest G-buffer (width, height) in pixels that `gpu` can peel: the smallest of its
+/// 2D image dimension, framebuffer and viewport limits in each direction. Every pass after the
+/// peel works on images of the same size or half of it, so this is also the limit of the
+/// whole frame.
+pub fn max_size_px(gpu: &Gpu) -> (u32, u32) {
+    let l = &gpu.properties().limits;
+    (
+        l.max_image_dimension2_d
+            .min(l.max_framebuffer_width)
+            .min(l.max_viewport_dimensions[0]),
+        l.max_image_dimension2_d
+            .min(l.max_framebuffer_height)
+            .min(l.max_viewport_dimensions[1]),
+    )
 }
 
 fn validate(settings: &PeelSettings, width: u32, height: u32) -> Result<(), PeelError> {

@@ -140,7 +140,17 @@ impl RayCaster {
             corners.push(p);
             triangle_of.push(t as u32);
             if has_normals {
-                normals.push(corners_of(&mesh.normals, idx).unwrap_or([Vec3::ZERO; 3]));
+                // A non-finite vertex normal counts as zero, as `GpuMesh::upload` makes it, so
+                // the interpolation degenerates (and falls back to the face normal) only where
+                // it does on the GPU.
+                let n = [idx[0], idx[1], idx[2]].map(|i| {
+                    mesh.normals
+                        .get(i as usize)
+                        .copied()
+                        .filter(|n| n.is_finite())
+                        .unwrap_or(Vec3::ZERO)
+                });
+                normals.push(n);
             }
         }
         let prims: Vec<bvh::PrimBounds> = corners.iter().map(bvh::PrimBounds::of).collect();

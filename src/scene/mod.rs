@@ -4,7 +4,7 @@
 //! exporter) works from [`Scene::flatten`], the world-space triangle soup, so that the
 //! rasteriser and the reference see bit-identical vertices.
 
-use glam::{Mat4, Vec3};
+use glam::{DVec3, Mat4, Vec3};
 
 pub mod builtin;
 #[cfg(feature = "gltf")]
@@ -128,7 +128,31 @@ impl Scene {
     /// Transforms every node's mesh into world space. Normals go through the inverse transpose
     /// (correct under non-uniform scale) and are renormalised; meshes without normals get the
     /// face normal of each triangle, which needs unshared vertices.
+    ///
+    /// f32 throughout: exact enough within ~1e4 units of the origin. Far from it use
+    /// [`Scene::flatten_relative`].
     pub fn flatten(&self) -> FlatMesh {
+        self.flatten_with(|m, p| m.transform_point3(p))
+    }
+
+    /// [`Scene::flatten`] in coordinates relative to `origin` (world point `p` becomes
+    /// `p - origin`), for large worlds: each vertex goes through its node transform and has
+    /// the origin subtracted in f64, and is rounded to f32 only then, so the rounding is
+    /// relative to the vertex's distance from `origin`, not from the world origin. Pass the
+    /// camera's eye as `origin` and render with [`crate::camera::WorldCamera::relative_to`]
+    /// of the same origin (see "Large worlds" in [`crate::camera`]).
+    ///
+    /// The node transforms themselves are f32 ([`Node::world_from_object`]): a node's
+    /// placement can only be as exact as f32 allows (1 unit at 1e7). The shape of a mesh is
+    /// kept (its vertices are rounded once, near the origin), and an offset that f32 holds
+    /// exactly (an integer below 2^24, say) moves a mesh without any rounding of its own.
+    pub fn flatten_relative(&self, origin: DVec3) -> FlatMesh {
+        self.flatten_with(|m, p| (m.as_dmat4().transform_point3(p.as_dvec3()) - origin).as_vec3())
+    }
+
+    /// The shared body of the two flattens: `place` maps an object-space point through a node
+    /// transform to the output coordinates; normals do not depend on the origin.
+    fn flatten_with(&self, place: impl Fn(&Mat4, Vec3) -> Vec3) -> FlatMesh {
         let mut out = FlatMesh::default();
         for node in &self.nodes {
             let Some(mesh) = self.meshes.get(node.mesh) else {
@@ -139,8 +163,7 @@ impl Scene {
             // A mirroring transform flips the winding; face normals must follow the geometry.
             let base = out.positions.len() as u32;
             if mesh.normals.len() == mesh.positions.len() {
-                out.positions
-                    .extend(mesh.positions.iter().map(|&p| m.transform_point3(p)));
+                out.positions.extend(mesh.positions.iter().map(|&p| place(&m, p)));
                 out.normals.extend(
                     mesh.normals
                         .iter()
@@ -149,7 +172,7 @@ impl Scene {
                 out.indices.extend(mesh.indices.iter().map(|&i| base + i));
             } else {
                 for tri in mesh.indices.chunks_exact(3) {
-                    let p = [tri[0], tri[1], tri[2]].map(|i| m.transform_point3(mesh.positions[i as usize]));
+                    let p = [tri[0], tri[1], tri[2]].map(|i| place(&m, mesh.positions[i as usize]));
                     let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
                     let first = out.positions.len() as u32;
                     out.positions.extend_from_slice(&p);
