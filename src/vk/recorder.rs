@@ -314,8 +314,26 @@ impl<'g> Recorder<'g> {
     }
 
     /// Marks the end of the innermost open region of that name.
+    ///
+    /// An execution barrier (all commands before -> all commands after) precedes the end
+    /// timestamp. The spec already has a timestamp at ALL_COMMANDS wait for earlier commands, but
+    /// lavapipe (Mesa 22.3) writes it while a compute dispatch may still be running on its worker
+    /// threads: without the barrier, regions around a dispatch measured 0.004-0.14 ms for work of
+    /// about 1.5 ms.
     pub fn end_region(&mut self, timer: &GpuTimer, name: &str) -> VkResult<()> {
         let query = timer.close(name)?;
+        self.flush();
+        let barrier = [vk::MemoryBarrier2::default()
+            .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
+        let dep = vk::DependencyInfo::default().memory_barriers(&barrier);
+        // SAFETY: `cmd` is recording; an execution-only barrier references no resource.
+        unsafe {
+            match &self.gpu.sync2_ext {
+                Some(ext) => ext.cmd_pipeline_barrier2(self.cmd, &dep),
+                None => self.gpu.device.cmd_pipeline_barrier2(self.cmd, &dep),
+            }
+        }
         self.write_timestamp(timer, query);
         Ok(())
     }
