@@ -6,9 +6,7 @@ use super::{AoError, AoMethod, AoParams, AoSettings};
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
 use crate::vk::ash::vk;
-use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation, Use,
-};
+use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Use};
 
 /// Samples per pixel a method's kernel takes for these settings; each sample reads up to every
 /// layer. An upper bound: kernels stop early when a ray is blocked or leaves the screen.
@@ -48,21 +46,14 @@ impl FetchFloor {
         settings: &AoSettings,
     ) -> Result<f64, AoError> {
         settings.validate()?;
-        let Some(first) = gbuffer.layers.first() else {
+        let Some(depths) = super::layer_depth_slots(gbuffer) else {
             return Ok(0.0);
         };
         let (width, height) = (gbuffer.width, gbuffer.height);
         let mut params = AoParams::for_frame(camera, width, height, gbuffer.layers.len() as u32, settings);
         params.directions = samples_per_pixel(settings) as i32;
         params.steps = 1;
-        let mut ubo = Buffer::new(
-            gpu,
-            AoParams::SIZE_BYTES as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-            "floor params",
-        )?;
-        ubo.write_bytes(&params.to_bytes())?;
+        let ubo = params.upload(gpu, "floor params")?;
         let out = Image::new(
             gpu,
             &ImageDesc {
@@ -74,9 +65,6 @@ impl FetchFloor {
             },
             "floor output",
         )?;
-        let depths: Vec<&Image> = (0..MAX_LAYERS as usize)
-            .map(|k| &gbuffer.layers.get(k).unwrap_or(first).depth)
-            .collect();
         self.pipeline.reset_descriptor_sets()?;
         let set = self.pipeline.descriptor_set(&[
             Bound::UniformBuffer(&ubo),

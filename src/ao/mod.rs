@@ -20,10 +20,7 @@ pub use params::AoParams;
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
 use crate::vk::ash::vk;
-use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation,
-    Use, VkError,
-};
+use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Use, VkError};
 use std::fmt;
 
 /// The AO methods.
@@ -347,34 +344,10 @@ impl AoPass {
         } else {
             None
         };
-        let (per_depth, constant) = AoParams::projection(camera, width, height);
-        let params = AoParams {
-            size_px: [width as i32, height as i32],
-            inv_size_px: glam::Vec2::new(1.0 / width as f32, 1.0 / height as f32),
-            half_extent_per_depth: per_depth,
-            half_extent_const: constant,
-            radius_world: settings.radius,
-            radius_px_max: settings.radius_px_max,
-            bias: settings.bias,
-            intensity: settings.intensity,
-            directions: settings.directions as i32,
-            steps: settings.steps as i32,
-            layer_count: gbuffer.layers.len().min(max_layers.max(1) as usize) as i32,
-            frame_index: settings.frame_index,
-            thickness_world: settings.thickness,
-        };
-        let mut ubo = Buffer::new(
-            gpu,
-            AoParams::SIZE_BYTES as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-            "ao params",
-        )?;
-        ubo.write_bytes(&params.to_bytes())?;
-        // Slots past the peeled layers are bound to layer 0; the kernels never read them.
-        let depths: Vec<&Image> = (0..MAX_LAYERS as usize)
-            .map(|k| &gbuffer.layers.get(k).unwrap_or(first).depth)
-            .collect();
+        let layer_count = (gbuffer.layers.len() as u32).min(max_layers.max(1));
+        let ubo =
+            AoParams::for_frame(camera, width, height, layer_count, settings).upload(gpu, "ao params")?;
+        let depths = layer_depth_slots(gbuffer).unwrap_or_default();
         pipeline.reset_descriptor_sets()?;
         let mut resources = vec![
             Bound::UniformBuffer(&ubo),
@@ -430,6 +403,18 @@ impl AoPass {
         let ao_ms = timer.read()?.first().map_or(0.0, |t| t.ms);
         Ok(AoOutput { image, ao_ms })
     }
+}
+
+/// The G-buffer's depth layers for the kernels' `layer_depth[MAX_LAYERS]` array: slots past
+/// the peeled layers are bound to layer 0 (valid descriptors the kernels never read, since they
+/// stop at `layer_count`). `None` when nothing was peeled.
+pub(crate) fn layer_depth_slots(gbuffer: &LayeredGBuffer) -> Option<Vec<&Image>> {
+    let first = gbuffer.layers.first()?;
+    Some(
+        (0..MAX_LAYERS as usize)
+            .map(|k| &gbuffer.layers.get(k).unwrap_or(first).depth)
+            .collect(),
+    )
 }
 
 #[cfg(test)]

@@ -1,6 +1,8 @@
 //! Host mirror of the GLSL `AoParams` block (shaders-glsl/include/ao_common.glsl), std140.
 
 use crate::camera::{Camera, Projection};
+use crate::vk::ash::vk;
+use crate::vk::{Buffer, Gpu, MemoryLocation, VkError};
 use glam::Vec2;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,6 +78,19 @@ impl AoParams {
             }
             Projection::Orthographic { height: h, .. } => (Vec2::ZERO, Vec2::new(0.5 * h * aspect, 0.5 * h)),
         }
+    }
+
+    /// The block in a host-visible uniform buffer, ready to bind.
+    pub fn upload(&self, gpu: &Gpu, name: &str) -> Result<Buffer, VkError> {
+        let mut ubo = Buffer::new(
+            gpu,
+            Self::SIZE_BYTES as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+            name,
+        )?;
+        ubo.write_bytes(&self.to_bytes())?;
+        Ok(ubo)
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {

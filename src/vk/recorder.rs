@@ -88,6 +88,18 @@ impl<'g> Recorder<'g> {
         }
     }
 
+    /// vkCmdPipelineBarrier2 through the core entry point or the KHR extension (Vulkan 1.2).
+    fn pipeline_barrier(&self, dep: &vk::DependencyInfo<'_>) {
+        // SAFETY: `cmd` is recording; every barrier in `dep` names live resources of this
+        // device (or none, for execution-only barriers).
+        unsafe {
+            match &self.gpu.sync2_ext {
+                Some(ext) => ext.cmd_pipeline_barrier2(self.cmd, dep),
+                None => self.gpu.device.cmd_pipeline_barrier2(self.cmd, dep),
+            }
+        }
+    }
+
     /// Places every pending barrier in one vkCmdPipelineBarrier2.
     pub(crate) fn flush(&mut self) {
         if self.image_barriers.is_empty() && self.buffer_barriers.is_empty() {
@@ -96,13 +108,7 @@ impl<'g> Recorder<'g> {
         let dep = vk::DependencyInfo::default()
             .image_memory_barriers(&self.image_barriers)
             .buffer_memory_barriers(&self.buffer_barriers);
-        // SAFETY: `cmd` is recording; the barriers name live resources of this device.
-        unsafe {
-            match &self.gpu.sync2_ext {
-                Some(ext) => ext.cmd_pipeline_barrier2(self.cmd, &dep),
-                None => self.gpu.device.cmd_pipeline_barrier2(self.cmd, &dep),
-            }
-        }
+        self.pipeline_barrier(&dep);
         self.image_barriers.clear();
         self.buffer_barriers.clear();
     }
@@ -326,14 +332,7 @@ impl<'g> Recorder<'g> {
         let barrier = [vk::MemoryBarrier2::default()
             .src_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
             .dst_stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
-        let dep = vk::DependencyInfo::default().memory_barriers(&barrier);
-        // SAFETY: `cmd` is recording; an execution-only barrier references no resource.
-        unsafe {
-            match &self.gpu.sync2_ext {
-                Some(ext) => ext.cmd_pipeline_barrier2(self.cmd, &dep),
-                None => self.gpu.device.cmd_pipeline_barrier2(self.cmd, &dep),
-            }
-        }
+        self.pipeline_barrier(&vk::DependencyInfo::default().memory_barriers(&barrier));
         self.write_timestamp(timer, query);
         Ok(())
     }
