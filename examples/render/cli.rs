@@ -618,7 +618,7 @@ mod tests {
             "--reference",
             "1024",
             "--cache",
-            "/tmp/c",
+            "cache/dir",
             "--frames=1",
             "--layers",
             "1",
@@ -629,7 +629,7 @@ mod tests {
         assert_eq!(o.ao.resolution, Resolution::Dual);
         assert_eq!(o.ao.radius, Some(0.25));
         assert_eq!(o.ao.reference_rays, 1024);
-        assert_eq!(o.ao.cache_dir, PathBuf::from("/tmp/c"));
+        assert_eq!(o.ao.cache_dir, PathBuf::from("cache/dir"));
         assert_eq!(o.layers, 1);
         // Every method and preset name of the library is accepted by its own name.
         for m in AoMethod::ALL {

@@ -1010,11 +1010,11 @@ mod tests {
         let mut pts = sample_points();
         pts.push(point("gtao", 1, 0.0, 0.02));
         let c = plot_error_vs_time(&pts, "Error vs GPU time: sponza-like demo, 1920x1080", 1200, 800);
-        c.save_png(std::path::Path::new("/tmp/report_demo_plot.png"))
+        c.save_png(&std::env::temp_dir().join("report_demo_plot.png"))
             .unwrap();
         let small = plot_error_vs_time(&pts[..9], "Small demo", 600, 400);
         small
-            .save_png(std::path::Path::new("/tmp/report_demo_plot_small.png"))
+            .save_png(&std::env::temp_dir().join("report_demo_plot_small.png"))
             .unwrap();
     }
 }

@@ -328,10 +328,10 @@ mod tests {
             height: h,
         });
         let c = contact_sheet_scaled("Contact sheet demo: cornell-like scene", &tiles, 3, 2);
-        c.save_png(std::path::Path::new("/tmp/report_demo_sheet.png"))
+        c.save_png(&std::env::temp_dir().join("report_demo_sheet.png"))
             .unwrap();
         let c = contact_sheet("Unscaled, 4 columns", &tiles, 4);
-        c.save_png(std::path::Path::new("/tmp/report_demo_sheet_small.png"))
+        c.save_png(&std::env::temp_dir().join("report_demo_sheet_small.png"))
             .unwrap();
     }
 }
