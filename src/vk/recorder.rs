@@ -164,18 +164,7 @@ impl<'g> Recorder<'g> {
             Use::Buffer(buffer, Access::TRANSFER_WRITE),
         ]);
         self.flush();
-        let region = vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: image.aspect,
-                mip_level: 0,
-                base_array_layer: layer,
-                layer_count: 1,
-            })
-            .image_extent(vk::Extent3D {
-                width: image.width,
-                height: image.height,
-                depth: 1,
-            });
+        let region = buffer_image_region(image, layer);
         // SAFETY: `cmd` is recording, the image is in TRANSFER_SRC_OPTIMAL and the buffer was
         // sized by the caller (checked in `Gpu::read_image_layer`).
         unsafe {
@@ -238,18 +227,7 @@ impl<'g> Recorder<'g> {
             Use::Image(image, Access::TRANSFER_WRITE),
         ]);
         self.flush();
-        let region = vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: image.aspect,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            })
-            .image_extent(vk::Extent3D {
-                width: image.width,
-                height: image.height,
-                depth: 1,
-            });
+        let region = buffer_image_region(image, 0);
         // SAFETY: `cmd` is recording; the image is in TRANSFER_DST_OPTIMAL; the caller sized the
         // buffer (checked in `Gpu::upload_image_f32`).
         unsafe {
@@ -359,4 +337,20 @@ impl<'g> Recorder<'g> {
             }
         }
     }
+}
+
+/// One whole array layer of `image` against tightly packed texels at the start of a buffer.
+fn buffer_image_region(image: &Image, layer: u32) -> vk::BufferImageCopy {
+    vk::BufferImageCopy::default()
+        .image_subresource(vk::ImageSubresourceLayers {
+            aspect_mask: image.aspect,
+            mip_level: 0,
+            base_array_layer: layer,
+            layer_count: 1,
+        })
+        .image_extent(vk::Extent3D {
+            width: image.width,
+            height: image.height,
+            depth: 1,
+        })
 }
