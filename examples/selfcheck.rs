@@ -57,7 +57,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         make(vk::Format::R16G16_SFLOAT)?,
         make(vk::Format::R8_UNORM)?,
     );
-    let pipeline = ComputePipeline::new(&gpu, "roundtrip.comp", &[BindingKind::StorageImage; 3], 8, 1)?;
+    let pipeline = ComputePipeline::new(&gpu, "roundtrip.comp", &[BindingKind::StorageImage; 3], 8)?;
     let set = pipeline.descriptor_set(&[
         Bound::StorageImage(&a),
         Bound::StorageImage(&b),

@@ -76,19 +76,12 @@ impl DualPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
         use BindingKind::{SampledImage as S, StorageImage as St};
         Ok(Self {
-            downsample: ComputePipeline::new(
-                gpu,
-                "downsample.comp",
-                &[S, S, St, St],
-                DOWNSAMPLE_PUSH_BYTES,
-                16,
-            )?,
+            downsample: ComputePipeline::new(gpu, "downsample.comp", &[S, S, St, St], DOWNSAMPLE_PUSH_BYTES)?,
             upsample: ComputePipeline::new(
                 gpu,
                 "upsample.comp",
                 &[S, S, S, S, S, S, St],
                 UPSAMPLE_PUSH_BYTES,
-                1,
             )?,
         })
     }
@@ -175,7 +168,6 @@ impl DualPass {
         )?;
         let full_normal = first.normal.as_ref().unwrap_or(&first.depth);
         let half_normal = half.normal.as_ref().unwrap_or(&half.depth);
-        self.upsample.reset_descriptor_sets()?;
         let set = self.upsample.descriptor_set(&[
             Bound::SampledImage(&first.depth),
             Bound::SampledImage(full_normal),
@@ -258,7 +250,6 @@ impl DualPass {
         } else {
             Some(image(NORMAL_FORMAT, "half normal placeholder")?)
         };
-        self.downsample.reset_descriptor_sets()?;
         let mut sets = Vec::new();
         for (full, half) in gbuffer.layers.iter().zip(&layers) {
             let full_normal = full.normal.as_ref().unwrap_or(&full.depth);

@@ -332,9 +332,6 @@ pub struct DepthPeeler {
     count: ComputePipeline,
 }
 
-/// Descriptor sets allocated per peel: one per layer for the draw and one for the count.
-const SETS_PER_PIPELINE: u32 = 4 * MAX_LAYERS;
-
 impl DepthPeeler {
     pub fn new(gpu: &Gpu) -> Result<Self, PeelError> {
         let make = |normals: bool, compare| {
@@ -362,7 +359,6 @@ impl DepthPeeler {
                     depth_compare: compare,
                     bindings: vec![BindingKind::SampledImage],
                     push_constant_bytes: PeelParams::SIZE_BYTES,
-                    max_sets: SETS_PER_PIPELINE,
                 },
             )
         };
@@ -380,7 +376,6 @@ impl DepthPeeler {
                 "peel_count.comp",
                 &[BindingKind::SampledImage, BindingKind::StorageBuffer],
                 8,
-                SETS_PER_PIPELINE,
             )?,
         })
     }
@@ -409,11 +404,6 @@ impl DepthPeeler {
                 max_height_px,
             });
         }
-        // Sets of the previous peel are not in use any more (every submission waited).
-        for p in self.with_normals.iter().chain(&self.depth_only) {
-            p.reset_descriptor_sets()?;
-        }
-        self.count.reset_descriptor_sets()?;
         let reversed = matches!(
             camera.projection,
             Projection::Perspective {

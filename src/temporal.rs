@@ -73,7 +73,7 @@ impl TemporalFilter {
     pub fn new(gpu: &Gpu, settings: TemporalSettings) -> Result<Self, AoError> {
         settings.validate()?;
         use BindingKind::{SampledImage as S, StorageImage as St};
-        let pipeline = ComputePipeline::new(gpu, "temporal.comp", &[S, S, S, S, S, S, St], PUSH_BYTES, 1)?;
+        let pipeline = ComputePipeline::new(gpu, "temporal.comp", &[S, S, S, S, S, S, St], PUSH_BYTES)?;
         Ok(Self {
             pipeline,
             history: None,
@@ -146,7 +146,6 @@ impl TemporalFilter {
             None => (&current.image, &layer0.depth, normal_now),
         };
         let push = self.push_constants(camera, w, h, has_normals);
-        self.pipeline.reset_descriptor_sets()?;
         let set = self.pipeline.descriptor_set(&[
             Bound::SampledImage(&current.image),
             Bound::SampledImage(&layer0.depth),

@@ -46,7 +46,6 @@ fn compute_round_trip_is_exact_in_three_formats() {
             BindingKind::StorageImage,
         ],
         8,
-        1,
     )
     .expect("pipeline");
     let set = pipeline
@@ -87,7 +86,8 @@ fn compute_round_trip_is_exact_in_three_formats() {
             assert_eq!(got8[i] as u32, (x * 7 + y * 3) % 256, "r8 at {x},{y}");
         }
     }
-    drop((set, pipeline, r32, rg16, r8));
+    drop(set);
+    drop((pipeline, r32, rg16, r8));
     v.finish();
 }
 
@@ -104,8 +104,8 @@ fn producer_then_consumer(v: &Validated, declare_second: bool) {
     };
     let a = Image::new(&v.gpu, &desc, "a").expect("image a");
     let b = Image::new(&v.gpu, &desc, "b").expect("image b");
-    let pipeline = ComputePipeline::new(&v.gpu, "copyimage.comp", &[BindingKind::StorageImage; 2], 8, 2)
-        .expect("pipeline");
+    let pipeline =
+        ComputePipeline::new(&v.gpu, "copyimage.comp", &[BindingKind::StorageImage; 2], 8).expect("pipeline");
     let a_to_b = pipeline
         .descriptor_set(&[Bound::StorageImage(&a), Bound::StorageImage(&b)])
         .expect("set");
@@ -164,7 +164,7 @@ fn timestamps_order_small_and_large_work() {
     )
     .expect("buffer");
     let pipeline =
-        ComputePipeline::new(&v.gpu, "busywork.comp", &[BindingKind::StorageBuffer], 8, 1).expect("pipeline");
+        ComputePipeline::new(&v.gpu, "busywork.comp", &[BindingKind::StorageBuffer], 8).expect("pipeline");
     let set = pipeline
         .descriptor_set(&[Bound::StorageBuffer(&buffer)])
         .expect("set");
@@ -199,7 +199,8 @@ fn timestamps_order_small_and_large_work() {
         v.gpu.submit_once(|rec| rec.end_region(&timer, "never opened")),
         Err(VkError::InvalidArgument(_))
     ));
-    drop((set, pipeline, buffer, timer));
+    drop(set);
+    drop((pipeline, buffer, timer));
     v.finish();
 }
 
@@ -308,7 +309,7 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
         Err(VkError::InvalidArgument(_))
     ));
     assert!(matches!(
-        ComputePipeline::new(&v.gpu, "nope.comp", &[], 0, 1),
+        ComputePipeline::new(&v.gpu, "nope.comp", &[], 0),
         Err(VkError::UnknownShader(_))
     ));
     // A storage binding given an image without STORAGE usage is refused before Vulkan sees it.
@@ -322,8 +323,8 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
         "sampled only",
     )
     .expect("image");
-    let p = ComputePipeline::new(&v.gpu, "roundtrip.comp", &[BindingKind::StorageImage; 3], 8, 1)
-        .expect("pipeline");
+    let p =
+        ComputePipeline::new(&v.gpu, "roundtrip.comp", &[BindingKind::StorageImage; 3], 8).expect("pipeline");
     let r = p.descriptor_set(&[
         Bound::StorageImage(&sampled_only),
         Bound::StorageImage(&sampled_only),
@@ -345,6 +346,7 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
             .submit_once(|rec| rec.dispatch(&p, &set, &[0u8; 4], [1, 1, 1])),
         Err(VkError::InvalidArgument(_))
     ));
-    drop((set, p, img, sampled_only));
+    drop(set);
+    drop((p, img, sampled_only));
     v.finish();
 }

@@ -5,11 +5,12 @@ mod common;
 
 use common::Validated;
 use glam::Vec3;
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
+use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
 use layered_ao::scene::builtin::{builtin, BUILTIN_NAMES};
+use layered_ao::vk::VkError;
 
 const SIZE: (u32, u32) = (64, 48);
 
@@ -120,16 +121,19 @@ fn sky_only_frames_dispatch_no_ao_work() {
     assert_eq!(g.layers_used(), 0);
     assert_eq!(g.coverage_px, vec![0], "only the probe layer was peeled");
     for method in AoMethod::ALL {
-        let out = pass
-            .run(
-                &v.gpu,
-                &g,
-                &away,
-                &AoSettings::new(method, Preset::Ultra, scene.radius),
-            )
+        let mut settings = AoSettings::new(method, Preset::Ultra, scene.radius);
+        settings.blur = Some(Default::default());
+        let targets = AoTargets::new(&v.gpu, SIZE.0, SIZE.1, true).expect("targets");
+        let dispatches = v
+            .gpu
+            .submit_once(|rec| {
+                pass.record(rec, &g, &away, &settings, 8, &targets)
+                    .map_err(|e| VkError::InvalidArgument(e.to_string()))?;
+                Ok(rec.dispatches_recorded())
+            })
             .expect("ao");
-        assert_eq!(out.ao_ms, 0.0, "{}: no kernel ran", method.name());
-        let values = v.gpu.read_image_f32(&out.image, 0).expect("read");
+        assert_eq!(dispatches, 0, "{}: no kernel or blur dispatch", method.name());
+        let values = v.gpu.read_image_f32(&targets.image, 0).expect("read");
         assert!(values.iter().all(|k| *k == 1.0), "sky is fully visible");
     }
     drop((g, mesh, peeler, pass));

@@ -117,9 +117,6 @@ pub struct BlurPass {
     pipeline: ComputePipeline,
 }
 
-/// Descriptor sets per run: one per direction.
-const SETS_PER_RUN: u32 = 2;
-
 /// The images one blur reads and writes.
 pub struct BlurTargets<'r> {
     /// Holds the unblurred AO on entry and the blurred AO afterwards (storage + sampled).
@@ -141,18 +138,11 @@ impl BlurPass {
             BindingKind::SampledImage,
         ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, SHADER, &bindings, BlurParams::SIZE_BYTES, SETS_PER_RUN)?,
+            pipeline: ComputePipeline::new(gpu, SHADER, &bindings, BlurParams::SIZE_BYTES)?,
         })
     }
 
-    /// Returns the descriptor sets of the previous run to the pool. Only call when no
-    /// submission that recorded [`BlurPass::record`] is pending.
-    pub fn reset(&self) -> VkResult<()> {
-        self.pipeline.reset_descriptor_sets()
-    }
-
-    /// Records the horizontal and the vertical pass. Call [`BlurPass::reset`] before each
-    /// recording once the previous one has completed: the pool holds the sets of one run.
+    /// Records the horizontal and the vertical pass.
     pub fn record(
         &self,
         rec: &mut Recorder<'_>,

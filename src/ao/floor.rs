@@ -33,7 +33,7 @@ impl FetchFloor {
             BindingKind::SampledImageArray(MAX_LAYERS),
         ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, "fetch_floor.comp", &bindings, 0, 1)?,
+            pipeline: ComputePipeline::new(gpu, "fetch_floor.comp", &bindings, 0)?,
         })
     }
 
@@ -65,7 +65,6 @@ impl FetchFloor {
             },
             "floor output",
         )?;
-        self.pipeline.reset_descriptor_sets()?;
         let set = self.pipeline.descriptor_set(&[
             Bound::UniformBuffer(&ubo),
             Bound::StorageImage(&out),

@@ -20,7 +20,10 @@ pub use params::AoParams;
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
 use crate::vk::ash::vk;
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Use, VkError};
+use crate::vk::{
+    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation,
+    Recorder, Use, VkError,
+};
 use std::fmt;
 
 /// The AO methods.
@@ -256,6 +259,66 @@ pub struct AoOutput {
     pub ao_ms: f64,
 }
 
+/// Usage of the AO output: written by the kernel, read by the blur, upsample and temporal
+/// passes and by readback, cleared for sky-only frames.
+pub const OUTPUT_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::STORAGE.as_raw()
+        | vk::ImageUsageFlags::SAMPLED.as_raw()
+        | vk::ImageUsageFlags::TRANSFER_SRC.as_raw()
+        | vk::ImageUsageFlags::TRANSFER_DST.as_raw(),
+);
+
+/// What one AO run writes, created once for a size and reused frame after frame: the R32F
+/// output, the parameter block (device-local, rewritten inside the command buffer by
+/// [`AoPass::record`], so a frame still in flight keeps its own values) and the blur's
+/// ping-pong partner, which exists only when a blur is configured.
+pub struct AoTargets {
+    pub image: Image,
+    params: Buffer,
+    blur_scratch: Option<Image>,
+}
+
+impl AoTargets {
+    pub fn new(gpu: &Gpu, width: u32, height: u32, with_blur: bool) -> Result<Self, AoError> {
+        let desc = |usage| ImageDesc {
+            format: vk::Format::R32_SFLOAT,
+            width,
+            height,
+            layers: 1,
+            usage,
+        };
+        let image = Image::new(gpu, &desc(OUTPUT_USAGE), "ao")?;
+        let params = Buffer::new(
+            gpu,
+            AoParams::SIZE_BYTES as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+            "ao params",
+        )?;
+        let blur_scratch = match with_blur {
+            true => Some(Image::new(gpu, &desc(blur::SCRATCH_USAGE), "ao blur scratch")?),
+            false => None,
+        };
+        Ok(Self {
+            image,
+            params,
+            blur_scratch,
+        })
+    }
+
+    pub fn width(&self) -> u32 {
+        self.image.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.image.height
+    }
+
+    pub fn has_blur(&self) -> bool {
+        self.blur_scratch.is_some()
+    }
+}
+
 /// The AO pipelines, created once.
 pub struct AoPass {
     pipelines: Vec<(AoMethod, ComputePipeline)>,
@@ -274,7 +337,7 @@ impl AoPass {
             if m.uses_normals() {
                 bindings.push(BindingKind::SampledImage);
             }
-            pipelines.push((m, ComputePipeline::new(gpu, m.shader(), &bindings, 0, 4)?));
+            pipelines.push((m, ComputePipeline::new(gpu, m.shader(), &bindings, 0)?));
         }
         Ok(Self {
             pipelines,
@@ -294,7 +357,8 @@ impl AoPass {
     }
 
     /// As [`AoPass::run`], reading at most `max_layers` of the G-buffer's layers (dual
-    /// resolution's full-resolution term uses layer 0 only).
+    /// resolution's full-resolution term uses layer 0 only). Creates its targets, submits and
+    /// waits; a renderer that runs every frame keeps [`AoTargets`] and calls [`AoPass::record`].
     pub fn run_layers(
         &self,
         gpu: &Gpu,
@@ -304,35 +368,66 @@ impl AoPass {
         max_layers: u32,
     ) -> Result<AoOutput, AoError> {
         settings.validate()?;
+        let targets = AoTargets::new(gpu, gbuffer.width, gbuffer.height, settings.blur.is_some())?;
+        let timer = GpuTimer::new(gpu, 1)?;
+        // `record` checks everything else before it records a command, so a refusal leaves an
+        // empty timing region behind, never half a pass.
+        let mut refused = None;
+        gpu.submit_once(|rec| {
+            rec.begin_region(&timer, "ao")?;
+            match self.record(rec, gbuffer, camera, settings, max_layers, &targets) {
+                Err(AoError::Vk(e)) => return Err(e),
+                Err(other) => refused = Some(other),
+                Ok(()) => {}
+            }
+            rec.end_region(&timer, "ao")
+        })?;
+        if let Some(e) = refused {
+            return Err(e);
+        }
+        let ao_ms = timer.read()?.first().map_or(0.0, |t| t.ms);
+        Ok(AoOutput {
+            image: targets.image,
+            ao_ms,
+        })
+    }
+
+    /// Records AO of layer 0 of `gbuffer` (reading at most `max_layers` layers) into
+    /// `targets.image`, blur included when configured, into a command buffer being recorded.
+    /// Declares every use it makes, so the recorder places the barriers; submits nothing.
+    pub fn record(
+        &self,
+        rec: &mut Recorder<'_>,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        max_layers: u32,
+        targets: &AoTargets,
+    ) -> Result<(), AoError> {
+        settings.validate()?;
+        let (width, height) = (gbuffer.width, gbuffer.height);
+        if (targets.width(), targets.height()) != (width, height) {
+            return Err(AoError::InvalidSettings(format!(
+                "AO targets are {}x{}, the G-buffer {width}x{height}",
+                targets.width(),
+                targets.height()
+            )));
+        }
+        if settings.blur.is_some() && !targets.has_blur() {
+            return Err(AoError::InvalidSettings(
+                "a blur is configured but the AO targets were made without one".into(),
+            ));
+        }
         let pipeline = self
             .pipelines
             .iter()
             .find(|(m, _)| *m == settings.method)
             .map(|(_, p)| p)
             .ok_or_else(|| AoError::InvalidSettings(format!("{} not built", settings.method.name())))?;
-        let (width, height) = (gbuffer.width, gbuffer.height);
-        let image = Image::new(
-            gpu,
-            &ImageDesc {
-                format: vk::Format::R32_SFLOAT,
-                width,
-                height,
-                layers: 1,
-                usage: vk::ImageUsageFlags::STORAGE
-                    | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_SRC
-                    | vk::ImageUsageFlags::TRANSFER_DST,
-            },
-            "ao",
-        )?;
-        let timer = GpuTimer::new(gpu, 1)?;
         let Some(first) = gbuffer.layers.first() else {
             // Nothing was peeled: the whole frame is sky, AO 1, and no kernel runs.
-            gpu.submit_once(|rec| {
-                rec.clear_color(&image, [1.0; 4]);
-                Ok(())
-            })?;
-            return Ok(AoOutput { image, ao_ms: 0.0 });
+            rec.clear_color(&targets.image, [1.0; 4]);
+            return Ok(());
         };
         let normal = if settings.method.uses_normals() {
             Some(first.normal.as_ref().ok_or_else(|| {
@@ -345,63 +440,39 @@ impl AoPass {
             None
         };
         let layer_count = (gbuffer.layers.len() as u32).min(max_layers.max(1));
-        let ubo =
-            AoParams::for_frame(camera, width, height, layer_count, settings).upload(gpu, "ao params")?;
+        let params = AoParams::for_frame(camera, width, height, layer_count, settings);
+        rec.update_buffer(&targets.params, &params.to_bytes())?;
         let depths = layer_depth_slots(gbuffer).unwrap_or_default();
-        pipeline.reset_descriptor_sets()?;
         let mut resources = vec![
-            Bound::UniformBuffer(&ubo),
-            Bound::StorageImage(&image),
+            Bound::UniformBuffer(&targets.params),
+            Bound::StorageImage(&targets.image),
             Bound::SampledImages(&depths),
         ];
         if let Some(n) = normal {
             resources.push(Bound::SampledImage(n));
         }
         let set = pipeline.descriptor_set(&resources)?;
-        // The blur's ping-pong partner exists only while a blur is configured.
-        let blur_scratch = match &settings.blur {
-            Some(_) => {
-                self.blur.reset()?;
-                Some(Image::new(
-                    gpu,
-                    &ImageDesc {
-                        format: vk::Format::R32_SFLOAT,
-                        width,
-                        height,
-                        layers: 1,
-                        usage: blur::SCRATCH_USAGE,
-                    },
-                    "ao blur scratch",
-                )?)
-            }
-            None => None,
-        };
-        gpu.submit_once(|rec| {
-            rec.begin_region(&timer, "ao")?;
-            for layer in &gbuffer.layers {
-                rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            if let Some(n) = normal {
-                rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            rec.declare(&[Use::Image(&image, Access::COMPUTE_STORAGE_WRITE)]);
-            rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
-            if let (Some(blur_settings), Some(scratch)) = (&settings.blur, &blur_scratch) {
-                let targets = blur::BlurTargets {
-                    ao: &image,
-                    scratch,
-                    depth: &first.depth,
-                    // The blur uses normals whenever the G-buffer has them, also for a method
-                    // that does not: they separate the faces of a crease that depth alone
-                    // cannot.
-                    normal: first.normal.as_ref(),
-                };
-                self.blur.record(rec, &targets, camera, blur_settings)?;
-            }
-            rec.end_region(&timer, "ao")
-        })?;
-        let ao_ms = timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok(AoOutput { image, ao_ms })
+        rec.declare(&[Use::Buffer(&targets.params, Access::COMPUTE_UNIFORM_READ)]);
+        for layer in &gbuffer.layers {
+            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        if let Some(n) = normal {
+            rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        rec.declare(&[Use::Image(&targets.image, Access::COMPUTE_STORAGE_WRITE)]);
+        rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
+        if let (Some(blur_settings), Some(scratch)) = (&settings.blur, &targets.blur_scratch) {
+            let blur_targets = blur::BlurTargets {
+                ao: &targets.image,
+                scratch,
+                depth: &first.depth,
+                // The blur uses normals whenever the G-buffer has them, also for a method that
+                // does not: they separate the faces of a crease that depth alone cannot.
+                normal: first.normal.as_ref(),
+            };
+            self.blur.record(rec, &blur_targets, camera, blur_settings)?;
+        }
+        Ok(())
     }
 }
 

@@ -151,15 +151,10 @@ fn suitability(
     if props.api_version < vk::API_VERSION_1_2 {
         return Err(format!("Vulkan {} < 1.2", version_string(props.api_version)));
     }
-    if props.api_version < vk::API_VERSION_1_3 {
-        let exts = device_extensions(instance, pd);
-        for needed in [
-            ash::khr::synchronization2::NAME,
-            ash::khr::dynamic_rendering::NAME,
-        ] {
-            if !exts.iter().any(|e| e.as_c_str() == needed) {
-                return Err(format!("missing {}", needed.to_string_lossy()));
-            }
+    let exts = device_extensions(instance, pd);
+    for needed in required_extensions(props.api_version) {
+        if !exts.iter().any(|e| e.as_c_str() == needed) {
+            return Err(format!("missing {}", needed.to_string_lossy()));
         }
     }
     if let Some(missing) = missing_feature(instance, pd) {
@@ -178,6 +173,19 @@ fn suitability(
         })
         .map(|(i, f)| (i as u32, f.timestamp_valid_bits))
         .ok_or_else(|| "no queue family with graphics, compute and timestamps".to_string())
+}
+
+/// The device extensions the crate enables. Push descriptors (core only from 1.4, exposed by every
+/// desktop driver and lavapipe) let a pass bind its resources inside the command buffer, so
+/// recorded commands never depend on descriptor sets that a later frame could overwrite while an
+/// earlier one is still in flight.
+pub(crate) fn required_extensions(api_version: u32) -> Vec<&'static std::ffi::CStr> {
+    let mut names = vec![ash::khr::push_descriptor::NAME];
+    if api_version < vk::API_VERSION_1_3 {
+        names.push(ash::khr::synchronization2::NAME);
+        names.push(ash::khr::dynamic_rendering::NAME);
+    }
+    names
 }
 
 fn device_extensions(instance: &ash::Instance, pd: vk::PhysicalDevice) -> Vec<std::ffi::CString> {
@@ -267,11 +275,10 @@ pub(crate) fn create(instance: &ash::Instance, chosen: &Chosen) -> VkResult<(ash
     let queues = [vk::DeviceQueueCreateInfo::default()
         .queue_family_index(chosen.queue_family)
         .queue_priorities(&priorities)];
-    let mut extensions = Vec::new();
-    if chosen.api_version < vk::API_VERSION_1_3 {
-        extensions.push(ash::khr::synchronization2::NAME.as_ptr());
-        extensions.push(ash::khr::dynamic_rendering::NAME.as_ptr());
-    }
+    let extensions: Vec<_> = required_extensions(chosen.api_version)
+        .iter()
+        .map(|n| n.as_ptr())
+        .collect();
     let mut f2 = vk::PhysicalDeviceFeatures2::default()
         .features(want.core)
         .push_next(&mut v12)

@@ -39,6 +39,7 @@ pub(crate) struct GpuShared {
     /// `None` on devices whose core version has synchronization2 and dynamic rendering (1.3).
     pub sync2_ext: Option<ash::khr::synchronization2::Device>,
     pub dynamic_rendering_ext: Option<ash::khr::dynamic_rendering::Device>,
+    pub push_descriptor_ext: ash::khr::push_descriptor::Device,
     pub allocator: ManuallyDrop<Mutex<Allocator>>,
     /// A pool for one-shot command buffers (guarded: command pools are externally synchronised).
     pub one_shot_pool: Mutex<vk::CommandPool>,
@@ -95,8 +96,10 @@ impl Gpu {
                 Some(ash::khr::dynamic_rendering::Device::new(&instance.raw, &device)),
             )
         };
+        let push_descriptor_ext = ash::khr::push_descriptor::Device::new(&instance.raw, &device);
         Ok(Self {
             shared: Arc::new(GpuShared {
+                push_descriptor_ext,
                 physical: chosen.physical,
                 device,
                 queue: Mutex::new(queue),

@@ -23,7 +23,6 @@ pub struct GraphicsDesc {
     pub depth_compare: vk::CompareOp,
     pub bindings: Vec<BindingKind>,
     pub push_constant_bytes: u32,
-    pub max_sets: u32,
 }
 
 /// A graphics pipeline; culling is off (depth peeling needs both facings).
@@ -42,7 +41,6 @@ impl GraphicsPipeline {
             stages,
             &desc.bindings,
             desc.push_constant_bytes,
-            desc.max_sets,
         )?;
         let vs = iface.module(desc.vertex_shader)?;
         let fs = match iface.module(desc.fragment_shader) {
@@ -136,13 +134,9 @@ impl GraphicsPipeline {
         })
     }
 
-    pub fn descriptor_set(&self, resources: &[Bound<'_>]) -> VkResult<DescriptorSet> {
+    /// See [`ShaderInterface::descriptor_set`].
+    pub fn descriptor_set<'r>(&self, resources: &[Bound<'r>]) -> VkResult<DescriptorSet<'r>> {
         self.iface.descriptor_set(resources)
-    }
-
-    /// Frees every descriptor set of this pipeline (see `ComputePipeline::reset_descriptor_sets`).
-    pub fn reset_descriptor_sets(&self) -> VkResult<()> {
-        self.iface.reset_descriptor_sets()
     }
 }
 
@@ -156,7 +150,7 @@ impl Drop for GraphicsPipeline {
 /// One indexed draw into attachments that are cleared first.
 pub struct Draw<'r> {
     pub pipeline: &'r GraphicsPipeline,
-    pub set: &'r DescriptorSet,
+    pub set: &'r DescriptorSet<'r>,
     pub push: &'r [u8],
     /// Colour attachments with their clear values, in the pipeline's format order.
     pub colors: &'r [(&'r Image, [f32; 4])],
@@ -264,13 +258,12 @@ impl Recorder<'_> {
                 None => d.cmd_begin_rendering(self.cmd, &rendering),
             }
             d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::GRAPHICS, p.raw);
-            d.cmd_bind_descriptor_sets(
+            self.gpu.push_descriptor_ext.cmd_push_descriptor_set(
                 self.cmd,
                 vk::PipelineBindPoint::GRAPHICS,
                 p.iface.layout,
                 0,
-                &[draw.set.raw],
-                &[],
+                &draw.set.writes(),
             );
             if !draw.push.is_empty() {
                 d.cmd_push_constants(self.cmd, p.iface.layout, p.iface.stages, 0, draw.push);

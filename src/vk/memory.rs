@@ -15,6 +15,7 @@ pub struct Buffer {
     pub(crate) raw: vk::Buffer,
     allocation: Option<Allocation>,
     size_bytes: u64,
+    pub usage: vk::BufferUsageFlags,
     pub(crate) state: Mutex<State>,
 }
 
@@ -99,6 +100,7 @@ impl Buffer {
             raw,
             allocation: Some(allocation),
             size_bytes,
+            usage,
             state: Mutex::new(State::FRESH),
         })
     }

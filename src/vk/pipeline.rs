@@ -4,6 +4,7 @@ use super::error::{Check, VkError, VkResult};
 use super::gpu::{Gpu, GpuShared};
 use super::memory::{Buffer, Image};
 use ash::vk;
+use std::marker::PhantomData;
 use std::sync::Arc;
 
 /// What a binding slot holds. The slot number is the position in the list.
@@ -50,35 +51,60 @@ pub enum Bound<'r> {
     UniformBuffer(&'r Buffer),
 }
 
-/// The layout side of a pipeline: descriptor set layout, pipeline layout, a descriptor pool
-/// and the immutable sampler for sampled images. Shared by compute and graphics pipelines.
+/// The layout side of a pipeline: a push-descriptor set layout, the pipeline layout and the
+/// immutable sampler for sampled images. Shared by compute and graphics pipelines.
+///
+/// Resources are bound with push descriptors, written into the command buffer at record time:
+/// there is no descriptor pool to exhaust or reset, and a recorded command buffer stays valid
+/// while later frames record their own bindings (engines keep several frames in flight).
 pub struct ShaderInterface {
     gpu: Arc<GpuShared>,
     pub layout: vk::PipelineLayout,
     set_layout: vk::DescriptorSetLayout,
-    pool: vk::DescriptorPool,
     sampler: vk::Sampler,
     bindings: Vec<BindingKind>,
     pub stages: vk::ShaderStageFlags,
     push_constant_bytes: u32,
     pub name: &'static str,
-    /// Guards the pool (externally synchronised in Vulkan) and counts its resets, so that a
-    /// set allocated before a reset is refused instead of used.
-    generation: std::sync::Mutex<u64>,
 }
 
-/// A compute pipeline with its layout and descriptor pool.
+/// A compute pipeline with its layout.
 pub struct ComputePipeline {
     pub(crate) iface: ShaderInterface,
     pub(crate) raw: vk::Pipeline,
     pub name: &'static str,
 }
 
-/// A descriptor set allocated from a pipeline's pool; valid while the pipeline lives.
-pub struct DescriptorSet {
-    pub(crate) raw: vk::DescriptorSet,
-    pool: vk::DescriptorPool,
-    generation: u64,
+/// The resources for every binding slot of one pipeline, checked against its layout and pushed
+/// into the command buffer by the dispatch or draw that uses them. It borrows the resources, so
+/// none can be dropped while a binding to it is pending.
+pub struct DescriptorSet<'r> {
+    layout: vk::PipelineLayout,
+    types: Vec<vk::DescriptorType>,
+    images: Vec<Vec<vk::DescriptorImageInfo>>,
+    buffers: Vec<[vk::DescriptorBufferInfo; 1]>,
+    _resources: PhantomData<&'r ()>,
+}
+
+impl DescriptorSet<'_> {
+    /// The writes for `vkCmdPushDescriptorSetKHR`; they point into `self`.
+    pub(crate) fn writes(&self) -> Vec<vk::WriteDescriptorSet<'_>> {
+        self.types
+            .iter()
+            .enumerate()
+            .map(|(slot, ty)| {
+                let w = vk::WriteDescriptorSet::default()
+                    .dst_binding(slot as u32)
+                    .descriptor_type(*ty);
+                match *ty {
+                    vk::DescriptorType::STORAGE_BUFFER | vk::DescriptorType::UNIFORM_BUFFER => {
+                        w.buffer_info(&self.buffers[slot])
+                    }
+                    _ => w.image_info(&self.images[slot]),
+                }
+            })
+            .collect()
+    }
 }
 
 impl ShaderInterface {
@@ -88,7 +114,6 @@ impl ShaderInterface {
         stages: vk::ShaderStageFlags,
         bindings: &[BindingKind],
         push_constant_bytes: u32,
-        max_sets: u32,
     ) -> VkResult<Self> {
         if push_constant_bytes > gpu.shared.properties.limits.max_push_constants_size
             || push_constant_bytes % 4 != 0
@@ -101,20 +126,18 @@ impl ShaderInterface {
             gpu: gpu.shared.clone(),
             layout: vk::PipelineLayout::null(),
             set_layout: vk::DescriptorSetLayout::null(),
-            pool: vk::DescriptorPool::null(),
             sampler: vk::Sampler::null(),
             bindings: bindings.to_vec(),
             stages,
             push_constant_bytes,
             name,
-            generation: std::sync::Mutex::new(0),
         };
         // Every handle is created into `iface`, so an early return drops it and frees what exists.
-        iface.create(max_sets.max(1))?;
+        iface.create()?;
         Ok(iface)
     }
 
-    fn create(&mut self, max_sets: u32) -> VkResult<()> {
+    fn create(&mut self) -> VkResult<()> {
         let d = &self.gpu.device;
         let sampler_info = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::NEAREST)
@@ -146,7 +169,9 @@ impl ShaderInterface {
                 }
             })
             .collect();
-        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings);
+        let info = vk::DescriptorSetLayoutCreateInfo::default()
+            .flags(vk::DescriptorSetLayoutCreateFlags::PUSH_DESCRIPTOR_KHR)
+            .bindings(&layout_bindings);
         // SAFETY: valid device and create info; destroyed in Drop.
         self.set_layout =
             unsafe { d.create_descriptor_set_layout(&info, None) }.check("vkCreateDescriptorSetLayout")?;
@@ -165,29 +190,6 @@ impl ShaderInterface {
         self.layout =
             unsafe { d.create_pipeline_layout(&layout_info, None) }.check("vkCreatePipelineLayout")?;
 
-        let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
-        for k in &self.bindings {
-            let ty = k.descriptor_type();
-            match sizes.iter_mut().find(|s| s.ty == ty) {
-                Some(s) => s.descriptor_count += max_sets * k.count(),
-                None => sizes.push(vk::DescriptorPoolSize {
-                    ty,
-                    descriptor_count: max_sets * k.count(),
-                }),
-            }
-        }
-        if sizes.is_empty() {
-            // A pool needs at least one size even for a pipeline without bindings.
-            sizes.push(vk::DescriptorPoolSize {
-                ty: vk::DescriptorType::STORAGE_BUFFER,
-                descriptor_count: 1,
-            });
-        }
-        let pool_info = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(max_sets)
-            .pool_sizes(&sizes);
-        // SAFETY: as above.
-        self.pool = unsafe { d.create_descriptor_pool(&pool_info, None) }.check("vkCreateDescriptorPool")?;
         Ok(())
     }
 
@@ -209,8 +211,9 @@ impl ShaderInterface {
         &self.gpu.device
     }
 
-    /// Allocates a descriptor set and writes `resources` into it, one per binding slot.
-    pub fn descriptor_set(&self, resources: &[Bound<'_>]) -> VkResult<DescriptorSet> {
+    /// Checks `resources` (one per binding slot) against the layout and collects them for the
+    /// push-descriptor write of the command that uses them.
+    pub fn descriptor_set<'r>(&self, resources: &[Bound<'r>]) -> VkResult<DescriptorSet<'r>> {
         if resources.len() != self.bindings.len() {
             return Err(VkError::InvalidArgument(format!(
                 "{}: {} resources for {} bindings",
@@ -242,15 +245,6 @@ impl ShaderInterface {
                 )));
             }
         }
-        let layouts = [self.set_layout];
-        let info = vk::DescriptorSetAllocateInfo::default()
-            .descriptor_pool(self.pool)
-            .set_layouts(&layouts);
-        let generation = self.generation.lock().unwrap_or_else(|p| p.into_inner());
-        // SAFETY: pool and layout are valid, the pool is locked; exhaustion is an error.
-        let raw =
-            unsafe { self.gpu.device.allocate_descriptor_sets(&info) }.check("vkAllocateDescriptorSets")?[0];
-
         let sampled = |i: &Image| {
             vk::DescriptorImageInfo::default()
                 .image_view(i.view)
@@ -278,28 +272,12 @@ impl ShaderInterface {
                 _ => [vk::DescriptorBufferInfo::default()],
             })
             .collect();
-        let writes: Vec<_> = resources
-            .iter()
-            .enumerate()
-            .map(|(slot, r)| {
-                let w = vk::WriteDescriptorSet::default()
-                    .dst_set(raw)
-                    .dst_binding(slot as u32)
-                    .descriptor_type(self.bindings[slot].descriptor_type());
-                match r {
-                    Bound::StorageImage(_) | Bound::SampledImage(_) | Bound::SampledImages(_) => {
-                        w.image_info(&image_infos[slot])
-                    }
-                    Bound::StorageBuffer(_) | Bound::UniformBuffer(_) => w.buffer_info(&buffer_infos[slot]),
-                }
-            })
-            .collect();
-        // SAFETY: the set is not in use by any command buffer yet; infos outlive the call.
-        unsafe { self.gpu.device.update_descriptor_sets(&writes, &[]) };
         Ok(DescriptorSet {
-            raw,
-            pool: self.pool,
-            generation: *generation,
+            layout: self.layout,
+            types: self.bindings.iter().map(|k| k.descriptor_type()).collect(),
+            images: image_infos,
+            buffers: buffer_infos,
+            _resources: PhantomData,
         })
     }
 
@@ -313,23 +291,8 @@ impl ShaderInterface {
         Ok(())
     }
 
-    pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
-        set.pool == self.pool && set.generation == *self.generation.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    /// Returns every set to the pool. Sets allocated before are refused from then on. Only call
-    /// when no submission using them is pending (the crate's own submissions always wait).
-    pub fn reset_descriptor_sets(&self) -> VkResult<()> {
-        let mut generation = self.generation.lock().unwrap_or_else(|p| p.into_inner());
-        // SAFETY: the pool is locked and, per the contract above, none of its sets is in use.
-        unsafe {
-            self.gpu
-                .device
-                .reset_descriptor_pool(self.pool, vk::DescriptorPoolResetFlags::empty())
-        }
-        .check("vkResetDescriptorPool")?;
-        *generation += 1;
-        Ok(())
+    pub(crate) fn owns(&self, set: &DescriptorSet<'_>) -> bool {
+        set.layout == self.layout
     }
 }
 
@@ -339,7 +302,6 @@ impl Drop for ShaderInterface {
         // SAFETY: the crate waits for its submissions, so nothing uses these any more; null
         // handles (from a failed creation) are ignored by the destroy calls.
         unsafe {
-            d.destroy_descriptor_pool(self.pool, None);
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
             d.destroy_sampler(self.sampler, None);
@@ -349,13 +311,11 @@ impl Drop for ShaderInterface {
 
 impl ComputePipeline {
     /// `shader`: the file name under `shaders-glsl/` (e.g. `"roundtrip.comp"`).
-    /// `max_sets`: how many descriptor sets may be allocated from it.
     pub fn new(
         gpu: &Gpu,
         shader: &'static str,
         bindings: &[BindingKind],
         push_constant_bytes: u32,
-        max_sets: u32,
     ) -> VkResult<Self> {
         let iface = ShaderInterface::new(
             gpu,
@@ -363,7 +323,6 @@ impl ComputePipeline {
             vk::ShaderStageFlags::COMPUTE,
             bindings,
             push_constant_bytes,
-            max_sets,
         )?;
         let module = iface.module(shader)?;
         let stage = vk::PipelineShaderStageCreateInfo::default()
@@ -388,8 +347,8 @@ impl ComputePipeline {
         })
     }
 
-    /// Allocates a descriptor set and writes `resources` into it, one per binding slot.
-    pub fn descriptor_set(&self, resources: &[Bound<'_>]) -> VkResult<DescriptorSet> {
+    /// See [`ShaderInterface::descriptor_set`].
+    pub fn descriptor_set<'r>(&self, resources: &[Bound<'r>]) -> VkResult<DescriptorSet<'r>> {
         self.iface.descriptor_set(resources)
     }
 
@@ -397,13 +356,8 @@ impl ComputePipeline {
         self.iface.check_push_size(bytes)
     }
 
-    pub(crate) fn owns(&self, set: &DescriptorSet) -> bool {
+    pub(crate) fn owns(&self, set: &DescriptorSet<'_>) -> bool {
         self.iface.owns(set)
-    }
-
-    /// See [`ShaderInterface::reset_descriptor_sets`]: frees every set of this pipeline.
-    pub fn reset_descriptor_sets(&self) -> VkResult<()> {
-        self.iface.reset_descriptor_sets()
     }
 }
 

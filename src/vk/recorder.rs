@@ -22,6 +22,7 @@ pub struct Recorder<'g> {
     pub(crate) cmd: vk::CommandBuffer,
     image_barriers: Vec<vk::ImageMemoryBarrier2<'static>>,
     buffer_barriers: Vec<vk::BufferMemoryBarrier2<'static>>,
+    dispatches: u32,
 }
 
 impl<'g> Recorder<'g> {
@@ -31,6 +32,7 @@ impl<'g> Recorder<'g> {
             cmd,
             image_barriers: Vec::new(),
             buffer_barriers: Vec::new(),
+            dispatches: 0,
         }
     }
 
@@ -39,6 +41,12 @@ impl<'g> Recorder<'g> {
     /// touch the crate's resources).
     pub fn command_buffer(&self) -> vk::CommandBuffer {
         self.cmd
+    }
+
+    /// How many compute dispatches this recorder has recorded (tests use it to show that a pass
+    /// left work out).
+    pub fn dispatches_recorded(&self) -> u32 {
+        self.dispatches
     }
 
     /// Declares the uses of the next command; the barriers they need are placed before it.
@@ -118,7 +126,7 @@ impl<'g> Recorder<'g> {
     pub fn dispatch(
         &mut self,
         pipeline: &ComputePipeline,
-        set: &DescriptorSet,
+        set: &DescriptorSet<'_>,
         push: &[u8],
         groups: [u32; 3],
     ) -> VkResult<()> {
@@ -130,18 +138,18 @@ impl<'g> Recorder<'g> {
             )));
         }
         self.flush();
+        self.dispatches += 1;
         let d = &self.gpu.device;
         // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device and the set
         // was allocated with the pipeline's layout; push-constant size was checked above.
         unsafe {
             d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
-            d.cmd_bind_descriptor_sets(
+            self.gpu.push_descriptor_ext.cmd_push_descriptor_set(
                 self.cmd,
                 vk::PipelineBindPoint::COMPUTE,
                 pipeline.iface.layout,
                 0,
-                &[set.raw],
-                &[],
+                &set.writes(),
             );
             if !push.is_empty() {
                 d.cmd_push_constants(
@@ -259,6 +267,30 @@ impl<'g> Recorder<'g> {
                 .device
                 .cmd_copy_buffer(self.cmd, src.raw, dst.raw, &[region])
         };
+    }
+
+    /// Writes `data` at the start of `buffer` from inside the command buffer
+    /// (`vkCmdUpdateBuffer`): the write is ordered with the commands around it, so per-frame
+    /// parameters need no host-visible memory and no fence before they are rewritten.
+    pub fn update_buffer(&mut self, buffer: &Buffer, data: &[u8]) -> VkResult<()> {
+        // The command's limits: at most 65536 bytes, a multiple of 4, inside the buffer.
+        let fits = !data.is_empty()
+            && data.len() <= 65536
+            && data.len() % 4 == 0
+            && data.len() as u64 <= buffer.size_bytes();
+        if !fits || !buffer.usage.contains(vk::BufferUsageFlags::TRANSFER_DST) {
+            return Err(crate::vk::VkError::InvalidArgument(format!(
+                "update_buffer: {} bytes into a buffer of {} with usage {:?}",
+                data.len(),
+                buffer.size_bytes(),
+                buffer.usage
+            )));
+        }
+        self.declare(&[Use::Buffer(buffer, Access::TRANSFER_WRITE)]);
+        self.flush();
+        // SAFETY: `cmd` is recording; size, alignment and TRANSFER_DST usage were checked above.
+        unsafe { self.gpu.device.cmd_update_buffer(self.cmd, buffer.raw, 0, data) };
+        Ok(())
     }
 
     /// Fills a buffer with a repeated 32-bit word.

@@ -54,6 +54,11 @@ impl Access {
         vk::AccessFlags2::SHADER_SAMPLED_READ,
         vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
     );
+    pub const COMPUTE_UNIFORM_READ: Access = Access::new(
+        vk::PipelineStageFlags2::COMPUTE_SHADER,
+        vk::AccessFlags2::UNIFORM_READ,
+        vk::ImageLayout::UNDEFINED,
+    );
     pub const FRAGMENT_SAMPLED_READ: Access = Access::new(
         vk::PipelineStageFlags2::FRAGMENT_SHADER,
         vk::AccessFlags2::SHADER_SAMPLED_READ,
