@@ -6,11 +6,13 @@
 //! resolution loses is contact detail in creases, which the small-radius full-resolution term
 //! restores. The two terms are combined by their minimum (see [`Combine`]).
 
-use crate::ao::{AoError, AoOutput, AoPass, AoSettings};
+use crate::ao::{AoError, AoMethod, AoOutput, AoPass, AoSettings, AoTargets, Preset, OUTPUT_USAGE};
 use crate::camera::Camera;
-use crate::peel::{Layer, LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
+use crate::peel::{Layer, LayeredGBuffer, DEPTH_FORMAT, MAX_LAYERS, NORMAL_FORMAT};
 use crate::vk::ash::vk;
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Use};
+use crate::vk::{
+    Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder, Use,
+};
 
 /// How the half-resolution (large radius) and full-resolution (small radius) terms combine.
 ///
@@ -33,7 +35,6 @@ pub struct DualSettings {
     /// Small radius as a fraction of the large one: 1/4 keeps the full-resolution term inside a
     /// few pixels, where half resolution loses detail.
     pub small_radius_fraction: f32,
-    /// The full-resolution term's sample counts are the method's low preset's.
     pub combine: Combine,
     /// Relative depth difference at which the upsample's depth weight falls to 1/e; 2% rejects
     /// every real edge of the built-in scenes while tolerating the slope across a 2x2 block.
@@ -44,6 +45,14 @@ pub struct DualSettings {
     /// alone the small term brings the single-layer halos back (thin: RMSE 0.146 instead of
     /// 0.035 in the measurement above).
     pub small_layers: u32,
+    /// Directions and steps of the full-resolution small-radius term; `None` takes
+    /// [`small_term_samples`] for the method.
+    pub small_directions: Option<u32>,
+    pub small_steps: Option<u32>,
+    /// Directions and steps of the half-resolution large-radius term; `None` keeps the
+    /// method's settings.
+    pub large_directions: Option<u32>,
+    pub large_steps: Option<u32>,
 }
 
 impl Default for DualSettings {
@@ -53,7 +62,73 @@ impl Default for DualSettings {
             combine: Combine::Min,
             depth_tolerance: 0.02,
             normal_power: 8.0,
-            small_layers: crate::peel::MAX_LAYERS,
+            small_layers: MAX_LAYERS,
+            small_directions: None,
+            small_steps: None,
+            large_directions: None,
+            large_steps: None,
+        }
+    }
+}
+
+impl DualSettings {
+    pub fn validate(&self) -> Result<(), AoError> {
+        if !(self.small_radius_fraction > 0.0 && self.small_radius_fraction <= 1.0) {
+            return Err(AoError::InvalidSettings(format!(
+                "small_radius_fraction {} outside (0, 1]",
+                self.small_radius_fraction
+            )));
+        }
+        let upsample_ok = self.depth_tolerance > 0.0
+            && self.depth_tolerance.is_finite()
+            && self.normal_power >= 0.0
+            && self.normal_power.is_finite();
+        if !upsample_ok {
+            return Err(AoError::InvalidSettings(format!(
+                "upsample depth_tolerance {} / normal_power {}: must be finite, > 0 / >= 0",
+                self.depth_tolerance, self.normal_power
+            )));
+        }
+        Ok(())
+    }
+
+    /// The settings of the half-resolution large-radius term for the method's `settings`.
+    pub fn large_settings(&self, settings: &AoSettings) -> AoSettings {
+        let mut large = *settings;
+        large.directions = self.large_directions.unwrap_or(settings.directions);
+        large.steps = self.large_steps.unwrap_or(settings.steps);
+        large
+    }
+
+    /// The settings of the full-resolution small-radius term for the method's `settings`.
+    pub fn small_settings(&self, settings: &AoSettings) -> AoSettings {
+        let mut small = AoSettings::new(settings.method, Preset::Low, settings.radius);
+        small.radius = settings.radius * self.small_radius_fraction;
+        small.intensity = settings.intensity;
+        small.thickness = settings.thickness;
+        small.frame_index = settings.frame_index;
+        let (directions, steps) = small_term_samples(settings.method);
+        small.directions = self.small_directions.unwrap_or(directions);
+        small.steps = self.small_steps.unwrap_or(steps);
+        small
+    }
+}
+
+/// Default sample counts (directions, steps) of the small-radius full-resolution term.
+///
+/// hbao: 2 x 2. Its radius is a quarter of the large one, a few pixels at benchmark sizes, so
+/// the kernel's step count is already clamped to about one step per pixel, and the rotation
+/// noise spreads two directions. Measured (hbao high, K = 4, 160x120, 256 reference rays,
+/// 2-core lavapipe; dual RMSE / full RMSE and dual AO time / full AO time): 2 x 2 on cornell,
+/// halo, spheres, thin 1.006, 0.996, 0.964, 1.084 at 0.37-0.39x the time; low's 4 x 4 0.995,
+/// 0.996, -, - at 0.59-0.62x; 1 x 4 up to 1.111 (thin); 4 x 2 and 2 x 4 no better than 2 x 2
+/// at 0.45-0.53x. The other methods keep their low preset's counts (not measured yet).
+pub fn small_term_samples(method: AoMethod) -> (u32, u32) {
+    match method {
+        AoMethod::Hbao => (2, 2),
+        other => {
+            let low = AoSettings::new(other, Preset::Low, 1.0);
+            (low.directions, low.steps)
         }
     }
 }
@@ -65,18 +140,168 @@ pub struct DualPass {
 }
 
 const UPSAMPLE_PUSH_BYTES: u32 = 32;
-const DOWNSAMPLE_PUSH_BYTES: u32 = 24;
+const DOWNSAMPLE_PUSH_BYTES: u32 = 32;
+/// Storage bindings of downsample.comp for the half-resolution depth layers.
+const DOWNSAMPLE_DEPTH_SLOTS: usize = MAX_LAYERS as usize;
 
 /// Half of a size, rounded up, so an odd last row or column keeps a texel.
 pub fn half_size(full: u32) -> u32 {
     full.div_ceil(2)
 }
 
+const HALF_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::STORAGE.as_raw()
+        | vk::ImageUsageFlags::SAMPLED.as_raw()
+        | vk::ImageUsageFlags::TRANSFER_SRC.as_raw(),
+);
+
+/// Everything dual resolution writes, created once for a size and reused frame after frame:
+/// the half-resolution G-buffer (every layer's depth, layer 0's normal), the targets of the
+/// half-resolution (large radius) and full-resolution (small radius) AO, and the combined
+/// output [`DualTargets::image`].
+pub struct DualTargets {
+    /// The result: R32F k_A at full resolution.
+    pub image: Image,
+    half: LayeredGBuffer,
+    /// Bound to downsample.comp's normal slot when the G-buffer has no normals.
+    normal_placeholder: Option<Image>,
+    large: AoTargets,
+    small: AoTargets,
+}
+
+impl DualTargets {
+    /// Targets for a `width` x `height` G-buffer of at most `layers` layers. `has_normals`
+    /// must match the G-buffers recorded with them; `with_blur` makes room for the blur of the
+    /// half-resolution term (the AO settings' `blur`).
+    pub fn new(
+        gpu: &Gpu,
+        width: u32,
+        height: u32,
+        layers: u32,
+        has_normals: bool,
+        with_blur: bool,
+    ) -> Result<Self, AoError> {
+        if width == 0 || height == 0 || !(1..=MAX_LAYERS).contains(&layers) {
+            return Err(AoError::InvalidSettings(format!(
+                "dual targets {width}x{height} with {layers} layers (1..={MAX_LAYERS})"
+            )));
+        }
+        let (hw, hh) = (half_size(width), half_size(height));
+        let image = |format, w, h, usage, name: &str| {
+            Image::new(
+                gpu,
+                &ImageDesc {
+                    format,
+                    width: w,
+                    height: h,
+                    layers: 1,
+                    usage,
+                },
+                name,
+            )
+        };
+        let mut half_layers = Vec::with_capacity(layers as usize);
+        for k in 0..layers {
+            half_layers.push(Layer {
+                depth: image(DEPTH_FORMAT, hw, hh, HALF_USAGE, "half depth")?,
+                // Only layer 0's normal is read (by the kernels and the upsample).
+                normal: match has_normals && k == 0 {
+                    true => Some(image(NORMAL_FORMAT, hw, hh, HALF_USAGE, "half normal")?),
+                    false => None,
+                },
+            });
+        }
+        let normal_placeholder = match has_normals {
+            true => None,
+            // The smallest image that satisfies the binding; the shader never touches it.
+            false => Some(image(NORMAL_FORMAT, 1, 1, HALF_USAGE, "half normal placeholder")?),
+        };
+        Ok(Self {
+            image: image(vk::Format::R32_SFLOAT, width, height, OUTPUT_USAGE, "dual ao")?,
+            half: LayeredGBuffer {
+                width: hw,
+                height: hh,
+                layers: half_layers,
+                coverage_px: Vec::new(),
+                gbuffer_ms: 0.0,
+            },
+            normal_placeholder,
+            large: AoTargets::new(gpu, hw, hh, with_blur)?,
+            small: AoTargets::new(gpu, width, height, false)?,
+        })
+    }
+
+    pub fn width(&self) -> u32 {
+        self.image.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.image.height
+    }
+
+    /// The most layers these targets hold.
+    pub fn layers(&self) -> u32 {
+        self.half.layers.len() as u32
+    }
+
+    fn has_normals(&self) -> bool {
+        self.normal_placeholder.is_none()
+    }
+
+    /// Whether a G-buffer and settings fit these targets (size, layer count, normals, blur).
+    fn check(&self, gbuffer: &LayeredGBuffer, settings: &AoSettings) -> Result<(), AoError> {
+        let g_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
+        let fits = (self.width(), self.height()) == (gbuffer.width, gbuffer.height)
+            && gbuffer.layers.len() as u32 <= self.layers()
+            && (gbuffer.layers.is_empty() || g_normals == self.has_normals())
+            && (settings.blur.is_none() || self.large.has_blur());
+        match fits {
+            true => Ok(()),
+            false => Err(AoError::InvalidSettings(format!(
+                "dual targets ({}x{}, {} layers, normals {}, blur {}) do not fit a {}x{} G-buffer of \
+                 {} layers (normals {g_normals}, blur {})",
+                self.width(),
+                self.height(),
+                self.layers(),
+                self.has_normals(),
+                self.large.has_blur(),
+                gbuffer.width,
+                gbuffer.height,
+                gbuffer.layers.len(),
+                settings.blur.is_some()
+            ))),
+        }
+    }
+}
+
+/// GPU time of each stage of one dual-resolution run, milliseconds ([`DualPass::run_stages`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DualStageTimes {
+    pub downsample_ms: f64,
+    /// Half resolution, large radius, every layer (blur included when configured).
+    pub large_ms: f64,
+    /// Full resolution, small radius.
+    pub small_ms: f64,
+    /// Joint bilateral upsample fused with the combination.
+    pub upsample_ms: f64,
+}
+
+impl DualStageTimes {
+    pub fn total_ms(&self) -> f64 {
+        self.downsample_ms + self.large_ms + self.small_ms + self.upsample_ms
+    }
+}
+
+const STAGES: [&str; 4] = ["downsample", "large", "small", "upsample"];
+
 impl DualPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
         use BindingKind::{SampledImage as S, StorageImage as St};
+        let mut down = vec![BindingKind::SampledImageArray(MAX_LAYERS), S];
+        down.extend([St; DOWNSAMPLE_DEPTH_SLOTS]);
+        down.push(St);
         Ok(Self {
-            downsample: ComputePipeline::new(gpu, "downsample.comp", &[S, S, St, St], DOWNSAMPLE_PUSH_BYTES)?,
+            downsample: ComputePipeline::new(gpu, "downsample.comp", &down, DOWNSAMPLE_PUSH_BYTES)?,
             upsample: ComputePipeline::new(
                 gpu,
                 "upsample.comp",
@@ -86,8 +311,10 @@ impl DualPass {
         })
     }
 
-    /// Dual-resolution AO of layer 0 of `gbuffer`. `ao_ms` is the GPU time of everything after
-    /// the peel: downsample, both AO terms and the upsample.
+    /// Dual-resolution AO of layer 0 of `gbuffer`: makes targets, records the whole chain into
+    /// one command buffer, submits and waits. `ao_ms` is the GPU time of everything after the
+    /// peel (downsample, both AO terms, upsample). A renderer that runs every frame keeps
+    /// [`DualTargets`] and calls [`DualPass::record`].
     pub fn run(
         &self,
         gpu: &Gpu,
@@ -97,38 +324,174 @@ impl DualPass {
         settings: &AoSettings,
         dual: &DualSettings,
     ) -> Result<AoOutput, AoError> {
-        settings.validate()?;
-        if !(dual.small_radius_fraction > 0.0 && dual.small_radius_fraction <= 1.0) {
-            return Err(AoError::InvalidSettings(format!(
-                "small_radius_fraction {} outside (0, 1]",
-                dual.small_radius_fraction
-            )));
-        }
-        let (fw, fh) = (gbuffer.width, gbuffer.height);
-        let (hw, hh) = (half_size(fw), half_size(fh));
-        let Some(first) = gbuffer.layers.first() else {
-            // All sky: the full-resolution pass writes 1 everywhere without dispatching a kernel.
-            return pass.run(gpu, gbuffer, camera, settings);
-        };
-        let has_normals = first.normal.is_some();
-        let mut ms = 0.0;
-        let half = self.downsample_layers(gpu, gbuffer, hw, hh, has_normals, &mut ms)?;
-        let large = pass.run(gpu, &half, camera, settings)?;
-        ms += large.ao_ms;
-        let mut small_settings = AoSettings::new(settings.method, crate::ao::Preset::Low, settings.radius);
-        small_settings.radius = settings.radius * dual.small_radius_fraction;
-        small_settings.intensity = settings.intensity;
-        small_settings.frame_index = settings.frame_index;
-        let small = pass.run_layers(gpu, gbuffer, camera, &small_settings, dual.small_layers)?;
-        ms += small.ao_ms;
-
-        let (out, upsample_ms) =
-            self.upsample(gpu, first, &half.layers[0], &large.image, &small.image, dual)?;
-        ms += upsample_ms;
+        let (out, times) = self.run_timed(gpu, pass, gbuffer, camera, settings, dual, false)?;
         Ok(AoOutput {
             image: out,
-            ao_ms: ms,
+            ao_ms: times.first().copied().unwrap_or(0.0),
         })
+    }
+
+    /// As [`DualPass::run`], with every stage in a timing region of its own (each region ends
+    /// with an execution barrier, so the stages' sum is slightly above `run`'s time).
+    pub fn run_stages(
+        &self,
+        gpu: &Gpu,
+        pass: &AoPass,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        dual: &DualSettings,
+    ) -> Result<(AoOutput, DualStageTimes), AoError> {
+        let (out, t) = self.run_timed(gpu, pass, gbuffer, camera, settings, dual, true)?;
+        let at = |i: usize| t.get(i).copied().unwrap_or(0.0);
+        let times = DualStageTimes {
+            downsample_ms: at(0),
+            large_ms: at(1),
+            small_ms: at(2),
+            upsample_ms: at(3),
+        };
+        Ok((
+            AoOutput {
+                image: out,
+                ao_ms: times.total_ms(),
+            },
+            times,
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run_timed(
+        &self,
+        gpu: &Gpu,
+        pass: &AoPass,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        dual: &DualSettings,
+        per_stage: bool,
+    ) -> Result<(Image, Vec<f64>), AoError> {
+        settings.validate()?;
+        dual.validate()?;
+        let has_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
+        let layers = (gbuffer.layers.len() as u32).clamp(1, MAX_LAYERS);
+        let (w, h) = (gbuffer.width, gbuffer.height);
+        let targets = DualTargets::new(gpu, w, h, layers, has_normals, settings.blur.is_some())?;
+        let timer = GpuTimer::new(gpu, STAGES.len() as u32)?;
+        // `record` checks everything before it records a command, so a refusal leaves an empty
+        // timing region behind, never half a chain.
+        let mut refused = None;
+        gpu.submit_once(|rec| {
+            if !per_stage {
+                rec.begin_region(&timer, "ao")?;
+            }
+            let stage_timer = per_stage.then_some(&timer);
+            match self.record_chain(rec, pass, gbuffer, camera, settings, dual, &targets, stage_timer) {
+                Err(AoError::Vk(e)) => return Err(e),
+                Err(other) => refused = Some(other),
+                Ok(()) => {}
+            }
+            if !per_stage {
+                rec.end_region(&timer, "ao")?;
+            }
+            Ok(())
+        })?;
+        if let Some(e) = refused {
+            return Err(e);
+        }
+        let times = timer.read()?.iter().map(|t| t.ms).collect();
+        Ok((targets.image, times))
+    }
+
+    /// Records dual-resolution AO of layer 0 of `gbuffer` into `targets.image` (downsample,
+    /// large-radius AO at half resolution, small-radius AO at full resolution, upsample and
+    /// combination) into a command buffer being recorded. Declares every use, so the recorder
+    /// places the barriers; submits nothing. `targets` must have been made for the G-buffer's
+    /// size, at least its layer count, its normals and the settings' blur.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &self,
+        rec: &mut Recorder<'_>,
+        pass: &AoPass,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        dual: &DualSettings,
+        targets: &DualTargets,
+    ) -> Result<(), AoError> {
+        self.record_chain(rec, pass, gbuffer, camera, settings, dual, targets, None)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record_chain(
+        &self,
+        rec: &mut Recorder<'_>,
+        pass: &AoPass,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        dual: &DualSettings,
+        targets: &DualTargets,
+        timer: Option<&GpuTimer>,
+    ) -> Result<(), AoError> {
+        settings.validate()?;
+        dual.validate()?;
+        targets.check(gbuffer, settings)?;
+        let small_settings = dual.small_settings(settings);
+        small_settings.validate()?;
+        let large_settings = dual.large_settings(settings);
+        large_settings.validate()?;
+        let Some(first) = gbuffer.layers.first() else {
+            // All sky: AO 1 everywhere, and no kernel runs.
+            rec.clear_color(&targets.image, [1.0; 4]);
+            return Ok(());
+        };
+        let begin = |rec: &mut Recorder<'_>, i: usize| match timer {
+            Some(t) => rec.begin_region(t, STAGES[i]),
+            None => Ok(()),
+        };
+        let end = |rec: &mut Recorder<'_>, i: usize| match timer {
+            Some(t) => rec.end_region(t, STAGES[i]),
+            None => Ok(()),
+        };
+        begin(rec, 0)?;
+        self.record_downsample(rec, gbuffer, &targets.half, targets.normal_placeholder.as_ref())?;
+        end(rec, 0)?;
+        begin(rec, 1)?;
+        // The half-resolution G-buffer holds the targets' layer count; only this frame's
+        // layers are read (the rest hold EMPTY).
+        let layers = gbuffer.layers.len() as u32;
+        pass.record(
+            rec,
+            &targets.half,
+            camera,
+            &large_settings,
+            layers,
+            &targets.large,
+        )?;
+        end(rec, 1)?;
+        begin(rec, 2)?;
+        pass.record(
+            rec,
+            gbuffer,
+            camera,
+            &small_settings,
+            dual.small_layers,
+            &targets.small,
+        )?;
+        end(rec, 2)?;
+        begin(rec, 3)?;
+        let half0 = &targets.half.layers[0];
+        self.record_upsample(
+            rec,
+            first,
+            half0,
+            &targets.large.image,
+            &targets.small.image,
+            &targets.image,
+            dual,
+        )?;
+        end(rec, 3)?;
+        Ok(())
     }
 
     /// The joint bilateral upsample of `half_ao` (guided by layer 0 at both resolutions)
@@ -142,30 +505,58 @@ impl DualPass {
         small_ao: &Image,
         dual: &DualSettings,
     ) -> Result<(Image, f64), AoError> {
+        let out = Image::new(
+            gpu,
+            &ImageDesc {
+                format: vk::Format::R32_SFLOAT,
+                width: first.depth.width,
+                height: first.depth.height,
+                layers: 1,
+                usage: OUTPUT_USAGE,
+            },
+            "dual ao",
+        )?;
+        let timer = GpuTimer::new(gpu, 1)?;
+        let mut refused = None;
+        gpu.submit_once(|rec| {
+            rec.begin_region(&timer, "upsample")?;
+            match self.record_upsample(rec, first, half, half_ao, small_ao, &out, dual) {
+                Err(AoError::Vk(e)) => return Err(e),
+                Err(other) => refused = Some(other),
+                Ok(()) => {}
+            }
+            rec.end_region(&timer, "upsample")
+        })?;
+        if let Some(e) = refused {
+            return Err(e);
+        }
+        let ms = timer.read()?.first().map_or(0.0, |t| t.ms);
+        Ok((out, ms))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record_upsample(
+        &self,
+        rec: &mut Recorder<'_>,
+        first: &Layer,
+        half: &Layer,
+        half_ao: &Image,
+        small_ao: &Image,
+        out: &Image,
+        dual: &DualSettings,
+    ) -> Result<(), AoError> {
         let (fw, fh) = (first.depth.width, first.depth.height);
         let (hw, hh) = (half.depth.width, half.depth.height);
         if (hw, hh) != (half_size(fw), half_size(fh))
             || (half_ao.width, half_ao.height) != (hw, hh)
             || (small_ao.width, small_ao.height) != (fw, fh)
+            || (out.width, out.height) != (fw, fh)
         {
             return Err(AoError::InvalidSettings(
                 "upsample: inconsistent image sizes".into(),
             ));
         }
         let has_normals = first.normal.is_some() && half.normal.is_some();
-        let out = Image::new(
-            gpu,
-            &ImageDesc {
-                format: vk::Format::R32_SFLOAT,
-                width: fw,
-                height: fh,
-                layers: 1,
-                usage: vk::ImageUsageFlags::STORAGE
-                    | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_SRC,
-            },
-            "dual ao",
-        )?;
         let full_normal = first.normal.as_ref().unwrap_or(&first.depth);
         let half_normal = half.normal.as_ref().unwrap_or(&half.depth);
         let set = self.upsample.descriptor_set(&[
@@ -175,7 +566,7 @@ impl DualPass {
             Bound::SampledImage(half_normal),
             Bound::SampledImage(half_ao),
             Bound::SampledImage(small_ao),
-            Bound::StorageImage(&out),
+            Bound::StorageImage(out),
         ])?;
         let mut push = Vec::with_capacity(UPSAMPLE_PUSH_BYTES as usize);
         for v in [fw as i32, fh as i32, hw as i32, hh as i32] {
@@ -185,30 +576,26 @@ impl DualPass {
         push.extend_from_slice(&dual.normal_power.to_le_bytes());
         push.extend_from_slice(&((dual.combine == Combine::Min) as i32).to_le_bytes());
         push.extend_from_slice(&(has_normals as i32).to_le_bytes());
-        let timer = GpuTimer::new(gpu, 1)?;
-        gpu.submit_once(|rec| {
-            let mut inputs = vec![
-                &first.depth,
-                full_normal,
-                &half.depth,
-                half_normal,
-                half_ao,
-                small_ao,
-            ];
-            inputs.dedup_by(|a, b| std::ptr::eq(*a, *b));
-            for img in inputs {
-                rec.declare(&[Use::Image(img, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            rec.declare(&[Use::Image(&out, Access::COMPUTE_STORAGE_WRITE)]);
-            rec.begin_region(&timer, "upsample")?;
-            rec.dispatch(&self.upsample, &set, &push, [fw.div_ceil(8), fh.div_ceil(8), 1])?;
-            rec.end_region(&timer, "upsample")
-        })?;
-        let ms = timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok((out, ms))
+        let mut inputs = vec![
+            &first.depth,
+            full_normal,
+            &half.depth,
+            half_normal,
+            half_ao,
+            small_ao,
+        ];
+        inputs.sort_by_key(|i| i.handle());
+        inputs.dedup_by_key(|i| i.handle());
+        for img in inputs {
+            rec.declare(&[Use::Image(img, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        rec.declare(&[Use::Image(out, Access::COMPUTE_STORAGE_WRITE)]);
+        rec.dispatch(&self.upsample, &set, &push, [fw.div_ceil(8), fh.div_ceil(8), 1])?;
+        Ok(())
     }
 
-    /// Every layer at half resolution, by the rule in downsample.comp.
+    /// Every layer at half resolution, by the rule in downsample.comp, into new images (the
+    /// stand-alone form of the first stage, for tests and tools); `ms` gets its GPU time added.
     pub fn downsample_layers(
         &self,
         gpu: &Gpu,
@@ -218,87 +605,112 @@ impl DualPass {
         has_normals: bool,
         ms: &mut f64,
     ) -> Result<LayeredGBuffer, AoError> {
-        let usage =
-            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
-        let image = |format, name: &str| {
-            Image::new(
-                gpu,
-                &ImageDesc {
-                    format,
-                    width: hw,
-                    height: hh,
-                    layers: 1,
-                    usage,
-                },
-                name,
-            )
-        };
-        let mut layers = Vec::new();
-        for _ in &gbuffer.layers {
-            layers.push(Layer {
-                depth: image(DEPTH_FORMAT, "half depth")?,
-                normal: if has_normals {
-                    Some(image(NORMAL_FORMAT, "half normal")?)
-                } else {
-                    None
-                },
+        if (hw, hh) != (half_size(gbuffer.width), half_size(gbuffer.height)) {
+            return Err(AoError::InvalidSettings(format!(
+                "downsample of {}x{} to {hw}x{hh}: expected half the size, rounded up",
+                gbuffer.width, gbuffer.height
+            )));
+        }
+        let g_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
+        if has_normals != g_normals {
+            return Err(AoError::InvalidSettings(format!(
+                "downsample: has_normals {has_normals}, the G-buffer's normals {g_normals}"
+            )));
+        }
+        let layers = (gbuffer.layers.len() as u32).clamp(1, MAX_LAYERS);
+        let targets = DualTargets::new(gpu, gbuffer.width, gbuffer.height, layers, has_normals, false)?;
+        if gbuffer.layers.is_empty() {
+            return Ok(LayeredGBuffer {
+                layers: Vec::new(),
+                ..targets.half
             });
         }
-        // Without normals the normal slots hold a tiny placeholder the shader never touches.
-        let placeholder = if has_normals {
-            None
-        } else {
-            Some(image(NORMAL_FORMAT, "half normal placeholder")?)
-        };
-        let mut sets = Vec::new();
-        for (full, half) in gbuffer.layers.iter().zip(&layers) {
-            let full_normal = full.normal.as_ref().unwrap_or(&full.depth);
-            let half_normal = half
-                .normal
-                .as_ref()
-                .or(placeholder.as_ref())
-                .unwrap_or(&half.depth);
-            sets.push(self.downsample.descriptor_set(&[
-                Bound::SampledImage(&full.depth),
-                Bound::SampledImage(full_normal),
-                Bound::StorageImage(&half.depth),
-                Bound::StorageImage(half_normal),
-            ])?);
+        let timer = GpuTimer::new(gpu, 1)?;
+        let mut refused = None;
+        gpu.submit_once(|rec| {
+            rec.begin_region(&timer, "downsample")?;
+            let placeholder = targets.normal_placeholder.as_ref();
+            match self.record_downsample(rec, gbuffer, &targets.half, placeholder) {
+                Err(AoError::Vk(e)) => return Err(e),
+                Err(other) => refused = Some(other),
+                Ok(()) => {}
+            }
+            rec.end_region(&timer, "downsample")
+        })?;
+        if let Some(e) = refused {
+            return Err(e);
         }
+        *ms += timer.read()?.first().map_or(0.0, |t| t.ms);
+        Ok(LayeredGBuffer {
+            coverage_px: gbuffer.coverage_px.clone(),
+            ..targets.half
+        })
+    }
+
+    /// One dispatch writes every layer of `half` (layers past the G-buffer's get EMPTY).
+    fn record_downsample(
+        &self,
+        rec: &mut Recorder<'_>,
+        gbuffer: &LayeredGBuffer,
+        half: &LayeredGBuffer,
+        normal_placeholder: Option<&Image>,
+    ) -> Result<(), AoError> {
+        let (Some(first), Some(half0)) = (gbuffer.layers.first(), half.layers.first()) else {
+            return Err(AoError::MissingInput("downsample: no layer".into()));
+        };
+        if half.layers.len() < gbuffer.layers.len() || half.layers.len() > DOWNSAMPLE_DEPTH_SLOTS {
+            return Err(AoError::InvalidSettings(format!(
+                "downsample: {} half-resolution layers for {}",
+                half.layers.len(),
+                gbuffer.layers.len()
+            )));
+        }
+        let has_normals = first.normal.is_some();
+        let full_normal = first.normal.as_ref().unwrap_or(&first.depth);
+        let half_normal = match (&half0.normal, normal_placeholder) {
+            (Some(n), _) if has_normals => n,
+            (_, Some(p)) if !has_normals => p,
+            _ => {
+                return Err(AoError::InvalidSettings(
+                    "downsample: the half-resolution normals do not match the G-buffer's".into(),
+                ))
+            }
+        };
+        let full_depths = crate::ao::layer_depth_slots(gbuffer).unwrap_or_default();
+        let mut bound = vec![
+            Bound::SampledImages(&full_depths),
+            Bound::SampledImage(full_normal),
+        ];
+        for k in 0..DOWNSAMPLE_DEPTH_SLOTS {
+            bound.push(Bound::StorageImage(&half.layers.get(k).unwrap_or(half0).depth));
+        }
+        bound.push(Bound::StorageImage(half_normal));
+        let set = self.downsample.descriptor_set(&bound)?;
         let mut push = Vec::with_capacity(DOWNSAMPLE_PUSH_BYTES as usize);
         for v in [
             gbuffer.width as i32,
             gbuffer.height as i32,
-            hw as i32,
-            hh as i32,
+            half.width as i32,
+            half.height as i32,
             has_normals as i32,
+            gbuffer.layers.len() as i32,
+            half.layers.len() as i32,
             0,
         ] {
             push.extend_from_slice(&v.to_le_bytes());
         }
-        let timer = GpuTimer::new(gpu, 1)?;
-        gpu.submit_once(|rec| {
-            rec.begin_region(&timer, "downsample")?;
-            for ((full, half), set) in gbuffer.layers.iter().zip(&layers).zip(&sets) {
-                rec.declare(&[Use::Image(&full.depth, Access::COMPUTE_SAMPLED_READ)]);
-                if let Some(n) = &full.normal {
-                    rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
-                }
-                rec.declare(&[Use::Image(&half.depth, Access::COMPUTE_STORAGE_WRITE)]);
-                if let Some(n) = half.normal.as_ref().or(placeholder.as_ref()) {
-                    rec.declare(&[Use::Image(n, Access::COMPUTE_STORAGE_WRITE)]);
-                }
-                rec.dispatch(&self.downsample, set, &push, [hw.div_ceil(8), hh.div_ceil(8), 1])?;
-            }
-            rec.end_region(&timer, "downsample")
-        })?;
-        *ms += timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok(LayeredGBuffer {
-            width: hw,
-            height: hh,
-            layers,
-            coverage_px: gbuffer.coverage_px.clone(),
-            gbuffer_ms: 0.0,
-        })
+        for layer in &gbuffer.layers {
+            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        if let Some(n) = &first.normal {
+            rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        for layer in &half.layers {
+            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_STORAGE_WRITE)]);
+        }
+        rec.declare(&[Use::Image(half_normal, Access::COMPUTE_STORAGE_WRITE)]);
+        let (hw, hh) = (half.width, half.height);
+        rec.dispatch(&self.downsample, &set, &push, [hw.div_ceil(8), hh.div_ceil(8), 1])?;
+        Ok(())
     }
 }
