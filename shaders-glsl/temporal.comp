@@ -10,8 +10,16 @@
 // Bilinear reads matter under sub-pixel motion: a nearest read resamples the history by up
 // to half a pixel every frame, which smears gradients and costs the filter its gain. When no
 // tap is kept the pixel was disoccluded and takes this frame's value alone.
-// out = mix(current, history, history_weight): each frame's noise (rotated by frame_index in
-// the kernels) averages out with an effective window of 1 / (1 - history_weight) frames.
+// out = mix(current, history, w): each frame's noise (rotated by frame_index in the kernels)
+// averages out. A young history is not weighted by history_weight at once: a pixel whose
+// history holds n frames takes w = min(history_weight, n / (n + 1)), a running mean of its
+// first frames that turns into the exponential blend once n / (n + 1) reaches the weight
+// (n = 9 at 0.9). With the exponential blend from the first frame on, frame 0 would keep
+// 0.9^15 = 21% of the weight after 16 frames, and the noise left would be 0.30 of one frame's
+// instead of 0.26. The count travels with the history (bilinear over the kept taps, like the
+// AO) and restarts at 1 on disocclusion. history_weight 1 freezes the history (no ramp).
+// Besides the AO, the pass writes this frame's layer-0 depth and normal and the count into
+// the slots that are next frame's history, so no copy commands follow it.
 #include "common.glsl"
 #include "gbuffer.glsl"
 
@@ -23,7 +31,11 @@ layout(set = 0, binding = 2) uniform sampler2D current_normal;
 layout(set = 0, binding = 3) uniform sampler2D history_ao;
 layout(set = 0, binding = 4) uniform sampler2D history_depth;
 layout(set = 0, binding = 5) uniform sampler2D history_normal;
-layout(set = 0, binding = 6, r32f) uniform writeonly image2D out_ao;
+layout(set = 0, binding = 6) uniform sampler2D history_count;
+layout(set = 0, binding = 7, r32f) uniform writeonly image2D out_ao;
+layout(set = 0, binding = 8, r32f) uniform writeonly image2D out_depth;
+layout(set = 0, binding = 9, rg16f) uniform writeonly image2D out_normal;
+layout(set = 0, binding = 10, r32f) uniform writeonly image2D out_count;
 
 layout(push_constant) uniform TemporalParams {
     // Last frame's view space from this frame's view space.
@@ -42,7 +54,8 @@ layout(push_constant) uniform TemporalParams {
     // 0: no history yet (first frame, resize or camera cut); 1: history valid.
     int history_valid;
     int has_normals;
-    int reserved;
+    // Largest frame count a history records (the ramp is over long before).
+    float max_count;
 } params;
 
 vec3 view_position(vec2 pixel, float d, vec4 projection) {
@@ -62,8 +75,12 @@ void main() {
     if (!inside(p, params.size_px)) return;
     float current = texelFetch(current_ao, p, 0).x;
     float s = texelFetch(current_depth, p, 0).x;
+    // Next frame's history of the surface: this frame's layer 0, as stored.
+    imageStore(out_depth, p, vec4(s));
+    if (params.has_normals != 0) imageStore(out_normal, p, vec4(texelFetch(current_normal, p, 0).xy, 0.0, 0.0));
     if (params.history_valid == 0 || is_empty_depth(s)) {
         imageStore(out_ao, p, vec4(current));
+        imageStore(out_count, p, vec4(1.0));
         return;
     }
     float d = linear_depth(s);
@@ -86,6 +103,7 @@ void main() {
     vec2 t = f - vec2(base);
     float sum_w = 0.0;
     float sum_h = 0.0;
+    float sum_n = 0.0;
     for (int i = 0; i < 4; ++i) {
         ivec2 o = ivec2(i & 1, i >> 1);
         ivec2 q = base + o;
@@ -98,13 +116,17 @@ void main() {
         float tap_w = (o.x == 1 ? t.x : 1.0 - t.x) * (o.y == 1 ? t.y : 1.0 - t.y);
         sum_w += tap_w;
         sum_h += tap_w * texelFetch(history_ao, q, 0).x;
+        sum_n += tap_w * texelFetch(history_count, q, 0).x;
     }
     // A tap with a tiny weight alone is not a history worth trusting.
     bool keep = sum_w > 1e-3;
     float history = keep ? sum_h / sum_w : current;
-    // Written out rather than mix() so that weights 0 and 1 give exactly current and history.
+    float n = keep ? clamp(sum_n / sum_w, 1.0, params.max_count) : 0.0;
     float w = clamp(params.history_weight, 0.0, 1.0);
+    if (w < 1.0) w = min(w, n / (n + 1.0));
+    // Written out rather than mix() so that weights 0 and 1 give exactly current and history.
     float k = keep ? current * (1.0 - w) + history * w : current;
     k = (isnan(k) || isinf(k)) ? current : clamp(k, 0.0, 1.0);
     imageStore(out_ao, p, vec4(k));
+    imageStore(out_count, p, vec4(min(n + 1.0, params.max_count)));
 }

@@ -5,20 +5,28 @@
 //! (`AoSettings::frame_index`).
 //!
 //! The history is reset on the first frame, on a resize and on a camera cut.
+//!
+//! The filter owns two history slots (AO, layer-0 depth and normal, frame count) and
+//! alternates between them: a frame reads the slot the last frame wrote and writes the other,
+//! so [`TemporalFilter::record`] needs no copies and records into any command buffer.
 
-use crate::ao::{AoError, AoOutput, AoParams};
+use crate::ao::{AoError, AoOutput, AoParams, OUTPUT_USAGE};
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
 use crate::vk::ash::vk;
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Use};
+use crate::vk::{
+    Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder, Use,
+};
 use glam::DMat4;
 
 /// Blend settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TemporalSettings {
-    /// Weight of the history in `mix(current, history, w)`. 0.9 averages about ten frames: in
-    /// steady state per-pixel noise falls to sqrt((1 - w) / (1 + w)) = 0.23 of one frame's,
-    /// while a change in the scene fades in within ~10 frames.
+    /// Steady-state weight of the history in `mix(current, history, w)`. 0.9 averages about
+    /// ten frames: in steady state per-pixel noise falls to sqrt((1 - w) / (1 + w)) = 0.23 of
+    /// one frame's, while a change in the scene fades in within ~10 frames. A history of n
+    /// frames weighs min(w, n / (n + 1)) (a running mean until it is old enough, see
+    /// temporal.comp); 1 freezes the history.
     pub history_weight: f32,
     /// Relative depth difference that marks a different surface: 2% is above the depth
     /// interpolation error of a slow camera move and below every real depth gap of the scenes.
@@ -53,78 +61,27 @@ impl TemporalSettings {
     }
 }
 
-/// What the filter keeps between frames.
-struct History {
+/// One history slot: what a frame writes for the next one to read.
+struct Slot {
     ao: Image,
     depth: Image,
-    normal: Option<Image>,
-    camera: Camera,
+    /// Layer-0 normals, or a 1x1 placeholder the shader never writes when there are none.
+    normal: Image,
+    /// Frames averaged into each pixel's history (R32F).
+    count: Image,
 }
 
-pub struct TemporalFilter {
-    pipeline: ComputePipeline,
-    history: Option<History>,
-    pub settings: TemporalSettings,
+struct Slots {
+    width: u32,
+    height: u32,
+    has_normals: bool,
+    slot: [Slot; 2],
 }
 
-const PUSH_BYTES: u32 = 128;
-
-impl TemporalFilter {
-    pub fn new(gpu: &Gpu, settings: TemporalSettings) -> Result<Self, AoError> {
-        settings.validate()?;
-        use BindingKind::{SampledImage as S, StorageImage as St};
-        let pipeline = ComputePipeline::new(gpu, "temporal.comp", &[S, S, S, S, S, S, St], PUSH_BYTES)?;
-        Ok(Self {
-            pipeline,
-            history: None,
-            settings,
-        })
-    }
-
-    /// Forgets the history (a camera cut); the next frame is this frame's AO alone.
-    pub fn reset(&mut self) {
-        self.history = None;
-    }
-
-    /// Whether a history exists (false after `new`, `reset` or a resize).
-    pub fn has_history(&self) -> bool {
-        self.history.is_some()
-    }
-
-    /// Filters this frame's AO. `gbuffer` is this frame's (its layer 0 is the surface the AO
-    /// belongs to). Returns the filtered AO; the filter keeps a copy as next frame's history.
-    pub fn apply(
-        &mut self,
-        gpu: &Gpu,
-        current: &AoOutput,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-    ) -> Result<AoOutput, AoError> {
-        self.settings.validate()?;
-        let (w, h) = (gbuffer.width, gbuffer.height);
-        if (current.image.width, current.image.height) != (w, h) {
-            return Err(AoError::InvalidSettings("AO and G-buffer sizes differ".into()));
-        }
-        let Some(layer0) = gbuffer.layers.first() else {
-            // Nothing on screen: nothing to remember either.
-            self.history = None;
-            return Ok(AoOutput {
-                image: copy_of(gpu, &current.image)?,
-                ao_ms: 0.0,
-            });
-        };
-        let has_normals = layer0.normal.is_some();
-        let resized = self.history.as_ref().is_some_and(|hist| {
-            (hist.ao.width, hist.ao.height) != (w, h) || hist.normal.is_some() != has_normals
-        });
-        if resized {
-            self.history = None;
-        }
-        let usage = vk::ImageUsageFlags::STORAGE
-            | vk::ImageUsageFlags::SAMPLED
-            | vk::ImageUsageFlags::TRANSFER_SRC
-            | vk::ImageUsageFlags::TRANSFER_DST;
-        let image = |format, name: &str| {
+impl Slots {
+    fn new(gpu: &Gpu, width: u32, height: u32, has_normals: bool) -> Result<Self, AoError> {
+        let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED;
+        let image = |format, w, h, usage, name: &str| {
             Image::new(
                 gpu,
                 &ImageDesc {
@@ -137,72 +94,201 @@ impl TemporalFilter {
                 name,
             )
         };
-        let out = image(vk::Format::R32_SFLOAT, "temporal ao")?;
-        // Without history the previous-frame bindings point at this frame's images: valid
-        // descriptors that the shader does not read (history_valid = 0).
-        let normal_now = layer0.normal.as_ref().unwrap_or(&layer0.depth);
-        let (hist_ao, hist_depth, hist_normal) = match &self.history {
-            Some(hist) => (&hist.ao, &hist.depth, hist.normal.as_ref().unwrap_or(&hist.depth)),
-            None => (&current.image, &layer0.depth, normal_now),
+        let (nw, nh) = if has_normals { (width, height) } else { (1, 1) };
+        let make = || -> Result<Slot, AoError> {
+            Ok(Slot {
+                // The AO slot is also what `record` hands out: the usual AO output usage.
+                ao: image(vk::Format::R32_SFLOAT, width, height, OUTPUT_USAGE, "temporal ao")?,
+                depth: image(DEPTH_FORMAT, width, height, usage, "temporal history depth")?,
+                normal: image(NORMAL_FORMAT, nw, nh, usage, "temporal history normal")?,
+                count: image(
+                    vk::Format::R32_SFLOAT,
+                    width,
+                    height,
+                    usage,
+                    "temporal history count",
+                )?,
+            })
         };
-        let push = self.push_constants(camera, w, h, has_normals);
-        let set = self.pipeline.descriptor_set(&[
-            Bound::SampledImage(&current.image),
-            Bound::SampledImage(&layer0.depth),
-            Bound::SampledImage(normal_now),
-            Bound::SampledImage(hist_ao),
-            Bound::SampledImage(hist_depth),
-            Bound::SampledImage(hist_normal),
-            Bound::StorageImage(&out),
-        ])?;
-        // The next history: copies of this frame's result and surface.
-        let next = History {
-            ao: image(vk::Format::R32_SFLOAT, "temporal history ao")?,
-            depth: image(DEPTH_FORMAT, "temporal history depth")?,
-            normal: if has_normals {
-                Some(image(NORMAL_FORMAT, "temporal history normal")?)
-            } else {
-                None
+        Ok(Self {
+            width,
+            height,
+            has_normals,
+            slot: [make()?, make()?],
+        })
+    }
+}
+
+pub struct TemporalFilter {
+    pipeline: ComputePipeline,
+    slots: Option<Slots>,
+    /// The slot the last frame wrote.
+    latest: usize,
+    /// The camera of the last frame; `None` when there is no valid history.
+    history_camera: Option<Camera>,
+    pub settings: TemporalSettings,
+}
+
+const PUSH_BYTES: u32 = 128;
+/// Largest frame count a history records: far past the ramp's end (9 frames at weight 0.9,
+/// 99 at 0.99), and exact in R32F.
+const MAX_COUNT: f32 = 1024.0;
+
+impl TemporalFilter {
+    pub fn new(gpu: &Gpu, settings: TemporalSettings) -> Result<Self, AoError> {
+        settings.validate()?;
+        use BindingKind::{SampledImage as S, StorageImage as St};
+        let pipeline = ComputePipeline::new(
+            gpu,
+            "temporal.comp",
+            &[S, S, S, S, S, S, S, St, St, St, St],
+            PUSH_BYTES,
+        )?;
+        Ok(Self {
+            pipeline,
+            slots: None,
+            latest: 0,
+            history_camera: None,
+            settings,
+        })
+    }
+
+    /// Forgets the history (a camera cut); the next frame is this frame's AO alone.
+    pub fn reset(&mut self) {
+        self.history_camera = None;
+    }
+
+    /// Whether a history exists (false after `new`, `reset` or a resize).
+    pub fn has_history(&self) -> bool {
+        self.history_camera.is_some()
+    }
+
+    /// Filters this frame's AO: records the pass, submits and waits, and returns a copy of the
+    /// result that the caller owns. `gbuffer` is this frame's (its layer 0 is the surface the
+    /// AO belongs to). `ao_ms` is the AO's time plus the filter's.
+    pub fn apply(
+        &mut self,
+        gpu: &Gpu,
+        current: &AoOutput,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+    ) -> Result<AoOutput, AoError> {
+        let image = &current.image;
+        let out = Image::new(
+            gpu,
+            &ImageDesc {
+                format: vk::Format::R32_SFLOAT,
+                width: image.width,
+                height: image.height,
+                layers: 1,
+                usage: OUTPUT_USAGE,
             },
-            camera: *camera,
-        };
+            "temporal ao",
+        )?;
         let timer = GpuTimer::new(gpu, 1)?;
+        let mut refused = None;
         gpu.submit_once(|rec| {
             rec.begin_region(&timer, "temporal")?;
-            let mut inputs = vec![
-                &current.image,
-                &layer0.depth,
-                normal_now,
-                hist_ao,
-                hist_depth,
-                hist_normal,
-            ];
-            inputs.sort_by_key(|i| i.handle());
-            inputs.dedup_by_key(|i| i.handle());
-            for img in inputs {
-                rec.declare(&[Use::Image(img, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            rec.declare(&[Use::Image(&out, Access::COMPUTE_STORAGE_WRITE)]);
-            rec.dispatch(&self.pipeline, &set, &push, [w.div_ceil(8), h.div_ceil(8), 1])?;
-            rec.copy_image(&out, &next.ao)?;
-            rec.copy_image(&layer0.depth, &next.depth)?;
-            if let (Some(src), Some(dst)) = (&layer0.normal, &next.normal) {
-                rec.copy_image(src, dst)?;
+            match self.record(gpu, rec, image, gbuffer, camera) {
+                Err(AoError::Vk(e)) => return Err(e),
+                Err(other) => refused = Some(other),
+                Ok(filtered) => rec.copy_image(filtered, &out)?,
             }
             rec.end_region(&timer, "temporal")
         })?;
+        if let Some(e) = refused {
+            return Err(e);
+        }
         let ms = timer.read()?.first().map_or(0.0, |t| t.ms);
-        self.history = Some(next);
         Ok(AoOutput {
             image: out,
             ao_ms: current.ao_ms + ms,
         })
     }
 
+    /// Records the filter of `current` (this frame's R32F AO of `gbuffer`'s layer 0) into a
+    /// command buffer being recorded, and returns the image that will hold the filtered AO: one
+    /// of the filter's history slots, valid until the frame after next is recorded. Declares
+    /// every use, so the recorder places the barriers; submits nothing. `gpu` is needed only
+    /// to make the history slots on the first frame and after a resize.
+    pub fn record(
+        &mut self,
+        gpu: &Gpu,
+        rec: &mut Recorder<'_>,
+        current: &Image,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+    ) -> Result<&Image, AoError> {
+        self.settings.validate()?;
+        let (w, h) = (gbuffer.width, gbuffer.height);
+        if (current.width, current.height) != (w, h) {
+            return Err(AoError::InvalidSettings("AO and G-buffer sizes differ".into()));
+        }
+        let has_normals = gbuffer.layers.first().is_some_and(|l| l.normal.is_some());
+        let fits = self
+            .slots
+            .as_ref()
+            .is_some_and(|s| (s.width, s.height, s.has_normals) == (w, h, has_normals));
+        if !fits {
+            // A resize (or the first frame): nothing of the old history can be reprojected.
+            self.slots = Some(Slots::new(gpu, w, h, has_normals)?);
+            self.history_camera = None;
+        }
+        let push = self.push_constants(camera, w, h, has_normals);
+        let Some(slots) = self.slots.as_ref() else {
+            return Err(AoError::InvalidSettings("temporal history slots missing".into()));
+        };
+        let (read, write) = (&slots.slot[self.latest], &slots.slot[1 - self.latest]);
+        let Some(layer0) = gbuffer.layers.first() else {
+            // Nothing on screen: the output is this frame's AO, and nothing is remembered.
+            rec.copy_image(current, &write.ao)?;
+            self.history_camera = None;
+            self.latest = 1 - self.latest;
+            return Ok(&slots.slot[self.latest].ao);
+        };
+        // Without normals the normal input slot gets the depth image, which the shader then
+        // never reads (has_normals = 0); any sampled image satisfies the layout.
+        let normal_now = layer0.normal.as_ref().unwrap_or(&layer0.depth);
+        let set = self.pipeline.descriptor_set(&[
+            Bound::SampledImage(current),
+            Bound::SampledImage(&layer0.depth),
+            Bound::SampledImage(normal_now),
+            Bound::SampledImage(&read.ao),
+            Bound::SampledImage(&read.depth),
+            Bound::SampledImage(&read.normal),
+            Bound::SampledImage(&read.count),
+            Bound::StorageImage(&write.ao),
+            Bound::StorageImage(&write.depth),
+            Bound::StorageImage(&write.normal),
+            Bound::StorageImage(&write.count),
+        ])?;
+        let mut inputs = vec![
+            current,
+            &layer0.depth,
+            normal_now,
+            &read.ao,
+            &read.depth,
+            &read.normal,
+            &read.count,
+        ];
+        inputs.sort_by_key(|i| i.handle());
+        inputs.dedup_by_key(|i| i.handle());
+        for img in inputs {
+            rec.declare(&[Use::Image(img, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        for img in [&write.ao, &write.depth, &write.normal, &write.count] {
+            rec.declare(&[Use::Image(img, Access::COMPUTE_STORAGE_WRITE)]);
+        }
+        rec.dispatch(&self.pipeline, &set, &push, [w.div_ceil(8), h.div_ceil(8), 1])?;
+        self.history_camera = Some(*camera);
+        self.latest = 1 - self.latest;
+        Ok(&slots.slot[self.latest].ao)
+    }
+
     fn push_constants(&self, camera: &Camera, w: u32, h: u32, has_normals: bool) -> Vec<u8> {
         let (cur_scale, cur_const) = AoParams::projection(camera, w, h);
-        let (prev_cam, valid) = match &self.history {
-            Some(hist) => (hist.camera, true),
+        let (prev_cam, valid) = match &self.history_camera {
+            Some(cam) => (*cam, true),
             None => (*camera, false),
         };
         let (prev_scale, prev_const) = AoParams::projection(&prev_cam, w, h);
@@ -236,25 +322,10 @@ impl TemporalFilter {
         ] {
             b.extend_from_slice(&v.to_le_bytes());
         }
-        for v in [valid as i32, has_normals as i32, 0] {
+        for v in [valid as i32, has_normals as i32] {
             b.extend_from_slice(&v.to_le_bytes());
         }
+        b.extend_from_slice(&MAX_COUNT.to_le_bytes());
         b
     }
-}
-
-fn copy_of(gpu: &Gpu, src: &Image) -> Result<Image, AoError> {
-    let dst = Image::new(
-        gpu,
-        &ImageDesc {
-            format: src.format,
-            width: src.width,
-            height: src.height,
-            layers: 1,
-            usage: src.usage,
-        },
-        "temporal ao",
-    )?;
-    gpu.submit_once(|rec| rec.copy_image(src, &dst))?;
-    Ok(dst)
 }

@@ -69,8 +69,8 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
     .rmse;
     // The filter removes the noise of the low preset; what remains is the method's bias, which
     // the ultra preset shares. Measured (64x48, 512 rays, lavapipe): single 0.0621, filtered
-    // 0.0387, ultra 0.0307. Bounds: filtering gains at least 25% over one frame (measured 38%)
-    // and ends within 35% of ultra (measured 26%; the low preset's 4 steps per ray miss thin
+    // 0.0372, ultra 0.0307. Bounds: filtering gains at least 25% over one frame (measured 40%)
+    // and ends within 35% of ultra (measured 21%; the low preset's 4 steps per ray miss thin
     // occluders that no amount of averaging recovers).
     eprintln!("temporal: single {single_rmse:.4} filtered {filtered_rmse:.4} ultra {ultra_rmse:.4}");
     assert!(
@@ -179,8 +179,10 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
                 );
             } else if kept == 4 {
                 blended += 1;
+                // The history holds one frame (the cut's), so the blend is the running mean of
+                // two frames, w = min(0.9, n / (n + 1)) = 1/2 (temporal.comp).
                 let history = sum_h / sum_w;
-                let expect = fresh_values[i] * 0.1 + history * 0.9;
+                let expect = fresh_values[i] * 0.5 + history * 0.5;
                 assert!(
                     (out_values[i] - expect).abs() < 1e-4,
                     "pixel {x},{y}: {} vs {expect}",
