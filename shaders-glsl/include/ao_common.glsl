@@ -6,6 +6,7 @@
 
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "noise.glsl"
 
 // The most layers a kernel reads (src/peel.rs MAX_LAYERS).
 #define MAX_LAYERS 8
@@ -113,10 +114,10 @@ bool inside_solid(ivec2 q, float d) {
     return false;
 }
 
-// Interleaved gradient noise in [0, 1) (Jimenez 2014), shifted per frame by a golden-ratio step.
+// Interleaved gradient noise in [0, 1), each salt advancing by its own step per frame
+// (include/noise.glsl).
 float pixel_noise(ivec2 p, uint salt) {
-    vec2 q = vec2(p) + 5.588238 * float(ao.frame_index + salt * 7u);
-    return fract(52.9829189 * fract(0.06711056 * q.x + 0.00583715 * q.y));
+    return frame_noise(p, salt, ao.frame_index);
 }
 
 // A second, decorrelated noise value (R2 sequence offset of the first).
