@@ -49,8 +49,8 @@ pub struct DualSettings {
     /// [`small_term_samples`] for the method.
     pub small_directions: Option<u32>,
     pub small_steps: Option<u32>,
-    /// Directions and steps of the half-resolution large-radius term; `None` keeps the
-    /// method's settings.
+    /// Directions and steps of the half-resolution large-radius term; `None` takes
+    /// [`large_term_directions`] and the method's steps.
     pub large_directions: Option<u32>,
     pub large_steps: Option<u32>,
 }
@@ -95,7 +95,8 @@ impl DualSettings {
     /// The settings of the half-resolution large-radius term for the method's `settings`.
     pub fn large_settings(&self, settings: &AoSettings) -> AoSettings {
         let mut large = *settings;
-        large.directions = self.large_directions.unwrap_or(settings.directions);
+        let directions = large_term_directions(settings.method, settings.directions);
+        large.directions = self.large_directions.unwrap_or(directions);
         large.steps = self.large_steps.unwrap_or(settings.steps);
         large
     }
@@ -111,6 +112,23 @@ impl DualSettings {
         small.directions = self.small_directions.unwrap_or(directions);
         small.steps = self.small_steps.unwrap_or(steps);
         small
+    }
+}
+
+/// Default directions of the half-resolution large-radius term, for a method run with
+/// `directions` at full resolution.
+///
+/// hbao: three quarters of them (high: 6 instead of 8). The upsample blends up to four
+/// half-resolution texels, each with its own rotation, into every pixel, so a pixel's large
+/// term already sees more directions than one texel marches. Measured (hbao high, K = 4,
+/// 640x480, 256 reference rays, 5 timed frames, 2-core lavapipe; dual/full AO time and RMSE,
+/// geometric means over cornell, halo, spheres, thin): 8 directions 0.402x the time at 0.974x
+/// the RMSE, 6 directions 0.312x at 0.977x (per scene the RMSE moved by at most +0.005 of
+/// itself). The other methods keep their directions (not measured yet).
+pub fn large_term_directions(method: AoMethod, directions: u32) -> u32 {
+    match method {
+        AoMethod::Hbao => (3 * directions).div_ceil(4).max(1),
+        _ => directions,
     }
 }
 
