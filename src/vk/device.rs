@@ -295,3 +295,123 @@ pub(crate) fn create(instance: &ash::Instance, chosen: &Chosen) -> VkResult<(ash
     let queue = unsafe { device.get_device_queue(chosen.queue_family, 0) };
     Ok((device, queue))
 }
+
+/// The device extensions an engine must enable on its device for the crate, given the
+/// device's `apiVersion` (as `vkGetPhysicalDeviceProperties` reports it, capped at the
+/// instance's): `VK_KHR_push_descriptor` always, plus `VK_KHR_synchronization2` and
+/// `VK_KHR_dynamic_rendering` below Vulkan 1.3.
+pub fn required_device_extensions(api_version: u32) -> Vec<&'static std::ffi::CStr> {
+    required_extensions(api_version)
+}
+
+/// Sets, in an engine's Vulkan 1.3 feature chain, every feature the crate needs:
+/// `occlusionQueryPrecise` (core), `hostQueryReset` (1.2), `synchronization2` and
+/// `dynamicRendering` (1.3). Features the engine already enabled stay enabled; nothing is
+/// switched off. Check support first with [`check_device_support`].
+pub fn enable_required_features(
+    core: &mut vk::PhysicalDeviceFeatures,
+    v12: &mut vk::PhysicalDeviceVulkan12Features<'_>,
+    v13: &mut vk::PhysicalDeviceVulkan13Features<'_>,
+) {
+    let want = wanted_features();
+    core.occlusion_query_precise |= want.core.occlusion_query_precise;
+    v12.host_query_reset |= want.host_query_reset as vk::Bool32;
+    v13.synchronization2 |= want.synchronization2 as vk::Bool32;
+    v13.dynamic_rendering |= want.dynamic_rendering as vk::Bool32;
+}
+
+/// The Vulkan 1.2 form of [`enable_required_features`], for devices where synchronization2 and
+/// dynamic rendering come from their KHR extensions (whose feature structs these are).
+pub fn enable_required_features_khr(
+    core: &mut vk::PhysicalDeviceFeatures,
+    v12: &mut vk::PhysicalDeviceVulkan12Features<'_>,
+    sync2: &mut vk::PhysicalDeviceSynchronization2Features<'_>,
+    dynamic_rendering: &mut vk::PhysicalDeviceDynamicRenderingFeatures<'_>,
+) {
+    let want = wanted_features();
+    core.occlusion_query_precise |= want.core.occlusion_query_precise;
+    v12.host_query_reset |= want.host_query_reset as vk::Bool32;
+    sync2.synchronization2 |= want.synchronization2 as vk::Bool32;
+    dynamic_rendering.dynamic_rendering |= want.dynamic_rendering as vk::Bool32;
+}
+
+/// Every required feature set, from the one table the check also reads.
+fn wanted_features() -> Features {
+    let mut want = Features::default();
+    for r in REQUIRED {
+        (r.set)(&mut want);
+    }
+    want
+}
+
+/// Checks that a physical device and queue family can run the crate: Vulkan 1.2 or newer, the
+/// extensions of [`required_device_extensions`] and the features of
+/// [`enable_required_features`] supported, and the family able to do graphics, compute and
+/// timestamps. It can only check support: Vulkan cannot be asked which features a device was
+/// created with, so enabling them stays the engine's promise.
+pub fn check_device_support(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+) -> VkResult<()> {
+    external_chosen(instance, physical, queue_family).map(|_| ())
+}
+
+/// The [`Chosen`] of an engine's device, or why it cannot be used.
+pub(crate) fn external_chosen(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+) -> VkResult<Chosen> {
+    // SAFETY: `physical` comes from `instance` (the caller's promise, see Gpu::from_external).
+    let props = unsafe { instance.get_physical_device_properties(physical) };
+    let name = props
+        .device_name_as_c_str()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|_| "<unnamed>".into());
+    if props.api_version < vk::API_VERSION_1_2 {
+        return Err(VkError::VersionTooOld {
+            found: version_string(props.api_version),
+            needed: "1.2",
+        });
+    }
+    let exts = device_extensions(instance, physical);
+    for needed in required_extensions(props.api_version) {
+        if !exts.iter().any(|e| e.as_c_str() == needed) {
+            return Err(VkError::MissingExtension(
+                needed.to_str().unwrap_or("<extension>"),
+            ));
+        }
+    }
+    if let Some(feature) = missing_feature(instance, physical) {
+        return Err(VkError::MissingFeature {
+            device: name,
+            feature,
+        });
+    }
+    // SAFETY: plain query.
+    let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+    let family = families.get(queue_family as usize).ok_or_else(|| {
+        VkError::InvalidArgument(format!(
+            "queue family {queue_family} of a device with {}",
+            families.len()
+        ))
+    })?;
+    let flags_ok = family
+        .queue_flags
+        .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE);
+    if !flags_ok || family.timestamp_valid_bits == 0 {
+        return Err(VkError::InvalidArgument(format!(
+            "queue family {queue_family} ({:?}, {} timestamp bits) lacks graphics, compute or timestamps",
+            family.queue_flags, family.timestamp_valid_bits
+        )));
+    }
+    Ok(Chosen {
+        physical,
+        name,
+        api_version: props.api_version,
+        queue_family,
+        properties: props,
+        timestamp_valid_bits: family.timestamp_valid_bits,
+    })
+}

@@ -26,6 +26,22 @@ pub enum VkError {
     UnknownShader(String),
     /// A call was made with arguments the layer refuses (sizes, formats, counts).
     InvalidArgument(String),
+    /// The context was made from an engine's device without a queue (recording only), and the
+    /// call needs to submit.
+    NoQueue,
+    /// An image lacks usage flags a use needs; `image` names it.
+    MissingUsage {
+        image: String,
+        needed: vk::ImageUsageFlags,
+        has: vk::ImageUsageFlags,
+    },
+    /// The format cannot be used the way asked: not accepted by the crate for that role, or
+    /// without the format features on this device (`reason` says which).
+    UnsupportedFormat {
+        image: String,
+        format: vk::Format,
+        reason: String,
+    },
 }
 
 impl fmt::Display for VkError {
@@ -57,6 +73,20 @@ impl fmt::Display for VkError {
             VkError::Allocation(e) => write!(f, "device memory allocation failed: {e}"),
             VkError::UnknownShader(n) => write!(f, "no shader named {n} was compiled into the crate"),
             VkError::InvalidArgument(m) => write!(f, "invalid argument: {m}"),
+            VkError::NoQueue => write!(
+                f,
+                "this context was made from an engine's device without a queue: it only records"
+            ),
+            VkError::MissingUsage { image, needed, has } => {
+                write!(f, "image {image} has usage {has:?}, needs {needed:?}")
+            }
+            VkError::UnsupportedFormat {
+                image,
+                format,
+                reason,
+            } => {
+                write!(f, "image {image}: format {format:?} {reason}")
+            }
         }
     }
 }

@@ -10,6 +10,7 @@ use super::validation::ValidationMonitor;
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// How to create a [`Gpu`].
@@ -21,7 +22,8 @@ pub struct GpuOptions {
     pub device: DeviceChoice,
 }
 
-/// A Vulkan device with one graphics+compute queue and a memory allocator.
+/// A Vulkan device with one graphics+compute queue and a memory allocator: either the crate's
+/// own ([`Gpu::new`]) or an engine's, borrowed ([`Gpu::from_external`]).
 #[derive(Clone)]
 pub struct Gpu {
     pub(crate) shared: Arc<GpuShared>,
@@ -31,7 +33,10 @@ pub(crate) struct GpuShared {
     pub instance: Instance,
     pub physical: vk::PhysicalDevice,
     pub device: ash::Device,
-    pub queue: Mutex<vk::Queue>,
+    /// False for an engine's device: never waited on as a whole, never destroyed.
+    pub owns_device: bool,
+    /// `None` for an engine's device given without a queue: recording only.
+    pub queue: Mutex<Option<vk::Queue>>,
     pub queue_family: u32,
     pub name: String,
     pub properties: vk::PhysicalDeviceProperties,
@@ -40,9 +45,19 @@ pub(crate) struct GpuShared {
     pub sync2_ext: Option<ash::khr::synchronization2::Device>,
     pub dynamic_rendering_ext: Option<ash::khr::dynamic_rendering::Device>,
     pub push_descriptor_ext: ash::khr::push_descriptor::Device,
-    pub allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub allocator: AllocatorSlot,
+    /// Device-memory allocations the crate made and has not freed yet (a shared allocator's
+    /// report also lists the engine's own).
+    pub live_allocations: AtomicUsize,
     /// A pool for one-shot command buffers (guarded: command pools are externally synchronised).
     pub one_shot_pool: Mutex<vk::CommandPool>,
+}
+
+/// The crate's own allocator (dropped before the device), or an engine's shared one.
+pub(crate) enum AllocatorSlot {
+    /// Boxed: the allocator is large and the shared variant a pointer.
+    Own(ManuallyDrop<Box<Mutex<Allocator>>>),
+    Shared(Arc<Mutex<Allocator>>),
 }
 
 impl Gpu {
@@ -51,24 +66,51 @@ impl Gpu {
         let instance = Instance::new(c"layered-ao", validation)?;
         let chosen = device::choose(&instance.raw, &options.device)?;
         let (device, queue) = device::create(&instance.raw, &chosen)?;
-        Self::assemble(instance, chosen, device, queue)
+        let parts = Parts {
+            instance,
+            chosen,
+            device,
+            owns_device: true,
+            queue: Some(queue),
+            shared_allocator: None,
+        };
+        Self::assemble(parts)
     }
 
-    fn assemble(instance: Instance, chosen: Chosen, device: ash::Device, queue: vk::Queue) -> VkResult<Self> {
-        let allocator = Allocator::new(&AllocatorCreateDesc {
-            instance: instance.raw.clone(),
-            device: device.clone(),
-            physical_device: chosen.physical,
-            debug_settings: Default::default(),
-            buffer_device_address: false,
-            allocation_sizes: Default::default(),
-        });
-        let allocator = match allocator {
-            Ok(a) => a,
-            Err(e) => {
-                // SAFETY: nothing was created from the device yet.
+    /// Builds the context; on failure destroys the device if it is the crate's own.
+    pub(crate) fn assemble(parts: Parts) -> VkResult<Self> {
+        let Parts {
+            instance,
+            chosen,
+            device,
+            owns_device,
+            queue,
+            shared_allocator,
+        } = parts;
+        let destroy_own_device = |device: &ash::Device| {
+            if owns_device {
+                // SAFETY: nothing the crate created from the device is left.
                 unsafe { device.destroy_device(None) };
-                return Err(e.into());
+            }
+        };
+        let allocator = match shared_allocator {
+            Some(shared) => AllocatorSlot::Shared(shared),
+            None => {
+                let own = Allocator::new(&AllocatorCreateDesc {
+                    instance: instance.raw.clone(),
+                    device: device.clone(),
+                    physical_device: chosen.physical,
+                    debug_settings: Default::default(),
+                    buffer_device_address: false,
+                    allocation_sizes: Default::default(),
+                });
+                match own {
+                    Ok(a) => AllocatorSlot::Own(ManuallyDrop::new(Box::new(Mutex::new(a)))),
+                    Err(e) => {
+                        destroy_own_device(&device);
+                        return Err(e.into());
+                    }
+                }
             }
         };
         let pool_info = vk::CommandPoolCreateInfo::default()
@@ -78,9 +120,11 @@ impl Gpu {
         let pool = match unsafe { device.create_command_pool(&pool_info, None) } {
             Ok(p) => p,
             Err(result) => {
-                drop(allocator);
-                // SAFETY: nothing else was created from the device.
-                unsafe { device.destroy_device(None) };
+                if let AllocatorSlot::Own(mut own) = allocator {
+                    // SAFETY: dropped once, here, before the device it allocates from.
+                    unsafe { ManuallyDrop::drop(&mut own) };
+                }
+                destroy_own_device(&device);
                 return Err(VkError::Api {
                     call: "vkCreateCommandPool",
                     result,
@@ -102,6 +146,7 @@ impl Gpu {
                 push_descriptor_ext,
                 physical: chosen.physical,
                 device,
+                owns_device,
                 queue: Mutex::new(queue),
                 queue_family: chosen.queue_family,
                 name: chosen.name,
@@ -109,7 +154,8 @@ impl Gpu {
                 timestamp_valid_bits: chosen.timestamp_valid_bits,
                 sync2_ext,
                 dynamic_rendering_ext,
-                allocator: ManuallyDrop::new(Mutex::new(allocator)),
+                allocator,
+                live_allocations: AtomicUsize::new(0),
                 one_shot_pool: Mutex::new(pool),
                 instance,
             }),
@@ -150,12 +196,19 @@ impl Gpu {
         device::check_feature_names(&self.shared.instance.raw, &chosen, names)
     }
 
-    /// Number of live device-memory allocations made through the crate's allocator.
+    /// Number of live device-memory allocations the crate made (through its own allocator or a
+    /// shared one) and has not freed.
     pub fn live_allocations(&self) -> usize {
-        self.shared.allocator().generate_report().allocations.len()
+        self.shared.live_allocations.load(Ordering::SeqCst)
     }
 
-    /// Name and size in bytes of every live allocation (for leak reports).
+    /// Whether the context allocates through an engine's shared allocator.
+    pub fn uses_shared_allocator(&self) -> bool {
+        matches!(self.shared.allocator, AllocatorSlot::Shared(_))
+    }
+
+    /// Name and size in bytes of every live allocation of the allocator (for leak reports);
+    /// with a shared allocator this includes the engine's own allocations.
     pub fn live_allocation_list(&self) -> Vec<(String, u64)> {
         self.shared
             .allocator()
@@ -166,7 +219,7 @@ impl Gpu {
             .collect()
     }
 
-    /// Bytes of live allocations made through the crate's allocator.
+    /// Bytes of live allocations of the allocator (the engine's included when it is shared).
     pub fn live_allocation_bytes(&self) -> u64 {
         self.shared
             .allocator()
@@ -177,36 +230,97 @@ impl Gpu {
             .sum()
     }
 
+    /// Waits until the GPU is idle: the whole device for the crate's own, the queue it was
+    /// given for an engine's ([`VkError::NoQueue`] without one; the engine waits on its own
+    /// fences then).
     pub fn wait_idle(&self) -> VkResult<()> {
-        let _queue = self.shared.queue();
-        // SAFETY: the queue lock is held, so no submission races the wait.
-        unsafe { self.shared.device.device_wait_idle() }.check("vkDeviceWaitIdle")
+        let queue = self.shared.queue_guard();
+        if self.shared.owns_device {
+            // SAFETY: the queue lock is held and the device has no other queue, so no
+            // submission races the wait.
+            return unsafe { self.shared.device.device_wait_idle() }.check("vkDeviceWaitIdle");
+        }
+        let q = (*queue).ok_or(VkError::NoQueue)?;
+        // SAFETY: the engine promised (Gpu::from_external) not to use this queue from another
+        // thread while the crate does; the lock serialises the crate's own uses.
+        unsafe { self.shared.device.queue_wait_idle(q) }.check("vkQueueWaitIdle")
     }
+
+    /// Whether the device, instance and queue are an engine's (see [`Gpu::from_external`]).
+    pub fn is_external(&self) -> bool {
+        !self.shared.owns_device
+    }
+
+    /// The queue family the context records for.
+    pub fn queue_family(&self) -> u32 {
+        self.shared.queue_family
+    }
+
+    /// The raw device (for engines and tests that record their own commands).
+    pub fn device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+}
+
+/// What [`Gpu::assemble`] is built from.
+pub(crate) struct Parts {
+    pub instance: Instance,
+    pub chosen: Chosen,
+    pub device: ash::Device,
+    pub owns_device: bool,
+    pub queue: Option<vk::Queue>,
+    pub shared_allocator: Option<Arc<Mutex<Allocator>>>,
 }
 
 impl GpuShared {
     pub fn allocator(&self) -> MutexGuard<'_, Allocator> {
+        let mutex: &Mutex<Allocator> = match &self.allocator {
+            AllocatorSlot::Own(own) => own,
+            AllocatorSlot::Shared(shared) => shared,
+        };
         // A panic while holding the lock leaves the allocator consistent (its operations are
         // not interrupted halfway by our code), so a poisoned lock is still usable.
-        self.allocator.lock().unwrap_or_else(|p| p.into_inner())
+        mutex.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    pub fn queue(&self) -> MutexGuard<'_, vk::Queue> {
+    pub fn queue(&self) -> Option<vk::Queue> {
+        *self.queue_guard()
+    }
+
+    /// Held around every use of the queue.
+    pub fn queue_guard(&self) -> MutexGuard<'_, Option<vk::Queue>> {
         self.queue.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    pub fn allocation_made(&self) {
+        self.live_allocations.fetch_add(1, Ordering::SeqCst);
+    }
+
+    pub fn allocation_freed(&self) {
+        self.live_allocations.fetch_sub(1, Ordering::SeqCst);
     }
 }
 
 impl Drop for GpuShared {
     fn drop(&mut self) {
         // SAFETY: this is the last reference: every resource holding an Arc<GpuShared> is gone,
-        // so after the idle wait nothing uses the device; the allocator is dropped before the
-        // device it allocates from, and the instance (a field) after the device.
+        // so after the idle wait nothing uses the device (an engine's device is not waited on:
+        // the engine promised in Gpu::from_external that its GPU work with the crate's objects
+        // is complete, and only the pool, which the crate alone used, is destroyed); the own
+        // allocator is dropped before the device it allocates from, and the instance (a field)
+        // after the device. An engine's device and instance are left alive.
         unsafe {
-            let _ = self.device.device_wait_idle();
+            if self.owns_device {
+                let _ = self.device.device_wait_idle();
+            }
             let pool = *self.one_shot_pool.lock().unwrap_or_else(|p| p.into_inner());
             self.device.destroy_command_pool(pool, None);
-            ManuallyDrop::drop(&mut self.allocator);
-            self.device.destroy_device(None);
+            if let AllocatorSlot::Own(own) = &mut self.allocator {
+                ManuallyDrop::drop(own);
+            }
+            if self.owns_device {
+                self.device.destroy_device(None);
+            }
         }
     }
 }

@@ -18,13 +18,17 @@ pub fn validation_requested_by_env() -> bool {
     std::env::var(VALIDATION_ENV).is_ok_and(|v| !v.is_empty() && v != "0")
 }
 
-/// An instance with its optional debug messenger. Destroys both on drop (messenger first).
+/// An instance with its optional debug messenger. Destroys both on drop (messenger first),
+/// unless it is an engine's instance borrowed by [`Instance::borrowed`].
 pub(crate) struct Instance {
-    /// Never read, but owning it keeps libvulkan loaded for as long as the instance exists.
+    /// Never read, but owning it keeps libvulkan loaded for as long as the instance exists;
+    /// `None` for an engine's instance (the engine keeps its own loader alive).
     #[allow(dead_code)]
-    pub entry: ash::Entry,
+    pub entry: Option<ash::Entry>,
     pub raw: ash::Instance,
     pub api_version: u32,
+    /// False for an engine's instance: the crate never destroys what it did not create.
+    owned: bool,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// Keeps the callback's `user_data` alive while the messenger exists.
     pub monitor: Option<Arc<ValidationMonitor>>,
@@ -110,17 +114,34 @@ impl Instance {
         };
 
         Ok(Self {
-            entry,
+            entry: Some(entry),
             raw,
             api_version,
+            owned: true,
             debug,
             monitor,
         })
+    }
+
+    /// An engine's instance, used but never destroyed. `api_version` is the `apiVersion` the
+    /// engine created it with; the engine owns validation and its messenger.
+    pub fn borrowed(raw: ash::Instance, api_version: u32) -> Self {
+        Self {
+            entry: None,
+            raw,
+            api_version,
+            owned: false,
+            debug: None,
+            monitor: None,
+        }
     }
 }
 
 impl Drop for Instance {
     fn drop(&mut self) {
+        if !self.owned {
+            return;
+        }
         // SAFETY: the owner (GpuShared) destroys every child object first; the messenger goes
         // before the instance, and the monitor it points to outlives both (held in `self`).
         unsafe {
@@ -132,7 +153,9 @@ impl Drop for Instance {
     }
 }
 
-fn messenger_info(user_data: *mut std::ffi::c_void) -> vk::DebugUtilsMessengerCreateInfoEXT<'static> {
+pub(crate) fn messenger_info(
+    user_data: *mut std::ffi::c_void,
+) -> vk::DebugUtilsMessengerCreateInfoEXT<'static> {
     let mut info = vk::DebugUtilsMessengerCreateInfoEXT::default()
         .message_severity(validation::severities())
         .message_type(validation::message_types())

@@ -3,7 +3,7 @@
 
 use super::error::{Check, VkError, VkResult};
 use super::gpu::{Gpu, GpuShared};
-use super::sync::State;
+use super::sync::{Access, State};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
@@ -19,17 +19,21 @@ pub struct Buffer {
     pub(crate) state: Mutex<State>,
 }
 
-/// A 2-D image (optionally layered) with one view over all its array layers.
+/// A 2-D image (optionally layered) with one view over all its array layers: the crate's own
+/// ([`Image::new`]) or an engine's, wrapped without taking ownership ([`Image::from_external`]).
 pub struct Image {
     gpu: Arc<GpuShared>,
     pub(crate) raw: vk::Image,
     pub(crate) view: vk::ImageView,
     allocation: Option<Allocation>,
+    /// False for an engine's image: only the view is the crate's to destroy.
+    owns_image: bool,
     pub format: vk::Format,
     pub width: u32,
     pub height: u32,
     pub layers: u32,
     pub usage: vk::ImageUsageFlags,
+    /// The aspect the view and copies use (depth only for depth/stencil formats).
     pub(crate) aspect: vk::ImageAspectFlags,
     size_bytes: u64,
     pub(crate) state: Mutex<State>,
@@ -95,6 +99,7 @@ impl Buffer {
                 result,
             });
         }
+        shared.allocation_made();
         Ok(Self {
             gpu: shared,
             raw,
@@ -143,6 +148,7 @@ impl Drop for Buffer {
     fn drop(&mut self) {
         if let Some(a) = self.allocation.take() {
             let _ = self.gpu.allocator().free(a);
+            self.gpu.allocation_freed();
         }
         // SAFETY: the owner guarantees the GPU no longer uses the buffer (every submission of
         // the crate waits on its fence before returning).
@@ -152,26 +158,7 @@ impl Drop for Buffer {
 
 impl Image {
     pub fn new(gpu: &Gpu, desc: &ImageDesc, name: &str) -> VkResult<Self> {
-        if desc.width == 0 || desc.height == 0 || desc.layers == 0 {
-            return Err(VkError::InvalidArgument(format!(
-                "image {name}: extent {}x{}x{} has a zero dimension",
-                desc.width, desc.height, desc.layers
-            )));
-        }
-        let limits = &gpu.shared.properties.limits;
-        if desc.width > limits.max_image_dimension2_d
-            || desc.height > limits.max_image_dimension2_d
-            || desc.layers > limits.max_image_array_layers
-        {
-            return Err(VkError::InvalidArgument(format!(
-                "image {name}: {}x{}x{} exceeds the device limits ({} px, {} layers)",
-                desc.width,
-                desc.height,
-                desc.layers,
-                limits.max_image_dimension2_d,
-                limits.max_image_array_layers
-            )));
-        }
+        check_extent(gpu, desc, name)?;
         let shared = gpu.shared.clone();
         let aspect = aspect_of(desc.format);
         let info = vk::ImageCreateInfo::default()
@@ -236,11 +223,13 @@ impl Image {
                 return Err(e);
             }
         };
+        shared.allocation_made();
         Ok(Self {
             gpu: shared,
             raw,
             view,
             allocation: Some(allocation),
+            owns_image: true,
             format: desc.format,
             width: desc.width,
             height: desc.height,
@@ -265,20 +254,255 @@ impl Image {
         self.view
     }
 
+    /// The range barriers cover: every aspect of the format. Without
+    /// `separateDepthStencilLayouts` a layout transition of a depth/stencil image must name
+    /// both aspects, even where only depth is read.
     pub(crate) fn range(&self) -> vk::ImageSubresourceRange {
-        full_range(self.aspect, self.layers)
+        full_range(barrier_aspect_of(self.format), self.layers)
     }
+
+    /// Whether this wraps an engine's image ([`Image::from_external`]).
+    pub fn is_external(&self) -> bool {
+        !self.owns_image
+    }
+
+    /// Tells the tracker how the image was last used outside the crate: the next use the crate
+    /// declares waits for `state.stage`/`state.access` and transitions from `state.layout`. An
+    /// engine calls it (or lets [`crate::engine`] call it) whenever its own commands touched
+    /// the image since the crate last did. A wrong state gives wrong barriers, which the
+    /// validation layer reports as hazards or layout mismatches.
+    pub fn set_external_state(&self, state: ExternalState) {
+        *self.state.lock().unwrap_or_else(|p| p.into_inner()) = state.tracked();
+    }
+
+    /// The layout the tracker believes the image is in now (after the commands recorded so far).
+    pub fn tracked_layout(&self) -> vk::ImageLayout {
+        self.state.lock().unwrap_or_else(|p| p.into_inner()).layout
+    }
+
+    /// Wraps an engine's image without taking ownership: the crate creates (and on drop
+    /// destroys) only a view over it, with the depth aspect for depth and depth/stencil formats
+    /// (so `D24_UNORM_S8_UINT` can be sampled as depth), over every array layer.
+    ///
+    /// `desc` must describe the image as the engine created it (format, extent, layers, usage):
+    /// Vulkan cannot be asked for these. `state` is how the engine last used it, see
+    /// [`Image::set_external_state`]. Refused with typed errors: a zero or too large extent
+    /// ([`VkError::InvalidArgument`]), an undefined format or one whose format features on
+    /// this device do not allow the declared usage ([`VkError::UnsupportedFormat`]).
+    ///
+    /// # Safety
+    /// `raw` must be a live 2-D, single-sample, single-mip, optimal-tiling image of the
+    /// context's device (one made with [`Gpu::from_external`] from the engine's device),
+    /// created with exactly `desc`, bound to memory, with exclusive sharing on the context's
+    /// queue family; it must outlive the returned wrapper, and the GPU must be done with every
+    /// command the crate recorded against it before the wrapper is dropped.
+    pub unsafe fn from_external(
+        gpu: &Gpu,
+        raw: vk::Image,
+        desc: &ImageDesc,
+        state: ExternalState,
+        name: &str,
+    ) -> VkResult<Self> {
+        check_extent(gpu, desc, name)?;
+        check_format_features(gpu, desc, name)?;
+        let aspect = aspect_of(desc.format);
+        let view_info = vk::ImageViewCreateInfo::default()
+            .image(raw)
+            .view_type(if desc.layers > 1 {
+                vk::ImageViewType::TYPE_2D_ARRAY
+            } else {
+                vk::ImageViewType::TYPE_2D
+            })
+            .format(desc.format)
+            .subresource_range(full_range(aspect, desc.layers));
+        // SAFETY: the caller promises `raw` is a live image of this device matching `desc`; the
+        // range lies inside it. The view is destroyed in Drop.
+        let view =
+            unsafe { gpu.shared.device.create_image_view(&view_info, None) }.check("vkCreateImageView")?;
+        Ok(Self {
+            gpu: gpu.shared.clone(),
+            raw,
+            view,
+            allocation: None,
+            owns_image: false,
+            format: desc.format,
+            width: desc.width,
+            height: desc.height,
+            layers: desc.layers,
+            usage: desc.usage,
+            aspect,
+            size_bytes: 0,
+            state: Mutex::new(state.tracked()),
+        })
+    }
+}
+
+/// How an engine's image was last used (before the crate's commands), or is to be left (after
+/// them): its layout and the pipeline stage and access of that use. For example a depth buffer
+/// just rendered is `ExternalState::new(DEPTH_ATTACHMENT_OPTIMAL, LATE_FRAGMENT_TESTS,
+/// DEPTH_STENCIL_ATTACHMENT_WRITE)`; an image nobody has touched is [`ExternalState::UNDEFINED`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExternalState {
+    pub layout: vk::ImageLayout,
+    pub stage: vk::PipelineStageFlags2,
+    pub access: vk::AccessFlags2,
+}
+
+impl ExternalState {
+    /// Contents undefined (never used, or the engine does not need them kept).
+    pub const UNDEFINED: ExternalState = ExternalState {
+        layout: vk::ImageLayout::UNDEFINED,
+        stage: vk::PipelineStageFlags2::NONE,
+        access: vk::AccessFlags2::NONE,
+    };
+
+    pub const fn new(
+        layout: vk::ImageLayout,
+        stage: vk::PipelineStageFlags2,
+        access: vk::AccessFlags2,
+    ) -> Self {
+        Self {
+            layout,
+            stage,
+            access,
+        }
+    }
+
+    /// The tracker's state after such a use: a write is the last write; a read leaves the
+    /// stage to wait for (a later write waits for it) and nothing to make available.
+    pub(crate) fn tracked(self) -> State {
+        let access = Access::new(self.stage, self.access, self.layout);
+        if access.writes() {
+            State {
+                last_write: access,
+                read_stages: vk::PipelineStageFlags2::NONE,
+                read_access: vk::AccessFlags2::NONE,
+                layout: self.layout,
+            }
+        } else {
+            State {
+                last_write: Access::new(self.stage, vk::AccessFlags2::NONE, self.layout),
+                read_stages: self.stage,
+                read_access: self.access,
+                layout: self.layout,
+            }
+        }
+    }
+
+    /// The same use as a declared [`Access`] (for [`crate::vk::Recorder::release`]).
+    pub fn access(self) -> Access {
+        Access::new(self.stage, self.access, self.layout)
+    }
+}
+
+fn check_extent(gpu: &Gpu, desc: &ImageDesc, name: &str) -> VkResult<()> {
+    let limits = &gpu.shared.properties.limits;
+    if desc.width == 0 || desc.height == 0 || desc.layers == 0 {
+        return Err(VkError::InvalidArgument(format!(
+            "image {name}: extent {}x{}x{} has a zero dimension",
+            desc.width, desc.height, desc.layers
+        )));
+    }
+    if desc.width > limits.max_image_dimension2_d
+        || desc.height > limits.max_image_dimension2_d
+        || desc.layers > limits.max_image_array_layers
+    {
+        return Err(VkError::InvalidArgument(format!(
+            "image {name}: {}x{}x{} exceeds the device limits ({} px, {} layers)",
+            desc.width,
+            desc.height,
+            desc.layers,
+            limits.max_image_dimension2_d,
+            limits.max_image_array_layers
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses an undefined format, or one whose optimal-tiling features do not cover `desc.usage`
+/// (an image with such usage could not have been created validly).
+fn check_format_features(gpu: &Gpu, desc: &ImageDesc, name: &str) -> VkResult<()> {
+    let unsupported = |reason: String| VkError::UnsupportedFormat {
+        image: name.to_string(),
+        format: desc.format,
+        reason,
+    };
+    if desc.format == vk::Format::UNDEFINED {
+        return Err(unsupported("is undefined".into()));
+    }
+    let have = format_features(gpu, desc.format);
+    let needs = [
+        (
+            vk::ImageUsageFlags::SAMPLED,
+            vk::FormatFeatureFlags::SAMPLED_IMAGE,
+        ),
+        (
+            vk::ImageUsageFlags::STORAGE,
+            vk::FormatFeatureFlags::STORAGE_IMAGE,
+        ),
+        (
+            vk::ImageUsageFlags::COLOR_ATTACHMENT,
+            vk::FormatFeatureFlags::COLOR_ATTACHMENT,
+        ),
+        (
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT,
+        ),
+        (
+            vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::FormatFeatureFlags::TRANSFER_SRC,
+        ),
+        (
+            vk::ImageUsageFlags::TRANSFER_DST,
+            vk::FormatFeatureFlags::TRANSFER_DST,
+        ),
+    ];
+    for (usage, feature) in needs {
+        if desc.usage.contains(usage) && !have.contains(feature) {
+            return Err(unsupported(format!(
+                "lacks {feature:?} on this device (optimal tiling), needed for usage {usage:?}"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The optimal-tiling format features of `format` on the context's device.
+pub fn format_features(gpu: &Gpu, format: vk::Format) -> vk::FormatFeatureFlags {
+    let shared = &gpu.shared;
+    // SAFETY: plain query on the context's physical device.
+    unsafe {
+        shared
+            .instance
+            .raw
+            .get_physical_device_format_properties(shared.physical, format)
+    }
+    .optimal_tiling_features
 }
 
 impl Drop for Image {
     fn drop(&mut self) {
-        // SAFETY: as for Buffer: the crate waits for its submissions, so the GPU is done.
+        // SAFETY: as for Buffer: the crate waits for its submissions, so the GPU is done (for an
+        // engine's image, the engine promised so in Image::from_external).
         unsafe { self.gpu.device.destroy_image_view(self.view, None) };
         if let Some(a) = self.allocation.take() {
             let _ = self.gpu.allocator().free(a);
+            self.gpu.allocation_freed();
         }
-        // SAFETY: the view over it was destroyed above.
-        unsafe { self.gpu.device.destroy_image(self.raw, None) };
+        if self.owns_image {
+            // SAFETY: the view over it was destroyed above; the image is the crate's own.
+            unsafe { self.gpu.device.destroy_image(self.raw, None) };
+        }
+    }
+}
+
+/// Every aspect of a format, for barriers.
+fn barrier_aspect_of(format: vk::Format) -> vk::ImageAspectFlags {
+    match format {
+        vk::Format::D24_UNORM_S8_UINT | vk::Format::D32_SFLOAT_S8_UINT | vk::Format::D16_UNORM_S8_UINT => {
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+        }
+        f => aspect_of(f),
     }
 }
 

@@ -3,9 +3,15 @@
 //! Owning wrappers (`Gpu`, `Buffer`, `Image`, `ComputePipeline`, `GpuTimer`) free what they own
 //! on drop; `Recorder` turns declared resource uses into synchronization2 barriers, so passes
 //! never place barriers by hand; `ValidationMonitor` counts what the validation layer reports.
+//!
+//! Engines bring their own objects: [`Gpu::from_external`] borrows an engine's instance,
+//! device, queue and allocator, [`Image::from_external`] wraps an engine's image,
+//! [`Recorder::external`] records into an engine's command buffer.
 
 mod device;
 mod error;
+mod external;
+mod fullscreen;
 mod gpu;
 mod graphics;
 mod instance;
@@ -21,14 +27,19 @@ mod validation;
 pub use ash;
 pub use device::DeviceChoice;
 pub use error::{VkError, VkResult};
+pub use external::{
+    check_device_support, enable_required_features, enable_required_features_khr, required_device_extensions,
+    ExternalDevice,
+};
+pub use fullscreen::{Blend, FullscreenPipeline};
 pub use gpu::{Gpu, GpuOptions};
 pub use gpu_allocator::MemoryLocation;
 pub use graphics::{Draw, GraphicsDesc, GraphicsPipeline};
 pub use instance::{validation_requested_by_env, VALIDATION_ENV};
-pub use memory::{texel_bytes, Buffer, Image, ImageDesc};
+pub use memory::{format_features, texel_bytes, Buffer, ExternalState, Image, ImageDesc};
 pub use pipeline::{BindingKind, Bound, ComputePipeline, DescriptorSet};
 pub use recorder::{Recorder, Use};
 pub use reflect::{push_constant_members, uniform_block_offsets, BlockMember};
 pub use sync::Access;
 pub use timestamp::{ticks_to_ms, GpuTimer, RegionTime};
-pub use validation::{ValidationCounts, ValidationMonitor};
+pub use validation::{attach_validation_monitor, ValidationAttachment, ValidationCounts, ValidationMonitor};

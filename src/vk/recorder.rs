@@ -36,6 +36,33 @@ impl<'g> Recorder<'g> {
         }
     }
 
+    /// Records into an engine's command buffer. Nothing is submitted: the crate's commands
+    /// run when the engine submits `cmd`. Barriers the crate derives are placed before the
+    /// command that needs them; call [`Recorder::flush`] (or [`Recorder::release`] for the
+    /// engine's images) before recording your own commands after the crate's.
+    ///
+    /// # Safety
+    /// `cmd` must be a primary command buffer of `gpu`'s device, from a pool of `gpu`'s queue
+    /// family, in the recording state, outside a render pass or dynamic rendering instance, and
+    /// not recorded into by another thread while the recorder lives. Resources the crate
+    /// records against must stay alive until the GPU has finished executing `cmd`.
+    pub unsafe fn external(gpu: &'g crate::vk::Gpu, cmd: vk::CommandBuffer) -> Self {
+        Self::new(&gpu.shared, cmd)
+    }
+
+    /// Leaves `image` (typically an engine's) in `after`: places the barrier from the crate's
+    /// last use of it to the engine's next use (stage, access, layout) and records it now.
+    /// An `after` layout of `UNDEFINED` means "keep the layout the crate left" (a transition
+    /// to UNDEFINED is not allowed).
+    pub fn release(&mut self, image: &Image, after: crate::vk::ExternalState) {
+        let mut next = after.access();
+        if next.layout == vk::ImageLayout::UNDEFINED {
+            next.layout = image.tracked_layout();
+        }
+        self.declare(&[Use::Image(image, next)]);
+        self.flush();
+    }
+
     /// The command buffer being recorded (for engines that record their own commands between
     /// the crate's; the recorder's tracked states stay correct as long as those commands do not
     /// touch the crate's resources).
@@ -108,8 +135,10 @@ impl<'g> Recorder<'g> {
         }
     }
 
-    /// Places every pending barrier in one vkCmdPipelineBarrier2.
-    pub(crate) fn flush(&mut self) {
+    /// Places every pending barrier in one vkCmdPipelineBarrier2 (the crate's own commands do
+    /// this before each command; engines call it before recording their own commands after a
+    /// declaration).
+    pub fn flush(&mut self) {
         if self.image_barriers.is_empty() && self.buffer_barriers.is_empty() {
             return;
         }
@@ -317,6 +346,24 @@ impl<'g> Recorder<'g> {
                 image.raw,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 &color,
+                &[image.range()],
+            );
+        }
+    }
+
+    /// Clears the depth aspect of a depth (or depth/stencil) image to `depth`, stencil to 0.
+    pub fn clear_depth(&mut self, image: &Image, depth: f32) {
+        self.declare(&[Use::Image(image, Access::TRANSFER_WRITE)]);
+        self.flush();
+        let value = vk::ClearDepthStencilValue { depth, stencil: 0 };
+        // SAFETY: `cmd` is recording, the image is in TRANSFER_DST_OPTIMAL; the range is the
+        // image's (every aspect of its format).
+        unsafe {
+            self.gpu.device.cmd_clear_depth_stencil_image(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &value,
                 &[image.range()],
             );
         }

@@ -11,9 +11,14 @@ use gpu_allocator::MemoryLocation;
 impl Gpu {
     /// Records commands with `record`, submits them to the queue and waits for completion.
     /// Used by the crate's own front ends and tests; engines record into their own command
-    /// buffers instead and submit nothing through the crate.
+    /// buffers instead and submit nothing through the crate. A context made from an engine's
+    /// device without a queue refuses with [`VkError::NoQueue`] before recording anything.
     pub fn submit_once<T>(&self, record: impl FnOnce(&mut Recorder<'_>) -> VkResult<T>) -> VkResult<T> {
         let shared = &self.shared;
+        if shared.queue().is_none() {
+            // Checked before anything is recorded, so the refusal has no side effects.
+            return Err(VkError::NoQueue);
+        }
         let d = &shared.device;
         let pool = shared.one_shot_pool.lock().unwrap_or_else(|p| p.into_inner());
         let info = vk::CommandBufferAllocateInfo::default()
@@ -61,9 +66,11 @@ impl Gpu {
         let cmds = [cmd];
         let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
         let result = {
-            let queue = shared.queue();
-            // SAFETY: the queue is locked; the command buffer is executable.
-            unsafe { d.queue_submit(*queue, &submit, fence) }.check("vkQueueSubmit")
+            let queue = shared.queue_guard();
+            let q = (*queue).ok_or(VkError::NoQueue);
+            // SAFETY: the queue lock is held (an engine's queue: the engine promised not to use
+            // it concurrently, see Gpu::from_external); the command buffer is executable.
+            q.and_then(|q| unsafe { d.queue_submit(q, &submit, fence) }.check("vkQueueSubmit"))
         }
         // SAFETY: the fence belongs to this device.
         .and_then(|()| unsafe { d.wait_for_fences(&[fence], true, u64::MAX) }.check("vkWaitForFences"));

@@ -157,3 +157,57 @@ unsafe fn cstr_or_empty(p: *const std::ffi::c_char) -> String {
         unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
     }
 }
+
+/// A counting debug messenger attached to an engine's instance (see
+/// [`attach_validation_monitor`]). Destroys the messenger on drop: drop it after the engine's
+/// device (so that object-tracking reports at device destruction are counted) and before the
+/// instance.
+pub struct ValidationAttachment {
+    loader: ash::ext::debug_utils::Instance,
+    messenger: vk::DebugUtilsMessengerEXT,
+    monitor: Arc<ValidationMonitor>,
+}
+
+impl ValidationAttachment {
+    pub fn monitor(&self) -> &Arc<ValidationMonitor> {
+        &self.monitor
+    }
+}
+
+/// Attaches a messenger that counts warnings and errors into a [`ValidationMonitor`] to an
+/// engine's instance, which must have been created with `VK_EXT_debug_utils` enabled (and the
+/// validation layer, with synchronization validation through `VK_EXT_validation_features`,
+/// for there to be anything to count).
+///
+/// # Safety
+/// `instance` is live, was created from `entry` with `VK_EXT_debug_utils` enabled, and outlives
+/// the returned attachment.
+pub unsafe fn attach_validation_monitor(
+    entry: &ash::Entry,
+    instance: &ash::Instance,
+) -> Result<ValidationAttachment, crate::vk::VkError> {
+    let monitor = ValidationMonitor::new();
+    let loader = ash::ext::debug_utils::Instance::new(entry, instance);
+    let info = super::instance::messenger_info(Arc::as_ptr(&monitor) as *mut std::ffi::c_void);
+    // SAFETY: the caller promises the instance is live with debug_utils enabled; the monitor
+    // the callback points to is kept alive by the attachment until after the messenger is gone.
+    let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }.map_err(|result| {
+        crate::vk::VkError::Api {
+            call: "vkCreateDebugUtilsMessengerEXT",
+            result,
+        }
+    })?;
+    Ok(ValidationAttachment {
+        loader,
+        messenger,
+        monitor,
+    })
+}
+
+impl Drop for ValidationAttachment {
+    fn drop(&mut self) {
+        // SAFETY: the messenger was created from this loader's instance, which the caller of
+        // attach_validation_monitor keeps alive past the attachment.
+        unsafe { self.loader.destroy_debug_utils_messenger(self.messenger, None) };
+    }
+}
