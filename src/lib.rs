@@ -6,6 +6,7 @@
 pub mod ao;
 pub mod camera;
 pub mod dual;
+pub mod engine;
 #[cfg(feature = "images")]
 pub mod image_io;
 pub mod json;
