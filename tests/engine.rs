@@ -610,6 +610,20 @@ fn misuse_gets_typed_errors_and_records_nothing() {
             for (what, inputs, check) in cases {
                 expect_err(renderer.record_with(rec, &inputs), what, check);
             }
+            // The output cannot be left for sampling without SAMPLED usage.
+            let unsampled_output = FrameInputs {
+                output: EngineImage {
+                    image: &unsampled_w,
+                    before: ExternalState::UNDEFINED,
+                    after: SAMPLED_BY_ENGINE,
+                },
+                ..frame_for(&camera, &w.depth, &w.output)
+            };
+            expect_err(
+                renderer.record_with(rec, &unsampled_output),
+                "after-layout without usage",
+                |e| matches!(e, EngineError::Vk(VkError::MissingUsage { .. })),
+            );
             let undefined_depth = FrameInputs {
                 depth: EngineImage {
                     image: &w.depth,

@@ -331,6 +331,11 @@ impl AoRenderer {
     }
 
     fn check_frame(&self, frame: &FrameInputs<'_>) -> Result<(), EngineError> {
+        for (name, input) in [("depth", Some(&frame.depth)), ("normals", frame.normals.as_ref())] {
+            if let Some(input) = input {
+                check_layouts(name, input)?;
+            }
+        }
         let depth = frame.depth.image;
         check_input(
             depth,
@@ -370,6 +375,7 @@ impl AoRenderer {
     }
 
     fn check_output(&self, output: &EngineImage<'_>) -> Result<(), EngineError> {
+        check_layouts("output", output)?;
         let image = output.image;
         check_input(
             image,
@@ -425,6 +431,38 @@ fn check_input(
             "{name}: {} array layers, one expected",
             image.layers
         )));
+    }
+    Ok(())
+}
+
+/// Refuses a `before` or `after` layout the image's usage does not allow (a transition to it
+/// would be invalid Vulkan), e.g. SHADER_READ_ONLY_OPTIMAL without SAMPLED.
+fn check_layouts(name: &'static str, input: &EngineImage<'_>) -> Result<(), EngineError> {
+    use vk::ImageLayout as L;
+    use vk::ImageUsageFlags as U;
+    for layout in [input.before.layout, input.after.layout] {
+        let needed = match layout {
+            L::SHADER_READ_ONLY_OPTIMAL => U::SAMPLED,
+            L::COLOR_ATTACHMENT_OPTIMAL => U::COLOR_ATTACHMENT,
+            L::DEPTH_ATTACHMENT_OPTIMAL
+            | L::DEPTH_STENCIL_ATTACHMENT_OPTIMAL
+            | L::DEPTH_READ_ONLY_OPTIMAL
+            | L::DEPTH_STENCIL_READ_ONLY_OPTIMAL => U::DEPTH_STENCIL_ATTACHMENT,
+            L::TRANSFER_SRC_OPTIMAL => U::TRANSFER_SRC,
+            L::TRANSFER_DST_OPTIMAL => U::TRANSFER_DST,
+            _ => U::empty(),
+        };
+        // SHADER_READ_ONLY also admits input attachments.
+        let input_attachment =
+            layout == L::SHADER_READ_ONLY_OPTIMAL && input.image.usage.contains(U::INPUT_ATTACHMENT);
+        if !input.image.usage.contains(needed) && !input_attachment {
+            return Err(VkError::MissingUsage {
+                image: format!("{name} (for layout {layout:?})"),
+                needed,
+                has: input.image.usage,
+            }
+            .into());
+        }
     }
     Ok(())
 }
