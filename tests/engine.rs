@@ -156,6 +156,35 @@ fn engine_frame(
     near: f32,
     use_normals: bool,
 ) -> Vec<f32> {
+    record_engine_frame(
+        engine,
+        pass,
+        mesh,
+        targets,
+        wrapped,
+        renderer,
+        camera,
+        fov_y_rad,
+        near,
+        use_normals,
+    );
+    gpu.read_image_f32(&wrapped.output, 0).expect("output readback")
+}
+
+/// The frame of [`engine_frame`], submitted by the engine and waited for, without readback.
+#[allow(clippy::too_many_arguments)]
+fn record_engine_frame(
+    engine: &Engine,
+    pass: &engine::DepthPass,
+    mesh: &engine::Mesh,
+    targets: &Targets,
+    wrapped: &Wrapped,
+    renderer: &mut AoRenderer,
+    camera: &Camera,
+    fov_y_rad: f32,
+    near: f32,
+    use_normals: bool,
+) {
     let aspect = targets.depth.width as f32 / targets.depth.height as f32;
     let clip_from_world = engine::reversed_infinite(fov_y_rad, aspect, near) * camera.view_from_world;
     let depth_format = targets.depth.format;
@@ -194,7 +223,6 @@ fn engine_frame(
             Ok(())
         })
         .expect("engine frame");
-    gpu.read_image_f32(&wrapped.output, 0).expect("output readback")
 }
 
 fn desc(
@@ -1039,5 +1067,86 @@ fn every_projection_decodes_hardware_depth_to_linear_depth_without_losing_precis
         assert!(worst < 1e-6, "{format:?} {projection:?}: relative error {worst}");
         drop((renderer, staging, depth, output));
     }
+    rig.finish();
+}
+
+#[test]
+fn a_record_only_context_records_the_same_frame_and_submits_nothing() {
+    let (camera, fov_y_rad, near) = reversed_infinite_camera("halo");
+    let b = builtin("halo").expect("scene");
+    // `rig.gpu` has the queue (and does the readback); `recorder` only records.
+    let mut rig = Rig::new(true, vk::Format::D32_SFLOAT, WIDTH, HEIGHT);
+    let recorder = rig
+        .engine
+        .layered_ao_with(true, false)
+        .expect("record-only context");
+    let pass = rig
+        .engine
+        .create_depth_pass(vk::Format::D32_SFLOAT)
+        .expect("pass");
+    let mesh = rig.engine.upload_mesh(&b.scene.flatten()).expect("mesh");
+    let settings = AoSettings::new(AoMethod::Hbao, Preset::Medium, b.radius);
+    let renderer_desc = desc(settings, vk::Format::D32_SFLOAT, false, WIDTH, HEIGHT);
+
+    let targets = rig.targets.take().expect("images");
+    let by_recorder = targets.wrap(&recorder).expect("wrapped for the recorder");
+    let mut renderer = AoRenderer::new(&recorder, &renderer_desc).expect("renderer");
+    record_engine_frame(
+        &rig.engine,
+        &pass,
+        &mesh,
+        &targets,
+        &by_recorder,
+        &mut renderer,
+        &camera,
+        fov_y_rad,
+        near,
+        false,
+    );
+    let refused = recorder.read_image_f32(&by_recorder.output, 0);
+    assert!(
+        matches!(refused, Err(VkError::NoQueue)),
+        "a record-only context submitted"
+    );
+    // The engine's image, read through the context that has the queue.
+    let out = &targets.output;
+    let out_desc = ImageDesc {
+        format: out.format,
+        width: out.width,
+        height: out.height,
+        layers: 1,
+        usage: out.usage,
+    };
+    // SAFETY: as in Targets::wrap; the state is what the recorded frame left the image in.
+    let for_reading =
+        unsafe { Image::from_external(&rig.gpu, out.raw, &out_desc, SAMPLED_BY_ENGINE, "read") }
+            .expect("wrap for reading");
+    let recorded = rig.gpu.read_image_f32(&for_reading, 0).expect("readback");
+    drop((for_reading, renderer, by_recorder));
+    rig.targets = Some(targets);
+
+    let mut reference = AoRenderer::new(&rig.gpu, &renderer_desc).expect("renderer");
+    let targets = rig.targets.as_ref().expect("images");
+    let expected = engine_frame(
+        &rig.engine,
+        &rig.gpu,
+        &pass,
+        &mesh,
+        targets,
+        rig.wrapped(),
+        &mut reference,
+        &camera,
+        fov_y_rad,
+        near,
+        false,
+    );
+    // The same SPIR-V on the same inputs on the same device: the same bits.
+    assert_eq!(recorded, expected, "the record-only context's frame differs");
+    assert!(expected.iter().any(|&k| k < 0.9), "halo shows occlusion");
+    drop(reference);
+    assert_eq!(recorder.live_allocations(), 0, "record-only context leaked");
+    drop(recorder);
+    rig.engine.destroy_mesh(mesh).expect("mesh");
+    rig.engine.destroy_depth_pass(pass);
     rig.finish();
 }

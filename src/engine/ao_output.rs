@@ -12,7 +12,9 @@ use crate::vk::{
     VkError, VkResult,
 };
 
+/// The pass's shaders under `shaders-glsl/`.
 pub const VERTEX_SHADER: &str = "ao_output.vert";
+/// See [`VERTEX_SHADER`].
 pub const FRAGMENT_SHADER: &str = "ao_output.frag";
 
 /// Formats a [`OutputMode::Store`] target may have.
@@ -58,10 +60,12 @@ impl AoOutputPass {
         Ok(Self { pipeline, mode })
     }
 
+    /// Store or multiply.
     pub fn mode(&self) -> OutputMode {
         self.mode
     }
 
+    /// The target format the pipeline was made for.
     pub fn format(&self) -> vk::Format {
         self.pipeline.format()
     }

@@ -22,6 +22,7 @@ use crate::vk::ash::vk;
 use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, Image, Recorder, Use, VkError, VkResult};
 use glam::{Mat3, Mat4};
 
+/// The import's compute shader under `shaders-glsl/`.
 pub const SHADER: &str = "depth_import.comp";
 
 /// Depth formats the import reads.
@@ -64,6 +65,7 @@ pub enum NormalSpace {
 /// An engine normal image's format and meaning.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct NormalsDesc {
+    /// One of [`NORMAL_FORMATS`], sampled (UNORM/SNORM read as normalised floats).
     pub format: vk::Format,
     pub encoding: NormalEncoding,
     pub space: NormalSpace,
@@ -112,14 +114,20 @@ impl NormalsDesc {
 /// Host mirror of the GLSL `ImportParams` push-constant block.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImportParams {
+    /// Rotation of world-space engine normals into view space (identity otherwise).
     pub view_from_world: Mat4,
     pub size_px: [i32; 2],
+    /// View position = ndc * (per_depth * d + const), as [`AoParams::projection`] gives them.
     pub half_extent_per_depth: glam::Vec2,
     pub half_extent_const: glam::Vec2,
     pub near_world: f32,
+    /// near / far; 0 for an infinite far plane.
     pub near_over_far: f32,
+    /// far - near (orthographic decode); 0 for an infinite far plane.
     pub depth_range_world: f32,
+    /// 0 standard, 1 reversed, 2 reversed-infinite, 3 orthographic.
     pub depth_mode: i32,
+    /// 0 reconstruct, 1 signed xyz, 2 unsigned xyz, 3 octahedral.
     pub normal_source: i32,
 }
 
@@ -136,8 +144,10 @@ impl ImportParams {
         ("depth_mode", 100),
         ("normal_source", 104),
     ];
+    /// Bytes of the push-constant block.
     pub const SIZE_BYTES: u32 = 108;
 
+    /// The block for one frame of a `width` x `height` depth buffer rendered with `camera`.
     pub fn new(camera: &Camera, width: u32, height: u32, normals: Option<&NormalsDesc>) -> Self {
         let (per_depth, constant) = AoParams::projection(camera, width, height);
         let (near, far, mode) = match camera.projection {
@@ -175,6 +185,7 @@ impl ImportParams {
         }
     }
 
+    /// The block's bytes, little-endian, [`ImportParams::SIZE_BYTES`] long.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
         for c in self.view_from_world.to_cols_array() {
@@ -202,6 +213,7 @@ pub struct DepthImport {
 }
 
 impl DepthImport {
+    /// Creates the pipeline.
     pub fn new(gpu: &Gpu) -> VkResult<Self> {
         let bindings = [
             BindingKind::SampledImage,

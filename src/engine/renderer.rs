@@ -13,13 +13,17 @@ use crate::vk::{format_features, ExternalState, Gpu, Image, ImageDesc, Recorder,
 /// renderer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RendererDesc {
+    /// Size in pixels of the engine's depth, normals and output (all the same).
     pub width: u32,
     pub height: u32,
+    /// Method, preset, radius, blur, ... (see [`AoSettings`]).
     pub settings: AoSettings,
     /// The engine's depth format: `D32_SFLOAT`, `D24_UNORM_S8_UINT` or `D16_UNORM`.
     pub depth_format: vk::Format,
     /// The engine's normals, or `None` to reconstruct them from depth.
     pub normals: Option<NormalsDesc>,
+    /// The engine's output image format: `R8_UNORM`, `R16_SFLOAT` or `R32_SFLOAT` for
+    /// [`OutputMode::Store`]; any blendable colour format for [`OutputMode::Multiply`].
     pub output_format: vk::Format,
     pub output_mode: OutputMode,
 }
@@ -56,6 +60,11 @@ pub struct FrameInputs<'a> {
 /// once and reused every frame. [`AoRenderer::resize`] and [`AoRenderer::reconfigure`] replace
 /// what they must; dropping the renderer frees everything it made. Before either, and before
 /// dropping it, the GPU must have finished the frames that used it (the engine's frame fences).
+///
+/// Command buffers recorded with one renderer must be submitted to one queue in the order they
+/// were recorded: the barriers between frames (a frame's import waits for the previous frame's
+/// kernels to stop reading layer 0) are derived in recording order. Within that, any number of
+/// frames may be in flight.
 ///
 /// ```
 /// use layered_ao::ao::{AoMethod, AoSettings, Preset};
@@ -169,6 +178,7 @@ impl AoRenderer {
         })
     }
 
+    /// What the renderer is made for now (after resizes and reconfigurations).
     pub fn desc(&self) -> &RendererDesc {
         &self.desc
     }

@@ -118,15 +118,18 @@ impl FullscreenPipeline {
         })
     }
 
+    /// The colour-attachment format the pipeline draws into.
     pub fn format(&self) -> vk::Format {
         self.format
     }
 
+    /// How the pipeline meets the target's contents.
     pub fn blend(&self) -> Blend {
         self.blend
     }
 
-    /// See [`ShaderInterface::descriptor_set`].
+    /// Checks `resources` (one per binding slot) against the layout and collects them for the
+    /// push-descriptor write of the draw that uses them.
     pub fn descriptor_set<'r>(&self, resources: &[Bound<'r>]) -> VkResult<DescriptorSet<'r>> {
         self.iface.descriptor_set(resources)
     }

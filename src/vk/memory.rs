@@ -343,8 +343,11 @@ impl Image {
 /// DEPTH_STENCIL_ATTACHMENT_WRITE)`; an image nobody has touched is [`ExternalState::UNDEFINED`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ExternalState {
+    /// The image layout of that use.
     pub layout: vk::ImageLayout,
+    /// The pipeline stages of that use (synchronization2 flags).
     pub stage: vk::PipelineStageFlags2,
+    /// The memory accesses of that use (synchronization2 flags).
     pub access: vk::AccessFlags2,
 }
 
@@ -356,6 +359,7 @@ impl ExternalState {
         access: vk::AccessFlags2::NONE,
     };
 
+    /// A use in `layout` by `stage` with `access`.
     pub const fn new(
         layout: vk::ImageLayout,
         stage: vk::PipelineStageFlags2,

@@ -347,7 +347,8 @@ impl ComputePipeline {
         })
     }
 
-    /// See [`ShaderInterface::descriptor_set`].
+    /// Checks `resources` (one per binding slot) against the layout and collects them for the
+    /// push-descriptor write of the command that uses them.
     pub fn descriptor_set<'r>(&self, resources: &[Bound<'r>]) -> VkResult<DescriptorSet<'r>> {
         self.iface.descriptor_set(resources)
     }

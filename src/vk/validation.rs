@@ -169,6 +169,7 @@ pub struct ValidationAttachment {
 }
 
 impl ValidationAttachment {
+    /// The counters; clone the `Arc` to read them after the attachment is gone.
     pub fn monitor(&self) -> &Arc<ValidationMonitor> {
         &self.monitor
     }
