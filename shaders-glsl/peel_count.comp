@@ -1,7 +1,7 @@
 #version 460
 // Counts the non-empty texels of one peeled layer (exactly, unlike an occlusion query, which
-// would also count fragments that a nearer one overwrote). Peeling stops at the first layer
-// with a count of zero.
+// would also count fragments that a nearer one overwrote) into that layer's slot of the
+// coverage buffer. Peeling stops at the first layer with a count of zero.
 #include "common.glsl"
 #include "gbuffer.glsl"
 
@@ -9,11 +9,13 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(set = 0, binding = 0) uniform sampler2D layer_depth;
 layout(set = 0, binding = 1, std430) buffer Coverage {
-    uint covered_px;
+    uint covered_px[];
 } coverage;
 
 layout(push_constant) uniform PeelCountParams {
     ivec2 size_px;
+    // Which slot of covered_px this layer counts into.
+    int layer;
 } params;
 
 shared uint group_covered;
@@ -27,5 +29,5 @@ void main() {
     }
     barrier();
     // One global atomic per workgroup instead of one per texel.
-    if (gl_LocalInvocationIndex == 0u && group_covered > 0u) atomicAdd(coverage.covered_px, group_covered);
+    if (gl_LocalInvocationIndex == 0u && group_covered > 0u) atomicAdd(coverage.covered_px[params.layer], group_covered);
 }

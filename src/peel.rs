@@ -15,11 +15,19 @@ use crate::camera::{Camera, DepthMode, Projection};
 use crate::scene::FlatMesh;
 use crate::vk::ash::vk;
 use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Draw, Gpu, GpuTimer, GraphicsDesc, GraphicsPipeline,
-    Image, ImageDesc, MemoryLocation, Use, VkError,
+    Access, BindingKind, Bound, Buffer, ComputePipeline, Draw, DrawItem, Gpu, GpuTimer, GraphicsDesc,
+    GraphicsPipeline, Image, ImageDesc, MemoryLocation, Recorder, Use, VkError,
 };
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Mat4, Vec3};
 use std::fmt;
+
+mod geometry;
+mod record;
+
+pub use geometry::{
+    InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, NORMAL_FORMATS, POSITION_FORMATS,
+};
+pub use record::{PeelTargets, RecordedPeel};
 
 /// Sentinel view depth of an empty texel: +infinity sorts behind every surface, so it never
 /// occludes and never needs a special case in a depth comparison.
@@ -71,6 +79,8 @@ pub enum PeelError {
     Vk(VkError),
     InvalidSettings(String),
     InvalidMesh(String),
+    /// Vertex/index input (an engine's buffers, layout or draws) the peel refuses.
+    Input(InputError),
     /// The requested G-buffer is larger than the device can render: `max_width_px` and
     /// `max_height_px` are the smallest of its 2D image, framebuffer and viewport limits in
     /// each direction (see [`max_size_px`]).
@@ -88,6 +98,7 @@ impl fmt::Display for PeelError {
             PeelError::Vk(e) => write!(f, "depth peeling: {e}"),
             PeelError::InvalidSettings(m) => write!(f, "depth peeling: invalid settings: {m}"),
             PeelError::InvalidMesh(m) => write!(f, "depth peeling: invalid mesh: {m}"),
+            PeelError::Input(e) => write!(f, "depth peeling: {e}"),
             PeelError::TooLarge {
                 width_px,
                 height_px,
@@ -192,48 +203,77 @@ impl GpuMesh {
     pub fn triangle_count(&self) -> u32 {
         self.index_count / 3
     }
+
+    /// The mesh as peel input: [`VertexLayout::CRATE`], u32 indices, one draw already in world
+    /// space.
+    pub fn draw(&self) -> MeshDraw {
+        MeshDraw {
+            first_index: 0,
+            index_count: self.index_count,
+            vertex_offset: 0,
+            placement: Placement::WorldFromModel(DMat4::IDENTITY),
+        }
+    }
+
+    /// The mesh with `draws` (usually `&[mesh.draw()]`) as peel input.
+    pub fn geometry<'a>(&'a self, draws: &'a [MeshDraw]) -> PeelGeometry<'a> {
+        PeelGeometry {
+            vertices: &self.vertices,
+            layout: VertexLayout::CRATE,
+            indices: &self.indices,
+            index_type: vk::IndexType::UINT32,
+            draws,
+        }
+    }
 }
 
 /// Host mirror of the GLSL `PeelParams` push-constant block (include/peel_params.glsl).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PeelParams {
-    pub view_from_world: Mat4,
+    pub view_from_model: Mat4,
     pub clip_scale: [f32; 4],
     pub clip_w: [f32; 2],
     pub relative_epsilon: f32,
     pub min_separation_world: f32,
     pub has_previous: i32,
+    /// 1 where `view_from_model` is not a similarity and normals need its inverse transpose.
+    pub normal_cofactor: i32,
 }
 
 impl PeelParams {
     /// Byte offset of each member in std430/push-constant layout, in declaration order; the
     /// layout test compares these against the SPIR-V of `peel.vert`.
-    pub const OFFSETS: [(&'static str, u32); 6] = [
-        ("view_from_world", 0),
+    pub const OFFSETS: [(&'static str, u32); 7] = [
+        ("view_from_model", 0),
         ("clip_scale", 64),
         ("clip_w", 80),
         ("relative_epsilon", 88),
         ("min_separation_world", 92),
         ("has_previous", 96),
+        ("normal_cofactor", 100),
     ];
-    /// Size rounded up to 16 bytes, the block's alignment.
+    /// Size rounded up to 16 bytes, the block's alignment; within the 128 bytes of push
+    /// constants every Vulkan device offers.
     pub const SIZE_BYTES: u32 = 112;
 
+    /// The block for a world-space mesh; per-draw placements replace `view_from_model` and
+    /// `normal_cofactor` (`PeelGeometry::push_constants`).
     fn new(camera: &Camera, aspect: f32, settings: &PeelSettings, has_previous: bool) -> Self {
         let m = camera.clip_from_view(aspect);
         Self {
-            view_from_world: camera.view_from_world,
+            view_from_model: camera.view_from_world,
             clip_scale: [m.x_axis.x, m.y_axis.y, m.z_axis.z, m.w_axis.z],
             clip_w: [m.z_axis.w, m.w_axis.w],
             relative_epsilon: RELATIVE_EPSILON,
             min_separation_world: settings.min_separation,
             has_previous: has_previous as i32,
+            normal_cofactor: 0,
         }
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
-        for c in self.view_from_world.to_cols_array() {
+        for c in self.view_from_model.to_cols_array() {
             b.extend_from_slice(&c.to_le_bytes());
         }
         for c in self.clip_scale.iter().chain(&self.clip_w) {
@@ -242,6 +282,7 @@ impl PeelParams {
         b.extend_from_slice(&self.relative_epsilon.to_le_bytes());
         b.extend_from_slice(&self.min_separation_world.to_le_bytes());
         b.extend_from_slice(&self.has_previous.to_le_bytes());
+        b.extend_from_slice(&self.normal_cofactor.to_le_bytes());
         b.resize(Self::SIZE_BYTES as usize, 0);
         b
     }
@@ -325,35 +366,65 @@ impl LayeredGBuffer {
     }
 }
 
-/// The peeling pipelines, created once and reused for every frame and size.
+/// The peeling pipelines for one vertex layout, created once and reused for every frame and
+/// size.
 pub struct DepthPeeler {
+    layout: VertexLayout,
     with_normals: [GraphicsPipeline; 2],
     depth_only: [GraphicsPipeline; 2],
     count: ComputePipeline,
 }
 
+/// Push constants of `peel_count.comp`: size in pixels and the coverage slot.
+fn count_push(width: u32, height: u32, layer: u32) -> Vec<u8> {
+    [width as i32, height as i32, layer as i32]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect()
+}
+
+/// What every layer of one peel shares.
+pub(crate) struct PeelPass<'a> {
+    pipeline: &'a GraphicsPipeline,
+    z_clear: f32,
+    geometry: &'a PeelGeometry<'a>,
+    /// Per draw: the push constants of the first layer and of every later one.
+    pushes: Vec<[Vec<u8>; 2]>,
+    zbuffer: &'a Image,
+    width: u32,
+    height: u32,
+}
+
 impl DepthPeeler {
+    /// Pipelines for the crate's own meshes ([`GpuMesh`], [`VertexLayout::CRATE`]).
     pub fn new(gpu: &Gpu) -> Result<Self, PeelError> {
+        Self::for_layout(gpu, &VertexLayout::CRATE)
+    }
+
+    /// Pipelines that read vertices laid out as `layout` (an engine's vertex buffers).
+    pub fn for_layout(gpu: &Gpu, layout: &VertexLayout) -> Result<Self, PeelError> {
+        layout.validate(gpu)?;
         let make = |normals: bool, compare| {
             let mut colors = vec![DEPTH_FORMAT];
             if normals {
                 colors.push(NORMAL_FORMAT);
             }
+            let vertex_shader = match (normals, layout.normal.is_some()) {
+                (false, _) => "peel_depth_only.vert",
+                (true, true) => "peel.vert",
+                (true, false) => "peel_face_normal.vert",
+            };
             GraphicsPipeline::new(
                 gpu,
                 &GraphicsDesc {
-                    vertex_shader: if normals {
-                        "peel.vert"
-                    } else {
-                        "peel_depth_only.vert"
-                    },
+                    vertex_shader,
                     fragment_shader: if normals {
                         "peel.frag"
                     } else {
                         "peel_depth_only.frag"
                     },
-                    vertex_stride_bytes: 24,
-                    vec3_attributes: if normals { 2 } else { 1 },
+                    vertex_stride_bytes: layout.stride_bytes,
+                    vertex_attributes: layout.attributes(normals),
                     color_formats: colors,
                     depth_format: ZBUFFER_FORMAT,
                     depth_compare: compare,
@@ -363,6 +434,7 @@ impl DepthPeeler {
             )
         };
         Ok(Self {
+            layout: *layout,
             with_normals: [
                 make(true, vk::CompareOp::LESS)?,
                 make(true, vk::CompareOp::GREATER)?,
@@ -375,35 +447,34 @@ impl DepthPeeler {
                 gpu,
                 "peel_count.comp",
                 &[BindingKind::SampledImage, BindingKind::StorageBuffer],
-                8,
+                12,
             )?,
         })
     }
 
-    /// Peels up to `settings.max_layers` layers, stopping at the first empty one. One
-    /// submission per layer: the host reads each layer's coverage to decide whether to go on.
-    pub fn peel(
-        &self,
+    /// The vertex layout the pipelines read.
+    pub fn layout(&self) -> &VertexLayout {
+        &self.layout
+    }
+
+    /// Checks `geometry` against the device and these pipelines and prepares what every layer
+    /// shares; records nothing.
+    pub(crate) fn pass<'a>(
+        &'a self,
         gpu: &Gpu,
-        mesh: &GpuMesh,
+        geometry: &'a PeelGeometry<'a>,
         camera: &Camera,
-        width: u32,
-        height: u32,
         settings: &PeelSettings,
-    ) -> Result<LayeredGBuffer, PeelError> {
-        validate(settings, width, height)?;
-        let (max_width_px, max_height_px) = max_size_px(gpu);
-        if width > max_width_px || height > max_height_px {
-            // Refused before anything is created: the image limit alone would surface as a
-            // generic `VkError::InvalidArgument` from the first image, and the framebuffer and
-            // viewport limits only as validation messages at the draw.
-            return Err(PeelError::TooLarge {
-                width_px: width,
-                height_px: height,
-                max_width_px,
-                max_height_px,
-            });
+        zbuffer: &'a Image,
+    ) -> Result<PeelPass<'a>, PeelError> {
+        if geometry.layout != self.layout {
+            return Err(InputError::LayoutMismatch {
+                peeler: self.layout,
+                geometry: geometry.layout,
+            }
+            .into());
         }
+        geometry.validate(gpu)?;
         let reversed = matches!(
             camera.projection,
             Projection::Perspective {
@@ -417,7 +488,112 @@ impl DepthPeeler {
             (false, false) => (&self.depth_only[0], 1.0),
             (false, true) => (&self.depth_only[1], 0.0),
         };
+        let (width, height) = (zbuffer.width, zbuffer.height);
         let aspect = width as f32 / height as f32;
+        let first = geometry.push_constants(&PeelParams::new(camera, aspect, settings, false), camera);
+        let later = geometry.push_constants(&PeelParams::new(camera, aspect, settings, true), camera);
+        Ok(PeelPass {
+            pipeline,
+            z_clear,
+            geometry,
+            pushes: first
+                .iter()
+                .zip(&later)
+                .map(|(a, b)| [a.to_bytes(), b.to_bytes()])
+                .collect(),
+            zbuffer,
+            width,
+            height,
+        })
+    }
+
+    /// Records layer `k`: every draw, discarding what is not behind `previous`, into `layer`;
+    /// then its covered pixels are added to counter `coverage.1` of buffer `coverage.0`.
+    /// Declares every use.
+    pub(crate) fn record_layer(
+        &self,
+        rec: &mut Recorder<'_>,
+        pass: &PeelPass<'_>,
+        k: u32,
+        previous: &Image,
+        layer: &Layer,
+        (coverage, slot): (&Buffer, u32),
+    ) -> Result<(), PeelError> {
+        let set = pass.pipeline.descriptor_set(&[Bound::SampledImage(previous)])?;
+        let count_set = self
+            .count
+            .descriptor_set(&[Bound::SampledImage(&layer.depth), Bound::StorageBuffer(coverage)])?;
+        let mut colors = vec![(&layer.depth, [EMPTY_DEPTH; 4])];
+        if let Some(n) = &layer.normal {
+            colors.push((n, [0.0; 4]));
+        }
+        let later = (k > 0) as usize;
+        let items: Vec<DrawItem> = pass
+            .geometry
+            .draws
+            .iter()
+            .zip(&pass.pushes)
+            .map(|(d, push)| DrawItem {
+                push: &push[later],
+                first_index: d.first_index,
+                index_count: d.index_count,
+                vertex_offset: d.vertex_offset,
+            })
+            .collect();
+        rec.declare(&[Use::Image(previous, Access::FRAGMENT_SAMPLED_READ)]);
+        rec.draw_indexed(&Draw {
+            pipeline: pass.pipeline,
+            set: &set,
+            colors: &colors,
+            depth: (pass.zbuffer, pass.z_clear),
+            vertices: pass.geometry.vertices,
+            indices: pass.geometry.indices,
+            index_type: pass.geometry.index_type,
+            items: &items,
+        })?;
+        rec.declare(&[
+            Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ),
+            Use::Buffer(coverage, Access::COMPUTE_STORAGE_READ_WRITE),
+        ]);
+        let groups = [pass.width.div_ceil(8), pass.height.div_ceil(8), 1];
+        rec.dispatch(
+            &self.count,
+            &count_set,
+            &count_push(pass.width, pass.height, slot),
+            groups,
+        )?;
+        Ok(())
+    }
+
+    /// Peels up to `settings.max_layers` layers of a crate mesh, stopping at the first empty
+    /// one. One submission per layer: the host reads each layer's coverage to decide whether to
+    /// go on.
+    pub fn peel(
+        &self,
+        gpu: &Gpu,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        settings: &PeelSettings,
+    ) -> Result<LayeredGBuffer, PeelError> {
+        let draws = [mesh.draw()];
+        self.peel_geometry(gpu, &mesh.geometry(&draws), camera, width, height, settings)
+    }
+
+    /// [`DepthPeeler::peel`] of any geometry (an engine's buffers and draws), with the host
+    /// round trip per layer; an engine that peels every frame records with
+    /// [`DepthPeeler::record`] into [`PeelTargets`] instead.
+    pub fn peel_geometry(
+        &self,
+        gpu: &Gpu,
+        geometry: &PeelGeometry<'_>,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        settings: &PeelSettings,
+    ) -> Result<LayeredGBuffer, PeelError> {
+        check_size(gpu, settings, width, height)?;
         let image = |format, usage, name: &str| {
             Image::new(
                 gpu,
@@ -431,28 +607,13 @@ impl DepthPeeler {
                 name,
             )
         };
-        let layer_usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
-            | vk::ImageUsageFlags::SAMPLED
-            | vk::ImageUsageFlags::TRANSFER_SRC;
         let zbuffer = image(
             ZBUFFER_FORMAT,
             vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
             "peel z-buffer",
         )?;
-        // Sampled by layer 0's draw but never read (has_previous = 0); any sampled image will
-        // do, so one texel: a full-size one would cost another layer's worth of memory at the
-        // peak, which decides whether a G-buffer near the device's size limit fits at all.
-        let placeholder = Image::new(
-            gpu,
-            &ImageDesc {
-                format: DEPTH_FORMAT,
-                width: 1,
-                height: 1,
-                layers: 1,
-                usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
-            },
-            "peel placeholder",
-        )?;
+        let pass = self.pass(gpu, geometry, camera, settings, &zbuffer)?;
+        let placeholder = placeholder_image(gpu)?;
         let counter = Buffer::new(
             gpu,
             4,
@@ -464,64 +625,44 @@ impl DepthPeeler {
         let mut layers: Vec<Layer> = Vec::new();
         let mut coverage_px = Vec::new();
         let mut gbuffer_ms = 0.0;
-        let count_push: Vec<u8> = [(width as i32).to_le_bytes(), (height as i32).to_le_bytes()].concat();
-        let groups = [width.div_ceil(8), height.div_ceil(8), 1];
 
         for k in 0..settings.max_layers {
-            let depth = image(DEPTH_FORMAT, layer_usage, "peel depth")?;
-            let normal = if settings.normals {
-                Some(image(NORMAL_FORMAT, layer_usage, "peel normal")?)
-            } else {
-                None
+            let layer = Layer {
+                depth: image(DEPTH_FORMAT, LAYER_USAGE, "peel depth")?,
+                normal: match settings.normals {
+                    true => Some(image(NORMAL_FORMAT, LAYER_USAGE, "peel normal")?),
+                    false => None,
+                },
             };
             let previous = layers.last().map_or(&placeholder, |l| &l.depth);
-            let set = pipeline.descriptor_set(&[Bound::SampledImage(previous)])?;
-            let count_set = self
-                .count
-                .descriptor_set(&[Bound::SampledImage(&depth), Bound::StorageBuffer(&counter)])?;
-            let push = PeelParams::new(camera, aspect, settings, k > 0).to_bytes();
-            let mut colors = vec![(&depth, [EMPTY_DEPTH; 4])];
-            if let Some(n) = &normal {
-                colors.push((n, [0.0; 4]));
-            }
             timer.reset();
+            let mut refused = None;
             gpu.submit_once(|rec| {
                 if k == 0 {
                     rec.clear_color(&placeholder, [0.0; 4]);
                 }
                 rec.fill_buffer(&counter, 0);
                 rec.begin_region(&timer, "peel")?;
-                rec.declare(&[Use::Image(previous, Access::FRAGMENT_SAMPLED_READ)]);
-                rec.draw_indexed(&Draw {
-                    pipeline,
-                    set: &set,
-                    push: &push,
-                    colors: &colors,
-                    depth: (&zbuffer, z_clear),
-                    vertices: &mesh.vertices,
-                    indices: &mesh.indices,
-                    index_count: mesh.index_count,
-                })?;
-                rec.declare(&[
-                    Use::Image(&depth, Access::COMPUTE_SAMPLED_READ),
-                    Use::Buffer(&counter, Access::COMPUTE_STORAGE_READ_WRITE),
-                ]);
-                rec.dispatch(&self.count, &count_set, &count_push, groups)?;
+                match self.record_layer(rec, &pass, k, previous, &layer, (&counter, 0)) {
+                    Err(PeelError::Vk(e)) => return Err(e),
+                    Err(other) => refused = Some(other),
+                    Ok(()) => {}
+                }
                 rec.end_region(&timer, "peel")?;
                 rec.declare(&[Use::Buffer(&counter, Access::HOST_READ)]);
                 Ok(())
             })?;
+            if let Some(e) = refused {
+                return Err(e);
+            }
             gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
-            let covered = counter
-                .mapped()
-                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64)
-                .ok_or_else(|| VkError::InvalidArgument("coverage buffer is not host-visible".into()))?;
+            let covered = read_counts(&counter, 1)?[0];
             coverage_px.push(covered);
             if covered == 0 {
                 // The empty probe layer: it told us to stop and is freed here.
                 break;
             }
-            layers.push(Layer { depth, normal });
+            layers.push(layer);
         }
         Ok(LayeredGBuffer {
             width,
@@ -531,6 +672,67 @@ impl DepthPeeler {
             gbuffer_ms,
         })
     }
+}
+
+/// Usage of every layer image: drawn into, sampled by the next layer and the kernels, read
+/// back by tests and the examples.
+pub(crate) const LAYER_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::COLOR_ATTACHMENT.as_raw()
+        | vk::ImageUsageFlags::SAMPLED.as_raw()
+        | vk::ImageUsageFlags::TRANSFER_SRC.as_raw(),
+);
+
+/// Sampled by layer 0's draw but never read (has_previous = 0); any sampled image will do, so
+/// one texel: a full-size one would cost another layer's worth of memory at the peak, which
+/// decides whether a G-buffer near the device's size limit fits at all. Cleared before use.
+pub(crate) fn placeholder_image(gpu: &Gpu) -> Result<Image, PeelError> {
+    Ok(Image::new(
+        gpu,
+        &ImageDesc {
+            format: DEPTH_FORMAT,
+            width: 1,
+            height: 1,
+            layers: 1,
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        },
+        "peel placeholder",
+    )?)
+}
+
+/// The first `n` u32 counters of a host-visible coverage buffer.
+pub(crate) fn read_counts(buffer: &Buffer, n: usize) -> Result<Vec<u64>, PeelError> {
+    let bytes = buffer
+        .mapped()
+        .filter(|b| b.len() >= 4 * n)
+        .ok_or_else(|| VkError::InvalidArgument("coverage buffer is not host-visible".into()))?;
+    Ok(bytes
+        .chunks_exact(4)
+        .take(n)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64)
+        .collect())
+}
+
+/// Settings and size checks shared by both forms of the peel, before anything is created.
+pub(crate) fn check_size(
+    gpu: &Gpu,
+    settings: &PeelSettings,
+    width: u32,
+    height: u32,
+) -> Result<(), PeelError> {
+    validate(settings, width, height)?;
+    let (max_width_px, max_height_px) = max_size_px(gpu);
+    if width > max_width_px || height > max_height_px {
+        // Refused before anything is created: the image limit alone would surface as a
+        // generic `VkError::InvalidArgument` from the first image, and the framebuffer and
+        // viewport limits only as validation messages at the draw.
+        return Err(PeelError::TooLarge {
+            width_px: width,
+            height_px: height,
+            max_width_px,
+            max_height_px,
+        });
+    }
+    Ok(())
 }
 
 /// The largest G-buffer (width, height) in pixels that `gpu` can peel: the smallest of its
@@ -599,7 +801,13 @@ mod tests {
 
     #[test]
     fn peel_params_match_the_glsl_block() {
-        for shader in ["peel.vert", "peel.frag", "peel_depth_only.frag"] {
+        for shader in [
+            "peel.vert",
+            "peel_face_normal.vert",
+            "peel_depth_only.vert",
+            "peel.frag",
+            "peel_depth_only.frag",
+        ] {
             let words = crate::shaders::by_name(shader).expect("compiled");
             let members = push_constant_members(words).expect("a push-constant block");
             let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
@@ -627,6 +835,19 @@ mod tests {
                 .len(),
             112
         );
+    }
+
+    #[test]
+    fn peel_count_params_match_the_glsl_block() {
+        let words = crate::shaders::by_name("peel_count.comp").expect("compiled");
+        let members = push_constant_members(words).expect("a push-constant block");
+        // size_px at 0, layer at 8, as `count_push` writes them (names may be stripped).
+        let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
+        assert_eq!(offsets, [0, 8]);
+        for (m, name) in members.iter().zip(["size_px", "layer"]) {
+            assert!(m.name.is_empty() || m.name == name, "{}", m.name);
+        }
+        assert_eq!(count_push(3, 4, 5).len(), 12);
     }
 
     fn test_camera() -> Camera {

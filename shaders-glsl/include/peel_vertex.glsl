@@ -1,11 +1,14 @@
-// The vertex stage of depth peeling (world -> view -> Vulkan clip space), shared by peel.vert
-// and peel_depth_only.vert, which passes no normal on.
+// The vertex stage of depth peeling (model -> view -> Vulkan clip space), shared by peel.vert
+// (vertex normals), peel_face_normal.vert (a mesh without normals: the fragment stage falls
+// back to the face normal) and peel_depth_only.vert (no normal output at all).
 #ifndef LAYERED_AO_PEEL_VERTEX_GLSL
 #define LAYERED_AO_PEEL_VERTEX_GLSL
 #include "peel_params.glsl"
 
-layout(location = 0) in vec3 in_position_world;
-layout(location = 1) in vec3 in_normal_world;
+layout(location = 0) in vec3 in_position_model;
+#if !defined(PEEL_DEPTH_ONLY) && !defined(PEEL_FACE_NORMAL)
+layout(location = 1) in vec3 in_normal_model;
+#endif
 
 layout(location = 0) out vec3 view_position;
 #ifndef PEEL_DEPTH_ONLY
@@ -13,11 +16,22 @@ layout(location = 1) out vec3 view_normal;
 #endif
 
 void main() {
-    vec4 v = params.view_from_world * vec4(in_position_world, 1.0);
+    vec4 v = params.view_from_model * vec4(in_position_model, 1.0);
     view_position = v.xyz;
-#ifndef PEEL_DEPTH_ONLY
-    // The view matrix is rigid, so its upper 3x3 transforms normals too.
-    view_normal = mat3(params.view_from_world) * in_normal_world;
+#if defined(PEEL_FACE_NORMAL)
+    // Zero reaches the fragment stage as exactly zero, which selects its face-normal fallback.
+    view_normal = vec3(0.0);
+#elif !defined(PEEL_DEPTH_ONLY)
+    mat3 m = mat3(params.view_from_model);
+    if (params.normal_cofactor != 0) {
+        // M^-T = cofactor(M) / det(M): the cofactor's columns are cross products of M's, and
+        // the sign of the determinant keeps a mirroring transform's normals pointing out.
+        mat3 cofactor = mat3(cross(m[1], m[2]), cross(m[2], m[0]), cross(m[0], m[1]));
+        float det = dot(m[0], cofactor[0]);
+        view_normal = (det < 0.0 ? -1.0 : 1.0) * (cofactor * in_normal_model);
+    } else {
+        view_normal = m * in_normal_model;
+    }
 #endif
     gl_Position = vec4(v.x * params.clip_scale.x, v.y * params.clip_scale.y,
                        v.z * params.clip_scale.z + params.clip_scale.w,

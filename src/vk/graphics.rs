@@ -14,9 +14,11 @@ use ash::vk;
 pub struct GraphicsDesc {
     pub vertex_shader: &'static str,
     pub fragment_shader: &'static str,
-    /// Bytes per vertex; attributes are consecutive `vec3`s at offsets 0, 12, ...
+    /// Bytes per vertex.
     pub vertex_stride_bytes: u32,
-    pub vec3_attributes: u32,
+    /// Shader input locations 0, 1, ... in order: each attribute's format and byte offset
+    /// inside a vertex.
+    pub vertex_attributes: Vec<(vk::Format, u32)>,
     pub color_formats: Vec<vk::Format>,
     pub depth_format: vk::Format,
     /// LESS for standard depth, GREATER for reversed depth.
@@ -65,13 +67,16 @@ impl GraphicsPipeline {
             stride: desc.vertex_stride_bytes,
             input_rate: vk::VertexInputRate::VERTEX,
         }];
-        let attributes: Vec<_> = (0..desc.vec3_attributes)
-            .map(|i| vk::VertexInputAttributeDescription {
-                location: i,
-                binding: 0,
-                format: vk::Format::R32G32B32_SFLOAT,
-                offset: 12 * i,
-            })
+        let attributes: Vec<_> = (0u32..)
+            .zip(&desc.vertex_attributes)
+            .map(
+                |(location, &(format, offset))| vk::VertexInputAttributeDescription {
+                    location,
+                    binding: 0,
+                    format,
+                    offset,
+                },
+            )
             .collect();
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&vertex_bindings)
@@ -147,17 +152,54 @@ impl Drop for GraphicsPipeline {
     }
 }
 
-/// One indexed draw into attachments that are cleared first.
+/// Indexed draws from one vertex and index buffer into attachments that are cleared first.
 pub struct Draw<'r> {
     pub pipeline: &'r GraphicsPipeline,
     pub set: &'r DescriptorSet<'r>,
-    pub push: &'r [u8],
     /// Colour attachments with their clear values, in the pipeline's format order.
     pub colors: &'r [(&'r Image, [f32; 4])],
     pub depth: (&'r Image, f32),
     pub vertices: &'r Buffer,
     pub indices: &'r Buffer,
+    /// UINT16 or UINT32.
+    pub index_type: vk::IndexType,
+    /// Drawn in order inside one rendering pass, each with its own push constants.
+    pub items: &'r [DrawItem<'r>],
+}
+
+/// One vkCmdDrawIndexed of a [`Draw`].
+#[derive(Clone, Copy, Debug)]
+pub struct DrawItem<'r> {
+    pub push: &'r [u8],
+    /// Position of the first index in the index buffer, in indices.
+    pub first_index: u32,
     pub index_count: u32,
+    /// Added to every index before the vertex is fetched.
+    pub vertex_offset: i32,
+}
+
+/// Bytes of one index of `index_type`; `None` for index types the crate does not draw with.
+pub fn index_bytes(index_type: vk::IndexType) -> Option<u64> {
+    match index_type {
+        vk::IndexType::UINT16 => Some(2),
+        vk::IndexType::UINT32 => Some(4),
+        _ => None,
+    }
+}
+
+/// Whether `gpu` can fetch vertex attributes of `format` from a vertex buffer.
+pub fn vertex_format_supported(gpu: &Gpu, format: vk::Format) -> bool {
+    let shared = &gpu.shared;
+    // SAFETY: the physical device belongs to this instance; the call has no other requirement.
+    let props = unsafe {
+        shared
+            .instance
+            .raw
+            .get_physical_device_format_properties(shared.physical, format)
+    };
+    props
+        .buffer_features
+        .contains(vk::FormatFeatureFlags::VERTEX_BUFFER)
 }
 
 impl Recorder<'_> {
@@ -165,7 +207,10 @@ impl Recorder<'_> {
     /// use transitions them). Sampled inputs must be declared by the caller beforehand.
     pub fn draw_indexed(&mut self, draw: &Draw<'_>) -> VkResult<()> {
         let p = draw.pipeline;
-        p.iface.check_push_size(draw.push.len())?;
+        for item in draw.items {
+            p.iface.check_push_size(item.push.len())?;
+        }
+        check_buffers(draw)?;
         if !p.iface.owns(draw.set) {
             return Err(VkError::InvalidArgument(format!(
                 "{}: descriptor set from another pipeline",
@@ -250,8 +295,10 @@ impl Recorder<'_> {
         let d = &self.gpu.device;
         let ext = self.gpu.dynamic_rendering_ext.as_ref();
         // SAFETY: `cmd` is recording; attachments are in the layouts named above (declared);
-        // pipeline, set, buffers belong to this device; the index count is the caller's promise
-        // that it lies inside the index buffer (GpuMesh guarantees it).
+        // pipeline, set, buffers belong to this device; every index range lies inside the index
+        // buffer (`check_buffers`), and the indices name vertices inside the vertex buffer
+        // (`GpuMesh::upload` checks its own; `Buffer::from_external`'s contract covers an
+        // engine's).
         unsafe {
             match ext {
                 Some(e) => e.cmd_begin_rendering(self.cmd, &rendering),
@@ -265,15 +312,22 @@ impl Recorder<'_> {
                 0,
                 &draw.set.writes(),
             );
-            if !draw.push.is_empty() {
-                d.cmd_push_constants(self.cmd, p.iface.layout, p.iface.stages, 0, draw.push);
-            }
             d.cmd_set_viewport(self.cmd, 0, &[viewport]);
             d.cmd_set_scissor(self.cmd, 0, &[area]);
             d.cmd_bind_vertex_buffers(self.cmd, 0, &[draw.vertices.raw], &[0]);
-            d.cmd_bind_index_buffer(self.cmd, draw.indices.raw, 0, vk::IndexType::UINT32);
-            if draw.index_count > 0 {
-                d.cmd_draw_indexed(self.cmd, draw.index_count, 1, 0, 0, 0);
+            d.cmd_bind_index_buffer(self.cmd, draw.indices.raw, 0, draw.index_type);
+            for item in draw.items.iter().filter(|i| i.index_count > 0) {
+                if !item.push.is_empty() {
+                    d.cmd_push_constants(self.cmd, p.iface.layout, p.iface.stages, 0, item.push);
+                }
+                d.cmd_draw_indexed(
+                    self.cmd,
+                    item.index_count,
+                    1,
+                    item.first_index,
+                    item.vertex_offset,
+                    0,
+                );
             }
             match ext {
                 Some(e) => e.cmd_end_rendering(self.cmd),
@@ -282,4 +336,31 @@ impl Recorder<'_> {
         }
         Ok(())
     }
+}
+
+/// The buffer checks of a draw: usages, index type, and every index range inside the index
+/// buffer (a range past its end would read memory the draw does not own).
+fn check_buffers(draw: &Draw<'_>) -> VkResult<()> {
+    let name = draw.pipeline.iface.name;
+    if !draw.vertices.usage.contains(vk::BufferUsageFlags::VERTEX_BUFFER)
+        || !draw.indices.usage.contains(vk::BufferUsageFlags::INDEX_BUFFER)
+    {
+        return Err(VkError::InvalidArgument(format!(
+            "{name}: vertex buffer usage {:?}, index buffer usage {:?}",
+            draw.vertices.usage, draw.indices.usage
+        )));
+    }
+    let size = index_bytes(draw.index_type)
+        .ok_or_else(|| VkError::InvalidArgument(format!("{name}: index type {:?}", draw.index_type)))?;
+    let capacity = draw.indices.size_bytes() / size;
+    for item in draw.items {
+        let end = item.first_index as u64 + item.index_count as u64;
+        if end > capacity {
+            return Err(VkError::InvalidArgument(format!(
+                "{name}: indices {}..{end} of a buffer holding {capacity}",
+                item.first_index
+            )));
+        }
+    }
+    Ok(())
 }

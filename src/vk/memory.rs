@@ -17,6 +17,9 @@ pub struct Buffer {
     size_bytes: u64,
     pub usage: vk::BufferUsageFlags,
     pub(crate) state: Mutex<State>,
+    /// Made by [`Buffer::from_external`]: the handle belongs to the engine and is never
+    /// destroyed here.
+    external: bool,
 }
 
 /// A 2-D image (optionally layered) with one view over all its array layers.
@@ -102,6 +105,7 @@ impl Buffer {
             size_bytes,
             usage,
             state: Mutex::new(State::FRESH),
+            external: false,
         })
     }
 
@@ -137,10 +141,74 @@ impl Buffer {
     pub fn handle(&self) -> vk::Buffer {
         self.raw
     }
+
+    /// Whether the buffer belongs to an engine ([`Buffer::from_external`]).
+    pub fn is_external(&self) -> bool {
+        self.external
+    }
+}
+
+/// The usages an engine's buffer may be wrapped for: the depth peel reads vertices and indices
+/// and nothing else of an engine's buffers.
+const EXTERNAL_BUFFER_USAGES: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
+    vk::BufferUsageFlags::VERTEX_BUFFER.as_raw() | vk::BufferUsageFlags::INDEX_BUFFER.as_raw(),
+);
+
+impl Buffer {
+    /// Wraps a buffer the engine created and owns, so that crate passes can read it (the depth
+    /// peel's vertex and index input). The wrapper never destroys the buffer nor frees its
+    /// memory; dropping it only forgets the handle.
+    ///
+    /// `usage` is what the engine created the buffer with; it must contain `VERTEX_BUFFER` or
+    /// `INDEX_BUFFER` (the crate reads nothing else of an engine's buffers), which passes check
+    /// again for the role they use the buffer in. The wrapper starts with no recorded use: the
+    /// engine makes its own writes (uploads) available to the vertex-input stage before the
+    /// crate's commands run, with a barrier or by waiting for the upload's submission.
+    ///
+    /// # Safety
+    /// The caller promises what the crate cannot check:
+    /// - `raw` is a live buffer created on this [`Gpu`]'s device, bound to memory, at least
+    ///   `size_bytes` long, with (at least) the usage flags `usage` names;
+    /// - it stays alive, bound, and unwritten by the engine while any command buffer recorded
+    ///   with this wrapper may execute, and until the wrapper is dropped;
+    /// - for an index buffer: every index a draw reads, plus the draw's vertex offset, names a
+    ///   vertex inside the vertex buffer it is drawn with (the crate never reads the indices on
+    ///   the host, and the device need not check them).
+    pub unsafe fn from_external(
+        gpu: &Gpu,
+        raw: vk::Buffer,
+        size_bytes: u64,
+        usage: vk::BufferUsageFlags,
+    ) -> VkResult<Self> {
+        if raw == vk::Buffer::null() {
+            return Err(VkError::InvalidArgument("external buffer: null handle".into()));
+        }
+        if size_bytes == 0 {
+            return Err(VkError::InvalidArgument("external buffer: size 0".into()));
+        }
+        if !usage.intersects(EXTERNAL_BUFFER_USAGES) {
+            return Err(VkError::InvalidArgument(format!(
+                "external buffer: usage {usage:?} has neither VERTEX_BUFFER nor INDEX_BUFFER"
+            )));
+        }
+        Ok(Self {
+            gpu: gpu.shared.clone(),
+            raw,
+            allocation: None,
+            size_bytes,
+            usage,
+            state: Mutex::new(State::FRESH),
+            external: true,
+        })
+    }
 }
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        if self.external {
+            // The engine owns the handle and its memory (see `from_external`).
+            return;
+        }
         if let Some(a) = self.allocation.take() {
             let _ = self.gpu.allocator().free(a);
         }

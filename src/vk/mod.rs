@@ -23,7 +23,7 @@ pub use device::DeviceChoice;
 pub use error::{VkError, VkResult};
 pub use gpu::{Gpu, GpuOptions};
 pub use gpu_allocator::MemoryLocation;
-pub use graphics::{Draw, GraphicsDesc, GraphicsPipeline};
+pub use graphics::{index_bytes, vertex_format_supported, Draw, DrawItem, GraphicsDesc, GraphicsPipeline};
 pub use instance::{validation_requested_by_env, VALIDATION_ENV};
 pub use memory::{texel_bytes, Buffer, Image, ImageDesc};
 pub use pipeline::{BindingKind, Bound, ComputePipeline, DescriptorSet};
