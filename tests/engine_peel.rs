@@ -1,0 +1,620 @@
+//! The depth peel over an engine's own vertex and index buffers (issue 10, second input path),
+//! recorded with no host round trip into persistent targets. Validated on lavapipe
+//! (synchronization validation on); any message or a live allocation at the end fails a test.
+//!
+//! The engine's buffers are laid out unlike the crate's (32-byte vertices, position at byte 8,
+//! normal at byte 20, 8 bytes of unrelated data first, UINT16 indices), a built-in scene is
+//! split into two meshes drawn with two different transforms, and the result must equal the
+//! crate's own peel of the same scene.
+//!
+//! Why equality can be exact: each mesh is stored in model space as the world-space vertices
+//! mapped by a half-turn (about X for one mesh, about Y for the other), and drawn with that
+//! half-turn as its model-to-world transform. A half-turn only flips the signs of two axes, so
+//! the composed model-view matrix has the view matrix's entries with two columns negated (exact
+//! in f64 and again when rounded to f32), the model-space coordinates are the world ones with
+//! the same signs flipped (exact), and every product in the vertex shader's matrix-vector sum
+//! is bit for bit the product the crate's path computes, in the same order. The triangles are
+//! drawn in the crate mesh's order, so even ties of the depth test resolve alike. Any error in
+//! the layout, the index type, the index ranges, the vertex offsets or the per-draw
+//! transforms moves whole triangles and fails the comparison by far more than an ulp.
+#![cfg(feature = "reference")]
+
+mod common;
+
+use common::Validated;
+use glam::{DMat4, DVec3, Vec3};
+use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
+use layered_ao::camera::Camera;
+use layered_ao::peel::{
+    DepthPeeler, GpuMesh, InputError, LayerData, LayeredGBuffer, MeshDraw, PeelError, PeelGeometry,
+    PeelSettings, PeelTargets, Placement, RecordedPeel, VertexLayout,
+};
+use layered_ao::scene::builtin::builtin;
+use layered_ao::scene::FlatMesh;
+use layered_ao::vk::ash::vk;
+use layered_ao::vk::{Buffer, Gpu, VkError};
+
+/// Big enough that every face of the scenes covers many pixels, small enough for lavapipe.
+const W: u32 = 96;
+const H: u32 = 72;
+
+/// The engine's vertex layout: 8 bytes of something else (a texture coordinate, say), the
+/// position, the normal.
+const ENGINE_LAYOUT: VertexLayout = VertexLayout {
+    position_format: vk::Format::R32G32B32_SFLOAT,
+    stride_bytes: 32,
+    position_offset_bytes: 8,
+    normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
+};
+
+/// Half-turns: the model-to-world transforms of the two meshes (each its own inverse).
+fn half_turn(axis: usize) -> DMat4 {
+    let mut d = DVec3::splat(-1.0);
+    d[axis] = 1.0;
+    DMat4::from_diagonal(d.extend(1.0))
+}
+
+/// A position or normal in the engine's vertex format.
+#[derive(Clone, Copy)]
+enum Encoding {
+    F32,
+    /// R16G16B16A16_SFLOAT: only for values f16 holds exactly (checked).
+    F16,
+}
+
+/// An engine's buffers: owned as the engine owns them (uploaded through staging into
+/// device-local memory, the upload waited for), and seen by the crate only through
+/// `Buffer::from_external` wrappers of their handles.
+struct EngineMesh {
+    _vertex_memory: Buffer,
+    _index_memory: Buffer,
+    vertices: Buffer,
+    indices: Buffer,
+    layout: VertexLayout,
+    draws: Vec<MeshDraw>,
+}
+
+impl EngineMesh {
+    fn geometry(&self) -> PeelGeometry<'_> {
+        PeelGeometry {
+            vertices: &self.vertices,
+            layout: self.layout,
+            indices: &self.indices,
+            index_type: vk::IndexType::UINT16,
+            draws: &self.draws,
+        }
+    }
+}
+
+/// Splits `flat` into two meshes (first and second half of its triangles, order kept), each
+/// with its own compact vertex list stored in model space, and writes them engine-style.
+fn engine_mesh(gpu: &Gpu, flat: &FlatMesh, layout: VertexLayout, encoding: Encoding) -> EngineMesh {
+    let triangles = flat.triangle_count();
+    let halves = [0..triangles / 2, triangles / 2..triangles];
+    let mut vertex_bytes = Vec::new();
+    let mut indices: Vec<u16> = Vec::new();
+    let mut draws = Vec::new();
+    let mut vertex_base = 0usize;
+    for (half, range) in halves.into_iter().enumerate() {
+        let model_from_world = half_turn(half);
+        let first_index = indices.len() as u32;
+        let mut local: Vec<u32> = Vec::new();
+        for i in flat.indices[3 * range.start..3 * range.end].iter().copied() {
+            let slot = local.iter().position(|&v| v == i).unwrap_or_else(|| {
+                local.push(i);
+                local.len() - 1
+            });
+            indices.push(u16::try_from(slot).expect("a mesh of < 65536 vertices"));
+        }
+        for &v in &local {
+            let p = model_from_world
+                .transform_point3(flat.positions[v as usize].as_dvec3())
+                .as_vec3();
+            let n = model_from_world
+                .transform_vector3(flat.normals[v as usize].as_dvec3())
+                .as_vec3();
+            let mut vertex = vec![0xAB_u8; layout.stride_bytes as usize];
+            put(&mut vertex, layout.position_offset_bytes, p, encoding);
+            if let Some((_, offset)) = layout.normal {
+                put(&mut vertex, offset, n, Encoding::F32);
+            }
+            vertex_bytes.extend_from_slice(&vertex);
+        }
+        draws.push(MeshDraw {
+            first_index,
+            index_count: (indices.len() as u32) - first_index,
+            vertex_offset: vertex_base as i32,
+            placement: Placement::WorldFromModel(model_from_world),
+        });
+        vertex_base += local.len();
+    }
+    let index_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+    let vertex_memory = gpu
+        .upload_buffer(
+            &vertex_bytes,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            "engine vertices",
+        )
+        .expect("upload");
+    let index_memory = gpu
+        .upload_buffer(&index_bytes, vk::BufferUsageFlags::INDEX_BUFFER, "engine indices")
+        .expect("upload");
+    EngineMesh {
+        vertices: external(gpu, &vertex_memory, vk::BufferUsageFlags::VERTEX_BUFFER),
+        indices: external(gpu, &index_memory, vk::BufferUsageFlags::INDEX_BUFFER),
+        _vertex_memory: vertex_memory,
+        _index_memory: index_memory,
+        layout,
+        draws,
+    }
+}
+
+fn external(gpu: &Gpu, owner: &Buffer, usage: vk::BufferUsageFlags) -> Buffer {
+    // SAFETY: `owner` is a live buffer of this device with that size and usage; the
+    // `EngineMesh` keeps it alive as long as the wrapper, and the indices written above name
+    // vertices of their own mesh's range of the vertex buffer.
+    unsafe { Buffer::from_external(gpu, owner.handle(), owner.size_bytes(), usage) }.expect("wrap")
+}
+
+fn put(vertex: &mut [u8], offset: u32, v: Vec3, encoding: Encoding) {
+    let at = offset as usize;
+    match encoding {
+        Encoding::F32 => {
+            for (i, c) in v.to_array().iter().enumerate() {
+                vertex[at + 4 * i..at + 4 * i + 4].copy_from_slice(&c.to_le_bytes());
+            }
+        }
+        Encoding::F16 => {
+            for (i, c) in v.to_array().into_iter().chain([1.0]).enumerate() {
+                let h = f16_exact(c).unwrap_or_else(|| panic!("{c} is not exact in f16"));
+                vertex[at + 2 * i..at + 2 * i + 2].copy_from_slice(&h.to_le_bytes());
+            }
+        }
+    }
+}
+
+/// f32 -> IEEE binary16 for values binary16 holds exactly (normal numbers and zero), else None.
+fn f16_exact(x: f32) -> Option<u16> {
+    if x == 0.0 {
+        return Some(if x.is_sign_negative() { 0x8000 } else { 0 });
+    }
+    let bits = x.to_bits();
+    let sign = ((bits >> 16) & 0x8000) as u16;
+    let exp = ((bits >> 23) & 0xff) as i32 - 127 + 15;
+    let mant = bits & 0x7f_ffff;
+    if !(1..=30).contains(&exp) || mant & 0x1fff != 0 {
+        return None;
+    }
+    let h = sign | ((exp as u16) << 10) | ((mant >> 13) as u16);
+    (layered_ao::peel::half_to_f32(h) == x).then_some(h)
+}
+
+/// Runs `body` on a validated context and fails on any validation message or allocation left
+/// when `body` has dropped everything it made.
+fn validated(body: impl FnOnce(&Gpu)) {
+    let v = Validated::new();
+    body(&v.gpu);
+    v.finish();
+}
+
+/// Records one frame of the engine path in a submission of its own and waits.
+fn record_frame(
+    gpu: &Gpu,
+    peeler: &DepthPeeler,
+    geometry: &PeelGeometry<'_>,
+    camera: &Camera,
+    targets: &mut PeelTargets,
+    ao: Option<(&AoPass, &AoSettings, &AoTargets, u32)>,
+) -> Result<RecordedPeel, PeelError> {
+    let mut result = None;
+    gpu.submit_once(|rec| {
+        let recorded = match peeler.record(rec, gpu, geometry, camera, targets) {
+            Err(PeelError::Vk(e)) => return Err(e),
+            other => other,
+        };
+        // The kernels read at most `max_layers` of the layers this frame recorded.
+        if let (Ok(r), Some((pass, settings, ao_targets, max_layers))) = (&recorded, ao) {
+            let layers = r.layers_recorded.min(max_layers);
+            pass.record(rec, targets.gbuffer(), camera, settings, layers, ao_targets)
+                .expect("AO records");
+        }
+        result = Some(recorded);
+        Ok(())
+    })?;
+    result.expect("the closure ran")
+}
+
+fn layers(gpu: &Gpu, g: &LayeredGBuffer, n: u32) -> Vec<LayerData> {
+    (0..n)
+        .map(|k| g.read_layer(gpu, k).expect("read layer"))
+        .collect()
+}
+
+/// Bitwise equality of two layers (depth bits, so -0/+0 and NaN would count as different).
+fn assert_same_layer(a: &LayerData, b: &LayerData, what: &str) {
+    let bits = |d: &[f32]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let differ = bits(&a.depth)
+        .iter()
+        .zip(bits(&b.depth))
+        .filter(|(x, y)| **x != *y)
+        .count();
+    assert_eq!(differ, 0, "{what}: {differ} depth texels differ");
+    assert_eq!(a.front_facing, b.front_facing, "{what}: facing");
+    assert_eq!(a.normal, b.normal, "{what}: normals");
+}
+
+/// The crate's own peel of the same scene: the ground truth of the engine path.
+fn crate_peel(gpu: &Gpu, flat: &FlatMesh, camera: &Camera, settings: &PeelSettings) -> LayeredGBuffer {
+    let mesh = GpuMesh::upload(gpu, flat).expect("upload");
+    let peeler = DepthPeeler::new(gpu).expect("peeler");
+    peeler
+        .peel(gpu, &mesh, camera, W, H, settings)
+        .expect("crate peel")
+}
+
+#[test]
+fn engine_buffers_peel_exactly_like_the_crate_mesh() {
+    validated(|gpu| {
+        let settings = PeelSettings::default();
+        for name in ["nested", "cornell"] {
+            let scene = builtin(name).expect("builtin");
+            let flat = scene.scene.flatten();
+            let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
+            let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
+            let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+            let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+            let frame0 = record_frame(
+                gpu,
+                &peeler,
+                &engine.geometry(),
+                &scene.camera,
+                &mut targets,
+                None,
+            )
+            .expect("frame 0");
+            assert_eq!(
+                frame0.layers_recorded, settings.max_layers,
+                "{name}: nothing known: all layers"
+            );
+            for (k, (a, b)) in layers(gpu, targets.gbuffer(), expected.layers_used())
+                .iter()
+                .zip(layers(gpu, &expected, expected.layers_used()))
+                .enumerate()
+            {
+                assert_same_layer(a, &b, &format!("{name} layer {k}"));
+            }
+            // Frame 1 reads frame 0's coverage: it must be the crate's, layer for layer (the crate
+            // stops after its first empty layer; the record form recorded all four).
+            record_frame(
+                gpu,
+                &peeler,
+                &engine.geometry(),
+                &scene.camera,
+                &mut targets,
+                None,
+            )
+            .expect("frame 1");
+            let coverage = targets.coverage_px().expect("frame 0 read back").to_vec();
+            assert_eq!(
+                &coverage[..expected.coverage_px.len()],
+                &expected.coverage_px[..],
+                "{name}: coverage"
+            );
+            assert!(coverage[expected.coverage_px.len()..].iter().all(|&c| c == 0));
+            println!("{name}: layers {}, coverage {coverage:?}", expected.layers_used());
+        }
+    });
+}
+
+#[test]
+fn multi_layer_ao_from_engine_buffers_equals_the_crate_path() {
+    validated(|gpu| {
+        let scene = builtin("cornell").expect("builtin");
+        let flat = scene.scene.flatten();
+        let settings = PeelSettings::default();
+        assert_eq!(settings.max_layers, 4);
+        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
+        let ao = AoPass::new(gpu).expect("AO pipelines");
+        let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
+        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+        let used = expected.layers_used();
+        assert!(
+            used > 1 && used < settings.max_layers,
+            "cornell: a multi-layer scene with a probe"
+        );
+        for method in [
+            AoMethod::Ssao,
+            AoMethod::SsaoNormal,
+            AoMethod::Hbao,
+            AoMethod::Gtao,
+        ] {
+            let ao_settings = AoSettings::new(method, Preset::Medium, scene.radius);
+            let ao_targets = AoTargets::new(gpu, W, H, ao_settings.blur.is_some()).expect("AO targets");
+            let crate_ao = ao
+                .run(gpu, &expected, &scene.camera, &ao_settings)
+                .expect("crate AO");
+            let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
+            let mean = a.iter().sum::<f32>() / a.len() as f32;
+            let occluded = a.iter().filter(|&&x| x < 0.9).count();
+            assert!(
+                occluded > 0,
+                "{method:?}: the scene is occluded somewhere (non-trivial test)"
+            );
+            // Limited to the crate's layers, the kernel reads bit-identical layers (the test
+            // above), with the same parameters and noise: the same f32 operations on the same
+            // inputs, so tolerance 0. With the recorded (empty) probe layer as well, the kernels
+            // learn that a last surface has nothing behind it (an open surface, not one of unknown
+            // thickness): that may change HBAO and GTAO, and is reported, not compared.
+            for (max_layers, exact) in [(used, true), (settings.max_layers, false)] {
+                let recorded = record_frame(
+                    gpu,
+                    &peeler,
+                    &engine.geometry(),
+                    &scene.camera,
+                    &mut targets,
+                    Some((&ao, &ao_settings, &ao_targets, max_layers)),
+                )
+                .expect("engine frame");
+                assert!(recorded.layers_recorded > used, "the probe layer is recorded");
+                let b = gpu.read_image_f32(&ao_targets.image, 0).expect("read");
+                let max = a
+                    .iter()
+                    .zip(&b)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0f32, f32::max);
+                let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+                println!(
+                "{method:?}: kernel reads {} layers: max |dAO| {max}, {differ} px differ, mean AO {mean:.4}",
+                recorded.layers_recorded.min(max_layers)
+            );
+                if exact {
+                    assert_eq!(max, 0.0, "{method:?}");
+                }
+            }
+        }
+    });
+}
+
+#[test]
+fn half_float_positions_and_face_normals() {
+    validated(|gpu| {
+        let scene = builtin("nested").expect("builtin");
+        let flat = scene.scene.flatten();
+        let settings = PeelSettings::default();
+        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
+        let want = layers(gpu, &expected, expected.layers_used());
+
+        // nested's corners are multiples of 0.5 below 2: exact in f16, so the G-buffer is too.
+        let half = VertexLayout {
+            position_format: vk::Format::R16G16B16A16_SFLOAT,
+            stride_bytes: 24,
+            position_offset_bytes: 0,
+            normal: Some((vk::Format::R32G32B32_SFLOAT, 8)),
+        };
+        // No engine normals: the peel stores the face normal. nested's vertex normals are its face
+        // normals, so only the derivative-based face normal's rounding and the RG16F encoding
+        // separate the two: 2e-3, the normal tolerance of tests/peeling.rs.
+        let no_normals = VertexLayout {
+            normal: None,
+            ..ENGINE_LAYOUT
+        };
+        for (layout, encoding, exact_normals) in
+            [(half, Encoding::F16, true), (no_normals, Encoding::F32, false)]
+        {
+            let engine = engine_mesh(gpu, &flat, layout, encoding);
+            let peeler = DepthPeeler::for_layout(gpu, &layout).expect("peeler");
+            let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+            record_frame(
+                gpu,
+                &peeler,
+                &engine.geometry(),
+                &scene.camera,
+                &mut targets,
+                None,
+            )
+            .expect("frame");
+            let got = layers(gpu, targets.gbuffer(), expected.layers_used());
+            for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+                let what = format!("{:?} layer {k}", layout.position_format);
+                if exact_normals {
+                    assert_same_layer(a, b, &what);
+                    continue;
+                }
+                assert_eq!(a.depth, b.depth, "{what}: depth");
+                assert_eq!(a.front_facing, b.front_facing, "{what}: facing");
+                let worst = a
+                    .normal
+                    .iter()
+                    .zip(&b.normal)
+                    .map(|(x, y)| (*x - *y).length())
+                    .fold(0.0f32, f32::max);
+                println!("face normals, layer {k}: max |dn| {worst:.2e}");
+                assert!(worst < 2e-3, "{what}: face normal off by {worst}");
+            }
+        }
+    });
+}
+
+#[test]
+fn layers_grow_by_the_probe_and_shrink_at_once() {
+    validated(|gpu| {
+        let plane = builtin("plane").expect("builtin");
+        let nested = builtin("nested").expect("builtin");
+        let (plane_flat, nested_flat) = (plane.scene.flatten(), nested.scene.flatten());
+        let settings = PeelSettings::default();
+        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+        let plane_mesh = engine_mesh(gpu, &plane_flat, ENGINE_LAYOUT, Encoding::F32);
+        let nested_mesh = engine_mesh(gpu, &nested_flat, ENGINE_LAYOUT, Encoding::F32);
+        // nested has 6 layers through the middle (4 kept of K = 4), plane 1.
+        let plane_layers = crate_peel(gpu, &plane_flat, &plane.camera, &settings).layers_used();
+        let nested_layers = crate_peel(gpu, &nested_flat, &nested.camera, &settings).layers_used();
+        assert_eq!((plane_layers, nested_layers), (1, 4));
+        let scenes = [(&plane_mesh, &plane.camera), (&nested_mesh, &nested.camera)];
+        // Scene per frame, and the layers each frame must record with one and with two frames in
+        // flight: the rule sees the coverage of the frame `frames_in_flight` back.
+        let schedule = [0, 0, 1, 1, 1, 1, 1, 0, 0, 0];
+        let expected = [
+            (1, vec![4, 2, 2, 3, 4, 4, 4, 4, 2, 2]),
+            (2, vec![4, 4, 2, 2, 3, 3, 4, 4, 4, 2]),
+        ];
+        for (frames_in_flight, want) in expected {
+            let mut targets = PeelTargets::new(gpu, W, H, &settings, frames_in_flight).expect("targets");
+            let mut got = Vec::new();
+            for &s in &schedule {
+                let (mesh, camera) = scenes[s];
+                let r =
+                    record_frame(gpu, &peeler, &mesh.geometry(), camera, &mut targets, None).expect("frame");
+                got.push(r.layers_recorded);
+            }
+            println!("{frames_in_flight} in flight: {got:?}");
+            assert_eq!(got, want, "{frames_in_flight} frame(s) in flight");
+        }
+    });
+}
+
+#[test]
+fn misuse_is_a_typed_error() {
+    validated(|gpu| {
+        let scene = builtin("cornell").expect("builtin");
+        let flat = scene.scene.flatten();
+        let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
+        let owner = &engine._vertex_memory;
+
+        // Wrapping: neither vertex nor index usage, a null handle, size 0.
+        // SAFETY (all three): refused before the handle is used.
+        let wrap = |raw, size, usage| unsafe { Buffer::from_external(gpu, raw, size, usage) };
+        for (raw, size, usage) in [
+            (
+                owner.handle(),
+                owner.size_bytes(),
+                vk::BufferUsageFlags::STORAGE_BUFFER,
+            ),
+            (vk::Buffer::null(), 64, vk::BufferUsageFlags::VERTEX_BUFFER),
+            (owner.handle(), 0, vk::BufferUsageFlags::VERTEX_BUFFER),
+        ] {
+            assert!(matches!(wrap(raw, size, usage), Err(VkError::InvalidArgument(_))));
+        }
+
+        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+        let settings = PeelSettings::default();
+        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+        let refuse = |geometry: &PeelGeometry<'_>, targets: &mut PeelTargets| {
+            record_frame(gpu, &peeler, geometry, &scene.camera, targets, None)
+                .err()
+                .unwrap_or_else(|| panic!("accepted"))
+        };
+        // The vertex buffer wrapped as an index buffer only, in the vertex role.
+        let as_index = external(gpu, owner, vk::BufferUsageFlags::INDEX_BUFFER);
+        let g = PeelGeometry {
+            vertices: &as_index,
+            ..engine.geometry()
+        };
+        assert!(matches!(
+            refuse(&g, &mut targets),
+            PeelError::Input(InputError::BufferUsage { role: "vertex", .. })
+        ));
+        // An index count past the end of the index buffer (by one triangle).
+        let capacity = engine.indices.size_bytes() / 2;
+        let mut draws = engine.draws.clone();
+        draws[1].index_count += 3;
+        let g = PeelGeometry {
+            draws: &draws,
+            ..engine.geometry()
+        };
+        match refuse(&g, &mut targets) {
+            PeelError::Input(InputError::IndexRange {
+                draw: 1, capacity: c, ..
+            }) => assert_eq!(c, capacity),
+            e => panic!("{e}"),
+        }
+        // Not a triangle list; a vertex offset past the vertex buffer; a NaN transform.
+        let mut draws = engine.draws.clone();
+        draws[0].index_count -= 1;
+        let g = PeelGeometry {
+            draws: &draws,
+            ..engine.geometry()
+        };
+        assert!(matches!(
+            refuse(&g, &mut targets),
+            PeelError::Input(InputError::NotTriangles { .. })
+        ));
+        let mut draws = engine.draws.clone();
+        draws[1].vertex_offset = 1 << 20;
+        let g = PeelGeometry {
+            draws: &draws,
+            ..engine.geometry()
+        };
+        assert!(matches!(
+            refuse(&g, &mut targets),
+            PeelError::Input(InputError::VertexOffset { .. })
+        ));
+        let mut draws = engine.draws.clone();
+        draws[0].placement = Placement::ViewFromModel(DMat4::from_diagonal(glam::DVec4::splat(f64::NAN)));
+        let g = PeelGeometry {
+            draws: &draws,
+            ..engine.geometry()
+        };
+        assert!(matches!(
+            refuse(&g, &mut targets),
+            PeelError::Input(InputError::NonFinitePlacement { draw: 0 })
+        ));
+        // 8-bit indices; geometry of another layout than the peeler's.
+        let g = PeelGeometry {
+            index_type: vk::IndexType::UINT8_EXT,
+            ..engine.geometry()
+        };
+        assert!(matches!(
+            refuse(&g, &mut targets),
+            PeelError::Input(InputError::UnsupportedIndexType(_))
+        ));
+        let g = PeelGeometry {
+            layout: VertexLayout::CRATE,
+            ..engine.geometry()
+        };
+        assert!(matches!(
+            refuse(&g, &mut targets),
+            PeelError::Input(InputError::LayoutMismatch { .. })
+        ));
+        // Formats the peel does not read, and attributes outside the vertex or misaligned.
+        let bad_layouts = [
+            VertexLayout {
+                position_format: vk::Format::R8G8B8A8_UNORM,
+                ..ENGINE_LAYOUT
+            },
+            VertexLayout {
+                normal: Some((vk::Format::R64G64B64_SFLOAT, 8)),
+                ..ENGINE_LAYOUT
+            },
+            VertexLayout {
+                position_offset_bytes: 24,
+                ..ENGINE_LAYOUT
+            },
+            VertexLayout {
+                position_offset_bytes: 6,
+                ..ENGINE_LAYOUT
+            },
+        ];
+        for (i, layout) in bad_layouts.iter().enumerate() {
+            match DepthPeeler::for_layout(gpu, layout) {
+                Err(PeelError::Input(InputError::UnsupportedFormat { .. })) if i < 2 => {}
+                Err(PeelError::Input(InputError::Layout(_))) if i >= 2 => {}
+                Err(e) => panic!("layout {i}: {e}"),
+                Ok(_) => panic!("layout {i} accepted"),
+            }
+        }
+        // Refusals recorded nothing: the targets still record their first frame with all layers,
+        // and the engine's buffers still work after a wrapper of them was dropped.
+        drop(as_index);
+        let r = record_frame(
+            gpu,
+            &peeler,
+            &engine.geometry(),
+            &scene.camera,
+            &mut targets,
+            None,
+        )
+        .expect("frame");
+        assert_eq!((r.frame, r.layers_recorded), (0, settings.max_layers));
+    });
+}
