@@ -89,6 +89,20 @@ impl EngineMesh {
 /// Splits `flat` into two meshes (first and second half of its triangles, order kept), each
 /// with its own compact vertex list stored in model space, and writes them engine-style.
 fn engine_mesh(gpu: &Gpu, flat: &FlatMesh, layout: VertexLayout, encoding: Encoding) -> EngineMesh {
+    let turns = [0, 1].map(|axis| (half_turn(axis), Placement::WorldFromModel(half_turn(axis))));
+    placed_engine_mesh(gpu, flat, layout, encoding, turns)
+}
+
+/// [`engine_mesh`] with each half's vertices mapped by its own `model_from_flat` (normals by
+/// its inverse transpose, left unnormalised: the shader normalises) and drawn with its own
+/// placement.
+fn placed_engine_mesh(
+    gpu: &Gpu,
+    flat: &FlatMesh,
+    layout: VertexLayout,
+    encoding: Encoding,
+    split: [(DMat4, Placement); 2],
+) -> EngineMesh {
     let triangles = flat.triangle_count();
     let halves = [0..triangles / 2, triangles / 2..triangles];
     let mut vertex_bytes = Vec::new();
@@ -96,7 +110,8 @@ fn engine_mesh(gpu: &Gpu, flat: &FlatMesh, layout: VertexLayout, encoding: Encod
     let mut draws = Vec::new();
     let mut vertex_base = 0usize;
     for (half, range) in halves.into_iter().enumerate() {
-        let model_from_world = half_turn(half);
+        let (model_from_flat, placement) = split[half];
+        let normal_from_flat = model_from_flat.inverse().transpose();
         let first_index = indices.len() as u32;
         let mut local: Vec<u32> = Vec::new();
         for i in flat.indices[3 * range.start..3 * range.end].iter().copied() {
@@ -107,10 +122,10 @@ fn engine_mesh(gpu: &Gpu, flat: &FlatMesh, layout: VertexLayout, encoding: Encod
             indices.push(u16::try_from(slot).expect("a mesh of < 65536 vertices"));
         }
         for &v in &local {
-            let p = model_from_world
+            let p = model_from_flat
                 .transform_point3(flat.positions[v as usize].as_dvec3())
                 .as_vec3();
-            let n = model_from_world
+            let n = normal_from_flat
                 .transform_vector3(flat.normals[v as usize].as_dvec3())
                 .as_vec3();
             let mut vertex = vec![0xAB_u8; layout.stride_bytes as usize];
@@ -124,7 +139,7 @@ fn engine_mesh(gpu: &Gpu, flat: &FlatMesh, layout: VertexLayout, encoding: Encod
             first_index,
             index_count: (indices.len() as u32) - first_index,
             vertex_offset: vertex_base as i32,
-            placement: Placement::WorldFromModel(model_from_world),
+            placement,
         });
         vertex_base += local.len();
     }
@@ -616,5 +631,118 @@ fn misuse_is_a_typed_error() {
         )
         .expect("frame");
         assert_eq!((r.frame, r.layers_recorded), (0, settings.max_layers));
+    });
+}
+
+#[test]
+fn non_uniform_scale_takes_normals_through_the_inverse_transpose() {
+    validated(|gpu| {
+        // Smooth normals at every angle: a transform that treats normals like positions shows.
+        let scene = builtin("spheres").expect("builtin");
+        let flat = scene.scene.flatten();
+        let settings = PeelSettings::default();
+        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
+        // Scales by powers of two: the model-space positions (world / scale), the composed
+        // model-view matrix (view columns times the scale) and every product in the vertex
+        // shader are exact, so depth and facing stay bit-exact, as with the half-turns.
+        let scales = [DVec3::new(2.0, 0.5, 1.0), DVec3::new(0.5, 1.0, 4.0)];
+        let split = scales.map(|d| {
+            let world_from_model = DMat4::from_diagonal(d.extend(1.0));
+            (
+                world_from_model.inverse(),
+                Placement::WorldFromModel(world_from_model),
+            )
+        });
+        let engine = placed_engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32, split);
+        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+        record_frame(
+            gpu,
+            &peeler,
+            &engine.geometry(),
+            &scene.camera,
+            &mut targets,
+            None,
+        )
+        .expect("frame");
+        let want = layers(gpu, &expected, expected.layers_used());
+        let got = layers(gpu, targets.gbuffer(), expected.layers_used());
+        for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(a.depth, b.depth, "layer {k}: depth");
+            assert_eq!(a.front_facing, b.front_facing, "layer {k}: facing");
+            // The cofactor matrix is built from cross products in f32 (~1e-6 relative) and
+            // the stored normal is RG16F-encoded (~1e-3): the tolerance of tests/peeling.rs.
+            let worst = a
+                .normal
+                .iter()
+                .zip(&b.normal)
+                .map(|(x, y)| (*x - *y).length())
+                .fold(0.0f32, f32::max);
+            println!("scaled normals, layer {k}: max |dn| {worst:.2e}");
+            assert!(worst < 2e-3, "layer {k}: normal off by {worst}");
+        }
+        // The control: the model-space normals taken through the model matrix itself (as a
+        // position would be) miss the world normals by far more than the tolerance.
+        let plain_error = flat
+            .normals
+            .iter()
+            .map(|n| {
+                let s = scales[0].as_vec3();
+                ((s * (s * *n)).normalize() - *n).length()
+            })
+            .fold(0.0f32, f32::max);
+        assert!(plain_error > 0.3, "{plain_error}");
+    });
+}
+
+#[test]
+fn far_from_the_origin_the_model_view_is_composed_in_f64() {
+    validated(|gpu| {
+        let scene = builtin("nested").expect("builtin");
+        let flat = scene.scene.flatten();
+        let settings = PeelSettings::default();
+        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
+        // The same scene and camera moved 1e7 from the origin, where f32 steps are 1 unit: the
+        // engine keeps the model in model coordinates (the small ones) and its view matrix in
+        // f64. In f64, view_from_world * world_from_model is the near-origin view matrix within
+        // ~1e7 * 2^-52 = 2e-9, and each of its entries is an f32 value, which rounding to f32
+        // returns exactly when off by less than half its ulp (> 1e-8 for every nonzero entry
+        // here): the f32 matrix the GPU gets is the crate's, and the G-buffer is bit-exact.
+        let offset = DVec3::new(1.0e7, -2.5e6, 3.0e6);
+        let view_from_world_far = scene.camera.view_from_world.as_dmat4() * DMat4::from_translation(-offset);
+        let world_from_model = DMat4::from_translation(offset);
+        let view_from_model = view_from_world_far * world_from_model;
+        let split = [(DMat4::IDENTITY, Placement::ViewFromModel(view_from_model)); 2];
+        let engine = placed_engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32, split);
+        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+        // The camera's own (f32) view matrix is not used by a ViewFromModel draw: only its
+        // projection is.
+        let far_camera = Camera {
+            view_from_world: view_from_world_far.as_mat4(),
+            ..scene.camera
+        };
+        record_frame(gpu, &peeler, &engine.geometry(), &far_camera, &mut targets, None).expect("frame");
+        let want = layers(gpu, &expected, expected.layers_used());
+        let got = layers(gpu, targets.gbuffer(), expected.layers_used());
+        for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+            assert_same_layer(a, b, &format!("far layer {k}"));
+        }
+        // The control: composing with the f32 view matrix far from the origin (what a
+        // WorldFromModel draw does with that camera) rounds the translation to whole units and
+        // moves the surfaces visibly.
+        let naive = [(DMat4::IDENTITY, Placement::WorldFromModel(world_from_model)); 2];
+        let engine = placed_engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32, naive);
+        record_frame(gpu, &peeler, &engine.geometry(), &far_camera, &mut targets, None).expect("frame");
+        let naive0 = targets.gbuffer().read_layer(gpu, 0).expect("read");
+        let off = naive0
+            .depth
+            .iter()
+            .zip(&want[0].depth)
+            .filter(|(a, b)| b.is_finite() && (!a.is_finite() || (*a - *b).abs() > 0.01 * *b))
+            .count();
+        let covered = want[0].depth.iter().filter(|d| d.is_finite()).count();
+        println!("f32 composition at 1e7: {off} of {covered} covered px off by > 1%");
+        assert!(off * 10 > covered, "{off} of {covered}");
     });
 }
