@@ -5,7 +5,10 @@
 //! The engine's buffers are laid out unlike the crate's (32-byte vertices, position at byte 8,
 //! normal at byte 20, 8 bytes of unrelated data first, UINT16 indices), a built-in scene is
 //! split into two meshes drawn with two different transforms, and the result must equal the
-//! crate's own peel of the same scene.
+//! crate's own peel of the same scene. Most tests wrap buffers of the crate's own context; the
+//! last one is an engine written with plain ash (its own instance, device, memory, command
+//! buffers and fences) that records the peel and AO into its command buffers with two frames
+//! in flight.
 //!
 //! Why equality can be exact: each mesh is stored in model space as the world-space vertices
 //! mapped by a half-turn (about X for one mesh, about Y for the other), and drawn with that
@@ -103,6 +106,34 @@ fn placed_engine_mesh(
     encoding: Encoding,
     split: [(DMat4, Placement); 2],
 ) -> EngineMesh {
+    let (vertex_bytes, index_bytes, draws) = engine_data(flat, layout, encoding, split);
+    let vertex_memory = gpu
+        .upload_buffer(
+            &vertex_bytes,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+            "engine vertices",
+        )
+        .expect("upload");
+    let index_memory = gpu
+        .upload_buffer(&index_bytes, vk::BufferUsageFlags::INDEX_BUFFER, "engine indices")
+        .expect("upload");
+    EngineMesh {
+        vertices: external(gpu, &vertex_memory, vk::BufferUsageFlags::VERTEX_BUFFER),
+        indices: external(gpu, &index_memory, vk::BufferUsageFlags::INDEX_BUFFER),
+        _vertex_memory: vertex_memory,
+        _index_memory: index_memory,
+        layout,
+        draws,
+    }
+}
+
+/// The vertex bytes, UINT16 index bytes and draws of [`placed_engine_mesh`].
+fn engine_data(
+    flat: &FlatMesh,
+    layout: VertexLayout,
+    encoding: Encoding,
+    split: [(DMat4, Placement); 2],
+) -> (Vec<u8>, Vec<u8>, Vec<MeshDraw>) {
     let triangles = flat.triangle_count();
     let halves = [0..triangles / 2, triangles / 2..triangles];
     let mut vertex_bytes = Vec::new();
@@ -144,24 +175,7 @@ fn placed_engine_mesh(
         vertex_base += local.len();
     }
     let index_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-    let vertex_memory = gpu
-        .upload_buffer(
-            &vertex_bytes,
-            vk::BufferUsageFlags::VERTEX_BUFFER,
-            "engine vertices",
-        )
-        .expect("upload");
-    let index_memory = gpu
-        .upload_buffer(&index_bytes, vk::BufferUsageFlags::INDEX_BUFFER, "engine indices")
-        .expect("upload");
-    EngineMesh {
-        vertices: external(gpu, &vertex_memory, vk::BufferUsageFlags::VERTEX_BUFFER),
-        indices: external(gpu, &index_memory, vk::BufferUsageFlags::INDEX_BUFFER),
-        _vertex_memory: vertex_memory,
-        _index_memory: index_memory,
-        layout,
-        draws,
-    }
+    (vertex_bytes, index_bytes, draws)
 }
 
 fn external(gpu: &Gpu, owner: &Buffer, usage: vk::BufferUsageFlags) -> Buffer {
@@ -745,4 +759,367 @@ fn far_from_the_origin_the_model_view_is_composed_in_f64() {
         println!("f32 composition at 1e7: {off} of {covered} covered px off by > 1%");
         assert!(off * 10 > covered, "{off} of {covered}");
     });
+}
+
+/// A minimal engine written with plain ash: its own instance (validation with synchronization
+/// validation), device, queue, command buffers and fences, and buffers in memory it allocates
+/// itself. The crate sees it only through `Gpu::from_external`, `Buffer::from_external` and
+/// `Recorder::external`.
+mod engine {
+    use layered_ao::vk::ash::{self, vk};
+    use layered_ao::vk::{
+        attach_validation_monitor, enable_required_features, required_device_extensions, ValidationAttachment,
+    };
+
+    pub struct Engine {
+        _entry: ash::Entry,
+        pub instance: ash::Instance,
+        pub physical: vk::PhysicalDevice,
+        pub device: ash::Device,
+        pub family: u32,
+        pub queue: vk::Queue,
+        pool: vk::CommandPool,
+        pub frames: Vec<(vk::CommandBuffer, vk::Fence)>,
+        memory: Vec<(vk::Buffer, vk::DeviceMemory)>,
+        pub validation: Option<ValidationAttachment>,
+    }
+
+    impl Engine {
+        pub fn new(frames_in_flight: usize) -> Engine {
+            // SAFETY: loading the system's Vulkan loader; everything below follows the spec's
+            // valid usage for instance, device and object creation, and `Drop` destroys in
+            // reverse order after the device is idle.
+            unsafe {
+                let entry = ash::Entry::load().expect("Vulkan loader");
+                let layers = [c"VK_LAYER_KHRONOS_validation".as_ptr()];
+                let extensions = [
+                    ash::ext::debug_utils::NAME.as_ptr(),
+                    ash::ext::validation_features::NAME.as_ptr(),
+                ];
+                let enabled = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+                let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled);
+                let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
+                let info = vk::InstanceCreateInfo::default()
+                    .application_info(&app)
+                    .enabled_layer_names(&layers)
+                    .enabled_extension_names(&extensions)
+                    .push_next(&mut features);
+                let instance = entry.create_instance(&info, None).expect("engine instance");
+                let validation = Some(attach_validation_monitor(&entry, &instance).expect("messenger"));
+                let physical = instance.enumerate_physical_devices().expect("devices")[0];
+                let family = instance
+                    .get_physical_device_queue_family_properties(physical)
+                    .iter()
+                    .position(|q| {
+                        q.queue_flags
+                            .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
+                    })
+                    .expect("a graphics+compute family") as u32;
+                let api = instance
+                    .get_physical_device_properties(physical)
+                    .api_version
+                    .min(vk::API_VERSION_1_3);
+                assert!(
+                    api >= vk::API_VERSION_1_3,
+                    "the test engine is written for Vulkan 1.3"
+                );
+                let ext: Vec<_> = required_device_extensions(api)
+                    .iter()
+                    .map(|e| e.as_ptr())
+                    .collect();
+                let mut core = vk::PhysicalDeviceFeatures::default();
+                let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
+                let mut v13 = vk::PhysicalDeviceVulkan13Features::default();
+                enable_required_features(&mut core, &mut v12, &mut v13);
+                let priorities = [1.0];
+                let queues = [vk::DeviceQueueCreateInfo::default()
+                    .queue_family_index(family)
+                    .queue_priorities(&priorities)];
+                let info = vk::DeviceCreateInfo::default()
+                    .queue_create_infos(&queues)
+                    .enabled_extension_names(&ext)
+                    .enabled_features(&core)
+                    .push_next(&mut v12)
+                    .push_next(&mut v13);
+                let device = instance
+                    .create_device(physical, &info, None)
+                    .expect("engine device");
+                let queue = device.get_device_queue(family, 0);
+                let pool = device
+                    .create_command_pool(
+                        &vk::CommandPoolCreateInfo::default()
+                            .queue_family_index(family)
+                            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                        None,
+                    )
+                    .expect("pool");
+                let cmds = device
+                    .allocate_command_buffers(
+                        &vk::CommandBufferAllocateInfo::default()
+                            .command_pool(pool)
+                            .command_buffer_count(frames_in_flight as u32),
+                    )
+                    .expect("command buffers");
+                let frames = cmds
+                    .into_iter()
+                    .map(|c| {
+                        let signalled = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+                        (c, device.create_fence(&signalled, None).expect("fence"))
+                    })
+                    .collect();
+                Engine {
+                    _entry: entry,
+                    instance,
+                    physical,
+                    device,
+                    family,
+                    queue,
+                    pool,
+                    frames,
+                    memory: Vec::new(),
+                    validation,
+                }
+            }
+        }
+
+        /// A host-visible buffer holding `data`, as an engine's upload heap would give it.
+        pub fn buffer(&mut self, data: &[u8], usage: vk::BufferUsageFlags) -> vk::Buffer {
+            // SAFETY: valid create infos; the memory type is host-visible and coherent, so the
+            // mapped write is visible to the device at the next submission.
+            unsafe {
+                let d = &self.device;
+                let buffer = d
+                    .create_buffer(
+                        &vk::BufferCreateInfo::default()
+                            .size(data.len() as u64)
+                            .usage(usage),
+                        None,
+                    )
+                    .expect("buffer");
+                let req = d.get_buffer_memory_requirements(buffer);
+                let props = self.instance.get_physical_device_memory_properties(self.physical);
+                let want = vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
+                let index = (0..props.memory_type_count)
+                    .find(|&i| {
+                        req.memory_type_bits & (1 << i) != 0
+                            && props.memory_types[i as usize].property_flags.contains(want)
+                    })
+                    .expect("a host-visible memory type");
+                let memory = d
+                    .allocate_memory(
+                        &vk::MemoryAllocateInfo::default()
+                            .allocation_size(req.size)
+                            .memory_type_index(index),
+                        None,
+                    )
+                    .expect("memory");
+                d.bind_buffer_memory(buffer, memory, 0).expect("bind");
+                let ptr = d
+                    .map_memory(memory, 0, req.size, vk::MemoryMapFlags::empty())
+                    .expect("map");
+                std::ptr::copy_nonoverlapping(data.as_ptr(), ptr as *mut u8, data.len());
+                d.unmap_memory(memory);
+                self.memory.push((buffer, memory));
+                buffer
+            }
+        }
+
+        /// Waits for frame slot `i`'s previous submission and begins its command buffer.
+        pub fn begin(&self, i: usize) -> vk::CommandBuffer {
+            let (cmd, fence) = self.frames[i];
+            // SAFETY: the fence and command buffer are this engine's; waiting on the fence
+            // first means the command buffer is no longer pending when it is reset.
+            unsafe {
+                self.device
+                    .wait_for_fences(&[fence], true, u64::MAX)
+                    .expect("wait");
+                self.device.reset_fences(&[fence]).expect("reset");
+                self.device
+                    .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
+                    .expect("reset");
+                self.device
+                    .begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
+                    .expect("begin");
+            }
+            cmd
+        }
+
+        /// Ends and submits frame slot `i`'s command buffer, without waiting.
+        pub fn submit(&self, i: usize) {
+            let (cmd, fence) = self.frames[i];
+            // SAFETY: `cmd` is recording (begun in `begin`) and the queue is used from this
+            // thread only.
+            unsafe {
+                self.device.end_command_buffer(cmd).expect("end");
+                let cmds = [cmd];
+                let submit = vk::SubmitInfo::default().command_buffers(&cmds);
+                self.device
+                    .queue_submit(self.queue, &[submit], fence)
+                    .expect("submit");
+            }
+        }
+
+        pub fn wait_idle(&self) {
+            // SAFETY: no other thread uses the device.
+            unsafe { self.device.device_wait_idle() }.expect("idle");
+        }
+    }
+
+    impl Drop for Engine {
+        fn drop(&mut self) {
+            // SAFETY: the crate's context and objects were dropped by the test before the
+            // engine; after the idle wait nothing is in use. The messenger goes after the
+            // device (so leaks reported at device destruction are counted), before the instance.
+            unsafe {
+                let _ = self.device.device_wait_idle();
+                for (b, m) in self.memory.drain(..) {
+                    self.device.destroy_buffer(b, None);
+                    self.device.free_memory(m, None);
+                }
+                for (_, f) in &self.frames {
+                    self.device.destroy_fence(*f, None);
+                }
+                self.device.destroy_command_pool(self.pool, None);
+                self.device.destroy_device(None);
+                self.validation = None;
+                self.instance.destroy_instance(None);
+            }
+        }
+    }
+}
+
+/// Vertex and index buffers the engine made, wrapped for the crate.
+struct EngineBuffers {
+    vertices: Buffer,
+    indices: Buffer,
+    draws: Vec<MeshDraw>,
+}
+
+impl EngineBuffers {
+    fn new(engine: &mut engine::Engine, gpu: &Gpu, flat: &FlatMesh) -> Self {
+        let turns = [0, 1].map(|axis| (half_turn(axis), Placement::WorldFromModel(half_turn(axis))));
+        let (v, i, draws) = engine_data(flat, ENGINE_LAYOUT, Encoding::F32, turns);
+        let wrap = |raw, size: usize, usage| {
+            // SAFETY: the engine made `raw` on the device the context wraps, with this size and
+            // usage, and destroys it only after the context is gone; the indices name vertices
+            // of their own mesh's range.
+            unsafe { Buffer::from_external(gpu, raw, size as u64, usage) }.expect("wrap")
+        };
+        let usage = vk::BufferUsageFlags::VERTEX_BUFFER;
+        let vertices = wrap(engine.buffer(&v, usage), v.len(), usage);
+        let usage = vk::BufferUsageFlags::INDEX_BUFFER;
+        let indices = wrap(engine.buffer(&i, usage), i.len(), usage);
+        Self {
+            vertices,
+            indices,
+            draws,
+        }
+    }
+
+    fn geometry(&self) -> PeelGeometry<'_> {
+        PeelGeometry {
+            vertices: &self.vertices,
+            layout: ENGINE_LAYOUT,
+            indices: &self.indices,
+            index_type: vk::IndexType::UINT16,
+            draws: &self.draws,
+        }
+    }
+}
+
+#[test]
+fn an_engine_records_peel_and_ao_with_two_frames_in_flight() {
+    const FRAMES_IN_FLIGHT: usize = 2;
+    let mut engine = engine::Engine::new(FRAMES_IN_FLIGHT);
+    let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
+    {
+        // SAFETY: the engine's objects belong together, were made with the crate's required
+        // extensions and features, and outlive the context (dropped at the end of this block,
+        // after the idle wait); the queue is used from this thread only.
+        let gpu = unsafe {
+            Gpu::from_external(layered_ao::vk::ExternalDevice {
+                instance: engine.instance.clone(),
+                instance_api_version: vk::API_VERSION_1_3,
+                physical: engine.physical,
+                device: engine.device.clone(),
+                queue_family: engine.family,
+                queue: Some(engine.queue),
+                allocator: None,
+            })
+        }
+        .expect("context over the engine's device");
+        let gpu = &gpu;
+        let plane = builtin("plane").expect("plane");
+        let cornell = builtin("cornell").expect("cornell");
+        let plane_buffers = EngineBuffers::new(&mut engine, gpu, &plane.scene.flatten());
+        let cornell_flat = cornell.scene.flatten();
+        let cornell_buffers = EngineBuffers::new(&mut engine, gpu, &cornell_flat);
+        let scenes = [
+            (&plane_buffers, &plane.camera),
+            (&cornell_buffers, &cornell.camera),
+        ];
+        let settings = PeelSettings::default();
+        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
+        let mut targets = PeelTargets::new(gpu, W, H, &settings, FRAMES_IN_FLIGHT as u32).expect("targets");
+        let ao = AoPass::new(gpu).expect("AO");
+        let ao_settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, cornell.radius);
+        let ao_targets = AoTargets::new(gpu, W, H, ao_settings.blur.is_some()).expect("AO targets");
+        // Each frame is recorded while the one before may still execute: the rule sees the
+        // coverage of the frame two back (as in `layers_grow_by_the_probe_and_shrink_at_once`),
+        // and the barriers between frames come from the tracked state of the shared layers.
+        let schedule = [0, 0, 1, 1, 1, 1, 1, 0, 0, 0, 1, 1, 1, 1, 1];
+        let want = [4, 4, 2, 2, 3, 3, 4, 4, 4, 2, 2, 2, 3, 3, 4];
+        let mut got = Vec::new();
+        for (frame, &s) in schedule.iter().enumerate() {
+            let (buffers, camera) = scenes[s];
+            let cmd = engine.begin(frame % FRAMES_IN_FLIGHT);
+            // SAFETY: `cmd` is the engine's, recording, outside rendering, on this thread; the
+            // crate's resources outlive its execution (the idle wait below).
+            let mut rec = unsafe { layered_ao::vk::Recorder::external(gpu, cmd) };
+            let r = peeler
+                .record(&mut rec, gpu, &buffers.geometry(), camera, &mut targets)
+                .expect("peel");
+            ao.record(
+                &mut rec,
+                targets.gbuffer(),
+                camera,
+                &ao_settings,
+                r.layers_recorded,
+                &ao_targets,
+            )
+            .expect("AO");
+            rec.flush();
+            drop(rec);
+            engine.submit(frame % FRAMES_IN_FLIGHT);
+            got.push(r.layers_recorded);
+        }
+        engine.wait_idle();
+        println!("layers recorded per frame: {got:?}");
+        assert_eq!(got, want);
+        // The last frame peeled cornell's three layers and an empty probe. Its AO must be the
+        // crate path's (three layers) bit for bit: the layers are identical (see the tests
+        // above), and this kernel treats an empty next layer exactly as no next layer (a
+        // surface without a peeled exit gets the assumed thickness either way), so it runs
+        // the same f32 operations on the same inputs.
+        let crate_gbuffer = crate_peel(gpu, &cornell_flat, &cornell.camera, &settings);
+        assert_eq!(crate_gbuffer.layers_used(), 3);
+        let crate_ao = ao
+            .run(gpu, &crate_gbuffer, &cornell.camera, &ao_settings)
+            .expect("crate AO");
+        let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
+        let b = gpu.read_image_f32(&ao_targets.image, 0).expect("read");
+        assert_eq!(a, b, "AO of the last frame");
+        assert!(a.iter().any(|&x| x < 0.9), "cornell is occluded somewhere");
+        drop((
+            crate_ao,
+            crate_gbuffer,
+            ao_targets,
+            targets,
+            plane_buffers,
+            cornell_buffers,
+        ));
+        assert_eq!(gpu.live_allocations(), 0, "{:?}", gpu.live_allocation_list());
+    }
+    drop(engine);
+    monitor.assert_clean();
 }
