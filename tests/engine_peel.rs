@@ -495,6 +495,8 @@ fn layers_grow_by_the_probe_and_shrink_at_once() {
                 let r =
                     record_frame(gpu, &peeler, &mesh.geometry(), camera, &mut targets, None).expect("frame");
                 got.push(r.layers_recorded);
+                // The G-buffer holds exactly this frame's layers: no pass can read a stale one.
+                assert_eq!(targets.gbuffer().layers_used(), r.layers_recorded);
             }
             println!("{frames_in_flight} in flight: {got:?}");
             assert_eq!(got, want, "{frames_in_flight} frame(s) in flight");

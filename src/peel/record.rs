@@ -31,7 +31,12 @@ struct CoverageSlot {
 /// The G-buffer of the record form, created once per size, layer count and number of frames
 /// in flight, and reused by every frame.
 pub struct PeelTargets {
+    /// Exactly the layers the latest frame recorded, so that every consumer of a
+    /// [`LayeredGBuffer`] (kernels, dual resolution, temporal filtering) reads only this
+    /// frame's surfaces.
     gbuffer: LayeredGBuffer,
+    /// The other allocated layers, kept for frames that record more.
+    spare: Vec<Layer>,
     zbuffer: Image,
     placeholder: Image,
     slots: Vec<CoverageSlot>,
@@ -45,9 +50,8 @@ pub struct PeelTargets {
 /// What one [`DepthPeeler::record`] recorded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RecordedPeel {
-    /// Layers 0..layers_recorded of [`PeelTargets::gbuffer`] hold this frame's surfaces (or
-    /// are empty); give it to the kernels as their layer limit (`AoPass::record`'s
-    /// `max_layers`): layers beyond it hold an older frame's.
+    /// The layers of [`PeelTargets::gbuffer`] after this record: this frame's surfaces, the
+    /// last of them possibly an empty probe.
     pub layers_recorded: u32,
     /// Frame number (0 for the first record into these targets).
     pub frame: u64,
@@ -118,6 +122,7 @@ impl PeelTargets {
                 coverage_px: Vec::new(),
                 gbuffer_ms: 0.0,
             },
+            spare: Vec::new(),
             zbuffer,
             placeholder: placeholder_image(gpu)?,
             slots,
@@ -128,9 +133,9 @@ impl PeelTargets {
         })
     }
 
-    /// Every allocated layer. Only the first `layers_recorded` of the latest
-    /// [`RecordedPeel`] belong to that frame; `coverage_px` is left empty here (see
-    /// [`PeelTargets::coverage_px`]).
+    /// The layers the latest record recorded (all `max_layers` before the first), ready for
+    /// `AoPass::record` and every other pass that reads a G-buffer; its `coverage_px` is left
+    /// empty (the counts arrive later, see [`PeelTargets::coverage_px`]).
     pub fn gbuffer(&self) -> &LayeredGBuffer {
         &self.gbuffer
     }
@@ -154,9 +159,15 @@ impl PeelTargets {
         self.layers_next
     }
 
-    /// Device memory of the layers, the z-buffer and the coverage buffers.
+    /// Device memory of every allocated layer, the z-buffer and the coverage buffers.
     pub fn bytes(&self) -> u64 {
+        let spare: u64 = self
+            .spare
+            .iter()
+            .map(|l| l.depth.size_bytes() + l.normal.as_ref().map_or(0, |n| n.size_bytes()))
+            .sum();
         self.gbuffer.bytes()
+            + spare
             + self.zbuffer.size_bytes()
             + self.placeholder.size_bytes()
             + self.slots.iter().map(|s| s.buffer.size_bytes()).sum::<u64>()
@@ -202,7 +213,21 @@ impl DepthPeeler {
             targets.layers_next = next_layer_count(&counts, targets.settings.max_layers);
             targets.coverage_px = Some(counts);
         }
-        let layers_recorded = targets.layers_next;
+        let wanted = targets.layers_next as usize;
+        // Layers move between the G-buffer and the spares as values: their images, views and
+        // tracked states go with them, so the barriers against earlier frames stay right.
+        let layers = &mut targets.gbuffer.layers;
+        while layers.len() > wanted {
+            targets.spare.extend(layers.pop());
+        }
+        while layers.len() < wanted {
+            match targets.spare.pop() {
+                Some(l) => layers.push(l),
+                None => break,
+            }
+        }
+        // Every layer is allocated (`max_layers` >= `layers_next`), so this is `wanted`.
+        let layers_recorded = layers.len() as u32;
         let slot = &targets.slots[index];
         rec.clear_color(&targets.placeholder, [0.0; 4]);
         rec.fill_buffer(&slot.buffer, 0);
