@@ -1125,3 +1125,127 @@ fn an_engine_records_peel_and_ao_with_two_frames_in_flight() {
     drop(engine);
     monitor.assert_clean();
 }
+
+#[test]
+fn peel_renderer_writes_multi_layer_ao_into_the_engine_image() {
+    use layered_ao::engine::{
+        EngineError, EngineImage, OutputMode, PeelFrame, PeelRenderer, PeelRendererDesc,
+    };
+    use layered_ao::vk::{ExternalState, Image, ImageDesc, Recorder};
+    validated(|gpu| {
+        let scene = builtin("cornell").expect("builtin");
+        let flat = scene.scene.flatten();
+        let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
+        let settings = PeelSettings::default();
+        // ssao-normal: an empty probe layer changes nothing for it (see the two-frames test),
+        // so the renderer's AO, which reads every recorded layer, must equal the crate path's.
+        let ao_settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, scene.radius);
+        let desc = PeelRendererDesc {
+            width: W,
+            height: H,
+            settings: ao_settings,
+            peel: settings,
+            layout: ENGINE_LAYOUT,
+            frames_in_flight: 1,
+            output_format: vk::Format::R32_SFLOAT,
+            output_mode: OutputMode::Store,
+        };
+        let mut renderer = PeelRenderer::new(gpu, &desc).expect("renderer");
+        let image = |w, h| {
+            // Sampled by the engine afterwards, read back by the test.
+            let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::SAMPLED
+                | vk::ImageUsageFlags::TRANSFER_SRC;
+            let desc = ImageDesc {
+                format: vk::Format::R32_SFLOAT,
+                width: w,
+                height: h,
+                layers: 1,
+                usage,
+            };
+            Image::new(gpu, &desc, "engine output").expect("image")
+        };
+        let output = image(W, H);
+        let sampled_next = ExternalState::new(
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            vk::AccessFlags2::SHADER_SAMPLED_READ,
+        );
+        let frame = |output| PeelFrame {
+            camera: &scene.camera,
+            geometry: engine.geometry(),
+            output: EngineImage {
+                image: output,
+                before: ExternalState::UNDEFINED,
+                after: sampled_next,
+            },
+        };
+        let run = |renderer: &mut PeelRenderer, frame: &PeelFrame<'_>| {
+            let mut result = None;
+            gpu.submit_once(|rec: &mut Recorder<'_>| {
+                result = Some(renderer.record_with(rec, frame));
+                Ok(())
+            })
+            .expect("submit");
+            result.expect("ran")
+        };
+        let first = run(&mut renderer, &frame(&output)).expect("frame 0");
+        let second = run(&mut renderer, &frame(&output)).expect("frame 1");
+        assert_eq!(
+            (first.layers_recorded, second.layers_recorded),
+            (4, 4),
+            "3 layers + probe"
+        );
+        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
+        let crate_ao = AoPass::new(gpu)
+            .expect("AO")
+            .run(gpu, &expected, &scene.camera, &ao_settings)
+            .expect("crate AO");
+        let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
+        let b = gpu.read_image_f32(&output, 0).expect("read");
+        // The output pass stores the AO texel of its own pixel in R32F: nothing is rounded.
+        assert_eq!(a, b, "engine output");
+        assert!(a.iter().any(|&x| x < 0.9));
+
+        // Refusals, each before a command is recorded.
+        let small = image(W / 2, H);
+        assert!(matches!(
+            run(&mut renderer, &frame(&small)),
+            Err(EngineError::SizeMismatch { image: "output", .. })
+        ));
+        let mut draws = engine.draws.clone();
+        draws[0].first_index = u32::MAX - 2;
+        let bad = PeelFrame {
+            geometry: PeelGeometry {
+                draws: &draws,
+                ..engine.geometry()
+            },
+            ..frame(&output)
+        };
+        assert!(matches!(
+            run(&mut renderer, &bad),
+            Err(EngineError::Peel(PeelError::Input(InputError::IndexRange { .. })))
+        ));
+        let no_normals = PeelRendererDesc {
+            peel: PeelSettings {
+                normals: false,
+                ..settings
+            },
+            ..desc
+        };
+        assert!(matches!(
+            PeelRenderer::new(gpu, &no_normals),
+            Err(EngineError::InvalidInput(_))
+        ));
+        // Resize (odd size) and reconfigure, then a frame at the new size.
+        renderer.resize(37, 23).expect("resize");
+        renderer
+            .reconfigure(&AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius))
+            .expect("reconfigure");
+        let resized = image(37, 23);
+        let r = run(&mut renderer, &frame(&resized)).expect("resized frame");
+        assert_eq!(r.frame, 0, "new targets start a new frame sequence");
+        let k = gpu.read_image_f32(&resized, 0).expect("read");
+        assert!(k.iter().all(|x| (0.0..=1.0).contains(x)));
+    });
+}

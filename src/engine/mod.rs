@@ -8,6 +8,9 @@
 //! 4. Every frame, [`AoRenderer::record`] into the engine's command buffer, naming for each
 //!    engine image the state it is in before and the state to leave it in after.
 //!
+//! For multi-layer AO from the engine's geometry instead of its depth buffer, a
+//! [`PeelRenderer`] depth-peels the engine's vertex and index buffers (see [`peel_input`]).
+//!
 //! What each input must be, before the recorded commands and after them:
 //!
 //! | image | usage it needs | before (the engine says, in [`EngineImage::before`]) | after |
@@ -24,10 +27,12 @@
 
 pub mod ao_output;
 pub mod depth_import;
+pub mod peel_input;
 mod renderer;
 
 pub use ao_output::{AoOutputPass, OutputMode};
 pub use depth_import::{DepthImport, NormalEncoding, NormalSpace, NormalsDesc};
+pub use peel_input::{PeelFrame, PeelRenderer, PeelRendererDesc};
 pub use renderer::{AoRenderer, EngineImage, FrameInputs, RendererDesc};
 
 use crate::ao::AoError;
@@ -46,6 +51,9 @@ pub enum EngineError {
     Vk(VkError),
     /// From the AO pass (invalid settings).
     Ao(AoError),
+    /// From the depth peel of the engine's geometry ([`PeelRenderer`]): buffers, vertex layout,
+    /// index ranges, draws ([`crate::peel::InputError`]) or peel settings.
+    Peel(crate::peel::PeelError),
     /// An image's size differs from the renderer's.
     SizeMismatch {
         image: &'static str,
@@ -68,6 +76,7 @@ impl fmt::Display for EngineError {
         match self {
             EngineError::Vk(e) => write!(f, "engine integration: {e}"),
             EngineError::Ao(e) => write!(f, "engine integration: {e}"),
+            EngineError::Peel(e) => write!(f, "engine integration: {e}"),
             EngineError::SizeMismatch {
                 image,
                 expected_px,
@@ -95,6 +104,7 @@ impl std::error::Error for EngineError {
         match self {
             EngineError::Vk(e) => Some(e),
             EngineError::Ao(e) => Some(e),
+            EngineError::Peel(e) => Some(e),
             _ => None,
         }
     }
@@ -111,6 +121,15 @@ impl From<AoError> for EngineError {
         match e {
             AoError::Vk(v) => EngineError::Vk(v),
             other => EngineError::Ao(other),
+        }
+    }
+}
+
+impl From<crate::peel::PeelError> for EngineError {
+    fn from(e: crate::peel::PeelError) -> Self {
+        match e {
+            crate::peel::PeelError::Vk(v) => EngineError::Vk(v),
+            other => EngineError::Peel(other),
         }
     }
 }
