@@ -1249,3 +1249,229 @@ fn peel_renderer_writes_multi_layer_ao_into_the_engine_image() {
         assert!(k.iter().all(|x| (0.0..=1.0).contains(x)));
     });
 }
+
+#[test]
+fn ten_peel_renderer_resize_and_reconfigure_cycles_leak_nothing() {
+    use layered_ao::ao::BlurSettings;
+    use layered_ao::engine::{
+        EngineError, EngineImage, OutputMode, PeelFrame, PeelRenderer, PeelRendererDesc,
+    };
+    use layered_ao::vk::{ExternalState, Image, ImageDesc};
+    validated(|gpu| {
+        let scene = builtin("cornell").expect("builtin");
+        let engine = engine_mesh(gpu, &scene.scene.flatten(), ENGINE_LAYOUT, Encoding::F32);
+        let mut settings = AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius);
+        let desc = PeelRendererDesc {
+            width: W,
+            height: H,
+            settings,
+            peel: PeelSettings::default(),
+            layout: ENGINE_LAYOUT,
+            frames_in_flight: 2,
+            output_format: vk::Format::R8_UNORM,
+            output_mode: OutputMode::Store,
+        };
+        let mut renderer = PeelRenderer::new(gpu, &desc).expect("renderer");
+        // Live allocations with the blur off and on (its scratch image is one more): each must
+        // stay what it was the first time, whatever the size.
+        let mut allocations_by_blur = [Some(gpu.live_allocations()), None];
+        let (mut width, mut height) = (W, H);
+        for cycle in 0..10u32 {
+            if cycle % 2 == 0 {
+                // Odd sizes too: the kernels' workgroups do not divide them.
+                (width, height) = (W - 11 * cycle, H + 5 * cycle);
+                renderer.resize(width, height).expect("resize");
+            } else {
+                settings.method = AoMethod::ALL[(cycle as usize / 2) % AoMethod::ALL.len()];
+                settings.blur = (cycle % 4 == 3).then(BlurSettings::default);
+                renderer.reconfigure(&settings).expect("reconfigure");
+            }
+            let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC;
+            let image_desc = ImageDesc {
+                format: vk::Format::R8_UNORM,
+                width,
+                height,
+                layers: 1,
+                usage,
+            };
+            let output = Image::new(gpu, &image_desc, "engine output").expect("image");
+            let frame = PeelFrame {
+                camera: &scene.camera,
+                geometry: engine.geometry(),
+                output: EngineImage {
+                    image: &output,
+                    before: ExternalState::UNDEFINED,
+                    after: ExternalState::UNDEFINED,
+                },
+            };
+            let mut recorded = None;
+            gpu.submit_once(|rec| {
+                if cycle == 0 {
+                    // An after-layout the image's usage does not allow is refused up front.
+                    let sampled = ExternalState::new(
+                        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                        vk::PipelineStageFlags2::FRAGMENT_SHADER,
+                        vk::AccessFlags2::SHADER_SAMPLED_READ,
+                    );
+                    let unsampled = PeelFrame {
+                        output: EngineImage {
+                            after: sampled,
+                            ..frame.output
+                        },
+                        ..frame
+                    };
+                    let refused = renderer.record_with(rec, &unsampled);
+                    assert!(
+                        matches!(refused, Err(EngineError::Vk(VkError::MissingUsage { .. }))),
+                        "{:?}",
+                        refused.err()
+                    );
+                }
+                recorded = Some(renderer.record_with(rec, &frame));
+                Ok(())
+            })
+            .expect("submit");
+            recorded.expect("ran").expect("frame");
+            let bytes = gpu.read_image_layer(&output, 0).expect("read");
+            assert_eq!(bytes.len() as u32, width * height);
+            assert!(
+                bytes.iter().any(|&b| b < 230),
+                "cycle {cycle}: cornell shows occlusion"
+            );
+            drop(output);
+            let live = gpu.live_allocations();
+            let expected = allocations_by_blur[settings.blur.is_some() as usize].get_or_insert(live);
+            assert_eq!(live, *expected, "cycle {cycle}: {:?}", gpu.live_allocation_list());
+        }
+        drop(renderer);
+        drop(engine);
+        // `validated` then checks that no allocation is live, and the validation layer reports
+        // any Vulkan object still alive when the device is destroyed.
+    });
+}
+
+#[test]
+fn peel_renderer_records_into_an_engines_command_buffers_with_two_frames_in_flight() {
+    use layered_ao::engine::{EngineImage, OutputMode, PeelRenderer, PeelRendererDesc};
+    use layered_ao::peel::half_to_f32;
+    use layered_ao::vk::{ExternalState, Image, ImageDesc};
+    const FRAMES_IN_FLIGHT: usize = 2;
+    const FRAMES: usize = 6;
+    let mut engine = engine::Engine::new(FRAMES_IN_FLIGHT);
+    let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
+    {
+        // SAFETY: as in `an_engine_records_peel_and_ao_with_two_frames_in_flight`. The frames
+        // are the engine's submissions; the context's queue serves only the readbacks after
+        // the idle wait.
+        let gpu = unsafe {
+            Gpu::from_external(layered_ao::vk::ExternalDevice {
+                instance: engine.instance.clone(),
+                instance_api_version: vk::API_VERSION_1_3,
+                physical: engine.physical,
+                device: engine.device.clone(),
+                queue_family: engine.family,
+                queue: Some(engine.queue),
+                allocator: None,
+            })
+        }
+        .expect("context over the engine's device");
+        let gpu = &gpu;
+        let cornell = builtin("cornell").expect("cornell");
+        let flat = cornell.scene.flatten();
+        let buffers = EngineBuffers::new(&mut engine, gpu, &flat);
+        let peel = PeelSettings::default();
+        let settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, cornell.radius);
+        let mut renderer = PeelRenderer::new(
+            gpu,
+            &PeelRendererDesc {
+                width: W,
+                height: H,
+                settings,
+                peel,
+                layout: ENGINE_LAYOUT,
+                frames_in_flight: FRAMES_IN_FLIGHT as u32,
+                output_format: vk::Format::R16_SFLOAT,
+                output_mode: OutputMode::Store,
+            },
+        )
+        .expect("renderer");
+        // One output image, sampled by the engine's lighting after each frame; the image comes
+        // from the context here (the engine would wrap its own with `Image::from_external`).
+        let output = Image::new(
+            gpu,
+            &ImageDesc {
+                format: vk::Format::R16_SFLOAT,
+                width: W,
+                height: H,
+                layers: 1,
+                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                    | vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::TRANSFER_SRC,
+            },
+            "engine output",
+        )
+        .expect("output");
+        let sampled_by_lighting = ExternalState::new(
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            vk::PipelineStageFlags2::FRAGMENT_SHADER,
+            vk::AccessFlags2::SHADER_SAMPLED_READ,
+        );
+        let mut layers = Vec::new();
+        for frame in 0..FRAMES {
+            let cmd = engine.begin(frame % FRAMES_IN_FLIGHT);
+            let inputs = layered_ao::engine::PeelFrame {
+                camera: &cornell.camera,
+                geometry: buffers.geometry(),
+                output: EngineImage {
+                    image: &output,
+                    // The engine's last use of the image: nothing before the first frame, the
+                    // previous frame's lighting after that.
+                    before: if frame == 0 {
+                        ExternalState::UNDEFINED
+                    } else {
+                        sampled_by_lighting
+                    },
+                    after: sampled_by_lighting,
+                },
+            };
+            // SAFETY: `cmd` is the engine's, recording, outside rendering; the renderer, the
+            // buffers and the output outlive its execution (the idle wait below).
+            let recorded = unsafe { renderer.record(cmd, &inputs) }.expect("frame");
+            engine.submit(frame % FRAMES_IN_FLIGHT);
+            layers.push(recorded.layers_recorded);
+        }
+        engine.wait_idle();
+        // cornell has three layers: all four in the first two frames (nothing read back yet),
+        // then three with coverage plus the probe.
+        assert_eq!(layers, vec![4; FRAMES]);
+        let crate_gbuffer = crate_peel(gpu, &flat, &cornell.camera, &peel);
+        let crate_ao = AoPass::new(gpu)
+            .expect("AO")
+            .run(gpu, &crate_gbuffer, &cornell.camera, &settings)
+            .expect("crate AO");
+        let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
+        // ssao-normal treats an empty probe as no next layer (see the two-frames test above):
+        // the same f32 operations on the same layers, so the same bits.
+        let b = gpu.read_image_f32(renderer.ao_image(), 0).expect("read");
+        assert_eq!(a, b, "the renderer's AO");
+        // The R16F attachment write rounds k_A in [0, 1] to a half float; the rounding mode is
+        // the implementation's, so one half-float ulp at 1.0's binade below (2^-11) bounds it.
+        let stored: Vec<f32> = gpu
+            .read_image_layer(&output, 0)
+            .expect("read")
+            .chunks_exact(2)
+            .map(|c| half_to_f32(u16::from_le_bytes([c[0], c[1]])))
+            .collect();
+        let worst = a
+            .iter()
+            .zip(&stored)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst <= 2f32.powi(-11), "R16F output differs by {worst}");
+        assert!(a.iter().any(|&x| x < 0.9), "cornell is occluded somewhere");
+        drop((crate_ao, crate_gbuffer, output, renderer, buffers));
+        assert_eq!(gpu.live_allocations(), 0, "{:?}", gpu.live_allocation_list());
+    }
+    drop(engine);
+    monitor.assert_clean();
+}

@@ -26,14 +26,16 @@ use crate::peel::{
     MAX_LAYERS,
 };
 use crate::vk::ash::vk;
-use crate::vk::{Gpu, Image, Recorder, VkError};
+use crate::vk::{Gpu, Image, Recorder};
 
 /// What a [`PeelRenderer`] is made for; size and AO settings can change later
 /// ([`PeelRenderer::resize`], [`PeelRenderer::reconfigure`]), the rest needs a new renderer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PeelRendererDesc {
+    /// Size in pixels of the peeled layers and of the output image.
     pub width: u32,
     pub height: u32,
+    /// Method, preset, radius, blur, ... (see [`AoSettings`]).
     pub settings: AoSettings,
     /// Layers, separation, and whether normals are peeled (a method that reads normals needs
     /// them).
@@ -42,15 +44,20 @@ pub struct PeelRendererDesc {
     pub layout: VertexLayout,
     /// How many frames the engine records ahead of the GPU (1..=8): one coverage buffer each.
     pub frames_in_flight: u32,
+    /// As [`super::RendererDesc::output_format`].
     pub output_format: vk::Format,
+    /// Store k_A, or multiply the target's rgb by it.
     pub output_mode: OutputMode,
 }
 
 /// Everything one frame needs.
 #[derive(Clone, Copy)]
 pub struct PeelFrame<'a> {
+    /// View and projection of this frame (any supported projection).
     pub camera: &'a Camera,
+    /// The engine's buffers, vertex layout, index type and draws with their transforms.
     pub geometry: PeelGeometry<'a>,
+    /// The image k_A goes into, with its states before and after.
     pub output: EngineImage<'a>,
 }
 
@@ -59,6 +66,86 @@ pub struct PeelFrame<'a> {
 /// peel's z-buffer and coverage buffers, the AO image and parameter block) are made once; the
 /// GPU must have finished the frames that used them before [`PeelRenderer::resize`] and
 /// before the renderer is dropped.
+///
+/// ```
+/// use layered_ao::ao::{AoMethod, AoSettings, Preset};
+/// use layered_ao::camera::{Camera, DepthMode, Projection};
+/// use layered_ao::engine::{EngineImage, OutputMode, PeelFrame, PeelRenderer, PeelRendererDesc};
+/// use layered_ao::peel::{MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
+/// use layered_ao::vk::ash::vk;
+/// use layered_ao::vk::{ExternalState, Gpu, GpuOptions, Image, ImageDesc};
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// // An engine makes this with `Gpu::from_external` and wraps its buffers with
+/// // `Buffer::from_external`, its image with `Image::from_external`; the crate's own context
+/// // stands in for it here.
+/// let gpu = Gpu::new(&GpuOptions::default())?;
+/// let (width, height) = (64, 48);
+/// // The engine's mesh: one 20 x 20 square at z = 0, positions only (the peel then stores
+/// // face normals), 16-bit indices.
+/// let corners = [[-10.0f32, -10.0, 0.0], [10.0, -10.0, 0.0], [10.0, 10.0, 0.0], [-10.0, 10.0, 0.0]];
+/// let vertex_bytes: Vec<u8> = corners.iter().flatten().flat_map(|c| c.to_le_bytes()).collect();
+/// let index_bytes: Vec<u8> = [0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()).collect();
+/// let vertices = gpu.upload_buffer(&vertex_bytes, vk::BufferUsageFlags::VERTEX_BUFFER, "vertices")?;
+/// let indices = gpu.upload_buffer(&index_bytes, vk::BufferUsageFlags::INDEX_BUFFER, "indices")?;
+/// let layout = VertexLayout {
+///     position_format: vk::Format::R32G32B32_SFLOAT,
+///     stride_bytes: 12,
+///     position_offset_bytes: 0,
+///     normal: None,
+/// };
+/// let draws = [MeshDraw {
+///     first_index: 0,
+///     index_count: 6,
+///     vertex_offset: 0,
+///     placement: Placement::WorldFromModel(glam::DMat4::IDENTITY),
+/// }];
+/// let output = Image::new(&gpu, &ImageDesc {
+///     format: vk::Format::R32_SFLOAT,
+///     width,
+///     height,
+///     layers: 1,
+///     usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+/// }, "engine output")?;
+/// let camera = Camera::look_at(
+///     glam::Vec3::new(0.0, 2.0, 5.0),
+///     glam::Vec3::ZERO,
+///     glam::Vec3::Y,
+///     Projection::Perspective { fov_y_rad: 1.0, near: 0.1, far: 100.0, depth: DepthMode::Reversed },
+/// );
+/// let mut renderer = PeelRenderer::new(&gpu, &PeelRendererDesc {
+///     width,
+///     height,
+///     settings: AoSettings::new(AoMethod::Gtao, Preset::Low, 0.5),
+///     peel: PeelSettings::default(),
+///     layout,
+///     frames_in_flight: 1,
+///     output_format: vk::Format::R32_SFLOAT,
+///     output_mode: OutputMode::Store,
+/// })?;
+/// let frame = PeelFrame {
+///     camera: &camera,
+///     geometry: PeelGeometry { vertices: &vertices, layout, indices: &indices,
+///         index_type: vk::IndexType::UINT16, draws: &draws },
+///     output: EngineImage {
+///         image: &output,
+///         before: ExternalState::UNDEFINED,
+///         after: ExternalState::UNDEFINED, // keep COLOR_ATTACHMENT_OPTIMAL
+///     },
+/// };
+/// let mut recorded = None;
+/// gpu.submit_once(|rec| {
+///     recorded = Some(renderer.record_with(rec, &frame));
+///     Ok(())
+/// })?;
+/// let recorded = recorded.expect("the closure ran")?;
+/// // The first frame knows nothing of the scene and records all `max_layers`.
+/// assert_eq!(recorded.layers_recorded, 4);
+/// // One plane occludes nothing (the kernels' own bound for an open plane is 0.99).
+/// assert!(gpu.read_image_f32(&output, 0)?.iter().all(|&k| k >= 0.99));
+/// # Ok(())
+/// # }
+/// ```
 pub struct PeelRenderer {
     gpu: Gpu,
     desc: PeelRendererDesc,
@@ -89,6 +176,7 @@ impl PeelRenderer {
         })
     }
 
+    /// What the renderer is made for now (after resizes and reconfigurations).
     pub fn desc(&self) -> &PeelRendererDesc {
         &self.desc
     }
@@ -113,8 +201,25 @@ impl PeelRenderer {
         self.targets.bytes() + self.ao_targets.image.size_bytes()
     }
 
-    /// Records one frame into `rec` (for an engine's command buffer,
-    /// [`Recorder::external`]): the peel, the AO on every layer it recorded, and the output.
+    /// Records one frame into the engine's command buffer `cmd`; see
+    /// [`PeelRenderer::record_with`].
+    ///
+    /// # Safety
+    /// As for [`Recorder::external`]: `cmd` is a primary command buffer of the renderer's
+    /// device in the recording state, outside any rendering; the engine's buffers and images in
+    /// `frame` and the renderer stay alive until the GPU has executed `cmd`.
+    pub unsafe fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        frame: &PeelFrame<'_>,
+    ) -> Result<RecordedPeel, EngineError> {
+        let gpu = self.gpu.clone();
+        // SAFETY: forwarded to the caller (see above).
+        let mut rec = unsafe { Recorder::external(&gpu, cmd) };
+        self.record_with(&mut rec, frame)
+    }
+
+    /// Records one frame into `rec` (for example one of [`Gpu::submit_once`]): the peel, the AO on every layer it recorded, and the output.
     /// The frame contract of [`DepthPeeler::record`] applies: frame `n` is recorded once
     /// frame `n - frames_in_flight` has finished, and submissions keep the recording order.
     /// Every check is made before the first command is recorded, so a refusal leaves the
@@ -187,36 +292,12 @@ impl PeelRenderer {
     }
 
     fn check_output(&self, output: &EngineImage<'_>) -> Result<(), EngineError> {
-        let image = output.image;
-        if image.format != self.desc.output_format {
-            return Err(EngineError::FormatMismatch {
-                image: "output",
-                expected: self.desc.output_format,
-                found: image.format,
-            });
-        }
-        if !image.usage.contains(vk::ImageUsageFlags::COLOR_ATTACHMENT) {
-            return Err(VkError::MissingUsage {
-                image: "output".into(),
-                needed: vk::ImageUsageFlags::COLOR_ATTACHMENT,
-                has: image.usage,
-            }
-            .into());
-        }
-        if (image.width, image.height) != (self.desc.width, self.desc.height) {
-            return Err(EngineError::SizeMismatch {
-                image: "output",
-                expected_px: (self.desc.width, self.desc.height),
-                found_px: (image.width, image.height),
-            });
-        }
-        if self.desc.output_mode == OutputMode::Multiply && output.before.layout == vk::ImageLayout::UNDEFINED
-        {
-            return Err(EngineError::InvalidInput(
-                "output: Multiply reads the target, its before-layout cannot be UNDEFINED".into(),
-            ));
-        }
-        Ok(())
+        super::renderer::check_output(
+            (self.desc.width, self.desc.height),
+            self.desc.output_format,
+            self.desc.output_mode,
+            output,
+        )
     }
 }
 

@@ -89,7 +89,10 @@ pub struct FrameInputs<'a> {
 /// )?;
 /// let output = image(
 ///     vk::Format::R32_SFLOAT,
-///     vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+///     // Written by the crate, sampled by the engine's lighting, read back here.
+///     vk::ImageUsageFlags::COLOR_ATTACHMENT
+///         | vk::ImageUsageFlags::SAMPLED
+///         | vk::ImageUsageFlags::TRANSFER_SRC,
 /// )?;
 /// let camera = Camera::look_at(
 ///     glam::Vec3::new(0.0, 1.0, 5.0),
@@ -385,22 +388,12 @@ impl AoRenderer {
     }
 
     fn check_output(&self, output: &EngineImage<'_>) -> Result<(), EngineError> {
-        check_layouts("output", output)?;
-        let image = output.image;
-        check_input(
-            image,
-            "output",
+        check_output(
+            (self.desc.width, self.desc.height),
             self.desc.output_format,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT,
-        )?;
-        self.check_size("output", image.width, image.height)?;
-        if self.desc.output_mode == OutputMode::Multiply && output.before.layout == vk::ImageLayout::UNDEFINED
-        {
-            return Err(EngineError::InvalidInput(
-                "output: Multiply reads the target, its before-layout cannot be UNDEFINED".into(),
-            ));
-        }
-        Ok(())
+            self.desc.output_mode,
+            output,
+        )
     }
 
     fn check_size(&self, image: &'static str, width: u32, height: u32) -> Result<(), EngineError> {
@@ -413,6 +406,32 @@ impl AoRenderer {
         }
         Ok(())
     }
+}
+
+/// The output rules both renderers share: layouts its usage allows, the renderer's format,
+/// `COLOR_ATTACHMENT` usage, the renderer's size, and contents to read in Multiply mode.
+pub(super) fn check_output(
+    size_px: (u32, u32),
+    format: vk::Format,
+    mode: OutputMode,
+    output: &EngineImage<'_>,
+) -> Result<(), EngineError> {
+    check_layouts("output", output)?;
+    let image = output.image;
+    check_input(image, "output", format, vk::ImageUsageFlags::COLOR_ATTACHMENT)?;
+    if (image.width, image.height) != size_px {
+        return Err(EngineError::SizeMismatch {
+            image: "output",
+            expected_px: size_px,
+            found_px: (image.width, image.height),
+        });
+    }
+    if mode == OutputMode::Multiply && output.before.layout == vk::ImageLayout::UNDEFINED {
+        return Err(EngineError::InvalidInput(
+            "output: Multiply reads the target, its before-layout cannot be UNDEFINED".into(),
+        ));
+    }
+    Ok(())
 }
 
 fn check_input(
