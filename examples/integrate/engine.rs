@@ -48,6 +48,8 @@ pub struct EngineImage {
 
 pub struct EngineBuffer {
     pub raw: vk::Buffer,
+    pub size_bytes: u64,
+    pub usage: vk::BufferUsageFlags,
     allocation: Option<Allocation>,
 }
 
@@ -59,9 +61,9 @@ pub struct DepthPass {
 }
 
 pub struct Mesh {
-    vertices: EngineBuffer,
-    indices: EngineBuffer,
-    index_count: u32,
+    pub vertices: EngineBuffer,
+    pub indices: EngineBuffer,
+    pub index_count: u32,
 }
 
 fn aspect_of(format: vk::Format) -> vk::ImageAspectFlags {
@@ -284,8 +286,9 @@ impl Engine {
     }
 
     fn create_buffer(&self, bytes: &[u8], usage: vk::BufferUsageFlags) -> EngineResult<EngineBuffer> {
+        let size_bytes = bytes.len().max(4) as u64;
         let info = vk::BufferCreateInfo::default()
-            .size(bytes.len().max(4) as u64)
+            .size(size_bytes)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: live device.
@@ -314,6 +317,8 @@ impl Engine {
         }?;
         Ok(EngineBuffer {
             raw,
+            size_bytes,
+            usage,
             allocation: Some(allocation),
         })
     }

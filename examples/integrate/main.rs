@@ -12,7 +12,9 @@
 //! Flags: `--scene NAME`, `--width W`, `--height H`, `--frames N`, `--method ssao|ssao-normal|
 //! hbao|gtao`, `--engine-normals` (hand the crate the engine's normals instead of having it
 //! reconstruct them), `--own-allocator` (the crate makes its own allocator instead of sharing
-//! the engine's), `--validation`, `--out DIR`.
+//! the engine's), `--peel` (the second input path: instead of the engine's depth pre-pass, the
+//! crate depth-peels the engine's vertex and index buffers and computes multi-layer AO),
+//! `--validation`, `--out DIR`.
 
 mod engine;
 
@@ -21,11 +23,13 @@ use glam::Mat4;
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::engine::{
-    AoRenderer, EngineImage, FrameInputs, NormalEncoding, NormalSpace, NormalsDesc, OutputMode, RendererDesc,
+    AoRenderer, EngineImage, FrameInputs, NormalEncoding, NormalSpace, NormalsDesc, OutputMode, PeelFrame,
+    PeelRenderer, PeelRendererDesc, RendererDesc,
 };
+use layered_ao::peel::{MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
 use layered_ao::scene::builtin::builtin;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{ExternalState, Image, ImageDesc};
+use layered_ao::vk::{Buffer, ExternalState, Image, ImageDesc};
 use std::path::PathBuf;
 
 struct Options {
@@ -36,6 +40,7 @@ struct Options {
     method: AoMethod,
     engine_normals: bool,
     share_allocator: bool,
+    peel: bool,
     validation: bool,
     out: PathBuf,
 }
@@ -51,6 +56,7 @@ fn parse() -> Result<Options, String> {
         method: AoMethod::Gtao,
         engine_normals: false,
         share_allocator: true,
+        peel: false,
         validation: layered_ao::vk::validation_requested_by_env(),
         out: PathBuf::from("out/integrate"),
     };
@@ -66,6 +72,7 @@ fn parse() -> Result<Options, String> {
             "--method" => o.method = AoMethod::parse(&value()?).map_err(|e| e.to_string())?,
             "--engine-normals" => o.engine_normals = true,
             "--own-allocator" => o.share_allocator = false,
+            "--peel" => o.peel = true,
             "--validation" => o.validation = true,
             "--out" => o.out = PathBuf::from(value()?),
             other => {
@@ -144,6 +151,40 @@ fn run(o: &Options) -> EngineResult<()> {
             blur: Some(BlurSettings::default()),
             ..AoSettings::new(o.method, Preset::Medium, b.radius)
         };
+        // The second input path: the engine's buffers, wrapped once (the crate creates nothing
+        // for them), drawn by the crate's depth peel with the mesh's own vertex layout
+        // (position and normal as consecutive f32 vec3s) and one draw of all its indices.
+        let wrap_buffer = |b: &engine::EngineBuffer| {
+            // SAFETY: the engine created `b.raw` on this device with this size and usage, and
+            // destroys it only after the wrapper is gone and the GPU is idle.
+            unsafe { Buffer::from_external(&gpu, b.raw, b.size_bytes, b.usage) }
+        };
+        let (vertices_w, indices_w) = (wrap_buffer(&mesh.vertices)?, wrap_buffer(&mesh.indices)?);
+        let layout = VertexLayout::CRATE;
+        let draws = [MeshDraw {
+            first_index: 0,
+            index_count: mesh.index_count,
+            vertex_offset: 0,
+            placement: Placement::WorldFromModel(glam::DMat4::IDENTITY),
+        }];
+        let mut peel_renderer = if o.peel {
+            Some(PeelRenderer::new(
+                &gpu,
+                &PeelRendererDesc {
+                    width: o.width,
+                    height: o.height,
+                    settings,
+                    peel: PeelSettings::default(),
+                    layout,
+                    // run_frame waits for each frame before the next is recorded.
+                    frames_in_flight: 1,
+                    output_format: vk::Format::R8_UNORM,
+                    output_mode: OutputMode::Store,
+                },
+            )?)
+        } else {
+            None
+        };
         let mut renderer = AoRenderer::new(
             &gpu,
             &RendererDesc {
@@ -204,6 +245,35 @@ fn run(o: &Options) -> EngineResult<()> {
                 },
             };
             let started = std::time::Instant::now();
+            if let Some(peel_renderer) = peel_renderer.as_mut() {
+                let mut layers_recorded = 0;
+                engine.run_frame(|cmd| {
+                    let inputs = PeelFrame {
+                        camera: &camera,
+                        geometry: PeelGeometry {
+                            vertices: &vertices_w,
+                            layout,
+                            indices: &indices_w,
+                            index_type: vk::IndexType::UINT32,
+                            draws: &draws,
+                        },
+                        output: EngineImage {
+                            image: &ao_w,
+                            before: ExternalState::UNDEFINED,
+                            after: sampled_by_lighting,
+                        },
+                    };
+                    // SAFETY: as for the depth path below.
+                    layers_recorded = unsafe { peel_renderer.record(cmd, &inputs) }?.layers_recorded;
+                    Ok(())
+                })?;
+                println!(
+                    "frame {frame_index}: {layers_recorded} layers peeled + multi-layer AO recorded, \
+                     submitted and done in {:.1} ms (host wall clock)",
+                    started.elapsed().as_secs_f64() * 1e3
+                );
+                continue;
+            }
             engine.run_frame(|cmd| {
                 engine.record_depth_pass(
                     cmd,
@@ -249,7 +319,15 @@ fn run(o: &Options) -> EngineResult<()> {
         layered_ao::image_io::write_png_gray8(&path, o.width, o.height, &values)?;
         let mean = values.iter().sum::<f32>() / values.len() as f32;
         println!("wrote {} (mean k_A {mean:.3})", path.display());
-        drop((renderer, depth_w, normals_w, ao_w));
+        drop((
+            renderer,
+            peel_renderer,
+            vertices_w,
+            indices_w,
+            depth_w,
+            normals_w,
+            ao_w,
+        ));
         for img in [depth, normals, ao] {
             engine.destroy_image(img)?;
         }

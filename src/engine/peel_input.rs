@@ -277,7 +277,9 @@ impl PeelRenderer {
         Ok(())
     }
 
-    /// New AO settings; the AO targets are replaced only when the blur is switched on or off.
+    /// New AO settings; the AO targets are replaced only when the blur is switched on or off
+    /// (the GPU must then have finished the frames that used them, as for a resize). Invalid
+    /// settings are refused and the old ones kept.
     pub fn reconfigure(&mut self, settings: &AoSettings) -> Result<(), EngineError> {
         let desc = PeelRendererDesc {
             settings: *settings,
