@@ -1271,6 +1271,26 @@ fn ten_peel_renderer_resize_and_reconfigure_cycles_leak_nothing() {
             output_format: vk::Format::R8_UNORM,
             output_mode: OutputMode::Store,
         };
+        // Refused at creation, typed: an output format Store mode cannot write, and a frame
+        // count outside 1..=8.
+        let rgba = PeelRendererDesc {
+            output_format: vk::Format::R8G8B8A8_UNORM,
+            ..desc
+        };
+        let refused = PeelRenderer::new(gpu, &rgba).err();
+        assert!(
+            matches!(refused, Some(EngineError::Vk(VkError::UnsupportedFormat { .. }))),
+            "{refused:?}"
+        );
+        let no_frames = PeelRendererDesc {
+            frames_in_flight: 0,
+            ..desc
+        };
+        let refused = PeelRenderer::new(gpu, &no_frames).err();
+        assert!(
+            matches!(refused, Some(EngineError::Peel(PeelError::InvalidSettings(_)))),
+            "{refused:?}"
+        );
         let mut renderer = PeelRenderer::new(gpu, &desc).expect("renderer");
         // Live allocations with the blur off and on (its scratch image is one more): each must
         // stay what it was the first time, whatever the size.
