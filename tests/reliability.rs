@@ -263,3 +263,102 @@ fn two_contexts_on_two_threads() {
         assert_eq!(messages, 0, "{name}: validation messages");
     }
 }
+
+/// Device memory runs out: every request past the heap is a typed `OutOfDeviceMemory` that
+/// allocates nothing, and the context goes on working once memory is freed. On lavapipe the
+/// refusal comes from the crate's own account (its driver would accept far more than its heap,
+/// backed by host memory); a discrete GPU's driver may refuse first, with `Allocation`.
+#[test]
+fn device_memory_exhaustion_is_typed_and_recoverable() {
+    use layered_ao::ao::AoTargets;
+    use layered_ao::vk::{ash::vk, Buffer, Image, ImageDesc, MemoryLocation, VkError};
+    let v = Validated::new();
+    let heap = v.gpu.device_heap_bytes();
+    assert!(heap > 0, "the device reports a heap");
+    let scene = builtin("cornell").expect("scene");
+    let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
+    let pass = AoPass::new(&v.gpu).expect("ao");
+    let held_at_start = v.gpu.device_bytes_held();
+    let allocations_at_start = v.gpu.live_allocations();
+    let out_of_memory = |e: &VkError| matches!(e, VkError::OutOfDeviceMemory { .. } | VkError::Allocation(_));
+
+    // One buffer larger than the whole heap.
+    match Buffer::new(
+        &v.gpu,
+        heap + 1,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuOnly,
+        "too large",
+    ) {
+        Err(e) => assert!(out_of_memory(&e), "{e}"),
+        Ok(_) => panic!("a buffer larger than the heap was accepted"),
+    }
+
+    // Fill the heap with 256 MiB images until a refusal; it must come by the heap size.
+    let chunk = ImageDesc {
+        format: vk::Format::R32_SFLOAT,
+        width: 8192,
+        height: 8192,
+        layers: 1,
+        usage: vk::ImageUsageFlags::STORAGE,
+    };
+    let mut held = Vec::new();
+    let refusal = loop {
+        match Image::new(&v.gpu, &chunk, "filler") {
+            Ok(img) => held.push(img),
+            Err(e) => break e,
+        }
+        assert!(
+            (held.len() as u64) * 256 * 1024 * 1024 <= heap,
+            "{} x 256 MiB accepted on a {heap}-byte heap",
+            held.len()
+        );
+    };
+    assert!(out_of_memory(&refusal), "{refusal}");
+    println!(
+        "heap {heap} bytes: {} x 256 MiB images fit; then: {refusal}",
+        held.len()
+    );
+
+    // With the heap full, the crate's passes refuse with typed errors and leave nothing behind.
+    let live_full = v.gpu.live_allocations();
+    let peel = peeler.peel(&v.gpu, &mesh, &scene.camera, 8192, 8192, &PeelSettings::default());
+    assert!(
+        matches!(&peel, Err(PeelError::Vk(e)) if out_of_memory(e)),
+        "peel with a full heap: {:?}",
+        peel.as_ref().err()
+    );
+    let targets = AoTargets::new(&v.gpu, 8192, 8192, true);
+    assert!(
+        matches!(&targets, Err(AoError::Vk(e)) if out_of_memory(e)),
+        "AO targets with a full heap: {:?}",
+        targets.as_ref().err()
+    );
+    assert_eq!(
+        v.gpu.live_allocations(),
+        live_full,
+        "a refused request left an allocation"
+    );
+
+    // Freed, the same context peels and computes AO as usual.
+    drop(held);
+    assert_eq!(v.gpu.device_bytes_held(), held_at_start);
+    assert_eq!(v.gpu.live_allocations(), allocations_at_start);
+    let g = peeler
+        .peel(&v.gpu, &mesh, &scene.camera, 32, 24, &PeelSettings::default())
+        .expect("peel after recovery");
+    let ao = pass
+        .run(
+            &v.gpu,
+            &g,
+            &scene.camera,
+            &AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius),
+        )
+        .expect("AO after recovery");
+    let values = v.gpu.read_image_f32(&ao.image, 0).expect("read");
+    assert!(values.iter().all(|k| (0.0..=1.0).contains(k)));
+    assert!(values.iter().any(|k| *k < 1.0), "the room occludes somewhere");
+    drop((ao, g, mesh, peeler, pass));
+    v.finish();
+}

@@ -22,6 +22,14 @@ pub enum VkError {
     MissingFeature { device: String, feature: &'static str },
     /// Device memory could not be allocated (or another allocator failure).
     Allocation(gpu_allocator::AllocationError),
+    /// The resource does not fit the device's memory heap next to what the crate already
+    /// holds; nothing was allocated and everything created before stays usable.
+    OutOfDeviceMemory {
+        what: String,
+        requested_bytes: u64,
+        live_bytes: u64,
+        heap_bytes: u64,
+    },
     /// No shader module of that name was compiled into the crate.
     UnknownShader(String),
     /// A call was made with arguments the layer refuses (sizes, formats, counts).
@@ -55,6 +63,19 @@ impl fmt::Display for VkError {
                 write!(f, "device {device} lacks the required feature {feature}")
             }
             VkError::Allocation(e) => write!(f, "device memory allocation failed: {e}"),
+            VkError::OutOfDeviceMemory {
+                what,
+                requested_bytes,
+                live_bytes,
+                heap_bytes,
+            } => write!(
+                f,
+                "out of device memory: {what} needs {:.1} MiB, the crate holds {:.1} MiB of the \
+                 device's {:.1} MiB heap",
+                *requested_bytes as f64 / MIB,
+                *live_bytes as f64 / MIB,
+                *heap_bytes as f64 / MIB
+            ),
             VkError::UnknownShader(n) => write!(f, "no shader named {n} was compiled into the crate"),
             VkError::InvalidArgument(m) => write!(f, "invalid argument: {m}"),
         }
@@ -88,3 +109,5 @@ impl<T> Check<T> for Result<T, vk::Result> {
 }
 
 pub type VkResult<T> = Result<T, VkError>;
+
+const MIB: f64 = 1024.0 * 1024.0;

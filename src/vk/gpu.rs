@@ -3,6 +3,7 @@
 //! Resources hold an `Arc<GpuShared>`, so the device outlives every buffer, image and pipeline
 //! made from it no matter in which order the user drops them.
 
+use super::budget::DeviceBudget;
 use super::device::{self, Chosen, DeviceChoice};
 use super::error::{Check, VkError, VkResult};
 use super::instance::{self, Instance};
@@ -43,6 +44,7 @@ pub(crate) struct GpuShared {
     pub allocator: ManuallyDrop<Mutex<Allocator>>,
     /// A pool for one-shot command buffers (guarded: command pools are externally synchronised).
     pub one_shot_pool: Mutex<vk::CommandPool>,
+    pub budget: DeviceBudget,
 }
 
 impl Gpu {
@@ -97,6 +99,12 @@ impl Gpu {
             )
         };
         let push_descriptor_ext = ash::khr::push_descriptor::Device::new(&instance.raw, &device);
+        // SAFETY: plain query of a valid physical device.
+        let memory = unsafe {
+            instance
+                .raw
+                .get_physical_device_memory_properties(chosen.physical)
+        };
         Ok(Self {
             shared: Arc::new(GpuShared {
                 push_descriptor_ext,
@@ -111,6 +119,7 @@ impl Gpu {
                 dynamic_rendering_ext,
                 allocator: ManuallyDrop::new(Mutex::new(allocator)),
                 one_shot_pool: Mutex::new(pool),
+                budget: DeviceBudget::new(&memory),
                 instance,
             }),
         })
@@ -175,6 +184,17 @@ impl Gpu {
             .iter()
             .map(|a| a.size)
             .sum()
+    }
+
+    /// Size in bytes of the device-local memory heap the crate allocates its images from.
+    pub fn device_heap_bytes(&self) -> u64 {
+        self.shared.budget.heap_bytes()
+    }
+
+    /// Bytes of device-local memory the crate holds now (its account against
+    /// [`Gpu::device_heap_bytes`]; see `VkError::OutOfDeviceMemory`).
+    pub fn device_bytes_held(&self) -> u64 {
+        self.shared.budget.live_bytes()
     }
 
     pub fn wait_idle(&self) -> VkResult<()> {

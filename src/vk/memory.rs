@@ -16,6 +16,8 @@ pub struct Buffer {
     allocation: Option<Allocation>,
     size_bytes: u64,
     pub usage: vk::BufferUsageFlags,
+    /// Bytes taken from the device budget (device-local buffers only), returned on drop.
+    budget_bytes: u64,
     pub(crate) state: Mutex<State>,
 }
 
@@ -32,6 +34,8 @@ pub struct Image {
     pub usage: vk::ImageUsageFlags,
     pub(crate) aspect: vk::ImageAspectFlags,
     size_bytes: u64,
+    /// Bytes taken from the device budget, returned on drop.
+    budget_bytes: u64,
     pub(crate) state: Mutex<State>,
 }
 
@@ -66,6 +70,17 @@ impl Buffer {
         let raw = unsafe { shared.device.create_buffer(&info, None) }.check("vkCreateBuffer")?;
         // SAFETY: `raw` is a valid buffer of this device.
         let requirements = unsafe { shared.device.get_buffer_memory_requirements(raw) };
+        // Host-visible buffers (staging, readback) may live in system memory on discrete GPUs,
+        // so only device-local ones are held against the device heap.
+        let budget_bytes = match location {
+            MemoryLocation::GpuOnly => requirements.size,
+            _ => 0,
+        };
+        if let Err(e) = shared.budget.reserve(budget_bytes, name) {
+            // SAFETY: the buffer is unused and unbound.
+            unsafe { shared.device.destroy_buffer(raw, None) };
+            return Err(e);
+        }
         let allocation = shared.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
@@ -76,6 +91,7 @@ impl Buffer {
         let allocation = match allocation {
             Ok(a) => a,
             Err(e) => {
+                shared.budget.release(budget_bytes);
                 // SAFETY: the buffer is unused and unbound.
                 unsafe { shared.device.destroy_buffer(raw, None) };
                 return Err(e.into());
@@ -88,6 +104,7 @@ impl Buffer {
                 .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
         } {
             let _ = shared.allocator().free(allocation);
+            shared.budget.release(budget_bytes);
             // SAFETY: the buffer is unused.
             unsafe { shared.device.destroy_buffer(raw, None) };
             return Err(VkError::Api {
@@ -101,6 +118,7 @@ impl Buffer {
             allocation: Some(allocation),
             size_bytes,
             usage,
+            budget_bytes,
             state: Mutex::new(State::FRESH),
         })
     }
@@ -144,6 +162,7 @@ impl Drop for Buffer {
         if let Some(a) = self.allocation.take() {
             let _ = self.gpu.allocator().free(a);
         }
+        self.gpu.budget.release(self.budget_bytes);
         // SAFETY: the owner guarantees the GPU no longer uses the buffer (every submission of
         // the crate waits on its fence before returning).
         unsafe { self.gpu.device.destroy_buffer(self.raw, None) };
@@ -193,6 +212,12 @@ impl Image {
         let raw = unsafe { shared.device.create_image(&info, None) }.check("vkCreateImage")?;
         // SAFETY: `raw` is a valid image of this device.
         let requirements = unsafe { shared.device.get_image_memory_requirements(raw) };
+        let budget_bytes = requirements.size;
+        if let Err(e) = shared.budget.reserve(budget_bytes, name) {
+            // SAFETY: the image is unused and unbound.
+            unsafe { shared.device.destroy_image(raw, None) };
+            return Err(e);
+        }
         let allocation = match shared.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
@@ -202,6 +227,7 @@ impl Image {
         }) {
             Ok(a) => a,
             Err(e) => {
+                shared.budget.release(budget_bytes);
                 // SAFETY: the image is unused and unbound.
                 unsafe { shared.device.destroy_image(raw, None) };
                 return Err(e.into());
@@ -231,6 +257,7 @@ impl Image {
             Ok(v) => v,
             Err(e) => {
                 let _ = shared.allocator().free(allocation);
+                shared.budget.release(budget_bytes);
                 // SAFETY: the image is unused.
                 unsafe { shared.device.destroy_image(raw, None) };
                 return Err(e);
@@ -248,6 +275,7 @@ impl Image {
             usage: desc.usage,
             aspect,
             size_bytes,
+            budget_bytes,
             state: Mutex::new(State::FRESH),
         })
     }
@@ -277,6 +305,7 @@ impl Drop for Image {
         if let Some(a) = self.allocation.take() {
             let _ = self.gpu.allocator().free(a);
         }
+        self.gpu.budget.release(self.budget_bytes);
         // SAFETY: the view over it was destroyed above.
         unsafe { self.gpu.device.destroy_image(self.raw, None) };
     }

@@ -4,6 +4,7 @@
 //! on drop; `Recorder` turns declared resource uses into synchronization2 barriers, so passes
 //! never place barriers by hand; `ValidationMonitor` counts what the validation layer reports.
 
+mod budget;
 mod device;
 mod error;
 mod gpu;
