@@ -19,7 +19,7 @@
 mod common;
 
 use common::Validated;
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use layered_ao::ao::blur::{BlurPass, BlurTargets, SCRATCH_USAGE};
 use layered_ao::ao::{AoMethod, AoPass, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
@@ -329,7 +329,7 @@ fn step_edge_scene() -> (Scene, Camera) {
         nodes: (0..2)
             .map(|mesh| Node {
                 mesh,
-                world_from_object: Mat4::IDENTITY,
+                world_from_object: DMat4::IDENTITY,
             })
             .collect(),
     };

@@ -5,7 +5,7 @@
 mod common;
 
 use common::Validated;
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::dual::{half_size, DualPass, DualSettings};
@@ -101,11 +101,11 @@ fn step_scene() -> (Scene, Camera) {
         nodes: vec![
             Node {
                 mesh: 0,
-                world_from_object: Mat4::IDENTITY,
+                world_from_object: DMat4::IDENTITY,
             },
             Node {
                 mesh: 1,
-                world_from_object: Mat4::IDENTITY,
+                world_from_object: DMat4::IDENTITY,
             },
         ],
     };

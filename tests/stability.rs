@@ -25,7 +25,7 @@
 mod common;
 
 use common::Validated;
-use glam::{DVec3, Mat4, Vec3};
+use glam::{DMat4, DVec3, Vec3};
 use layered_ao::ao::{AoError, AoMethod, AoPass, AoSettings, Preset, MAX_SAMPLES_PER_PIXEL};
 use layered_ao::camera::{Camera, DepthMode, Projection, WorldCamera};
 use layered_ao::dual::{DualPass, DualSettings};
@@ -35,6 +35,7 @@ use layered_ao::reference::{compute_reference, error_metrics, ReferenceImage, Re
 use layered_ao::scene::builtin::{builtin, quad_mesh, BuiltinScene};
 use layered_ao::scene::{FlatMesh, GeometryError, Mesh, Node, Scene};
 use layered_ao::temporal::{TemporalFilter, TemporalSettings};
+use layered_ao::vk::VkError;
 
 /// The size of most cases: enough pixels for creases and contact to span several of them, few
 /// enough that a reference of [`RAYS`] rays takes a fraction of a second.
@@ -342,8 +343,10 @@ fn finite(d: &[f32]) -> Vec<f32> {
 // Far from the origin
 
 /// `cornell` baked into one mesh (its own f32 flatten at the origin) placed by a single node
-/// translation of `offset`, which f32 holds exactly for the offsets used (integers < 2^24).
-fn translated_cornell(b: &BuiltinScene, offset: f32) -> Scene {
+/// translation of `offset`. The offsets used are not representable in f32 (1e7 + 0.3 would
+/// round to 1e7): node transforms are f64, so the placement is exact and the relative path
+/// below must reproduce the origin's mesh bit for bit.
+fn translated_cornell(b: &BuiltinScene, offset: f64) -> Scene {
     let flat = b.scene.flatten();
     Scene {
         meshes: vec![Mesh {
@@ -353,7 +356,7 @@ fn translated_cornell(b: &BuiltinScene, offset: f32) -> Scene {
         }],
         nodes: vec![Node {
             mesh: 0,
-            world_from_object: Mat4::from_translation(Vec3::splat(offset)),
+            world_from_object: DMat4::from_translation(DVec3::splat(offset)),
         }],
     }
 }
@@ -394,7 +397,7 @@ fn far_from_the_origin_matches_the_origin() {
     // The camera-relative path at the origin, the baseline of the bit-identity checks.
     let at = |offset: f64| {
         let world = translated_camera(&b, offset);
-        let mesh = translated_cornell(&b, offset as f32).flatten_relative(world.eye);
+        let mesh = translated_cornell(&b, offset).flatten_relative(world.eye);
         (world.relative_to(world.eye), mesh)
     };
     let (cam0, mesh0) = at(0.0);
@@ -421,7 +424,7 @@ fn far_from_the_origin_matches_the_origin() {
         });
     }
 
-    for offset in [1e5, 1e7] {
+    for offset in [1e5 + 0.3, 1e7 + 0.3] {
         let (cam, mesh) = at(offset);
         // With the eye as origin, the offset cancels in f64 up to its rounding of (offset +
         // coordinate): 2^-29 units at 1e7, 2^-36 at 1e5, far below the f32 spacing of the
@@ -467,7 +470,7 @@ fn far_from_the_origin_matches_the_origin() {
         // a 1-unit grid and the view matrix's translation (-R eye, ~1.7e7) cancels in f32, so
         // the layer-0 depth of most pixels is off by more than 1%. This guards the case
         // itself: were the naive path fine here, the checks above would prove nothing.
-        let naive_scene = translated_cornell(&b, offset as f32);
+        let naive_scene = translated_cornell(&b, offset);
         let world = translated_camera(&b, offset);
         let naive_cam = Camera::look_at(
             world.eye.as_vec3(),
@@ -633,7 +636,7 @@ fn plane_at_89_9_degrees_has_no_self_occlusion() {
         meshes: vec![quad_mesh(Vec3::ZERO, Vec3::Z * 2000.0, Vec3::X * 2000.0)],
         nodes: vec![Node {
             mesh: 0,
-            world_from_object: Mat4::IDENTITY,
+            world_from_object: DMat4::IDENTITY,
         }],
     };
     let flat = plane.flatten();
@@ -932,6 +935,27 @@ fn degenerate_triangles_and_normals() {
         ),
     ];
     for (label, make) in variants {
+        // The scene model accepts them (they are repaired, not refused; see Scene::validate)
+        // and its flatten hands on only finite normals.
+        let mut scene = b.scene.clone();
+        for mesh in &mut scene.meshes {
+            if mesh.normals.is_empty() {
+                mesh.normals = mesh.positions.iter().map(|_| Vec3::Y).collect();
+            }
+            for (i, n) in mesh.normals.iter_mut().enumerate() {
+                *n = make(i, *n);
+            }
+        }
+        let validated = scene.validate();
+        f.check(validated.is_ok(), || {
+            format!("{label}: Scene::validate gave {validated:?}")
+        });
+        let flat = scene.flatten();
+        let non_finite = flat.normals.iter().filter(|n| !n.is_finite()).count();
+        f.check(non_finite == 0, || {
+            format!("{label}: flatten kept {non_finite} non-finite normals")
+        });
+
         let mut bad = clean.clone();
         for (i, n) in bad.normals.iter_mut().enumerate() {
             *n = make(i, *n);
@@ -1148,17 +1172,16 @@ fn tiny_odd_and_limit_sizes() {
 
 /// The full G-buffer at the device's size limit: 16384^2 px on lavapipe, about 3 GiB for the
 /// z-buffer, one depth and one normal layer, more than lavapipe's 2 GiB heap. Either it fits
-/// (a large GPU) and the AO is finite, or it fails with a typed allocation error; never a
-/// validation message. Ignored: it allocates gigabytes, and on lavapipe it did not finish
-/// within 400 s on two cores (2.7e8 pixels per layer); it is meant for a real GPU. Run with
-/// `-- --ignored`.
+/// (a large GPU) and the AO is finite, or it fails with a typed memory error before touching
+/// the memory (the crate refuses what exceeds the heap); never a validation message, and the
+/// context stays usable.
 #[test]
-#[ignore]
 fn gbuffer_at_the_device_limit_fits_or_fails_typed() {
     let rig = Rig::new();
     let b = scene("plane");
     let flat = b.scene.flatten();
     let (mw, mh) = max_size_px(&rig.v.gpu);
+    let held_before = rig.v.gpu.device_bytes_held();
     match rig.try_peel(&flat, &b.camera, (mw, mh)) {
         Ok(g) => {
             let s = AoSettings::new(AoMethod::Gtao, Preset::Low, b.radius);
@@ -1172,9 +1195,24 @@ fn gbuffer_at_the_device_limit_fits_or_fails_typed() {
                 Err(e) => panic!("{mw}x{mh}: unexpected AO error {e}"),
             }
         }
-        Err(PeelError::Vk(e)) => println!("{mw}x{mh}: refused with a typed error: {e}"),
+        Err(PeelError::Vk(e @ (VkError::OutOfDeviceMemory { .. } | VkError::Allocation(_)))) => {
+            println!("{mw}x{mh}: refused with a typed error: {e}")
+        }
         Err(e) => panic!("{mw}x{mh}: unexpected peel error {e}"),
     }
+    assert_eq!(
+        rig.v.gpu.device_bytes_held(),
+        held_before,
+        "the refusal left memory held"
+    );
+    let g = rig.peel(&flat, &b.camera, (16, 12));
+    let s = AoSettings::new(AoMethod::Gtao, Preset::Low, b.radius);
+    let ao = rig.ao(&g, &b.camera, &s);
+    assert!(
+        ao.iter().all(|k| (0.0..=1.0).contains(k)),
+        "the context still works"
+    );
+    drop(g);
     rig.finish();
 }
 

@@ -27,7 +27,7 @@
 
 use std::f32::consts::PI;
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{DMat4, DQuat, DVec3, Vec3};
 
 use super::{Mesh, Node, Scene};
 use crate::camera::{Camera, DepthMode, Projection};
@@ -174,10 +174,10 @@ struct SceneBuilder {
 impl SceneBuilder {
     /// Adds a mesh whose vertices are already in world space.
     fn add(&mut self, mesh: Mesh) -> &mut Self {
-        self.add_at(mesh, Mat4::IDENTITY)
+        self.add_at(mesh, DMat4::IDENTITY)
     }
 
-    fn add_at(&mut self, mesh: Mesh, world_from_object: Mat4) -> &mut Self {
+    fn add_at(&mut self, mesh: Mesh, world_from_object: DMat4) -> &mut Self {
         self.scene.nodes.push(Node {
             mesh: self.scene.meshes.len(),
             world_from_object,
@@ -244,8 +244,11 @@ fn cornell() -> BuiltinScene {
     let half = 0.55;
     let block =
         |height: f32| box_mesh_open_bottom(Vec3::new(-half, 0.0, -half), Vec3::new(half, height, half));
-    let place = |x: f32, z: f32, yaw_deg: f32| {
-        Mat4::from_rotation_translation(Quat::from_rotation_y(yaw_deg.to_radians()), Vec3::new(x, 0.0, z))
+    let place = |x: f64, z: f64, yaw_deg: f64| {
+        DMat4::from_rotation_translation(
+            DQuat::from_rotation_y(yaw_deg.to_radians()),
+            DVec3::new(x, 0.0, z),
+        )
     };
     // 17 degrees: the classic Cornell box turn, so no block face is parallel to a wall.
     b.add_at(block(2.2), place(-0.85, -0.7, 17.0))

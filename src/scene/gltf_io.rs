@@ -18,7 +18,7 @@ use std::fmt;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Mat4, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::Mode;
 use gltf::Semantic;
@@ -1045,7 +1045,7 @@ struct Walker<'c, 'f> {
 }
 
 impl Walker<'_, '_> {
-    fn visit(&mut self, node: gltf::Node<'_>, parent: Mat4, depth: usize) -> Result<(), GltfError> {
+    fn visit(&mut self, node: gltf::Node<'_>, parent: DMat4, depth: usize) -> Result<(), GltfError> {
         let index = node.index();
         self.visits += 1;
         self.check_limits()?;
@@ -1062,7 +1062,9 @@ impl Walker<'_, '_> {
                 node: index,
             });
         }
-        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+        // glTF stores f32; the hierarchy is composed in f64 so that deep chains far from the
+        // origin do not accumulate rounding (see `Node::world_from_object`).
+        let local = Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
         if !local.is_finite() {
             return Err(GltfError::NonFiniteTransform {
                 file: self.ctx.file(),
@@ -1085,7 +1087,7 @@ impl Walker<'_, '_> {
         Ok(())
     }
 
-    fn instantiate(&mut self, mesh: &gltf::Mesh<'_>, world: Mat4) -> Result<(), GltfError> {
+    fn instantiate(&mut self, mesh: &gltf::Mesh<'_>, world: DMat4) -> Result<(), GltfError> {
         let slot = match self.converted.get(mesh.index()).copied().flatten() {
             Some(slot) => slot,
             None => {
@@ -1174,11 +1176,11 @@ fn build_scene(doc: &gltf::Document, ctx: &mut Ctx<'_>) -> Result<Scene, GltfErr
             walker.ctx.file.display()
         ));
         for mesh in doc.meshes() {
-            walker.instantiate(&mesh, Mat4::IDENTITY)?;
+            walker.instantiate(&mesh, DMat4::IDENTITY)?;
         }
     } else {
         for root in root_nodes(doc) {
-            walker.visit(root, Mat4::IDENTITY, 0)?;
+            walker.visit(root, DMat4::IDENTITY, 0)?;
         }
     }
     Ok(walker.scene)

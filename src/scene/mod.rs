@@ -4,7 +4,7 @@
 //! exporter) works from [`Scene::flatten`], the world-space triangle soup, so that the
 //! rasteriser and the reference see bit-identical vertices.
 
-use glam::{DVec3, Mat4, Vec3};
+use glam::{DMat4, DVec3, Vec3};
 
 pub mod builtin;
 #[cfg(feature = "gltf")]
@@ -25,7 +25,10 @@ pub struct Mesh {
 pub struct Node {
     /// Index into [`Scene::meshes`].
     pub mesh: usize,
-    pub world_from_object: Mat4,
+    /// f64, so that a hierarchy composed far from the origin (a glTF node chain, an engine's
+    /// world placement at 1e7 units) keeps each placement exact to well below a unit; vertices
+    /// are rounded to f32 only after the transform (see [`Scene::flatten_relative`]).
+    pub world_from_object: DMat4,
 }
 
 /// Axis-aligned bounding box in world units. An empty box has `min > max`.
@@ -129,10 +132,10 @@ impl Scene {
     /// (correct under non-uniform scale) and are renormalised; meshes without normals get the
     /// face normal of each triangle, which needs unshared vertices.
     ///
-    /// f32 throughout: exact enough within ~1e4 units of the origin. Far from it use
-    /// [`Scene::flatten_relative`].
+    /// The transform is applied in f64 and each world position rounded to f32 once: exact
+    /// enough within ~1e4 units of the origin. Far from it use [`Scene::flatten_relative`].
     pub fn flatten(&self) -> FlatMesh {
-        self.flatten_with(|m, p| m.transform_point3(p))
+        self.flatten_with(|m, p| m.transform_point3(p.as_dvec3()).as_vec3())
     }
 
     /// [`Scene::flatten`] in coordinates relative to `origin` (world point `p` becomes
@@ -142,24 +145,22 @@ impl Scene {
     /// camera's eye as `origin` and render with [`crate::camera::WorldCamera::relative_to`]
     /// of the same origin (see "Large worlds" in [`crate::camera`]).
     ///
-    /// The node transforms themselves are f32 ([`Node::world_from_object`]): a node's
-    /// placement can only be as exact as f32 allows (1 unit at 1e7). The shape of a mesh is
-    /// kept (its vertices are rounded once, near the origin), and an offset that f32 holds
-    /// exactly (an integer below 2^24, say) moves a mesh without any rounding of its own.
+    /// The node transforms are f64 ([`Node::world_from_object`]), so a placement at 1e7 units
+    /// keeps about 1e-9 relative precision: the only rounding is of the final relative position.
     pub fn flatten_relative(&self, origin: DVec3) -> FlatMesh {
-        self.flatten_with(|m, p| (m.as_dmat4().transform_point3(p.as_dvec3()) - origin).as_vec3())
+        self.flatten_with(|m, p| (m.transform_point3(p.as_dvec3()) - origin).as_vec3())
     }
 
     /// The shared body of the two flattens: `place` maps an object-space point through a node
     /// transform to the output coordinates; normals do not depend on the origin.
-    fn flatten_with(&self, place: impl Fn(&Mat4, Vec3) -> Vec3) -> FlatMesh {
+    fn flatten_with(&self, place: impl Fn(&DMat4, Vec3) -> Vec3) -> FlatMesh {
         let mut out = FlatMesh::default();
         for node in &self.nodes {
             let Some(mesh) = self.meshes.get(node.mesh) else {
                 continue;
             };
             let m = node.world_from_object;
-            let normal_m = m.inverse().transpose();
+            let normal_m = m.inverse().transpose().as_mat4();
             // A mirroring transform flips the winding; face normals must follow the geometry.
             let base = out.positions.len() as u32;
             if mesh.normals.len() == mesh.positions.len() {
@@ -238,7 +239,7 @@ pub enum GeometryError {
         normals: usize,
         positions: usize,
     },
-    /// A position or normal is NaN or infinite.
+    /// A position is NaN or infinite.
     NonFinite { mesh: usize, vertex: usize },
     /// A node transform has a NaN or infinite entry.
     NonFiniteTransform { node: usize },
@@ -281,7 +282,14 @@ impl std::error::Error for GeometryError {}
 impl Scene {
     /// Checks what [`Scene::flatten`] relies on: nodes name existing meshes, index lists are
     /// whole triangles within range, normals are absent or one per position, and every
-    /// number is finite. Scenes built by hand should pass this before they are flattened.
+    /// position and transform is finite. Scenes built by hand should pass this before they are
+    /// flattened.
+    ///
+    /// Normals are not checked for finiteness: a NaN, infinite or zero-length normal is
+    /// repaired rather than refused, the same way on every path: [`Scene::flatten`] makes it
+    /// zero, `GpuMesh::upload` keeps it zero, the peel replaces a zero interpolated normal by
+    /// the face normal, and the reference's ray caster does the same. A bad position has no
+    /// such repair (the triangle's place is unknown), so it is an error.
     pub fn validate(&self) -> Result<(), GeometryError> {
         for (node, n) in self.nodes.iter().enumerate() {
             if n.mesh >= self.meshes.len() {
@@ -322,16 +330,8 @@ impl Mesh {
                 positions: self.positions.len(),
             });
         }
-        let bad_vertex = self
-            .positions
-            .iter()
-            .chain(&self.normals)
-            .position(|v| !v.is_finite());
-        if let Some(k) = bad_vertex {
-            return Err(GeometryError::NonFinite {
-                mesh,
-                vertex: k % self.positions.len().max(1),
-            });
+        if let Some(vertex) = self.positions.iter().position(|v| !v.is_finite()) {
+            return Err(GeometryError::NonFinite { mesh, vertex });
         }
         Ok(())
     }
