@@ -3,6 +3,7 @@
 //! Resources hold an `Arc<GpuShared>`, so the device outlives every buffer, image and pipeline
 //! made from it no matter in which order the user drops them.
 
+use super::budget::DeviceBudget;
 use super::device::{self, Chosen, DeviceChoice};
 use super::error::{Check, VkError, VkResult};
 use super::instance::{self, Instance};
@@ -51,6 +52,7 @@ pub(crate) struct GpuShared {
     pub live_allocations: AtomicUsize,
     /// A pool for one-shot command buffers (guarded: command pools are externally synchronised).
     pub one_shot_pool: Mutex<vk::CommandPool>,
+    pub budget: DeviceBudget,
 }
 
 /// The crate's own allocator (dropped before the device), or an engine's shared one.
@@ -141,6 +143,12 @@ impl Gpu {
             )
         };
         let push_descriptor_ext = ash::khr::push_descriptor::Device::new(&instance.raw, &device);
+        // SAFETY: plain query of a valid physical device.
+        let memory = unsafe {
+            instance
+                .raw
+                .get_physical_device_memory_properties(chosen.physical)
+        };
         Ok(Self {
             shared: Arc::new(GpuShared {
                 push_descriptor_ext,
@@ -157,6 +165,7 @@ impl Gpu {
                 allocator,
                 live_allocations: AtomicUsize::new(0),
                 one_shot_pool: Mutex::new(pool),
+                budget: DeviceBudget::new(&memory),
                 instance,
             }),
         })
@@ -228,6 +237,17 @@ impl Gpu {
             .iter()
             .map(|a| a.size)
             .sum()
+    }
+
+    /// Size in bytes of the device-local memory heap the crate allocates its images from.
+    pub fn device_heap_bytes(&self) -> u64 {
+        self.shared.budget.heap_bytes()
+    }
+
+    /// Bytes of device-local memory the crate holds now (its account against
+    /// [`Gpu::device_heap_bytes`]; see `VkError::OutOfDeviceMemory`).
+    pub fn device_bytes_held(&self) -> u64 {
+        self.shared.budget.live_bytes()
     }
 
     /// Waits until the GPU is idle: the whole device for the crate's own, the queue it was

@@ -16,6 +16,8 @@ pub struct Buffer {
     allocation: Option<Allocation>,
     size_bytes: u64,
     pub usage: vk::BufferUsageFlags,
+    /// Bytes taken from the device budget (device-local buffers only), returned on drop.
+    budget_bytes: u64,
     pub(crate) state: Mutex<State>,
     /// Made by [`Buffer::from_external`]: the handle belongs to the engine and is never
     /// destroyed here.
@@ -39,6 +41,8 @@ pub struct Image {
     /// The aspect the view and copies use (depth only for depth/stencil formats).
     pub(crate) aspect: vk::ImageAspectFlags,
     size_bytes: u64,
+    /// Bytes taken from the device budget, returned on drop.
+    budget_bytes: u64,
     pub(crate) state: Mutex<State>,
 }
 
@@ -73,6 +77,17 @@ impl Buffer {
         let raw = unsafe { shared.device.create_buffer(&info, None) }.check("vkCreateBuffer")?;
         // SAFETY: `raw` is a valid buffer of this device.
         let requirements = unsafe { shared.device.get_buffer_memory_requirements(raw) };
+        // Host-visible buffers (staging, readback) may live in system memory on discrete GPUs,
+        // so only device-local ones are held against the device heap.
+        let budget_bytes = match location {
+            MemoryLocation::GpuOnly => requirements.size,
+            _ => 0,
+        };
+        if let Err(e) = shared.budget.reserve(budget_bytes, name) {
+            // SAFETY: the buffer is unused and unbound.
+            unsafe { shared.device.destroy_buffer(raw, None) };
+            return Err(e);
+        }
         let allocation = shared.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
@@ -83,6 +98,7 @@ impl Buffer {
         let allocation = match allocation {
             Ok(a) => a,
             Err(e) => {
+                shared.budget.release(budget_bytes);
                 // SAFETY: the buffer is unused and unbound.
                 unsafe { shared.device.destroy_buffer(raw, None) };
                 return Err(e.into());
@@ -95,6 +111,7 @@ impl Buffer {
                 .bind_buffer_memory(raw, allocation.memory(), allocation.offset())
         } {
             let _ = shared.allocator().free(allocation);
+            shared.budget.release(budget_bytes);
             // SAFETY: the buffer is unused.
             unsafe { shared.device.destroy_buffer(raw, None) };
             return Err(VkError::Api {
@@ -109,6 +126,7 @@ impl Buffer {
             allocation: Some(allocation),
             size_bytes,
             usage,
+            budget_bytes,
             state: Mutex::new(State::FRESH),
             external: false,
         })
@@ -202,6 +220,8 @@ impl Buffer {
             allocation: None,
             size_bytes,
             usage,
+            // The engine's memory: not the crate's to account for.
+            budget_bytes: 0,
             state: Mutex::new(State::FRESH),
             external: true,
         })
@@ -218,6 +238,7 @@ impl Drop for Buffer {
             let _ = self.gpu.allocator().free(a);
             self.gpu.allocation_freed();
         }
+        self.gpu.budget.release(self.budget_bytes);
         // SAFETY: the owner guarantees the GPU no longer uses the buffer (every submission of
         // the crate waits on its fence before returning).
         unsafe { self.gpu.device.destroy_buffer(self.raw, None) };
@@ -248,6 +269,12 @@ impl Image {
         let raw = unsafe { shared.device.create_image(&info, None) }.check("vkCreateImage")?;
         // SAFETY: `raw` is a valid image of this device.
         let requirements = unsafe { shared.device.get_image_memory_requirements(raw) };
+        let budget_bytes = requirements.size;
+        if let Err(e) = shared.budget.reserve(budget_bytes, name) {
+            // SAFETY: the image is unused and unbound.
+            unsafe { shared.device.destroy_image(raw, None) };
+            return Err(e);
+        }
         let allocation = match shared.allocator().allocate(&AllocationCreateDesc {
             name,
             requirements,
@@ -257,6 +284,7 @@ impl Image {
         }) {
             Ok(a) => a,
             Err(e) => {
+                shared.budget.release(budget_bytes);
                 // SAFETY: the image is unused and unbound.
                 unsafe { shared.device.destroy_image(raw, None) };
                 return Err(e.into());
@@ -286,6 +314,7 @@ impl Image {
             Ok(v) => v,
             Err(e) => {
                 let _ = shared.allocator().free(allocation);
+                shared.budget.release(budget_bytes);
                 // SAFETY: the image is unused.
                 unsafe { shared.device.destroy_image(raw, None) };
                 return Err(e);
@@ -305,6 +334,7 @@ impl Image {
             usage: desc.usage,
             aspect,
             size_bytes,
+            budget_bytes,
             state: Mutex::new(State::FRESH),
         })
     }
@@ -400,6 +430,8 @@ impl Image {
             usage: desc.usage,
             aspect,
             size_bytes: 0,
+            // The engine's memory: not the crate's to account for.
+            budget_bytes: 0,
             state: Mutex::new(state.tracked()),
         })
     }
@@ -561,6 +593,7 @@ impl Drop for Image {
             let _ = self.gpu.allocator().free(a);
             self.gpu.allocation_freed();
         }
+        self.gpu.budget.release(self.budget_bytes);
         if self.owns_image {
             // SAFETY: the view over it was destroyed above; the image is the crate's own.
             unsafe { self.gpu.device.destroy_image(self.raw, None) };

@@ -8,6 +8,7 @@
 //! device, queue and allocator, [`Image::from_external`] wraps an engine's image,
 //! [`Recorder::external`] records into an engine's command buffer.
 
+mod budget;
 mod device;
 mod error;
 mod external;
