@@ -18,8 +18,10 @@ use crate::vk::{
 ///
 /// Measured with ssao-normal high, K = 4, 161x121, reference 256 rays (RMSE, full resolution /
 /// min / product): cornell 0.038 / 0.042 / 0.063, halo 0.011 / 0.008 / 0.008, thin 0.039 /
-/// 0.034 / 0.039. Both terms already count the near field (the large radius contains the small
-/// one), so the product counts contact occlusion twice; the minimum does not.
+/// 0.034 / 0.039. hbao high, K = 4, 640x480, 256 rays (dual/full RMSE, min / product): cornell
+/// 0.995 / 1.084, halo 0.997 / 0.997, spheres 0.971 / 0.955, thin 0.947 / 0.956. Both terms
+/// already count the near field (the large radius contains the small one), so the product
+/// counts contact occlusion twice; the minimum does not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Combine {
     /// k = k_large * k_small: independent visibility factors.
