@@ -98,8 +98,8 @@ struct ReceiverPlane {
 const float OWN_PLANE_TOLERANCE = 1e-3;
 
 // View depth at which the solid matter containing depth d at pixel q begins: the nearest
-// front-facing layer at or in front of d. 0 when there is none (the camera is inside an object:
-// the first layer is an exit, the solid began before the near plane).
+// entry layer at or in front of d (a front face, or layer 0 whatever its facing: see
+// is_entry_layer in include/ao_common.glsl).
 float entry_depth(ivec2 q, float d) {
     float entry = 0.0;
     for (int k = 0; k < ao.layer_count; ++k) {
@@ -107,7 +107,7 @@ float entry_depth(ivec2 q, float d) {
         if (is_empty_depth(s)) break;
         float z = linear_depth(s);
         if (z > d) break;
-        if (is_front_facing(s)) entry = z;
+        if (is_entry_layer(k, s)) entry = z;
     }
     return entry;
 }

@@ -1339,6 +1339,13 @@ fn camera_inside_a_box_and_geometry_before_the_near_plane() {
         },
     );
     let r = reference(&flat, &inside, SIZE, nested.radius, 128);
+    // The layer-0 back faces are surfaces seen across free space (ao_common.glsl
+    // `is_entry_layer`), so the kernels must track the reference as they do on any room.
+    let unoccluded = rmse(&vec![1.0; r.ao.len()], &r);
+    println!(
+        "inside nested: RMSE of AO = 1 everywhere {unoccluded:.4}, reference mean stderr {:.4}",
+        r.mean_stderr
+    );
     for method in AoMethod::ALL {
         let ao = rig.ao(
             &g,
@@ -1346,11 +1353,11 @@ fn camera_inside_a_box_and_geometry_before_the_near_plane() {
             &AoSettings::new(method, Preset::Medium, nested.radius),
         );
         f.in_range(&format!("inside {}", method.name()), &ao);
-        println!(
-            "inside nested {}: RMSE {:.4} (reported, not bounded)",
-            method.name(),
-            rmse(&ao, &r)
-        );
+        let (e, bound) = (rmse(&ao, &r), inside_bound(method));
+        println!("inside nested {}: RMSE {e:.4} (bound {bound})", method.name());
+        f.check(e <= bound, || {
+            format!("inside nested {}: RMSE {e:.4} > {bound}", method.name())
+        });
     }
     drop(g);
 
@@ -1426,15 +1433,41 @@ fn camera_inside_a_box_and_geometry_before_the_near_plane() {
     for method in AoMethod::ALL {
         let ao = rig.ao(&g, &cut, &AoSettings::new(method, Preset::Medium, b.radius));
         f.in_range(&format!("near-cut {}", method.name()), &ao);
-        println!(
-            "near plane {near} {}: RMSE {:.4} (reported, not bounded)",
-            method.name(),
-            rmse(&ao, &r)
-        );
+        let (e, bound) = (rmse(&ao, &r), near_cut_bound(method));
+        println!("near plane {near} {}: RMSE {e:.4} (bound {bound})", method.name());
+        f.check(e <= bound, || {
+            format!("near plane {near} {}: RMSE {e:.4} > {bound}", method.name())
+        });
     }
     drop(g);
     rig.finish();
     f.assert_none();
+}
+
+/// RMSE bounds for the camera inside `nested` (64x48, medium, 4 layers, reference 128 rays):
+/// the RMSE measured on lavapipe (in the comment) plus 25%, rounded up; the kernels are
+/// deterministic, so the margin only absorbs driver rounding and small tuning. The reference's
+/// mean standard error is 0.028 here, so the tightest bound is still above three times it.
+/// Before layer 0 counted as an entry whatever its facing the same case measured
+/// 0.27 / 0.27 / 0.70 / 0.76 (ssao / ssao-normal / hbao / gtao): every bound is far below that.
+fn inside_bound(method: AoMethod) -> f64 {
+    match method {
+        AoMethod::Ssao => 0.245,       // measured 0.1955
+        AoMethod::SsaoNormal => 0.118, // measured 0.0942
+        AoMethod::Hbao => 0.106,       // measured 0.0845
+        AoMethod::Gtao => 0.104,       // measured 0.0828
+    }
+}
+
+/// As [`inside_bound`], for `cornell` with the near plane cutting both blocks open (before:
+/// 0.19 / 0.11 / 0.14 / 0.14; ssao-normal is slightly above its old value, the others below).
+fn near_cut_bound(method: AoMethod) -> f64 {
+    match method {
+        AoMethod::Ssao => 0.228,       // measured 0.1818
+        AoMethod::SsaoNormal => 0.149, // measured 0.1188
+        AoMethod::Hbao => 0.12,        // measured 0.0954
+        AoMethod::Gtao => 0.118,       // measured 0.0944
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -91,18 +91,24 @@ float px_per_world(float d) {
 // Walking the layers front to back, a front-facing layer at depth z opens a solid interval that
 // ends at the next layer if that one is back-facing (the object's exit), and otherwise at
 // z + thickness_world (no exit among the layers: assumed thickness). Free space behind an exit
-// is free, so a floating object no longer darkens the wall behind it. A back face seen first
-// (the camera is inside an object) closes an interval that started before the near plane.
+// is free, so a floating object no longer darkens the wall behind it.
+// Layer 0 opens an interval whatever its facing (is_entry_layer): a back face seen first means
+// the camera is inside a closed object or looks through a hole the near plane cut, and either
+// way the camera sees that face across free space. The reference's primary ray hits it and
+// takes its normal flipped towards the camera, so for AO it is a surface like any other, with
+// matter behind it; reading it as an exit would fill everything in front of it and darken
+// every receiver that sees it.
+bool is_entry_layer(int k, float stored) {
+    return k == 0 || is_front_facing(stored);
+}
+
 bool inside_solid(ivec2 q, float d) {
-    float s = stored_depth(0, q);
-    if (is_empty_depth(s) || linear_depth(s) > d) return false;
-    if (!is_front_facing(s) && d <= linear_depth(s)) return true;
     for (int k = 0; k < ao.layer_count; ++k) {
-        s = stored_depth(k, q);
+        float s = stored_depth(k, q);
         if (is_empty_depth(s)) return false;
         float z = linear_depth(s);
         if (z > d) return false;
-        if (!is_front_facing(s)) continue;
+        if (!is_entry_layer(k, s)) continue;
         float exit_depth = z + ao.thickness_world;
         if (k + 1 < ao.layer_count) {
             float next = stored_depth(k + 1, q);
@@ -165,8 +171,8 @@ vec3 load_normal(ivec2 p, vec3 position) {
 //     int exit_kind;
 //     while (next_solid_interval(q, k, entry_depth, exit_depth, exit_kind)) { ... }
 //
-// entry_depth is a front-facing layer (0 when layer 0 is a back face: the camera is inside
-// the object), exit_depth the next layer when that one is back-facing, else entry +
+// entry_depth is a front-facing layer (or layer 0 whatever its facing, see inside_solid),
+// exit_depth the next layer when that one is back-facing, else entry +
 // thickness_world (+inf by default: the single-layer assumption). exit_kind says how much the
 // layers know about the exit:
 #define EXIT_PEELED 0  // the exit is a peeled back face
@@ -189,15 +195,8 @@ bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float 
             k = ao.layer_count;
             return false;
         }
-        if (!is_front_facing(s)) {
-            if (k == 1) {
-                exit_depth = linear_depth(s);
-                exit_kind = EXIT_PEELED;
-                return true;
-            }
-            // A second exit in a row (overlapping objects): it ends no interval of its own.
-            continue;
-        }
+        // A second exit in a row (overlapping objects) ends no interval of its own.
+        if (!is_entry_layer(k - 1, s)) continue;
         entry_depth = linear_depth(s);
         exit_depth = entry_depth + ao.thickness_world;
         if (k < ao.layer_count) {
