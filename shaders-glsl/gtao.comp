@@ -16,6 +16,9 @@
 // to exit layer, or to front face + thickness; include/ao_common.glsl next_solid_interval), each
 // clipped to the radius sphere around P: the reference counts hits within R only, so the cut at
 // R is hard (a falloff, tried over the last 10% and 30% of R, only raised the error). The
+// steps are equally spaced with a per-pixel jitter: quadratic spacing (denser near P) raised
+// the RMSE at 160x120, high, on cornell (K=4 0.036 -> 0.048), spheres (0.023 -> 0.030),
+// stairs (0.024 -> 0.030) and halo (0.013 -> 0.016), and helped only thin (0.027 -> 0.0265). The
 // directions from P to the clipped part span the band [theta(near end), theta(far end)]
 // (monotonic along a line in the slice), and the band's sectors are marked in a 32-sector
 // bitmask over the hemisphere. Occlusion within `bias` radians of the tangent plane is
@@ -24,7 +27,10 @@
 // (or, for an open surface with nothing peeled behind it, the whole assumed thickness); where
 // the layers end before the exit, the assumed thickness counts only behind a surface seen
 // inside the radius, as in classic GTAO: a pillar far in front of a wall must not darken the
-// wall through the assumption alone.
+// wall through the assumption alone. With one layer that assumption (thickness +inf) is what
+// makes thin occluders too dark (thin, K=1: RMSE 0.111, bias -0.019); a fixed thickness of R/4
+// for exits the layers do not know fixed thin (0.049) but broke every solid scene (cornell
+// 0.060 -> 0.078, spheres 0.054 -> 0.097), so the kernel keeps the configured thickness.
 //
 // Visibility: the unmarked runs of sectors are integrated in closed form, with
 // G(theta) = sign(theta) (2 theta sin gamma + cos gamma - cos(2 theta - gamma)) / 4, the inner
@@ -43,8 +49,6 @@
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
 
-// Sectors of the bitmask over the slice's hemisphere: one 32-bit word, 5.6 degrees each.
-const int SECTORS = 32;
 // The first sample is the nearest neighbour: closer ones would only fetch the receiver itself.
 const float START_PX = 1.0;
 // Steps are at least this far apart (in the mean) when the projected radius is small: fewer
@@ -55,14 +59,6 @@ const float MIN_STEP_PX = 1.0;
 float slice_integral(float theta, float gamma) {
     float f = 0.25 * (2.0 * theta * sin(gamma) + cos(gamma) - cos(2.0 * theta - gamma));
     return theta < 0.0 ? -f : f;
-}
-
-// Sectors [first, end) as bits.
-uint sector_bits(int first, int end) {
-    first = clamp(first, 0, SECTORS);
-    end = clamp(end, first, SECTORS);
-    uint run = end - first == 32 ? ~0u : ((1u << uint(end - first)) - 1u);
-    return run << uint(min(first, 31));
 }
 
 // First sector at or after `from` (< SECTORS) whose bit is set in `bits`, or SECTORS.

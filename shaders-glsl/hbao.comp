@@ -1,36 +1,51 @@
 #version 460
-// Horizon-based AO (Bavoil & Sainz 2008).
+// Horizon-based AO (Bavoil & Sainz 2008), cosine-weighted, with a visibility bitmask per
+// direction.
 //
-// Per pixel, `directions` screen directions (rotated by per-pixel noise) are marched in `steps`
-// equal screen steps (with a per-pixel start offset) out to the projected radius. A direction
-// defines a slice: the plane through P that holds the view vector v and the screen direction
-// (for perspective, the plane through the eye and the screen line). In it, elevations are
-// measured from the view plane (perpendicular to v) towards v: the tangent plane is at the
-// tangent angle t (from the normal), and every sample at an elevation h above the running
-// horizon (which starts at t + bias) raises it, adding W(r) (sin h - sin h_prev) to the
-// direction's occlusion, W(r) = 1 - r^2 / R^2. This is HBAO's integral, the occluded solid
-// angle over the hemisphere above the tangent plane (1/2pi) Int (sin h - sin t) W dphi: the
-// uniformly weighted k_U of the seed material, not the cosine-weighted k_A of the reference
-// (gtao.comp estimates that one), and the falloff darkens less than the reference's hard cut
-// at R; both make HBAO brighter than the reference. k = 1 - sum occlusion / sum (1 - sin t):
-// the denominator is each direction's whole hemisphere, so that an unoccluded surface is
-// exactly 1 whatever the direction count.
+// Per pixel, `directions` screen directions over the full circle (rotated by per-pixel noise)
+// are marched one way in `steps` equal screen steps (with a per-pixel start offset) out to the
+// projected radius. A direction defines a half slice: the half plane through P that holds the
+// view vector v and the screen direction (for perspective, through the eye and the screen
+// line). In it, elevations are measured from the view plane (perpendicular to v) towards v, and
+// the tangent plane lies at the tangent angle t. The horizon occludes the directions between t
+// and its elevation h.
+//
+// The quantity is the reference's cosine-weighted k_A (DESIGN.md section 2), not the uniformly
+// weighted k_U of the seed slides' (sin h - sin t) form: each half slice's directions are
+// measured with the cosine-weighted slice integral of gtao.comp (cosine_measure below), and a
+// direction counts with its projected normal's length, so that without falloff the estimate
+// is GTAO's. Measured at the benchmark size (160x120, high, reference 1024 rays), both forms
+// read brighter than the reference (cornell K=4 RMSE 0.072 with k_U and the old horizon, 0.081
+// with k_A and the same horizon: the falloff below removes more of what the cosine weight puts
+// near the normal), but k_A is the quantity the error is reported against, and with the
+// falloff removed this kernel matches gtao.comp to 1e-3 RMSE on halo, thin and cornell, so the
+// remaining error is the falloff's, by design.
+//
+// Falloff: a sample's occlusion is weighted by HBAO's attenuation W(r) (r: distance from P to
+// the sample's matter), which hides the hard edge where an occluder leaves the radius. Its
+// shape is HBAO's quadratic, W = (R^2 - r^2) / (R^2 - r0^2) clamped to [0, 1], over the outer
+// `falloff_fraction` of the radius (r0 = (1 - falloff_fraction) R; 1 is the classic
+// 1 - r^2 / R^2). The reference cuts hard at R, so W makes HBAO brighter than the reference
+// wherever occluders sit near R; the classic form darkened halo's wall behind the slab (matter
+// 0.6-0.8 from it, R = 0.8) by at most 0.44 of the reference's occlusion, so the default band is
+// a tenth of R (src/ao/hbao.rs FALLOFF_FRACTION); gtao.comp has no falloff.
 //
 // Multi-layer rule: a sample pixel q holds solid intervals along its view ray (front face to
 // exit layer, or to front face + thickness; include/ao_common.glsl next_solid_interval),
 // clipped to the radius sphere around P (only matter within R occludes). Along a view ray the
-// elevation falls with depth, so an interval covers the elevations from its far end's up to
-// its near end's, and its near end (the front-facing entry point, where it is inside the
-// radius) is the horizon candidate. Raising the horizon to it claims that every direction
-// between the old horizon and it is blocked; that holds only when the interval reaches down to
-// the horizon (far-end elevation <= horizon). An interval that floats above it (a slab with free
-// space behind it) does not block those directions, so it does not raise the horizon: this is
-// what removes the halo on a wall behind a floating object. A single horizon cannot hold such a
-// band, so each direction also keeps one floating band (the union of the overlapping ones, or
-// the one that occludes most), added at the end or merged into the horizon once that reaches
-// it. With one layer and infinite thickness every interval reaches down below the horizon:
-// classic HBAO. Behind a surface seen outside the radius only a peeled exit (or an open surface
-// with nothing behind it) is evidence of matter, as in gtao.comp.
+// elevation falls with depth, so an interval covers the band of elevations from its far end's up
+// to its near end's, and only that band: a slab with free space behind it blocks its own
+// angles, not everything below it down to the tangent plane. The half slice's hemisphere is
+// cut into 32 sectors of equal cosine-weighted measure (a bitmask, Therrien et al. 2023, as in
+// gtao.comp); a band marks the sectors whose centre it holds, and adds W(r) times the measure
+// of the sectors it is the first to mark. Samples are visited from P outwards, so with one
+// layer and infinite thickness (every band reaches down to the tangent plane) this is classic
+// HBAO's sum of W(r_i) times each rise of the horizon. A single running horizon (the previous
+// version of this kernel, with one extra floating band) lost the bands it could not hold:
+// halo K=4 RMSE 0.0200 against 0.0129 with the bitmask, both without falloff. Behind a surface
+// seen outside the radius only a peeled exit (or an open surface with nothing behind it) is
+// evidence of matter, as in gtao.comp. Occlusion within `bias` radians of the tangent plane is
+// ignored (depth rounding and interpolated normals live there).
 //
 // Cost: directions x steps pixel visits, each fetching layers until one lies behind the
 // radius; a pixel whose view ray misses the radius sphere fetches nothing.
@@ -42,6 +57,20 @@ const float START_PX = 1.0;
 // Steps are at least this far apart (in the mean) when the projected radius is small: fewer
 // steps, not repeated fetches of the same texel.
 const float MIN_STEP_PX = 1.0;
+
+// The cosine-weighted measure of the directions of one half slice between the tangent plane
+// and view-plane elevation `elev_rad` (a horizon), for a projected normal at angle gamma_rad
+// from v towards the half slice's screen direction: the integral of cos(theta - gamma)
+// sin(theta) over theta = pi/2 - elev .. gamma + pi/2 (theta from v, as gtao.comp's
+// slice_integral). Zero at the tangent plane, cos(gamma) + gamma sin(gamma) summed over the two
+// half slices of one slice at the zenith, and increasing in between, so sectors of equal
+// measure keep the order of the elevations.
+float cosine_measure(float elev_rad, float gamma_rad) {
+    float theta_rad = 0.5 * PI - elev_rad;
+    float edge_rad = gamma_rad + 0.5 * PI;
+    return 0.25 * (2.0 * (edge_rad - theta_rad) * sin(gamma_rad) - cos(2.0 * edge_rad - gamma_rad) +
+                   cos(2.0 * theta_rad - gamma_rad));
+}
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -60,6 +89,10 @@ void main() {
     // The pixel clamp shrinks the world radius too, so the falloff ends where sampling ends.
     float radius_world = radius_px / px_per_unit;
     float radius2_world = radius_world * radius_world;
+    // W(r) = (R^2 - r^2) / (R^2 - r0^2), clamped to [0, 1], with r0 = (1 - falloff_fraction) R:
+    // 1 inside r0, the classic 1 - r^2 / R^2 for falloff_fraction = 1.
+    float start = 1.0 - clamp(ao.falloff_fraction, 0.0, 1.0);
+    float falloff_band2_world = radius2_world * (1.0 - start * start);
     // Towards the eye: perspective -P, orthographic +Z (as load_normal).
     vec3 v = ao.half_extent_const.y > 0.0 ? vec3(0.0, 0.0, 1.0) : normalize(-position);
 
@@ -86,12 +119,17 @@ void main() {
         vec3 e = normalize(along - dot(along, v) * v);
         // Tangent angle: the tangent plane's elevation in the slice, in [-pi/2, pi/2].
         float tangent_rad = -atan(dot(n, e), max(dot(n, v), 0.0));
-        hemisphere += 1.0 - sin(tangent_rad);
-        // Horizon and bands in sin(elevation), the measure of the integral.
-        float horizon_sin = sin(min(tangent_rad + bias_rad, 0.5 * PI));
-        float dir_occlusion = 0.0;
-        // The floating band: [band.x, band.y] with falloff band.z; empty while y <= x.
-        vec3 band = vec3(0.0);
+        vec2 n_slice = vec2(dot(n, e), dot(n, v));
+        float n_len = length(n_slice);
+        float open_measure = cosine_measure(0.5 * PI, -tangent_rad);
+        hemisphere += n_len * open_measure;
+        // Sectors of equal cosine-weighted measure, open_measure / SECTORS each, over the half
+        // slice from the tangent plane to v; those within the angle bias are never marked.
+        float to_sectors = open_measure > 0.0 ? float(SECTORS) / open_measure : 0.0;
+        float bias_sectors = cosine_measure(min(tangent_rad + bias_rad, 0.5 * PI), -tangent_rad) * to_sectors;
+        uint marked = 0u;
+        // Sum over samples of W(r) x the sectors the sample was the first to mark.
+        float weighted_sectors = 0.0;
         for (int j = 0; j < steps; ++j) {
             vec2 qc_raw = pc + dir_px * (START_PX + step_px * (float(j) + jitter));
             ivec2 q = ivec2(floor(qc_raw));
@@ -123,39 +161,30 @@ void main() {
                 vec3 to_far = origin + far_depth * axis - position;
                 float near_rad = atan(dot(to_near, v), max(dot(to_near, e_own), 0.0)) - tangent_own;
                 float far_rad = atan(dot(to_far, v), max(dot(to_far, e_own), 0.0)) - tangent_own;
-                // Elevations of the band's ends in this slice, below the tangent plane cut off.
-                float top_sin = sin(clamp(tangent_rad + max(near_rad, far_rad), tangent_rad, 0.5 * PI));
-                float bottom_sin = sin(clamp(tangent_rad + min(near_rad, far_rad), tangent_rad, 0.5 * PI));
-                if (!(top_sin > horizon_sin)) continue;
+                // The band's ends in this half slice, below the tangent plane cut off, in sectors.
+                float hi = to_sectors *
+                           cosine_measure(clamp(tangent_rad + max(near_rad, far_rad), tangent_rad, 0.5 * PI), -tangent_rad);
+                float lo = to_sectors *
+                           cosine_measure(clamp(tangent_rad + min(near_rad, far_rad), tangent_rad, 0.5 * PI), -tangent_rad);
+                lo = max(lo, bias_sectors);
+                // Also false for NaN.
+                if (!(hi > lo)) continue;
+                // A sector is marked when its centre lies in the band (unbiased rounding).
+                uint fresh = sector_bits(int(floor(lo + 0.5)), int(floor(hi + 0.5))) & ~marked;
+                if (fresh == 0u) continue;
+                marked |= fresh;
                 // The falloff of the interval's closest point to P (the chord's midpoint clamped
                 // to it): a band clipped by the sphere ends on it, where W = 0, but its matter
                 // is nearer.
                 float closest_depth = clamp(0.5 * (chord_depth.x + chord_depth.y), near_depth, far_depth);
                 vec3 to_closest = origin + closest_depth * axis - position;
-                float falloff = max(1.0 - dot(to_closest, to_closest) / radius2_world, 0.0);
-                if (bottom_sin <= horizon_sin) {
-                    // Reaches down to the horizon: it rises (classic HBAO).
-                    dir_occlusion += falloff * (top_sin - horizon_sin);
-                    horizon_sin = top_sin;
-                    // A floating band the horizon now reaches joins it.
-                    if (band.y > band.x && band.x <= horizon_sin) {
-                        dir_occlusion += band.z * max(band.y - horizon_sin, 0.0);
-                        horizon_sin = max(horizon_sin, band.y);
-                        band = vec3(0.0);
-                    }
-                } else if (!(band.y > band.x)) {
-                    band = vec3(bottom_sin, top_sin, falloff);
-                } else if (bottom_sin <= band.y && top_sin >= band.x) {
-                    // Overlapping the current band: their union.
-                    band = vec3(min(band.x, bottom_sin), max(band.y, top_sin), max(band.z, falloff));
-                } else if (falloff * (top_sin - bottom_sin) > band.z * (band.y - band.x)) {
-                    // Disjoint from it: keep the one that occludes more.
-                    band = vec3(bottom_sin, top_sin, falloff);
-                }
+                float falloff = falloff_band2_world > 0.0
+                                    ? clamp((radius2_world - dot(to_closest, to_closest)) / falloff_band2_world, 0.0, 1.0)
+                                    : 1.0;
+                weighted_sectors += falloff * float(bitCount(fresh));
             }
         }
-        if (band.y > band.x) dir_occlusion += band.z * max(band.y - max(band.x, horizon_sin), 0.0);
-        occlusion += dir_occlusion;
+        occlusion += n_len * open_measure * weighted_sectors / float(SECTORS);
     }
     store_ao(p, hemisphere > 1e-6 ? 1.0 - occlusion / hemisphere : 1.0);
 }

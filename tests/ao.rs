@@ -7,8 +7,8 @@
 //!   method. Each bound is the RMSE measured on lavapipe (quoted next to it) plus a margin; the
 //!   kernels are deterministic, so the margin only absorbs driver rounding and small tuning,
 //!   and a kernel that loses a quarter of its accuracy fails.
-//! - `halo`: with four layers the RMSE is at least 30% below the single-layer RMSE for the
-//!   methods whose multi-layer rule removes the halo.
+//! - `halo` and `thin`: with four layers the RMSE and the edge-band RMSE are at least 30% below
+//!   the single-layer ones for every method (issue 5's multi-layer target).
 //! - The blur does not cross a depth edge and does reduce noise: on a rendered step edge (two
 //!   parallel quads at different depths side by side) and on a synthetic noisy image whose two
 //!   halves lie at different depths.
@@ -226,11 +226,11 @@ fn rmse_bound(scene: &str, method: AoMethod) -> f64 {
         // rays: the least accurate method by construction.
         ("spheres", AoMethod::Ssao) => 0.11,        // measured 0.0871
         ("spheres", AoMethod::SsaoNormal) => 0.037, // measured 0.0289
-        ("spheres", AoMethod::Hbao) => 0.098,       // measured 0.0782
+        ("spheres", AoMethod::Hbao) => 0.044,       // measured 0.0352
         ("spheres", AoMethod::Gtao) => 0.042,       // measured 0.0331
-        ("cornell", AoMethod::Ssao) => 0.155,       // measured 0.1222
+        ("cornell", AoMethod::Ssao) => 0.155,       // measured 0.1224
         ("cornell", AoMethod::SsaoNormal) => 0.062, // measured 0.0488
-        ("cornell", AoMethod::Hbao) => 0.105,       // measured 0.0837
+        ("cornell", AoMethod::Hbao) => 0.067,       // measured 0.0535
         ("cornell", AoMethod::Gtao) => 0.065,       // measured 0.0519
         _ => unreachable!("no bound for {scene} {}", method.name()),
     }
@@ -272,42 +272,65 @@ fn error_against_the_reference_is_bounded() {
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// Methods whose extra layers bring them at least 30% closer to the reference on `halo`.
-/// Measured RMSE K=1 -> K=4 at [`MEASURE`] size, preset medium: ssao 0.0740 -> 0.0224 (-70%),
-/// ssao-normal 0.0706 -> 0.0131 (-81%), gtao 0.0252 -> 0.0145 (-42%).
-/// Left out: hbao, 0.0252 -> 0.0243 (-3%). With one layer neither horizon method darkens
-/// anything on this scene (0.0252 is the RMSE of an image of 1s, min AO 1.000), so there is no
-/// halo for the layers to remove; what they add is the occlusion of the slab's back face, of
-/// which gtao recovers a good part and hbao little.
-const HALO_METHODS: [AoMethod; 3] = [AoMethod::Ssao, AoMethod::SsaoNormal, AoMethod::Gtao];
+/// The multi-layer target of issue 5: on `halo` and `thin`, K = 4 cuts the RMSE of the same
+/// method with K = 1 by at least 30%, and the edge-band RMSE by at least as much.
+const LAYER_GAIN: f64 = 0.30;
 
 #[test]
-fn layers_remove_the_halo() {
+fn layers_remove_the_halo_and_thin_occluder_errors() {
     let rig = Rig::new();
-    let b = scene("halo");
-    let r = reference(&b, MEASURE);
     let mut failures = Vec::new();
-    {
+    for (name, layers_at_centre) in [("halo", 3), ("thin", 7)] {
+        let b = scene(name);
+        let r = reference(&b, MEASURE);
         let one = rig.peel(&b.scene, &b.camera, MEASURE, 1, true);
         let four = rig.peel(&b.scene, &b.camera, MEASURE, 4, true);
-        assert_eq!(four.layers.len(), 3, "halo: slab front, slab back, wall");
+        assert_eq!(
+            four.layers.len(),
+            4.min(layers_at_centre),
+            "{name}: layers peeled"
+        );
+        let e_ones = error_metrics(&vec![1.0; r.ao.len()], &r).expect("metrics");
         println!(
-            "halo: RMSE of AO = 1 everywhere {:.4}",
-            rmse(&vec![1.0; r.ao.len()], &r)
+            "{name}: RMSE of AO = 1 everywhere {:.4}, reference mean stderr {:.4}",
+            e_ones.rmse, r.mean_stderr
         );
         for method in AoMethod::ALL {
             let s = AoSettings::new(method, Preset::Medium, b.radius);
-            let e1 = rmse(&rig.ao(&one, &b.camera, &s), &r);
-            let e4 = rmse(&rig.ao(&four, &b.camera, &s), &r);
+            let m1 = error_metrics(&rig.ao(&one, &b.camera, &s), &r).expect("metrics");
+            let m4 = error_metrics(&rig.ao(&four, &b.camera, &s), &r).expect("metrics");
+            let (edge1, edge4) = (m1.edge_rmse.unwrap_or(f64::NAN), m4.edge_rmse.unwrap_or(f64::NAN));
             println!(
-                "halo {}: RMSE K=1 {e1:.4}, K=4 {e4:.4} ({:+.0}%)",
+                "{name} {}: RMSE K=1 {:.4}, K=4 {:.4} ({:+.0}%); edge band {edge1:.4} -> {edge4:.4} ({:+.0}%)",
                 method.name(),
-                100.0 * (e4 / e1 - 1.0)
+                m1.rmse,
+                m4.rmse,
+                100.0 * (m4.rmse / m1.rmse - 1.0),
+                100.0 * (edge4 / edge1 - 1.0)
             );
-            if HALO_METHODS.contains(&method) && (e4.is_nan() || e4 > 0.7 * e1) {
+            // The margin must stand out of the reference's noise: an RMSE is only meaningful
+            // above about twice the reference's mean standard error (DESIGN.md section 2), so
+            // that noise must be well below the margin itself.
+            let margin = LAYER_GAIN * m1.rmse;
+            // Written so that NaN counts as failing.
+            let above_noise = 4.0 * f64::from(r.mean_stderr) < margin;
+            if !above_noise {
                 failures.push(format!(
-                    "halo {}: K=4 RMSE {e4:.4} not 30% below K=1 {e1:.4}",
-                    method.name()
+                    "{name} {}: margin {margin:.4} is not 4x the reference's stderr {:.4}: raise its rays",
+                    method.name(),
+                    r.mean_stderr
+                ));
+            }
+            let required = 1.0 - LAYER_GAIN;
+            // False for NaN too.
+            let gained = |k1: f64, k4: f64| k4 <= required * k1;
+            if !gained(m1.rmse, m4.rmse) || !gained(edge1, edge4) {
+                failures.push(format!(
+                    "{name} {}: K=4 RMSE {:.4} / edge {edge4:.4} not {:.0}% below K=1 {:.4} / {edge1:.4}",
+                    method.name(),
+                    m4.rmse,
+                    100.0 * (1.0 - required),
+                    m1.rmse
                 ));
             }
         }

@@ -39,7 +39,9 @@ layout(set = 0, binding = 0, std140) uniform AoParams {
     // Thickness assumed behind a front face whose exit is not among the layers; +inf reproduces
     // the single-layer "infinitely thick wall" assumption.
     float thickness_world;
-    float reserved0;
+    // HBAO only: the outer fraction of the radius over which its attenuation W falls from 1 to 0
+    // (1 = the classic W(r) = 1 - r^2 / R^2 over the whole radius).
+    float falloff_fraction;
     float reserved1;
     float reserved2;
 } ao;
@@ -236,6 +238,20 @@ bool view_ray_sphere(vec2 qc, vec3 centre, float radius_world, out vec3 origin, 
     float half_chord = sqrt(half_chord2);
     chord_depth = vec2(closest_depth - half_chord, closest_depth + half_chord);
     return true;
+}
+
+// --- Visibility bitmask (used by hbao and gtao) ---
+// Sectors of a slice's (gtao) or half slice's (hbao) hemisphere, one bit each in one 32-bit
+// word: an occluder's band of angles sets the sectors it covers, so separate occluders with
+// free space between them (a slab in front of a wall) block only their own angles.
+#define SECTORS 32
+
+// Sectors [first, end) as bits.
+uint sector_bits(int first, int end) {
+    first = clamp(first, 0, SECTORS);
+    end = clamp(end, first, SECTORS);
+    uint run = end - first == 32 ? ~0u : ((1u << uint(end - first)) - 1u);
+    return run << uint(min(first, 31));
 }
 
 #endif

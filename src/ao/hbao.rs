@@ -1,10 +1,12 @@
 //! `hbao` (shaders-glsl/hbao.comp): horizon-based AO (Bavoil & Sainz 2008). Per pixel,
-//! `directions` screen directions, each marched in `steps` steps out to the projected radius;
-//! a direction's occlusion is its horizon's rise above the tangent plane in solid angle,
-//! `W(r) (sin h - sin h_prev)` with `W(r) = 1 - r^2/R^2`. It is HBAO's uniformly weighted
-//! integral (the seed's `k_U` form) with a falloff, so against the cosine-weighted reference it
-//! reads brighter than `gtao`; multi-layer, an occluder only raises the horizon where its solid
-//! interval reaches down to it (see the shader header).
+//! `directions` screen directions over the full circle, each marched in `steps` steps out to
+//! the projected radius. It estimates the reference's cosine-weighted `k_A` (GTAO's slice
+//! integral on each half slice), with HBAO's quadratic attenuation `W(r)` over the outer
+//! [`FALLOFF_FRACTION`] of the radius (`1 - r^2/R^2` when that is 1): a sample's occlusion is
+//! the cosine-weighted measure of the elevations it is the first to block, times `W(r)`. Occluded elevations are kept in a 32-sector bitmask per direction, so a solid
+//! interval (multi-layer: entry to exit) blocks only the angles it covers. Without the
+//! falloff it would be `gtao` with one-sided directions; with it, it reads brighter than the
+//! reference wherever occluders are near the radius (see the shader header).
 
 use super::{MethodDefaults, Preset};
 
@@ -41,8 +43,23 @@ pub fn defaults(preset: Preset) -> MethodDefaults {
         // 0.05 rad (3 degrees) above the tangent plane: enough that the depth rounding and the
         // interpolated normals of flat and finely tessellated surfaces never count as occluders
         // (plane: AO 1 at every preset), and below 0.1, which lost measurably in creases
-        // (high, 4 layers: mean RMSE 0.036 at 0.05, 0.037 at 0.1, 0.041 at 0.2; 0 left a trace
-        // of self-occlusion on the plane).
+        // (measured on the uniformly weighted kernel this one replaced, high, 4 layers: mean
+        // RMSE 0.036 at 0.05, 0.037 at 0.1, 0.041 at 0.2; 0 left a trace of self-occlusion on
+        // the plane). With the cosine weight the bias costs less still: the measure of the
+        // first 0.05 rad above the tangent plane is about 0.05^2 / 2 of the half slice's 1/2.
         bias: 0.05,
     }
 }
+
+/// The outer fraction of the radius over which `W` falls from 1 to 0, the default of
+/// [`super::AoSettings::falloff_fraction`]: `W(r) = (R^2 - r^2) / (R^2 - r0^2)` clamped to
+/// [0, 1], with `r0 = (1 - fraction) R`, so 1 is the classic `W(r) = 1 - r^2/R^2` over the whole
+/// radius. Why 0.1: the falloff exists to hide the cut where an occluder leaves the radius, and
+/// a tenth of R still spreads it over several pixels at the built-in scenes' radii, while the
+/// reference cuts hard at R, so every wider band only drops occlusion the reference counts.
+/// Measured at 160 x 120, high, 4 layers, reference 512 rays (RMSE at fraction 1 / 0.5 / 0.2 /
+/// 0.1): halo 0.0229 / 0.0218 / 0.0173 / 0.0143, thin 0.0403 / 0.0344 / 0.0289 / 0.0274,
+/// cornell 0.0821 / 0.0648 / 0.0445 / 0.0384, spheres 0.0620 / 0.0475 / 0.0299 / 0.0251. With
+/// the classic falloff the layers barely help on `halo` (K = 1 -> 4: -3%): the slab's matter
+/// lies 0.75 R to R from the wall, where `1 - r^2/R^2` is at most 0.44.
+pub const FALLOFF_FRACTION: f32 = 0.1;

@@ -144,6 +144,11 @@ pub struct AoSettings {
     /// World-unit thickness assumed behind a front face without a peeled exit; +inf is the
     /// classic single-layer assumption (an open wall really is infinitely thick for AO).
     pub thickness: f32,
+    /// `hbao` only: the outer fraction of the radius, in (0, 1], over which its attenuation
+    /// falls from 1 to 0 (1 = the classic `W(r) = 1 - r^2/R^2`; see
+    /// [`hbao::FALLOFF_FRACTION`]).
+    /// The other kernels cut hard at R, as the reference does.
+    pub falloff_fraction: f32,
     /// Screen-space radius clamp in pixels.
     pub radius_px_max: f32,
     /// Rotates the noise (temporal filtering); 0 for single frames.
@@ -169,6 +174,7 @@ impl AoSettings {
             bias: d.bias,
             intensity: 1.0,
             thickness: f32::INFINITY,
+            falloff_fraction: hbao::FALLOFF_FRACTION,
             // A quarter of a 1080p screen: past that, samples stop resolving near-field contact
             // and only cost bandwidth.
             radius_px_max: 256.0,
@@ -204,6 +210,12 @@ impl AoSettings {
         // Written as "not greater" so that NaN is refused too.
         if self.thickness.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return bad(format!("thickness {} must be > 0 (+inf allowed)", self.thickness));
+        }
+        if !(self.falloff_fraction > 0.0 && self.falloff_fraction <= 1.0) {
+            return bad(format!(
+                "falloff_fraction {} must be in (0, 1]",
+                self.falloff_fraction
+            ));
         }
         if !matches!(
             self.radius_px_max.partial_cmp(&1.0),
@@ -522,6 +534,7 @@ mod tests {
             layer_count: 1,
             frame_index: 0,
             thickness_world: 1.0,
+            falloff_fraction: 1.0,
         }
     }
 }

@@ -20,11 +20,12 @@ pub struct AoParams {
     pub layer_count: i32,
     pub frame_index: u32,
     pub thickness_world: f32,
+    pub falloff_fraction: f32,
 }
 
 impl AoParams {
     /// std140 offsets in declaration order; the layout test compares them with the SPIR-V.
-    pub const OFFSETS: [(&'static str, u32); 13] = [
+    pub const OFFSETS: [(&'static str, u32); 14] = [
         ("size_px", 0),
         ("inv_size_px", 8),
         ("half_extent_per_depth", 16),
@@ -38,6 +39,7 @@ impl AoParams {
         ("layer_count", 56),
         ("frame_index", 60),
         ("thickness_world", 64),
+        ("falloff_fraction", 68),
     ];
     pub const SIZE_BYTES: usize = 80;
 
@@ -65,6 +67,7 @@ impl AoParams {
             layer_count: layer_count as i32,
             frame_index: settings.frame_index,
             thickness_world: settings.thickness,
+            falloff_fraction: settings.falloff_fraction,
         }
     }
 
@@ -113,6 +116,7 @@ impl AoParams {
         }
         out.extend_from_slice(&self.frame_index.to_le_bytes());
         out.extend_from_slice(&self.thickness_world.to_le_bytes());
+        out.extend_from_slice(&self.falloff_fraction.to_le_bytes());
         out.resize(Self::SIZE_BYTES, 0);
         out
     }
