@@ -54,8 +54,8 @@ pub fn defaults(preset: Preset) -> MethodDefaults {
 /// The outer fraction of the radius over which `W` falls from 1 to 0, the default of
 /// [`super::AoSettings::falloff_fraction`]: `W(r) = (R^2 - r^2) / (R^2 - r0^2)` clamped to
 /// [0, 1], with `r0 = (1 - fraction) R`, so 1 is the classic `W(r) = 1 - r^2/R^2` over the whole
-/// radius. Why 0.1: the falloff exists to hide the cut where an occluder leaves the radius, and
-/// a tenth of R still spreads it over several pixels at the built-in scenes' radii, while the
+/// radius. Why 0.1: the falloff exists to hide the cut where an occluder leaves the radius (any
+/// band > 0 makes W continuous there, so an occluder fades in instead of popping), while the
 /// reference cuts hard at R, so every wider band only drops occlusion the reference counts.
 /// Measured at 160 x 120, high, 4 layers, reference 512 rays (RMSE at fraction 1 / 0.5 / 0.2 /
 /// 0.1): halo 0.0229 / 0.0218 / 0.0173 / 0.0143, thin 0.0403 / 0.0344 / 0.0289 / 0.0274,
