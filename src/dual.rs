@@ -18,7 +18,7 @@ use crate::vk::{
 ///
 /// Measured with ssao-normal high, K = 4, 161x121, reference 256 rays (RMSE, full resolution /
 /// min / product): cornell 0.038 / 0.042 / 0.063, halo 0.011 / 0.008 / 0.008, thin 0.039 /
-/// 0.034 / 0.039. hbao high, K = 4, 640x480, 256 rays (dual/full RMSE, min / product): cornell
+/// 0.034 / 0.039. hbao high (the k_U form before issue 5), K = 4, 640x480, 256 rays (dual/full RMSE, min / product): cornell
 /// 0.995 / 1.084, halo 0.997 / 0.997, spheres 0.971 / 0.955, thin 0.947 / 0.956. Both terms
 /// already count the near field (the large radius contains the small one), so the product
 /// counts contact occlusion twice; the minimum does not.
@@ -126,7 +126,10 @@ impl DualSettings {
 /// 640x480, 256 reference rays, 5 timed frames, 2-core lavapipe; dual/full AO time and RMSE,
 /// geometric means over cornell, halo, spheres, thin): 8 directions 0.402x the time at 0.974x
 /// the RMSE, 6 directions 0.312x at 0.977x (per scene the RMSE moved by at most +0.005 of
-/// itself). The other methods keep their directions (not measured yet).
+/// itself). That was the k_U form of hbao; with the k_A form (issue 5) 8 directions did not
+/// bring cornell back either (dual/full RMSE 1.185 against 6 directions' 1.225 with the 2 x 2
+/// small term; the small term's directions did, see [`small_term_samples`]). The other methods
+/// keep their directions (not measured yet).
 pub fn large_term_directions(method: AoMethod, directions: u32) -> u32 {
     match method {
         AoMethod::Hbao => (3 * directions).div_ceil(4).max(1),
@@ -136,16 +139,18 @@ pub fn large_term_directions(method: AoMethod, directions: u32) -> u32 {
 
 /// Default sample counts (directions, steps) of the small-radius full-resolution term.
 ///
-/// hbao: 2 x 2. Its radius is a quarter of the large one, a few pixels at benchmark sizes, so
-/// the kernel's step count is already clamped to about one step per pixel, and the rotation
-/// noise spreads two directions. Measured (hbao high, K = 4, 160x120, 256 reference rays,
-/// 2-core lavapipe; dual RMSE / full RMSE and dual AO time / full AO time): 2 x 2 on cornell,
-/// halo, spheres, thin 1.006, 0.996, 0.964, 1.084 at 0.37-0.39x the time; low's 4 x 4 0.995,
-/// 0.996, -, - at 0.59-0.62x; 1 x 4 up to 1.111 (thin); 4 x 2 and 2 x 4 no better than 2 x 2
-/// at 0.45-0.53x. The other methods keep their low preset's counts (not measured yet).
+/// hbao: 3 directions x 2 steps. Its radius is a quarter of the large one, a few pixels, so
+/// the kernel's step count is already clamped to about one step per pixel. With the k_A form of
+/// hbao (cosine-weighted half slices) the crease detail of this term decides cornell: measured
+/// (hbao high, K = 4, 640x480, 256 reference rays, 5 timed frames, 2-core lavapipe; dual/full
+/// RMSE on cornell, and AO time as the geometric mean over cornell, halo, spheres, thin):
+/// 2 x 2 1.225 at 0.31x, 3 x 2 1.013 at 0.37x, 4 x 2 0.911 at 0.40x; 4 x 4 0.914 at 0.51x
+/// (cornell alone); 2 x 2 with 8 half-resolution directions 1.185. (Before that change, at
+/// 160x120, 2 x 2 had been enough.) The other methods keep their low preset's counts (not
+/// measured yet).
 pub fn small_term_samples(method: AoMethod) -> (u32, u32) {
     match method {
-        AoMethod::Hbao => (2, 2),
+        AoMethod::Hbao => (3, 2),
         other => {
             let low = AoSettings::new(other, Preset::Low, 1.0);
             (low.directions, low.steps)
