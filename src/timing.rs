@@ -1,5 +1,12 @@
 //! Measuring GPU work the way DESIGN.md §10 asks: warm-up runs first, then the median of the
 //! timed runs (medians, because a shared machine's noise is one-sided and bursty).
+//!
+//! [`measure`] repeats a whole run (allocation, submission, wait) per frame; [`record_frames`]
+//! records every frame into one command buffer, each in its own timestamp region, so a
+//! benchmark pays the host's submission and allocation costs once per configuration while the
+//! median is still one of per-frame GPU times.
+
+use crate::vk::{Gpu, GpuTimer, Recorder, VkError};
 
 /// Warm-up runs before timing: the first runs pay for pipeline compilation, allocation and cold
 /// caches (on lavapipe the first dispatch of a kernel is several times slower).
@@ -38,6 +45,45 @@ pub fn measure<T, E>(
         times_ms.push(ms);
     }
     Ok((last, median(&times_ms)))
+}
+
+/// Records `warmup + frames` frames with `record` (given the frame's index) into one
+/// submission, each frame between its own pair of timestamps, waits once, and returns the
+/// median GPU milliseconds of the timed frames (the warm-up frames are recorded first and not
+/// counted). `record` returns its own error type; a failure of recording or of the submission
+/// comes back as `E` through `From<VkError>`.
+///
+/// Each region ends behind an execution barrier (`Recorder::end_region`), so a frame's work
+/// cannot overlap the next frame's and the per-frame times stay separable.
+pub fn record_frames<E: From<VkError>>(
+    gpu: &Gpu,
+    warmup: usize,
+    frames: usize,
+    mut record: impl FnMut(&mut Recorder<'_>, usize) -> Result<(), E>,
+) -> Result<f64, E> {
+    let total = warmup + frames.max(1);
+    let timer = GpuTimer::new(gpu, total as u32)?;
+    // The closure of `submit_once` speaks VkError only; the caller's own error is carried out
+    // beside it, and recording stops at the first one (the partial command buffer is still
+    // submitted, harmlessly, since every pass checks its inputs before recording a command).
+    let mut refused = None;
+    gpu.submit_once(|rec| {
+        for frame in 0..total {
+            rec.begin_region(&timer, "frame")?;
+            let recorded = record(rec, frame);
+            rec.end_region(&timer, "frame")?;
+            if let Err(e) = recorded {
+                refused = Some(e);
+                break;
+            }
+        }
+        Ok(())
+    })?;
+    if let Some(e) = refused {
+        return Err(e);
+    }
+    let times_ms: Vec<f64> = timer.read()?.iter().skip(warmup).map(|t| t.ms).collect();
+    Ok(median(&times_ms))
 }
 
 #[cfg(test)]

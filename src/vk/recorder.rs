@@ -165,6 +165,67 @@ impl<'g> Recorder<'g> {
         Ok(())
     }
 
+    /// Dispatches a compute pipeline with the workgroup counts read by the device from
+    /// `args` at `offset_bytes` (a `VkDispatchIndirectCommand`: three u32), after the barriers
+    /// of everything declared since the last command. The caller declares `args` with
+    /// [`Access::INDIRECT_READ`], like any other use.
+    pub fn dispatch_indirect(
+        &mut self,
+        pipeline: &ComputePipeline,
+        set: &DescriptorSet<'_>,
+        push: &[u8],
+        args: &Buffer,
+        offset_bytes: u64,
+    ) -> VkResult<()> {
+        pipeline.check_push_size(push.len())?;
+        if !pipeline.owns(set) {
+            return Err(crate::vk::VkError::InvalidArgument(format!(
+                "{}: descriptor set from another pipeline",
+                pipeline.name
+            )));
+        }
+        // The command's rules: INDIRECT_BUFFER usage, a 4-byte aligned offset and 12 bytes of
+        // arguments inside the buffer.
+        let command_bytes = std::mem::size_of::<vk::DispatchIndirectCommand>() as u64;
+        let inside = offset_bytes
+            .checked_add(command_bytes)
+            .is_some_and(|end| end <= args.size_bytes());
+        if !args.usage.contains(vk::BufferUsageFlags::INDIRECT_BUFFER) || offset_bytes % 4 != 0 || !inside {
+            return Err(crate::vk::VkError::InvalidArgument(format!(
+                "{}: indirect arguments at byte {offset_bytes} of a buffer of {} with usage {:?}",
+                pipeline.name,
+                args.size_bytes(),
+                args.usage
+            )));
+        }
+        self.flush();
+        self.dispatches += 1;
+        let d = &self.gpu.device;
+        // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device; push size,
+        // buffer usage, alignment and bounds were checked above.
+        unsafe {
+            d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
+            self.gpu.push_descriptor_ext.cmd_push_descriptor_set(
+                self.cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                pipeline.iface.layout,
+                0,
+                &set.writes(),
+            );
+            if !push.is_empty() {
+                d.cmd_push_constants(
+                    self.cmd,
+                    pipeline.iface.layout,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    push,
+                );
+            }
+            d.cmd_dispatch_indirect(self.cmd, args.raw, offset_bytes);
+        }
+        Ok(())
+    }
+
     /// Copies one array layer of a colour image into a buffer, tightly packed.
     pub fn copy_image_to_buffer(&mut self, image: &Image, layer: u32, buffer: &Buffer) {
         self.declare(&[
