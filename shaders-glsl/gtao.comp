@@ -42,6 +42,7 @@
 // radius sphere; a pixel whose view ray misses the sphere fetches nothing.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
+#include "tiles.glsl"
 
 // Sectors of the bitmask over the slice's hemisphere: one 32-bit word, 5.6 degrees each.
 const int SECTORS = 32;
@@ -77,7 +78,7 @@ float own_slice_angle(vec3 to, vec3 e_own, vec3 v) {
 }
 
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 p = ao_pixel();
     vec3 position;
     float depth;
     if (!load_receiver(p, position, depth)) return;

@@ -36,6 +36,7 @@
 // radius; a pixel whose view ray misses the radius sphere fetches nothing.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
+#include "tiles.glsl"
 
 // The first sample is the nearest neighbour: closer ones would only fetch the receiver itself.
 const float START_PX = 1.0;
@@ -44,7 +45,7 @@ const float START_PX = 1.0;
 const float MIN_STEP_PX = 1.0;
 
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 p = ao_pixel();
     vec3 position;
     float depth;
     if (!load_receiver(p, position, depth)) return;

@@ -37,6 +37,7 @@
 //   stayed at 1 next to the floor it stands on; cornell, one layer, 96 x 72, preset high:
 //   RMSE 0.176 against 0.137).
 #include "ao_common.glsl"
+#include "tiles.glsl"
 
 // Radius fraction for a uniform t in [0, 1): cbrt makes the samples uniform in the ball's
 // volume, the classic estimator of the fraction of the sphere inside matter. Concentrating them
@@ -150,7 +151,7 @@ bool on_screen(vec3 s) {
 }
 
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 p = ao_pixel();
     vec3 position;
     float depth;
     if (!load_receiver(p, position, depth)) return;

@@ -5,6 +5,7 @@
 // multi-layer rule (include/ao_common.glsl). k_A = fraction of unblocked directions.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
+#include "tiles.glsl"
 
 // View depth of the receiver's tangent plane (through p, normal n) on the primary ray through
 // `pixel`. The difference between two pixels' values is how much a surface like the receiver's
@@ -17,7 +18,7 @@ float plane_depth_at(vec2 pixel, vec3 p, vec3 n) {
 }
 
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 p = ao_pixel();
     vec3 position;
     float depth;
     if (!load_receiver(p, position, depth)) return;

@@ -5,7 +5,8 @@
 //! The passes allocate exactly the images listed here (`tests/plan.rs` checks the bytes against
 //! the allocator), so the plan is also the memory report of the benchmark and `render`.
 
-use crate::ao::{AoMethod, AoSettings};
+use crate::ao::tiles::{tile_buffer_bytes, tile_grid, DISPATCH_BUFFER_BYTES};
+use crate::ao::{AoMethod, AoParams, AoSettings};
 use crate::dual::{half_size, Combine, DualSettings};
 use crate::json::Json;
 use crate::peel::{PeelSettings, DEPTH_FORMAT, MAX_LAYERS, NORMAL_FORMAT, ZBUFFER_FORMAT};
@@ -55,6 +56,18 @@ pub struct PlannedImage {
     pub scratch: bool,
 }
 
+/// One buffer the frame will hold (the tile lists; parameter blocks of a few dozen bytes are not
+/// listed).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedBuffer {
+    pub name: String,
+    pub bytes: u64,
+    /// The pass that writes it.
+    pub written_by: &'static str,
+    /// Freed before the frame ends, or kept.
+    pub scratch: bool,
+}
+
 /// One pass, in recording order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannedPass {
@@ -80,6 +93,7 @@ pub struct FramePlan {
     pub layers_planned: u32,
     pub passes: Vec<PlannedPass>,
     pub images: Vec<PlannedImage>,
+    pub buffers: Vec<PlannedBuffer>,
     pub left_out: Vec<LeftOut>,
 }
 
@@ -119,6 +133,7 @@ impl FramePlan {
             layers_planned: r.peel.max_layers,
             passes: Vec::new(),
             images: Vec::new(),
+            buffers: Vec::new(),
             left_out: Vec::new(),
         };
         // Only the layers the scene had last frame, plus one probe that tells when it grows.
@@ -184,16 +199,20 @@ impl FramePlan {
             AoMethod::Hbao => "hbao.comp",
             AoMethod::Gtao => "gtao.comp",
         };
+        // Layers the AO kernels will read: last frame's (the probe rarely finds one), or all
+        // requested when nothing is known.
+        let ao_layers = facts.layers_present.map_or(k, |present| present.min(k));
         match r.resolution {
             Resolution::Full => {
-                plan.pass("ao", ao_shader, (w, h), 1);
+                let tiled = plan.tiles("", w, h, ao_layers, false);
+                plan.pass("ao", ao_shader, (w, h), 1 + tiled as u32);
                 plan.image("ao", vk::Format::R32_SFLOAT, w, h, "ao", false);
                 plan.left_out.push(LeftOut {
                     what: "half-resolution targets".into(),
                     why: "dual resolution is off".into(),
                 });
             }
-            Resolution::Dual(_) => {
+            Resolution::Dual(d) => {
                 let (hw, hh) = (half_size(w), half_size(h));
                 plan.pass("downsample", "downsample.comp", (hw, hh), k);
                 for layer in 0..k {
@@ -226,9 +245,24 @@ impl FramePlan {
                         true,
                     );
                 }
-                plan.pass("ao (large radius, half resolution)", ao_shader, (hw, hh), 1);
+                // DualPass runs each AO term as a whole run of its own (`AoPass::run_layers`),
+                // whose tile lists are freed with it.
+                let tiled = plan.tiles(" (half resolution)", hw, hh, ao_layers, true);
+                plan.pass(
+                    "ao (large radius, half resolution)",
+                    ao_shader,
+                    (hw, hh),
+                    1 + tiled as u32,
+                );
                 plan.image("half ao", vk::Format::R32_SFLOAT, hw, hh, "ao", true);
-                plan.pass("ao (small radius, full resolution)", ao_shader, (w, h), 1);
+                let small_layers = ao_layers.min(d.small_layers.max(1));
+                let tiled = plan.tiles(" (full resolution)", w, h, small_layers, true);
+                plan.pass(
+                    "ao (small radius, full resolution)",
+                    ao_shader,
+                    (w, h),
+                    1 + tiled as u32,
+                );
                 plan.image("small-radius ao", vk::Format::R32_SFLOAT, w, h, "ao", true);
                 plan.pass("upsample", "upsample.comp", (w, h), 1);
                 plan.image("ao", vk::Format::R32_SFLOAT, w, h, "upsample", false);
@@ -266,6 +300,47 @@ impl FramePlan {
         Ok(plan)
     }
 
+    /// Plans the tile classification and its buffers for an AO kernel over `w` x `h` that
+    /// reads `layers` layers (src/ao/tiles.rs; `AoTargets::for_settings` follows the same rule).
+    /// Returns whether the kernel runs over tile lists (then it is recorded once per list).
+    fn tiles(&mut self, label: &str, w: u32, h: u32, layers: u32, scratch: bool) -> bool {
+        if !self.request.ao.tiles {
+            return false;
+        }
+        if layers < 2 {
+            self.left_out.push(LeftOut {
+                what: format!("tile lists{label}"),
+                why: format!("the kernel reads {layers} layer(s): no deeper-layer work to leave out"),
+            });
+            return false;
+        }
+        self.pass("tile classify", "tile_classify.comp", tile_grid(w, h), 2);
+        let buffer = |name: String, bytes| PlannedBuffer {
+            name,
+            bytes,
+            written_by: "tile classify",
+            scratch,
+        };
+        self.buffers
+            .push(buffer(format!("ao tile lists{label}"), tile_buffer_bytes(w, h)));
+        self.buffers
+            .push(buffer(format!("ao tile dispatch{label}"), DISPATCH_BUFFER_BYTES));
+        self.buffers.push(buffer(
+            format!("ao params (single-layer tiles){label}"),
+            AoParams::SIZE_BYTES as u64,
+        ));
+        self.left_out.push(LeftOut {
+            what: format!("deeper-layer AO work outside the multi-layer tiles{label}"),
+            why: "8x8 tiles whose kernel reach holds no second layer read layer 0 only (tile lists, indirect dispatch)"
+                .into(),
+        });
+        self.left_out.push(LeftOut {
+            what: format!("AO work on sky-only tiles{label}"),
+            why: "8x8 tiles without a surface are in no tile list; the output is cleared to 1 instead".into(),
+        });
+        true
+    }
+
     fn pass(&mut self, name: &'static str, shader: &'static str, extent: (u32, u32), repeats: u32) {
         self.passes.push(PlannedPass {
             name,
@@ -297,9 +372,18 @@ impl FramePlan {
         });
     }
 
-    /// Bytes of every image the frame holds at its peak (scratch included).
+    /// Bytes of every image and buffer the frame holds at its peak (scratch included).
     pub fn total_bytes(&self) -> u64 {
-        self.images.iter().map(|i| i.bytes).sum()
+        self.images.iter().map(|i| i.bytes).sum::<u64>() + self.buffers.iter().map(|b| b.bytes).sum::<u64>()
+    }
+
+    /// Bytes of the tile-list buffers (zero when the kernels run over the whole image).
+    pub fn tile_bytes(&self) -> u64 {
+        self.buffers
+            .iter()
+            .filter(|b| b.written_by == "tile classify")
+            .map(|b| b.bytes)
+            .sum()
     }
 
     /// Bytes of the G-buffer layers kept after the peel (depth and normal of every planned
@@ -359,6 +443,18 @@ impl FramePlan {
                 ])
             })
             .collect();
+        let buffers = self
+            .buffers
+            .iter()
+            .map(|b| {
+                Json::object([
+                    ("name", Json::str(&b.name)),
+                    ("bytes", Json::uint(b.bytes)),
+                    ("written_by", Json::str(b.written_by)),
+                    ("scratch", Json::Bool(b.scratch)),
+                ])
+            })
+            .collect();
         let left_out = self
             .left_out
             .iter()
@@ -370,6 +466,7 @@ impl FramePlan {
             ("layers_kept", Json::uint(self.layers_kept())),
             ("passes", Json::Array(passes)),
             ("images", Json::Array(images)),
+            ("buffers", Json::Array(buffers)),
             ("left_out", Json::Array(left_out)),
             ("total_bytes", Json::uint(self.total_bytes())),
             ("gbuffer_bytes", Json::uint(self.gbuffer_bytes())),
@@ -450,6 +547,7 @@ fn request_json(r: &FrameRequest) -> Json {
                 ("radius_px_max", Json::f32(a.radius_px_max)),
                 ("frame_index", Json::uint(a.frame_index)),
                 ("blur", blur),
+                ("tiles", Json::Bool(a.tiles)),
             ]),
         ),
         ("resolution", resolution),
@@ -494,6 +592,18 @@ impl fmt::Display for FramePlan {
                 i.height,
                 i.bytes,
                 if i.scratch { "  (scratch)" } else { "" }
+            )?;
+        }
+        if !self.buffers.is_empty() {
+            writeln!(f, "buffers:")?;
+        }
+        for b in &self.buffers {
+            writeln!(
+                f,
+                "  {:<48} {:>10} bytes{}",
+                b.name,
+                b.bytes,
+                if b.scratch { "  (scratch)" } else { "" }
             )?;
         }
         writeln!(

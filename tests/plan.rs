@@ -4,12 +4,13 @@
 mod common;
 
 use common::Validated;
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
-use layered_ao::scene::builtin::{builtin, BUILTIN_NAMES};
+use layered_ao::scene::builtin::{box_mesh, builtin, BUILTIN_NAMES};
+use layered_ao::scene::Node;
 use layered_ao::vk::VkError;
 
 const SIZE: (u32, u32) = (64, 48);
@@ -173,6 +174,201 @@ fn layers_grow_and_shrink_with_the_scene_without_leaks() {
         baseline,
         "every frame's images were freed"
     );
+    drop(peeler);
+    v.finish();
+}
+
+/// `plane` with one small closed box floating above its middle: a second (and third) layer
+/// only where the box is, a few percent of the screen (the tile-list scene of issue 9; the
+/// same as `bench --tiles`). Radius 0.5: about 12 px at 128x96, so the tiles within reach of
+/// the box stay a minority.
+fn plane_with_floating_box() -> layered_ao::scene::builtin::BuiltinScene {
+    let mut scene = builtin("plane").expect("scene");
+    scene.radius = 0.5;
+    scene
+        .scene
+        .meshes
+        .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
+    scene.scene.nodes.push(Node {
+        mesh: scene.scene.meshes.len() - 1,
+        world_from_object: Mat4::IDENTITY,
+    });
+    scene
+}
+
+/// Big enough that tile counts mean something (16 x 12 tiles).
+const TILE_TEST_SIZE: (u32, u32) = (128, 96);
+
+/// Counted on the CPU from the read-back G-buffer: 8x8 tiles with a surface on layer 0, and
+/// tiles with a surface on layer 1.
+fn cpu_tile_counts(v: &Validated, g: &layered_ao::peel::LayeredGBuffer) -> (u32, u32) {
+    let (w, h) = (g.width as usize, g.height as usize);
+    let (tx, ty) = (w.div_ceil(8), h.div_ceil(8));
+    let tiles_with_surface = |layer: usize| {
+        let Some(l) = g.layers.get(layer) else {
+            return 0;
+        };
+        let depth = v.gpu.read_image_f32(&l.depth, 0).expect("read depth");
+        let mut hit = vec![false; tx * ty];
+        for (i, d) in depth.iter().enumerate() {
+            if d.is_finite() {
+                hit[(i / w / 8) * tx + (i % w) / 8] = true;
+            }
+        }
+        hit.iter().filter(|&&b| b).count() as u32
+    };
+    (tiles_with_surface(0), tiles_with_surface(1))
+}
+
+#[test]
+fn tiled_and_untiled_ao_are_bit_identical() {
+    let (w, h) = TILE_TEST_SIZE;
+    let v = Validated::new();
+    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
+    let pass = AoPass::new(&v.gpu).expect("ao");
+    let scenes = [
+        ("plane + box", plane_with_floating_box()),
+        ("halo", builtin("halo").expect("halo")),
+        ("cornell", builtin("cornell").expect("cornell")),
+    ];
+    for (name, scene) in &scenes {
+        let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+        for method in AoMethod::ALL {
+            let peel = PeelSettings {
+                max_layers: 4,
+                min_separation: 0.0,
+                normals: method.uses_normals(),
+            };
+            let g = peeler
+                .peel(&v.gpu, &mesh, &scene.camera, w, h, &peel)
+                .expect("peel");
+            assert!(g.layers_used() >= 2, "{name}: the test needs deeper layers");
+            let mut settings = AoSettings::new(method, Preset::Medium, scene.radius);
+            settings.tiles = false;
+            let whole = pass.run(&v.gpu, &g, &scene.camera, &settings).expect("untiled");
+            let whole = v.gpu.read_image_f32(&whole.image, 0).expect("read");
+            settings.tiles = true;
+            let targets = AoTargets::for_settings(&v.gpu, w, h, &settings, g.layers_used()).expect("targets");
+            let tiles = targets.tiles().expect("tile lists for 2+ layers");
+            v.gpu
+                .submit_once(|rec| {
+                    pass.record(rec, &g, &scene.camera, &settings, 8, &targets)
+                        .map_err(|e| VkError::InvalidArgument(e.to_string()))
+                })
+                .expect("tiled");
+            let tiled = v.gpu.read_image_f32(&targets.image, 0).expect("read");
+            // Same fetches, same arithmetic, same order: the single-layer tiles' parameter
+            // block makes the kernels read the missing deeper layers as the empty layers they
+            // are, so nothing may differ, not even in the last bit.
+            let differing = whole
+                .iter()
+                .zip(&tiled)
+                .filter(|(a, b)| a.to_bits() != b.to_bits())
+                .count();
+            assert_eq!(differing, 0, "{name} {}: pixels differ", method.name());
+            let [single, multi] = tiles.read_dispatch(&v.gpu).expect("dispatch");
+            let count = tiles.tile_count();
+            let (covered, deeper) = cpu_tile_counts(&v, &g);
+            assert_eq!(
+                single[0] + multi[0],
+                covered,
+                "{name} {}: exactly the tiles with a surface are dispatched",
+                method.name()
+            );
+            // The multi-layer list holds every tile with a second layer, and more: the tiles
+            // whose kernel reach holds one.
+            assert!(
+                multi[0] >= deeper && multi[0] <= covered,
+                "{name}: {} multi-layer tiles",
+                multi[0]
+            );
+            assert_eq!((single[1], single[2], multi[1], multi[2]), (1, 1, 1, 1));
+            if *name == "plane + box" {
+                // Sky above the plane's far edge: those tiles must not be dispatched.
+                assert!(covered < count, "{name}: the test needs sky tiles");
+                // The box and the tiles within the radius of it: a minority of the screen.
+                assert!(
+                    multi[0] > 0 && multi[0] * 2 < count,
+                    "{name}: {} of {count} tiles multi-layer",
+                    multi[0]
+                );
+            }
+        }
+    }
+    drop((peeler, pass));
+    v.finish();
+}
+
+#[test]
+fn plans_list_the_tile_pass_only_where_deeper_layers_are_read() {
+    let v = Validated::new();
+    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
+    let boxed = plane_with_floating_box();
+    let plane = builtin("plane").expect("plane");
+    for (scene, method, expect_layers, expect_tiles) in [
+        (&plane, AoMethod::Gtao, 1, false),
+        (&plane, AoMethod::Ssao, 1, false),
+        (&boxed, AoMethod::Gtao, 3, true),
+        (&boxed, AoMethod::Ssao, 3, true),
+    ] {
+        let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+        let g = peeler
+            .peel(
+                &v.gpu,
+                &mesh,
+                &scene.camera,
+                SIZE.0,
+                SIZE.1,
+                &request(method, 8).peel,
+            )
+            .expect("peel");
+        assert_eq!(g.layers_used(), expect_layers, "{}", scene.name);
+        let facts = SceneFacts {
+            layers_present: Some(g.layers_used()),
+        };
+        let plan = FramePlan::new(&request(method, 8), &facts).expect("plan");
+        let names: Vec<&str> = plan.passes.iter().map(|p| p.name).collect();
+        let expected: &[&str] = if expect_tiles {
+            &["peel", "tile classify", "ao"]
+        } else {
+            &["peel", "ao"]
+        };
+        assert_eq!(names, expected, "{} {}", scene.name, method.name());
+        let ao = plan.passes.iter().find(|p| p.name == "ao").expect("ao pass");
+        assert_eq!(
+            ao.repeats,
+            1 + expect_tiles as u32,
+            "one kernel dispatch per tile list"
+        );
+        let before = v.gpu.live_allocation_bytes();
+        let targets = AoTargets::for_settings(&v.gpu, SIZE.0, SIZE.1, &plan.request.ao, g.layers_used())
+            .expect("targets");
+        let allocated = v.gpu.live_allocation_bytes() - before;
+        assert_eq!(targets.tiles().is_some(), expect_tiles);
+        let tile_bytes = targets.tiles().map_or(0, |t| t.bytes());
+        assert_eq!(
+            plan.tile_bytes(),
+            tile_bytes,
+            "{}: planned tile bytes",
+            scene.name
+        );
+        // The allocator's own figure: the output image, the parameter block and the tile
+        // buffers, with at most the alignment padding seen in front of an allocation.
+        let planned = plan.images.iter().find(|i| i.name == "ao").expect("ao").bytes
+            + targets.tiles().map_or(0, |t| t.bytes())
+            + layered_ao::ao::AoParams::SIZE_BYTES as u64;
+        let allocations = 2 + 3 * expect_tiles as u64;
+        assert!(
+            allocated >= planned && allocated - planned < 256 * allocations,
+            "{}: allocator {allocated} for {planned} planned",
+            scene.name
+        );
+        let left_out_tiles = plan
+            .left_out
+            .iter()
+            .any(|l| l.what.starts_with("deeper-layer AO work"));
+        assert_eq!(left_out_tiles, expect_tiles);
+    }
     drop(peeler);
     v.finish();
 }

@@ -39,8 +39,13 @@ layout(set = 0, binding = 0, std140) uniform AoParams {
     // Thickness assumed behind a front face whose exit is not among the layers; +inf reproduces
     // the single-layer "infinitely thick wall" assumption.
     float thickness_world;
-    float reserved0;
-    float reserved1;
+    // 1 when the layers from layer_count on were peeled and are known to be empty within this
+    // dispatch's reach (the single-layer tile list, include/tiles.glsl): an open surface's
+    // missing exit is then evidence of nothing behind it, as if the empty layer had been read.
+    int deeper_layers_empty;
+    // Where this dispatch's tile list starts in the tile buffer; < 0: the dispatch covers the
+    // whole image (no tile list).
+    int tile_list_offset;
     float reserved2;
 } ao;
 
@@ -210,6 +215,8 @@ bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float 
                 exit_kind = EXIT_PEELED;
                 ++k;
             }
+        } else if (ao.deeper_layers_empty != 0) {
+            exit_kind = EXIT_OPEN;
         }
         return true;
     }

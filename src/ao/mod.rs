@@ -13,9 +13,11 @@ pub mod hbao;
 mod params;
 pub mod ssao;
 pub mod ssao_normal;
+pub mod tiles;
 
 pub use blur::BlurSettings;
 pub use params::AoParams;
+pub use tiles::{TilePass, TileTargets};
 
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
@@ -152,6 +154,11 @@ pub struct AoSettings {
     /// kernel's raw output, so errors stay comparable with runs made before the blur existed
     /// and each kernel's own noise is visible. [`BlurSettings::default`] is the usual choice.
     pub blur: Option<BlurSettings>,
+    /// Tile lists (src/ao/tiles.rs): with two or more layers, deeper layers are read only by
+    /// the tiles that can reach one. The output is the same as without; on by default because
+    /// it only removes work (a scene whose second layer covers the screen pays two small
+    /// classification dispatches).
+    pub tiles: bool,
 }
 
 /// Upper bound on directions x steps: beyond it a kernel takes seconds per frame on lavapipe.
@@ -174,6 +181,7 @@ impl AoSettings {
             radius_px_max: 256.0,
             frame_index: 0,
             blur: None,
+            tiles: true,
         }
     }
 
@@ -276,9 +284,12 @@ pub struct AoTargets {
     pub image: Image,
     params: Buffer,
     blur_scratch: Option<Image>,
+    tiles: Option<TileTargets>,
 }
 
 impl AoTargets {
+    /// Targets without tile lists: every kernel dispatch covers the whole image, whatever
+    /// `AoSettings::tiles` says. [`AoTargets::for_settings`] makes what the settings ask for.
     pub fn new(gpu: &Gpu, width: u32, height: u32, with_blur: bool) -> Result<Self, AoError> {
         let desc = |usage| ImageDesc {
             format: vk::Format::R32_SFLOAT,
@@ -288,10 +299,14 @@ impl AoTargets {
             usage,
         };
         let image = Image::new(gpu, &desc(OUTPUT_USAGE), "ao")?;
+        // Also STORAGE_BUFFER: a whole-image dispatch binds it in the kernels' tile-list slot,
+        // which they do not read then (tile_list_offset < 0), so no buffer exists just for that.
         let params = Buffer::new(
             gpu,
             AoParams::SIZE_BYTES as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            vk::BufferUsageFlags::UNIFORM_BUFFER
+                | vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuOnly,
             "ao params",
         )?;
@@ -303,7 +318,29 @@ impl AoTargets {
             image,
             params,
             blur_scratch,
+            tiles: None,
         })
+    }
+
+    /// The targets `settings` need for a G-buffer of `layers` layers: the blur's scratch image
+    /// when a blur is configured, the tile lists when tiles are on and there are deeper layers
+    /// to leave out (two or more; the frame plan lists them under the same rule).
+    pub fn for_settings(
+        gpu: &Gpu,
+        width: u32,
+        height: u32,
+        settings: &AoSettings,
+        layers: u32,
+    ) -> Result<Self, AoError> {
+        let mut targets = Self::new(gpu, width, height, settings.blur.is_some())?;
+        if settings.tiles && layers >= 2 {
+            targets.tiles = Some(TileTargets::new(gpu, width, height)?);
+        }
+        Ok(targets)
+    }
+
+    pub fn tiles(&self) -> Option<&TileTargets> {
+        self.tiles.as_ref()
     }
 
     pub fn width(&self) -> u32 {
@@ -323,6 +360,7 @@ impl AoTargets {
 pub struct AoPass {
     pipelines: Vec<(AoMethod, ComputePipeline)>,
     blur: blur::BlurPass,
+    tiles: TilePass,
 }
 
 impl AoPass {
@@ -337,11 +375,14 @@ impl AoPass {
             if m.uses_normals() {
                 bindings.push(BindingKind::SampledImage);
             }
+            // The tile list (include/tiles.glsl), after the kernel's own bindings.
+            bindings.push(BindingKind::StorageBuffer);
             pipelines.push((m, ComputePipeline::new(gpu, m.shader(), &bindings, 0)?));
         }
         Ok(Self {
             pipelines,
             blur: blur::BlurPass::new(gpu)?,
+            tiles: TilePass::new(gpu)?,
         })
     }
 
@@ -368,7 +409,8 @@ impl AoPass {
         max_layers: u32,
     ) -> Result<AoOutput, AoError> {
         settings.validate()?;
-        let targets = AoTargets::new(gpu, gbuffer.width, gbuffer.height, settings.blur.is_some())?;
+        let layers = (gbuffer.layers.len() as u32).min(max_layers.max(1));
+        let targets = AoTargets::for_settings(gpu, gbuffer.width, gbuffer.height, settings, layers)?;
         let timer = GpuTimer::new(gpu, 1)?;
         // `record` checks everything else before it records a command, so a refusal leaves an
         // empty timing region behind, never half a pass.
@@ -440,19 +482,90 @@ impl AoPass {
             None
         };
         let layer_count = (gbuffer.layers.len() as u32).min(max_layers.max(1));
-        let params = AoParams::for_frame(camera, width, height, layer_count, settings);
-        rec.update_buffer(&targets.params, &params.to_bytes())?;
+        let mut params = AoParams::for_frame(camera, width, height, layer_count, settings);
         let depths = layer_depth_slots(gbuffer).unwrap_or_default();
+        // Tile lists only pay where there are deeper layers to leave out.
+        let tiles = targets
+            .tiles
+            .as_ref()
+            .filter(|_| settings.tiles && layer_count >= 2);
+        let Some(tiles) = tiles else {
+            rec.update_buffer(&targets.params, &params.to_bytes())?;
+            let set = self.kernel_set(
+                pipeline,
+                &targets.params,
+                targets,
+                &depths,
+                normal,
+                &targets.params,
+            )?;
+            self.declare_kernel_uses(rec, &targets.params, targets, gbuffer, normal, &targets.params);
+            rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
+            return self.record_blur(rec, first, camera, settings, targets);
+        };
+        let count = tiles.tile_count() as i32;
+        // Tile buffer words: classification [0, n), single-layer list [n, 2n), multi-layer
+        // list [2n, 3n) (src/ao/tiles.rs).
+        params.tile_list_offset = 2 * count;
+        let mut single = params;
+        single.layer_count = 1;
+        single.deeper_layers_empty = 1;
+        single.tile_list_offset = count;
+        rec.update_buffer(&targets.params, &params.to_bytes())?;
+        rec.update_buffer(&tiles.single_params, &single.to_bytes())?;
+        // Sky-only tiles are in neither list: they keep this clear, the value the kernels
+        // write for sky pixels.
+        rec.clear_color(&targets.image, [1.0; 4]);
+        self.tiles
+            .record(rec, &targets.params, &targets.image, gbuffer, &depths, tiles)?;
+        for (ubo, offset) in [
+            (&tiles.single_params, tiles::DISPATCH_OFFSETS_BYTES[0]),
+            (&targets.params, tiles::DISPATCH_OFFSETS_BYTES[1]),
+        ] {
+            let set = self.kernel_set(pipeline, ubo, targets, &depths, normal, &tiles.tiles)?;
+            self.declare_kernel_uses(rec, ubo, targets, gbuffer, normal, &tiles.tiles);
+            rec.declare(&[Use::Buffer(&tiles.dispatch, Access::INDIRECT_READ)]);
+            rec.dispatch_indirect(pipeline, &set, &[], &tiles.dispatch, offset)?;
+        }
+        self.record_blur(rec, first, camera, settings, targets)
+    }
+
+    /// The kernel's bindings: parameters, output, layers, layer 0's normal (methods that read
+    /// it) and the tile list.
+    fn kernel_set<'r>(
+        &self,
+        pipeline: &ComputePipeline,
+        params: &'r Buffer,
+        targets: &'r AoTargets,
+        depths: &'r [&'r Image],
+        normal: Option<&'r Image>,
+        tile_list: &'r Buffer,
+    ) -> Result<crate::vk::DescriptorSet<'r>, AoError> {
         let mut resources = vec![
-            Bound::UniformBuffer(&targets.params),
+            Bound::UniformBuffer(params),
             Bound::StorageImage(&targets.image),
-            Bound::SampledImages(&depths),
+            Bound::SampledImages(depths),
         ];
         if let Some(n) = normal {
             resources.push(Bound::SampledImage(n));
         }
-        let set = pipeline.descriptor_set(&resources)?;
-        rec.declare(&[Use::Buffer(&targets.params, Access::COMPUTE_UNIFORM_READ)]);
+        resources.push(Bound::StorageBuffer(tile_list));
+        Ok(pipeline.descriptor_set(&resources)?)
+    }
+
+    fn declare_kernel_uses(
+        &self,
+        rec: &mut Recorder<'_>,
+        params: &Buffer,
+        targets: &AoTargets,
+        gbuffer: &LayeredGBuffer,
+        normal: Option<&Image>,
+        tile_list: &Buffer,
+    ) {
+        rec.declare(&[
+            Use::Buffer(params, Access::COMPUTE_UNIFORM_READ),
+            Use::Buffer(tile_list, Access::COMPUTE_STORAGE_READ),
+        ]);
         for layer in &gbuffer.layers {
             rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
         }
@@ -460,7 +573,16 @@ impl AoPass {
             rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
         }
         rec.declare(&[Use::Image(&targets.image, Access::COMPUTE_STORAGE_WRITE)]);
-        rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
+    }
+
+    fn record_blur(
+        &self,
+        rec: &mut Recorder<'_>,
+        first: &crate::peel::Layer,
+        camera: &Camera,
+        settings: &AoSettings,
+        targets: &AoTargets,
+    ) -> Result<(), AoError> {
         if let (Some(blur_settings), Some(scratch)) = (&settings.blur, &targets.blur_scratch) {
             let blur_targets = blur::BlurTargets {
                 ao: &targets.image,
@@ -522,6 +644,8 @@ mod tests {
             layer_count: 1,
             frame_index: 0,
             thickness_world: 1.0,
+            deeper_layers_empty: 0,
+            tile_list_offset: -1,
         }
     }
 }

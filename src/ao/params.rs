@@ -20,11 +20,16 @@ pub struct AoParams {
     pub layer_count: i32,
     pub frame_index: u32,
     pub thickness_world: f32,
+    /// 1 when the layers from `layer_count` on are known to be empty wherever this dispatch
+    /// fetches (the single-layer tile list), so a missing exit reads as an open surface.
+    pub deeper_layers_empty: i32,
+    /// Start of this dispatch's tile list in the tile buffer; -1 for a whole-image dispatch.
+    pub tile_list_offset: i32,
 }
 
 impl AoParams {
     /// std140 offsets in declaration order; the layout test compares them with the SPIR-V.
-    pub const OFFSETS: [(&'static str, u32); 13] = [
+    pub const OFFSETS: [(&'static str, u32); 15] = [
         ("size_px", 0),
         ("inv_size_px", 8),
         ("half_extent_per_depth", 16),
@@ -38,6 +43,8 @@ impl AoParams {
         ("layer_count", 56),
         ("frame_index", 60),
         ("thickness_world", 64),
+        ("deeper_layers_empty", 68),
+        ("tile_list_offset", 72),
     ];
     pub const SIZE_BYTES: usize = 80;
 
@@ -65,6 +72,8 @@ impl AoParams {
             layer_count: layer_count as i32,
             frame_index: settings.frame_index,
             thickness_world: settings.thickness,
+            deeper_layers_empty: 0,
+            tile_list_offset: -1,
         }
     }
 
@@ -113,6 +122,8 @@ impl AoParams {
         }
         out.extend_from_slice(&self.frame_index.to_le_bytes());
         out.extend_from_slice(&self.thickness_world.to_le_bytes());
+        out.extend_from_slice(&self.deeper_layers_empty.to_le_bytes());
+        out.extend_from_slice(&self.tile_list_offset.to_le_bytes());
         out.resize(Self::SIZE_BYTES, 0);
         out
     }

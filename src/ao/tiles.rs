@@ -1,0 +1,180 @@
+//! Tile lists for the AO kernels (shaders-glsl/tile_classify.comp, include/tiles.glsl): deeper
+//! layers are read only by the 8x8 tiles whose reach holds one, so the cost of K layers follows
+//! the coverage of the deeper layers rather than the screen size (DESIGN.md §6).
+//!
+//! Per frame, two dispatches of the classification (per tile: "has a second layer" and the
+//! kernel's reach; then per tile: the list it belongs to) fill a tile buffer and two
+//! `VkDispatchIndirectCommand`s; the kernel then runs once per list, the single-layer list with
+//! `layer_count = 1`, the multi-layer list with every layer. Tiles with no surface at all (sky)
+//! are in neither list: the output is cleared to 1 first, which is what the kernels write for
+//! sky. Nothing leaves the device, so the frame needs no wait between classification and
+//! kernel.
+//!
+//! A single-layer tile reads exactly what the whole-image kernel would have read there: every
+//! pixel it can fetch has an empty layer 1 (hence empty deeper layers), and its parameter block
+//! says so (`deeper_layers_empty`), so the kernels treat a missing exit as an open surface as
+//! they do after reading the empty layer. The output is the same, bit for bit (tests/plan.rs).
+
+use super::{AoError, AoParams};
+use crate::peel::{LayeredGBuffer, MAX_LAYERS};
+use crate::vk::ash::vk;
+use crate::vk::{
+    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, Image, MemoryLocation, Recorder, Use,
+};
+
+/// Tile edge in pixels: the kernels' workgroup is 8x8, one workgroup per tile.
+pub const TILE_PX: u32 = 8;
+/// The dispatch buffer: the single-layer list's command at byte 0, the multi-layer list's at
+/// byte 16 (commands are 12 bytes; 16 keeps each on its own 16-byte boundary).
+pub const DISPATCH_OFFSETS_BYTES: [u64; 2] = [0, 16];
+pub const DISPATCH_BUFFER_BYTES: u64 = 32;
+/// Words per tile in the tile buffer: its classification, its slot in the single-layer list and
+/// its slot in the multi-layer list (a tile lands in one list, but either may hold every tile).
+pub const WORDS_PER_TILE: u64 = 3;
+const PUSH_BYTES: u32 = 16;
+
+/// The tile grid of an image, rounded up so a partial edge tile is included.
+pub fn tile_grid(width: u32, height: u32) -> (u32, u32) {
+    (width.div_ceil(TILE_PX), height.div_ceil(TILE_PX))
+}
+
+/// Bytes of the tile buffer for an image of that size.
+pub fn tile_buffer_bytes(width: u32, height: u32) -> u64 {
+    let (tx, ty) = tile_grid(width, height);
+    WORDS_PER_TILE * 4 * tx as u64 * ty as u64
+}
+
+/// The buffers of the tile lists for one image size, created once and rewritten every frame.
+pub struct TileTargets {
+    pub(crate) tiles: Buffer,
+    pub(crate) dispatch: Buffer,
+    /// The single-layer list's parameter block (the multi-layer list uses the AO targets' own).
+    pub(crate) single_params: Buffer,
+    grid: (u32, u32),
+}
+
+impl TileTargets {
+    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Self, AoError> {
+        let grid = tile_grid(width, height);
+        let tiles = Buffer::new(
+            gpu,
+            tile_buffer_bytes(width, height),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuOnly,
+            "ao tile lists",
+        )?;
+        let dispatch = Buffer::new(
+            gpu,
+            DISPATCH_BUFFER_BYTES,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::INDIRECT_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST
+                | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+            "ao tile dispatch",
+        )?;
+        let single_params = Buffer::new(
+            gpu,
+            AoParams::SIZE_BYTES as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
+            "ao params (single-layer tiles)",
+        )?;
+        Ok(Self {
+            tiles,
+            dispatch,
+            single_params,
+            grid,
+        })
+    }
+
+    pub fn tile_count(&self) -> u32 {
+        self.grid.0 * self.grid.1
+    }
+
+    /// Bytes of the three buffers (what the frame plan lists).
+    pub fn bytes(&self) -> u64 {
+        self.tiles.size_bytes() + self.dispatch.size_bytes() + self.single_params.size_bytes()
+    }
+
+    /// The two indirect commands of the last frame, read back (tests: how many tiles each list
+    /// got). Each is (x, y, z) workgroups.
+    pub fn read_dispatch(&self, gpu: &Gpu) -> Result<[[u32; 3]; 2], AoError> {
+        let bytes = gpu.read_buffer(&self.dispatch)?;
+        let word = |i: usize| {
+            u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]])
+        };
+        Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
+    }
+}
+
+/// The classification pipeline.
+pub struct TilePass {
+    pipeline: ComputePipeline,
+}
+
+impl TilePass {
+    pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
+        let bindings = [
+            BindingKind::UniformBuffer,
+            BindingKind::StorageImage,
+            BindingKind::SampledImageArray(MAX_LAYERS),
+            BindingKind::StorageBuffer,
+            BindingKind::StorageBuffer,
+        ];
+        Ok(Self {
+            pipeline: ComputePipeline::new(gpu, "tile_classify.comp", &bindings, PUSH_BYTES)?,
+        })
+    }
+
+    /// Records the classification of `gbuffer`'s tiles into `tiles` (its lists and indirect
+    /// commands). `params` is the multi-layer parameter block, already written in the command
+    /// stream; `ao_image` is the AO output the kernels will write (bound, not written here).
+    pub fn record(
+        &self,
+        rec: &mut Recorder<'_>,
+        params: &Buffer,
+        ao_image: &Image,
+        gbuffer: &LayeredGBuffer,
+        depths: &[&Image],
+        tiles: &TileTargets,
+    ) -> Result<(), AoError> {
+        // Both lists start empty; y and z of each command are 1.
+        let mut reset = Vec::with_capacity(DISPATCH_BUFFER_BYTES as usize);
+        for word in [0u32, 1, 1, 0, 0, 1, 1, 0] {
+            reset.extend_from_slice(&word.to_le_bytes());
+        }
+        rec.update_buffer(&tiles.dispatch, &reset)?;
+        let set = self.pipeline.descriptor_set(&[
+            Bound::UniformBuffer(params),
+            Bound::StorageImage(ao_image),
+            Bound::SampledImages(depths),
+            Bound::StorageBuffer(&tiles.tiles),
+            Bound::StorageBuffer(&tiles.dispatch),
+        ])?;
+        let (tx, ty) = tiles.grid;
+        for stage in 0..2i32 {
+            let mut push = Vec::with_capacity(PUSH_BYTES as usize);
+            for v in [tx as i32, ty as i32, stage, 0] {
+                push.extend_from_slice(&v.to_le_bytes());
+            }
+            rec.declare(&[Use::Buffer(params, Access::COMPUTE_UNIFORM_READ)]);
+            for layer in &gbuffer.layers {
+                rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
+            }
+            // Bound because the shared header declares it; the kernels write it next anyway.
+            rec.declare(&[
+                Use::Image(ao_image, Access::COMPUTE_STORAGE_WRITE),
+                Use::Buffer(&tiles.tiles, Access::COMPUTE_STORAGE_READ_WRITE),
+                Use::Buffer(&tiles.dispatch, Access::COMPUTE_STORAGE_READ_WRITE),
+            ]);
+            // Stage 0: one 8x8 workgroup per tile; stage 1: one invocation per tile.
+            let groups = match stage {
+                0 => [tx, ty, 1],
+                _ => [tx.div_ceil(8), ty.div_ceil(8), 1],
+            };
+            rec.dispatch(&self.pipeline, &set, &push, groups)?;
+        }
+        Ok(())
+    }
+}
