@@ -1,8 +1,12 @@
 #version 460
-// The fetch floor (DESIGN.md §10): per pixel, the same number of depth fetches as an AO
-// configuration (`directions` samples x `steps`, every layer at each sample), at positions
-// spread over the same projected radius, with no AO math. On lavapipe texel fetches dominate a
-// kernel's cost, so a kernel's time over this floor shows what its arithmetic costs.
+// The fetch floor (DESIGN.md §10): per pixel, the depth fetches of an AO configuration
+// (`directions` samples x `steps`, at each sample the layers front to back up to the first
+// empty one, as the kernels walk them), at positions spread over the same projected radius,
+// with no AO math. Like the kernels it skips sky pixels and receivers whose radius is below a
+// pixel, and a sample off the image fetches nothing. It is an upper bound of a kernel's
+// fetches: the kernels also stop early where a sample misses the radius sphere or a ray is
+// blocked, which depends on the AO math itself. On lavapipe texel fetches dominate a kernel's
+// cost, so a kernel's time over this floor shows what its arithmetic costs.
 #include "ao_common.glsl"
 
 void main() {
@@ -11,6 +15,10 @@ void main() {
     float depth;
     if (!load_receiver(p, position, depth)) return;
     float radius_px = min(ao.radius_world * px_per_world(depth), ao.radius_px_max);
+    if (!(radius_px >= 1.0)) {
+        imageStore(out_ao, p, vec4(1.0));
+        return;
+    }
     float rot = pixel_noise(p, 0u);
     float acc = 0.0;
     int samples = max(ao.directions, 1) * max(ao.steps, 1);
@@ -20,7 +28,8 @@ void main() {
         ivec2 q = p + ivec2(r * vec2(cos(phi), sin(phi)));
         for (int k = 0; k < ao.layer_count; ++k) {
             float s = stored_depth(k, q);
-            acc += is_empty_depth(s) ? 0.0 : s;
+            if (is_empty_depth(s)) break;
+            acc += s;
         }
     }
     // The sum must reach memory, or the compiler would drop the fetches.

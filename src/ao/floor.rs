@@ -2,11 +2,10 @@
 //! same depth fetches per pixel as an AO configuration and does no AO math. A method's AO time
 //! divided by its floor's time says how far it is from being fetch-bound.
 
-use super::{AoError, AoMethod, AoParams, AoSettings};
+use super::{AoError, AoMethod, AoParams, AoSettings, AoTargets};
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
-use crate::vk::ash::vk;
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Use};
+use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, Recorder, Use};
 
 /// Samples per pixel a method's kernel takes for these settings; each sample reads up to every
 /// layer. An upper bound: kernels stop early when a ray is blocked or leaves the screen.
@@ -37,7 +36,56 @@ impl FetchFloor {
         })
     }
 
-    /// GPU milliseconds of one floor dispatch matching `settings` on `gbuffer`.
+    /// Records one floor dispatch matching `settings` on `gbuffer` into `targets.image` (its
+    /// parameter block is rewritten in the command stream, as [`super::AoPass::record`] does),
+    /// so a benchmark can record many frames into one submission. A G-buffer without layers
+    /// clears the output: the kernels dispatch nothing there either.
+    pub fn record(
+        &self,
+        rec: &mut Recorder<'_>,
+        gbuffer: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        targets: &AoTargets,
+    ) -> Result<(), AoError> {
+        settings.validate()?;
+        let (width, height) = (gbuffer.width, gbuffer.height);
+        if (targets.width(), targets.height()) != (width, height) {
+            return Err(AoError::InvalidSettings(format!(
+                "floor targets are {}x{}, the G-buffer {width}x{height}",
+                targets.width(),
+                targets.height()
+            )));
+        }
+        let Some(depths) = super::layer_depth_slots(gbuffer) else {
+            rec.clear_color(&targets.image, [1.0; 4]);
+            return Ok(());
+        };
+        let mut params = AoParams::for_frame(camera, width, height, gbuffer.layers.len() as u32, settings);
+        params.directions = samples_per_pixel(settings) as i32;
+        params.steps = 1;
+        rec.update_buffer(&targets.params, &params.to_bytes())?;
+        let set = self.pipeline.descriptor_set(&[
+            Bound::UniformBuffer(&targets.params),
+            Bound::StorageImage(&targets.image),
+            Bound::SampledImages(&depths),
+        ])?;
+        rec.declare(&[Use::Buffer(&targets.params, Access::COMPUTE_UNIFORM_READ)]);
+        for layer in &gbuffer.layers {
+            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
+        }
+        rec.declare(&[Use::Image(&targets.image, Access::COMPUTE_STORAGE_WRITE)]);
+        rec.dispatch(
+            &self.pipeline,
+            &set,
+            &[],
+            [width.div_ceil(8), height.div_ceil(8), 1],
+        )?;
+        Ok(())
+    }
+
+    /// GPU milliseconds of one floor dispatch matching `settings` on `gbuffer` (its own targets
+    /// and one submission; a benchmark keeps [`AoTargets`] and calls [`FetchFloor::record`]).
     pub fn time_ms(
         &self,
         gpu: &Gpu,
@@ -45,46 +93,9 @@ impl FetchFloor {
         camera: &Camera,
         settings: &AoSettings,
     ) -> Result<f64, AoError> {
-        settings.validate()?;
-        let Some(depths) = super::layer_depth_slots(gbuffer) else {
-            return Ok(0.0);
-        };
-        let (width, height) = (gbuffer.width, gbuffer.height);
-        let mut params = AoParams::for_frame(camera, width, height, gbuffer.layers.len() as u32, settings);
-        params.directions = samples_per_pixel(settings) as i32;
-        params.steps = 1;
-        let ubo = params.upload(gpu, "floor params")?;
-        let out = Image::new(
-            gpu,
-            &ImageDesc {
-                format: vk::Format::R32_SFLOAT,
-                width,
-                height,
-                layers: 1,
-                usage: vk::ImageUsageFlags::STORAGE,
-            },
-            "floor output",
-        )?;
-        let set = self.pipeline.descriptor_set(&[
-            Bound::UniformBuffer(&ubo),
-            Bound::StorageImage(&out),
-            Bound::SampledImages(&depths),
-        ])?;
-        let timer = GpuTimer::new(gpu, 1)?;
-        gpu.submit_once(|rec| {
-            for layer in &gbuffer.layers {
-                rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            rec.declare(&[Use::Image(&out, Access::COMPUTE_STORAGE_WRITE)]);
-            rec.begin_region(&timer, "floor")?;
-            rec.dispatch(
-                &self.pipeline,
-                &set,
-                &[],
-                [width.div_ceil(8), height.div_ceil(8), 1],
-            )?;
-            rec.end_region(&timer, "floor")
-        })?;
-        Ok(timer.read()?.first().map_or(0.0, |t| t.ms))
+        let targets = AoTargets::new(gpu, gbuffer.width, gbuffer.height, false)?;
+        crate::timing::record_frames(gpu, 0, 1, |rec, _| {
+            self.record(rec, gbuffer, camera, settings, &targets)
+        })
     }
 }
