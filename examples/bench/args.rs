@@ -31,6 +31,9 @@ pub struct BenchArgs {
     pub cache: PathBuf,
     pub device: DeviceChoice,
     pub quick: bool,
+    /// Only the tile-list measurement (K = 4 against K = 1 with and without tile lists on a
+    /// scene whose second layer covers little; `tiles.md`), no sweep.
+    pub tiles: bool,
 }
 
 impl Default for BenchArgs {
@@ -50,6 +53,7 @@ impl Default for BenchArgs {
             cache: PathBuf::from("out/cache"),
             device: DeviceChoice::Auto,
             quick: false,
+            tiles: false,
         }
     }
 }
@@ -58,9 +62,11 @@ pub const USAGE: &str = "\
 usage: bench [--quick] [--scenes a,b] [--methods ssao,ssao-normal,hbao,gtao]
              [--presets low,medium,high,ultra] [--layers 1,2,4] [--resolutions full,dual] [--size WxH]
              [--frames N] [--warmup N] [--reference N] [--out DIR] [--cache DIR]
-             [--device NAME|INDEX]
+             [--device NAME|INDEX] [--tiles]
 --quick: 48x36, two scenes, low and high presets, 1 warm-up and 3 timed frames, 64 rays
-         (for tests; timings from it are not medians of 20 and are marked as such)";
+         (for tests; timings from it are not medians of 20 and are marked as such)
+--tiles: instead of the sweep, K = 4 against K = 1 AO time with and without tile lists on
+         `plane` with a small floating box (writes tiles.md)";
 
 pub fn parse(mut args: impl Iterator<Item = String>) -> Result<BenchArgs, String> {
     let mut a = BenchArgs::default();
@@ -73,6 +79,7 @@ pub fn parse(mut args: impl Iterator<Item = String>) -> Result<BenchArgs, String
         };
         match flag.as_str() {
             "--quick" => a.quick = true,
+            "--tiles" => a.tiles = true,
             "--scenes" => {
                 let v = value()?;
                 a.scenes = list(&v);

@@ -11,6 +11,7 @@ mod args;
 mod output;
 mod pictures;
 mod sweep;
+mod tiles;
 
 use std::process::ExitCode;
 
@@ -22,7 +23,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match sweep::run(&args).and_then(|results| output::write_all(&args, &results)) {
+    let outcome = if args.tiles {
+        tiles::run(&args)
+    } else {
+        sweep::run(&args).and_then(|results| output::write_all(&args, &results))
+    };
+    match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("bench: {e}");

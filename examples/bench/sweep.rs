@@ -3,9 +3,9 @@
 
 use crate::args::BenchArgs;
 use layered_ao::ao::floor::FetchFloor;
-use layered_ao::ao::{AoMethod, AoOutput, AoPass, AoSettings, Preset};
+use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::dual::{DualPass, DualSettings};
-use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
+use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings, MAX_LAYERS};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{
@@ -13,7 +13,7 @@ use layered_ao::reference::{
     ReferenceSettings,
 };
 use layered_ao::scene::builtin::builtin;
-use layered_ao::timing::measure;
+use layered_ao::timing::{measure, record_frames};
 use layered_ao::vk::{Gpu, GpuOptions};
 use std::error::Error;
 use std::io::IsTerminal;
@@ -133,35 +133,53 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                 else {
                     continue;
                 };
+                // One output image and parameter block for every preset of this method: the
+                // record API rewrites the parameters inside the command buffer, so nothing is
+                // allocated per configuration or per frame.
+                // Tile lists follow the settings (on by default) and the layers peeled.
+                let target_settings = AoSettings::new(method, Preset::Low, scene.radius);
+                let targets = AoTargets::for_settings(&gpu, w, h, &target_settings, gbuffer.layers_used())?;
                 for &preset in &args.presets {
                     let ao_settings = AoSettings::new(method, preset, scene.radius);
                     // The floor of the full-resolution kernel, measured once and shared by both
                     // resolutions: for dual it is the same reference point, so its ratio shows
                     // what dual saves.
-                    let (_, floor_ms) = measure(args.warmup, args.frames, || {
-                        let ms = floor.time_ms(&gpu, gbuffer, &scene.camera, &ao_settings)?;
-                        Ok::<_, BoxError>(((), ms))
+                    let floor_ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
+                        floor.record(rec, gbuffer, &scene.camera, &ao_settings, &targets)
                     })?;
                     for &resolution in &args.resolutions {
-                        let run_once = || -> Result<AoOutput, BoxError> {
-                            Ok(match resolution {
-                                "dual" => dual.run(
-                                    &gpu,
-                                    &pass,
-                                    gbuffer,
-                                    &scene.camera,
-                                    &ao_settings,
-                                    &DualSettings::default(),
-                                )?,
-                                _ => pass.run(&gpu, gbuffer, &scene.camera, &ao_settings)?,
-                            })
+                        let (ao, ao_ms) = match resolution {
+                            // DualPass has no record form yet (src/dual.rs): each of its frames
+                            // is still a set of submissions with their own allocations.
+                            "dual" => {
+                                let (out, ms) = measure(args.warmup, args.frames, || {
+                                    let out = dual.run(
+                                        &gpu,
+                                        &pass,
+                                        gbuffer,
+                                        &scene.camera,
+                                        &ao_settings,
+                                        &DualSettings::default(),
+                                    )?;
+                                    let ms = out.ao_ms;
+                                    Ok::<_, BoxError>((out, ms))
+                                })?;
+                                (gpu.read_image_f32(&out.image, 0)?, ms)
+                            }
+                            _ => {
+                                let ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
+                                    pass.record(
+                                        rec,
+                                        gbuffer,
+                                        &scene.camera,
+                                        &ao_settings,
+                                        MAX_LAYERS,
+                                        &targets,
+                                    )
+                                })?;
+                                (gpu.read_image_f32(&targets.image, 0)?, ms)
+                            }
                         };
-                        let (out, ao_ms) = measure(args.warmup, args.frames, || {
-                            let out = run_once()?;
-                            let ms = out.ao_ms;
-                            Ok::<_, BoxError>((out, ms))
-                        })?;
-                        let ao = gpu.read_image_f32(&out.image, 0)?;
                         let metrics = error_metrics(&ao, &reference)?;
                         if k == max_layers && preset == *args.presets.last().unwrap_or(&Preset::High) {
                             images.push((

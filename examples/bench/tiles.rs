@@ -1,0 +1,113 @@
+//! `bench --tiles`: the tile-list target of issue 9, measured. On `plane` with one small box
+//! floating above it (a second and third layer on a few percent of the screen), each method's
+//! AO time with K = 4 against K = 1, with and without tile lists, all in one run and
+//! interleaved in rounds so that the machine's noise hits every variant alike.
+
+use crate::args::BenchArgs;
+use crate::sweep::BoxError;
+use glam::{Mat4, Vec3};
+use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset};
+use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, MAX_LAYERS};
+use layered_ao::scene::builtin::{box_mesh, builtin, BuiltinScene};
+use layered_ao::scene::Node;
+use layered_ao::timing::{median, record_frames};
+use layered_ao::vk::{Gpu, GpuOptions};
+use std::fmt::Write as _;
+
+/// Rounds of (K=1, K=4 whole image, K=4 tiled): the median over rounds of each variant's
+/// per-round median keeps one burst of load from deciding a ratio.
+const ROUNDS: usize = 3;
+
+/// The scene of `tests/plan.rs`: `plane` and a 0.4-unit closed box floating 0.6 above it,
+/// radius 0.5 (about 15 px at 160x120).
+pub fn plane_with_floating_box() -> Result<BuiltinScene, BoxError> {
+    let mut scene = builtin("plane").ok_or("no built-in scene plane")?;
+    scene.radius = 0.5;
+    scene
+        .scene
+        .meshes
+        .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
+    scene.scene.nodes.push(Node {
+        mesh: scene.scene.meshes.len() - 1,
+        world_from_object: Mat4::IDENTITY,
+    });
+    Ok(scene)
+}
+
+pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
+    let gpu = Gpu::new(&GpuOptions {
+        validation: false,
+        device: args.device.clone(),
+    })?;
+    let peeler = DepthPeeler::new(&gpu)?;
+    let pass = AoPass::new(&gpu)?;
+    let scene = plane_with_floating_box()?;
+    let mesh = GpuMesh::upload(&gpu, &scene.scene.flatten())?;
+    let (w, h) = (args.width, args.height);
+    let preset = args.presets.first().copied().unwrap_or(Preset::Medium);
+    let mut md = String::new();
+    writeln!(
+        md,
+        "# Tile lists: K = 4 against K = 1\n\n`plane` with a floating box, {w}x{h}, preset {}, {} on {}; \
+         AO GPU time (median of {} frames after {} warm-up, median over {ROUNDS} interleaved rounds; \
+         the tiled time includes the two classification dispatches).\n",
+        preset.name(),
+        args.frames,
+        gpu.device_name(),
+        args.frames,
+        args.warmup
+    )?;
+    writeln!(
+        md,
+        "| method | layers | multi-layer tiles | K=1 ms | K=4 whole ms | K=4 tiled ms | whole/K=1 | tiled/K=1 |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    for &method in &args.methods {
+        let peel = |k| PeelSettings {
+            max_layers: k,
+            min_separation: 0.0,
+            normals: method.uses_normals(),
+        };
+        let g1 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(1))?;
+        let g4 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(4))?;
+        let mut settings = AoSettings::new(method, preset, scene.radius);
+        let whole_targets = AoTargets::new(&gpu, w, h, false)?;
+        let tiled_targets = AoTargets::for_settings(&gpu, w, h, &settings, g4.layers_used())?;
+        let mut times_ms = [Vec::new(), Vec::new(), Vec::new()];
+        for _ in 0..ROUNDS {
+            settings.tiles = false;
+            times_ms[0].push(record_frames(&gpu, args.warmup, args.frames, |rec, _| {
+                pass.record(rec, &g1, &scene.camera, &settings, MAX_LAYERS, &whole_targets)
+            })?);
+            times_ms[1].push(record_frames(&gpu, args.warmup, args.frames, |rec, _| {
+                pass.record(rec, &g4, &scene.camera, &settings, MAX_LAYERS, &whole_targets)
+            })?);
+            settings.tiles = true;
+            times_ms[2].push(record_frames(&gpu, args.warmup, args.frames, |rec, _| {
+                pass.record(rec, &g4, &scene.camera, &settings, MAX_LAYERS, &tiled_targets)
+            })?);
+        }
+        let [k1, whole, tiled] = times_ms.map(|t| median(&t));
+        let multi = match tiled_targets.tiles() {
+            Some(t) => {
+                let [_, m] = t.read_dispatch(&gpu)?;
+                format!("{} of {}", m[0], t.tile_count())
+            }
+            None => "no tile lists".into(),
+        };
+        let line = format!(
+            "| {} | {} | {multi} | {k1:.2} | {whole:.2} | {tiled:.2} | {:.2} | {:.2} |",
+            method.name(),
+            g4.layers_used(),
+            whole / k1,
+            tiled / k1
+        );
+        eprintln!("bench --tiles: {line}");
+        writeln!(md, "{line}")?;
+    }
+    std::fs::create_dir_all(&args.out)?;
+    let path = args.out.join("tiles.md");
+    std::fs::write(&path, md)?;
+    eprintln!("bench --tiles: wrote {}", path.display());
+    Ok(())
+}
