@@ -1,10 +1,10 @@
 #version 460
 // Tile classification for the AO kernels' tile lists (src/ao/tiles.rs, include/tiles.glsl).
 //
-// Stage 0 (one workgroup per 8x8 tile): whether any pixel of the tile has a surface, whether
+// Stage 0 (one invocation per 8x8 tile): whether any pixel of the tile has a surface, whether
 // any has a second layer, and the tile's reach: the farthest (in pixels, per axis) any kernel
-// may fetch from one of its pixels. Stage 1 (one invocation per tile): a sky-only tile goes to
-// no list (the AO output was cleared to 1, what the kernels write for sky); a tile goes to the
+// may fetch from one of its pixels; a sky-only tile's AO is written here (1, as the kernels
+// write for sky). Stage 1 (one invocation per tile): a sky-only tile goes to no list; a tile goes to the
 // multi-layer list when a tile within its reach has a second layer, else to the single-layer
 // list, and the list's indirect dispatch count grows by one. Layers are packed front to back (an empty layer 1 means every
 // deeper layer is empty too), so layer 1 alone decides.
@@ -41,13 +41,10 @@ const uint REACH_SHIFT = 2u;
 // Reach in tiles that stands for "the whole image" (a grid is at most 2048 tiles across).
 const uint WHOLE_IMAGE_TILES = 4096u;
 
-shared uint s_flags;
-shared uint s_reach_tiles;
-
-uint pixel_reach_px(ivec2 p) {
-    float s = stored_depth(0, p);
-    if (is_empty_depth(s)) return 0u;  // sky: the kernel writes 1 and fetches nothing else
-    float d = linear_depth(s);
+// Reach in pixels of a receiver at view depth d. It never grows with d (perspective: r * ppw *
+// d / (d - r) is R k / (d - R) while the radius clamp is off and constant while it is on;
+// orthographic: constant), so a tile's reach is that of its nearest receiver.
+uint reach_px_at(float d) {
     float ppw = px_per_world(d);
     float r = min(ao.radius_world, ao.radius_px_max / max(ppw, 1e-30));
     bool ortho = ao.half_extent_const.y > 0.0;
@@ -57,27 +54,41 @@ uint pixel_reach_px(ivec2 p) {
     return reach >= float(WHOLE_IMAGE_TILES * 8u) ? WHOLE_IMAGE_TILES * 8u : uint(ceil(reach));
 }
 
+// One invocation per tile walking its 64 pixels: on lavapipe a pass costs mostly per
+// invocation, and this one does a few fetches per pixel, so 64 times fewer invocations than one
+// per pixel make it a small fraction of the kernel it serves.
 void classify() {
-    ivec2 tile = ivec2(gl_WorkGroupID.xy);
-    ivec2 p = tile * 8 + ivec2(gl_LocalInvocationID.xy);
-    if (gl_LocalInvocationIndex == 0u) {
-        s_flags = 0u;
-        s_reach_tiles = 0u;
+    ivec2 tile = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(tile, pc.tiles)) return;
+    uint flags = 0u;
+    float nearest = 1.0 / 0.0;
+    for (int y = 0; y < 8; ++y) {
+        for (int x = 0; x < 8; ++x) {
+            ivec2 p = tile * 8 + ivec2(x, y);
+            float s = stored_depth(0, p);  // EMPTY outside the image
+            if (is_empty_depth(s)) continue;  // sky: the kernel writes 1 and fetches nothing else
+            flags |= COVERED_BIT;
+            nearest = min(nearest, linear_depth(s));
+            // Layer 1 can only exist where layer 0 does; one hit decides the tile.
+            if (ao.layer_count > 1 && (flags & DEEPER_BIT) == 0u && !is_empty_depth(stored_depth(1, p))) {
+                flags |= DEEPER_BIT;
+            }
+        }
     }
-    barrier();
-    if (inside(p, ao.size_px)) {
-        if (ao.layer_count > 1 && !is_empty_depth(stored_depth(1, p))) atomicOr(s_flags, DEEPER_BIT);
-        if (!is_empty_depth(stored_depth(0, p))) atomicOr(s_flags, COVERED_BIT);
-        uint reach_px = pixel_reach_px(p);
-        // Pixels of the tile span 0..7 from its corner: reach_px from any of them stays within
-        // ceil(reach_px / 8) tiles of this one in every direction.
-        if (reach_px > 0u) atomicMax(s_reach_tiles, (reach_px + 7u) / 8u);
+    // Pixels of the tile span 0..7 from its corner: reach_px from any of them stays within
+    // ceil(reach_px / 8) tiles of this one in every direction.
+    uint reach_tiles = (flags & COVERED_BIT) != 0u ? (reach_px_at(nearest) + 7u) / 8u : 0u;
+    // A sky-only tile is in no list: its AO is written here, the 1 the kernels write for sky.
+    if ((flags & COVERED_BIT) == 0u) {
+        for (int y = 0; y < 8; ++y) {
+            for (int x = 0; x < 8; ++x) {
+                ivec2 p = tile * 8 + ivec2(x, y);
+                if (inside(p, ao.size_px)) imageStore(out_ao, p, vec4(1.0));
+            }
+        }
     }
-    barrier();
-    if (gl_LocalInvocationIndex == 0u) {
-        uint index = uint(tile.y * pc.tiles.x + tile.x);
-        tile_lists.tile_words[index] = s_flags | (min(s_reach_tiles, WHOLE_IMAGE_TILES) << REACH_SHIFT);
-    }
+    uint index = uint(tile.y * pc.tiles.x + tile.x);
+    tile_lists.tile_words[index] = flags | (min(reach_tiles, WHOLE_IMAGE_TILES) << REACH_SHIFT);
 }
 
 void build_lists() {

@@ -336,7 +336,8 @@ impl FramePlan {
         });
         self.left_out.push(LeftOut {
             what: format!("AO work on sky-only tiles{label}"),
-            why: "8x8 tiles without a surface are in no tile list; the output is cleared to 1 instead".into(),
+            why: "8x8 tiles without a surface are in no tile list; the classification writes their AO of 1"
+                .into(),
         });
         true
     }

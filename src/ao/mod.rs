@@ -513,9 +513,6 @@ impl AoPass {
         single.tile_list_offset = count;
         rec.update_buffer(&targets.params, &params.to_bytes())?;
         rec.update_buffer(&tiles.single_params, &single.to_bytes())?;
-        // Sky-only tiles are in neither list: they keep this clear, the value the kernels
-        // write for sky pixels.
-        rec.clear_color(&targets.image, [1.0; 4]);
         self.tiles
             .record(rec, &targets.params, &targets.image, gbuffer, &depths, tiles)?;
         for (ubo, offset) in [

@@ -6,7 +6,7 @@
 //! kernel's reach; then per tile: the list it belongs to) fill a tile buffer and two
 //! `VkDispatchIndirectCommand`s; the kernel then runs once per list, the single-layer list with
 //! `layer_count = 1`, the multi-layer list with every layer. Tiles with no surface at all (sky)
-//! are in neither list: the output is cleared to 1 first, which is what the kernels write for
+//! are in neither list: the classification writes their 1, which is what the kernels write for
 //! sky. Nothing leaves the device, so the frame needs no wait between classification and
 //! kernel.
 //!
@@ -129,7 +129,8 @@ impl TilePass {
 
     /// Records the classification of `gbuffer`'s tiles into `tiles` (its lists and indirect
     /// commands). `params` is the multi-layer parameter block, already written in the command
-    /// stream; `ao_image` is the AO output the kernels will write (bound, not written here).
+    /// stream; `ao_image` is the AO output: written here for sky-only tiles, by the kernels
+    /// elsewhere.
     pub fn record(
         &self,
         rec: &mut Recorder<'_>,
@@ -162,17 +163,14 @@ impl TilePass {
             for layer in &gbuffer.layers {
                 rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
             }
-            // Bound because the shared header declares it; the kernels write it next anyway.
+            // Stage 0 writes the sky-only tiles' AO.
             rec.declare(&[
                 Use::Image(ao_image, Access::COMPUTE_STORAGE_WRITE),
                 Use::Buffer(&tiles.tiles, Access::COMPUTE_STORAGE_READ_WRITE),
                 Use::Buffer(&tiles.dispatch, Access::COMPUTE_STORAGE_READ_WRITE),
             ]);
-            // Stage 0: one 8x8 workgroup per tile; stage 1: one invocation per tile.
-            let groups = match stage {
-                0 => [tx, ty, 1],
-                _ => [tx.div_ceil(8), ty.div_ceil(8), 1],
-            };
+            // Both stages: one invocation per tile.
+            let groups = [tx.div_ceil(8), ty.div_ceil(8), 1];
             rec.dispatch(&self.pipeline, &set, &push, groups)?;
         }
         Ok(())
