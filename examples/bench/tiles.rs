@@ -1,7 +1,7 @@
 //! `bench --tiles`: the tile-list target of issue 9, measured. On `plane` with one small box
 //! floating above it (a second and third layer on a few percent of the screen), each method's
-//! AO time with K = 4 against K = 1, with and without tile lists, all in one run and
-//! interleaved in rounds so that the machine's noise hits every variant alike.
+//! AO time with K = 4 against K = 1, with and without tile lists, in one submission that
+//! interleaves the three variants frame by frame, so that the machine's noise hits them alike.
 
 use crate::args::BenchArgs;
 use crate::sweep::BoxError;
@@ -10,13 +10,9 @@ use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, MAX_LAYERS};
 use layered_ao::scene::builtin::{box_mesh, builtin, BuiltinScene};
 use layered_ao::scene::Node;
-use layered_ao::timing::{median, record_frames};
-use layered_ao::vk::{Gpu, GpuOptions};
+use layered_ao::timing::median;
+use layered_ao::vk::{Gpu, GpuOptions, GpuTimer, VkError};
 use std::fmt::Write as _;
-
-/// Rounds of (K=1, K=4 whole image, K=4 tiled): the median over rounds of each variant's
-/// per-round median keeps one burst of load from deciding a ratio.
-const ROUNDS: usize = 3;
 
 /// The scene of `tests/plan.rs`: `plane` and a 0.4-unit closed box floating 0.6 above it,
 /// radius 0.5 (about 15 px at 160x120).
@@ -48,11 +44,11 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
     let mut md = String::new();
     writeln!(
         md,
-        "# Tile lists: K = 4 against K = 1\n\n`plane` with a floating box, {w}x{h}, preset {}, {} on {}; \
-         AO GPU time (median of {} frames after {} warm-up, median over {ROUNDS} interleaved rounds; \
-         the tiled time includes the two classification dispatches).\n",
+        "# Tile lists: K = 4 against K = 1\n\n`plane` with a floating box, {w}x{h}, preset {}, on {}; \
+         AO GPU time (median of {} frames after {} warm-up, the three variants interleaved frame \
+         by frame in one submission; the tiled time includes the clear and the two classification \
+         dispatches).\n",
         preset.name(),
-        args.frames,
         gpu.device_name(),
         args.frames,
         args.warmup
@@ -70,22 +66,43 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         };
         let g1 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(1))?;
         let g4 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(4))?;
-        let mut settings = AoSettings::new(method, preset, scene.radius);
+        let whole_settings = AoSettings {
+            tiles: false,
+            ..AoSettings::new(method, preset, scene.radius)
+        };
+        let tiled_settings = AoSettings {
+            tiles: true,
+            ..whole_settings
+        };
         let whole_targets = AoTargets::new(&gpu, w, h, false)?;
-        let tiled_targets = AoTargets::for_settings(&gpu, w, h, &settings, g4.layers_used())?;
+        let tiled_targets = AoTargets::for_settings(&gpu, w, h, &tiled_settings, g4.layers_used())?;
+        let variants = [
+            (&g1, &whole_settings, &whole_targets),
+            (&g4, &whole_settings, &whole_targets),
+            (&g4, &tiled_settings, &tiled_targets),
+        ];
+        let total = args.warmup + args.frames.max(1);
+        let timer = GpuTimer::new(&gpu, (variants.len() * total) as u32)?;
+        gpu.submit_once(|rec| {
+            for _ in 0..total {
+                for (g, settings, targets) in variants {
+                    rec.begin_region(&timer, "variant")?;
+                    let recorded = pass.record(rec, g, &scene.camera, settings, MAX_LAYERS, targets);
+                    rec.end_region(&timer, "variant")?;
+                    recorded.map_err(|e| VkError::InvalidArgument(e.to_string()))?;
+                }
+            }
+            Ok(())
+        })?;
+        // Regions in recording order: frame after frame, the variants in turn within each.
         let mut times_ms = [Vec::new(), Vec::new(), Vec::new()];
-        for _ in 0..ROUNDS {
-            settings.tiles = false;
-            times_ms[0].push(record_frames(&gpu, args.warmup, args.frames, |rec, _| {
-                pass.record(rec, &g1, &scene.camera, &settings, MAX_LAYERS, &whole_targets)
-            })?);
-            times_ms[1].push(record_frames(&gpu, args.warmup, args.frames, |rec, _| {
-                pass.record(rec, &g4, &scene.camera, &settings, MAX_LAYERS, &whole_targets)
-            })?);
-            settings.tiles = true;
-            times_ms[2].push(record_frames(&gpu, args.warmup, args.frames, |rec, _| {
-                pass.record(rec, &g4, &scene.camera, &settings, MAX_LAYERS, &tiled_targets)
-            })?);
+        for (i, region) in timer
+            .read()?
+            .iter()
+            .enumerate()
+            .skip(variants.len() * args.warmup)
+        {
+            times_ms[i % variants.len()].push(region.ms);
         }
         let [k1, whole, tiled] = times_ms.map(|t| median(&t));
         let multi = match tiled_targets.tiles() {
