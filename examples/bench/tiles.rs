@@ -46,8 +46,8 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         md,
         "# Tile lists: K = 4 against K = 1\n\n`plane` with a floating box, {w}x{h}, preset {}, on {}; \
          AO GPU time (median of {} frames after {} warm-up, the three variants interleaved frame \
-         by frame in one submission; the tiled time includes the clear and the two classification \
-         dispatches).\n",
+         by frame in one submission; the tiled time includes the two classification dispatches \
+         and the second kernel dispatch).\n",
         preset.name(),
         gpu.device_name(),
         args.frames,

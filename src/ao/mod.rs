@@ -155,9 +155,12 @@ pub struct AoSettings {
     /// and each kernel's own noise is visible. [`BlurSettings::default`] is the usual choice.
     pub blur: Option<BlurSettings>,
     /// Tile lists (src/ao/tiles.rs): with two or more layers, deeper layers are read only by
-    /// the tiles that can reach one. The output is the same as without; on by default because
-    /// it only removes work (a scene whose second layer covers the screen pays two small
-    /// classification dispatches).
+    /// the tiles that can reach one, and sky-only tiles are not dispatched. The output is the
+    /// same as without. On by default: what it saves grows with the pixels, what it costs (two
+    /// classification dispatches and a second kernel dispatch) is nearly fixed; on lavapipe
+    /// (`bench --tiles`, K = 4) it cost 5-31% at 160x120 and was -7% to +5% at 320x240, where
+    /// kernels stop at the first empty layer anyway and fetches are cheap, so real GPUs at real
+    /// sizes are where it pays. Turn it off for tiny images on CPU drivers.
     pub tiles: bool,
 }
 
