@@ -1,5 +1,5 @@
 #version 460
-// Tile classification for the AO kernels' tile lists (src/ao/tiles.rs, include/tiles.glsl).
+// Tile classification for the AO kernels' tile lists (src/ao/tile_classify.rs, include/tiles.glsl).
 //
 // Stage 0 (one invocation per 8x8 tile): whether any pixel of the tile has a surface, whether
 // any has a second layer, and the tile's reach: the farthest (in pixels, per axis) any kernel

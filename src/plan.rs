@@ -5,7 +5,7 @@
 //! The passes allocate exactly the images listed here (`tests/plan.rs` checks the bytes against
 //! the allocator), so the plan is also the memory report of the benchmark and `render`.
 
-use crate::ao::tiles::{tile_buffer_bytes, tile_grid, DISPATCH_BUFFER_BYTES};
+use crate::ao::tile_classify::{tile_buffer_bytes, tile_grid, DISPATCH_BUFFER_BYTES};
 use crate::ao::{AoMethod, AoParams, AoSettings};
 use crate::dual::{half_size, Combine, DualSettings};
 use crate::json::Json;
@@ -301,7 +301,7 @@ impl FramePlan {
     }
 
     /// Plans the tile classification and its buffers for an AO kernel over `w` x `h` that
-    /// reads `layers` layers (src/ao/tiles.rs; `AoTargets::for_settings` follows the same rule).
+    /// reads `layers` layers (src/ao/tile_classify.rs; `AoTargets::for_settings` follows the same rule).
     /// Returns whether the kernel runs over tile lists (then it is recorded once per list).
     fn tiles(&mut self, label: &str, w: u32, h: u32, layers: u32, scratch: bool) -> bool {
         if !self.request.ao.tiles {

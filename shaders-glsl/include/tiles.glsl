@@ -1,4 +1,4 @@
-// Tile lists (src/ao/tiles.rs, tile_classify.comp): an AO kernel dispatched indirectly over a
+// Tile lists (src/ao/tile_classify.rs, tile_classify.comp): an AO kernel dispatched indirectly over a
 // list of 8x8 tiles instead of over the whole image. The classification puts every tile whose
 // reach (the kernel's radius around its pixels) holds a deeper layer in the multi-layer list and
 // the rest in the single-layer list; each list is one indirect dispatch with its own parameter

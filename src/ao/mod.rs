@@ -13,11 +13,11 @@ pub mod hbao;
 mod params;
 pub mod ssao;
 pub mod ssao_normal;
-pub mod tiles;
+pub mod tile_classify;
 
 pub use blur::BlurSettings;
 pub use params::AoParams;
-pub use tiles::{TilePass, TileTargets};
+pub use tile_classify::{TilePass, TileTargets};
 
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
@@ -154,7 +154,7 @@ pub struct AoSettings {
     /// kernel's raw output, so errors stay comparable with runs made before the blur existed
     /// and each kernel's own noise is visible. [`BlurSettings::default`] is the usual choice.
     pub blur: Option<BlurSettings>,
-    /// Tile lists (src/ao/tiles.rs): with two or more layers, deeper layers are read only by
+    /// Tile lists (src/ao/tile_classify.rs): with two or more layers, deeper layers are read only by
     /// the tiles that can reach one, and sky-only tiles are not dispatched. The output is the
     /// same as without. On by default: what it saves grows with the pixels, what it costs (two
     /// classification dispatches and a second kernel dispatch) is nearly fixed; on lavapipe
@@ -508,7 +508,7 @@ impl AoPass {
         };
         let count = tiles.tile_count() as i32;
         // Tile buffer words: classification [0, n), single-layer list [n, 2n), multi-layer
-        // list [2n, 3n) (src/ao/tiles.rs).
+        // list [2n, 3n) (src/ao/tile_classify.rs).
         params.tile_list_offset = 2 * count;
         let mut single = params;
         single.layer_count = 1;
@@ -519,8 +519,8 @@ impl AoPass {
         self.tiles
             .record(rec, &targets.params, &targets.image, gbuffer, &depths, tiles)?;
         for (ubo, offset) in [
-            (&tiles.single_params, tiles::DISPATCH_OFFSETS_BYTES[0]),
-            (&targets.params, tiles::DISPATCH_OFFSETS_BYTES[1]),
+            (&tiles.single_params, tile_classify::DISPATCH_OFFSETS_BYTES[0]),
+            (&targets.params, tile_classify::DISPATCH_OFFSETS_BYTES[1]),
         ] {
             let set = self.kernel_set(pipeline, ubo, targets, &depths, normal, &tiles.tiles)?;
             self.declare_kernel_uses(rec, ubo, targets, gbuffer, normal, &tiles.tiles);
