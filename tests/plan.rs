@@ -4,7 +4,7 @@
 mod common;
 
 use common::Validated;
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
@@ -191,7 +191,7 @@ fn plane_with_floating_box() -> layered_ao::scene::builtin::BuiltinScene {
         .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
     scene.scene.nodes.push(Node {
         mesh: scene.scene.meshes.len() - 1,
-        world_from_object: Mat4::IDENTITY,
+        world_from_object: DMat4::IDENTITY,
     });
     scene
 }

@@ -5,7 +5,7 @@
 
 use crate::args::BenchArgs;
 use crate::sweep::BoxError;
-use glam::{Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, MAX_LAYERS};
 use layered_ao::scene::builtin::{box_mesh, builtin, BuiltinScene};
@@ -25,7 +25,7 @@ pub fn plane_with_floating_box() -> Result<BuiltinScene, BoxError> {
         .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
     scene.scene.nodes.push(Node {
         mesh: scene.scene.meshes.len() - 1,
-        world_from_object: Mat4::IDENTITY,
+        world_from_object: DMat4::IDENTITY,
     });
     Ok(scene)
 }

@@ -20,6 +20,7 @@ pub struct AoParams {
     pub layer_count: i32,
     pub frame_index: u32,
     pub thickness_world: f32,
+    pub falloff_fraction: f32,
     /// 1 when the layers from `layer_count` on are known to be empty wherever this dispatch
     /// fetches (the single-layer tile list), so a missing exit reads as an open surface.
     pub deeper_layers_empty: i32,
@@ -29,7 +30,7 @@ pub struct AoParams {
 
 impl AoParams {
     /// std140 offsets in declaration order; the layout test compares them with the SPIR-V.
-    pub const OFFSETS: [(&'static str, u32); 15] = [
+    pub const OFFSETS: [(&'static str, u32); 16] = [
         ("size_px", 0),
         ("inv_size_px", 8),
         ("half_extent_per_depth", 16),
@@ -43,8 +44,9 @@ impl AoParams {
         ("layer_count", 56),
         ("frame_index", 60),
         ("thickness_world", 64),
-        ("deeper_layers_empty", 68),
-        ("tile_list_offset", 72),
+        ("falloff_fraction", 68),
+        ("deeper_layers_empty", 72),
+        ("tile_list_offset", 76),
     ];
     pub const SIZE_BYTES: usize = 80;
 
@@ -72,6 +74,7 @@ impl AoParams {
             layer_count: layer_count as i32,
             frame_index: settings.frame_index,
             thickness_world: settings.thickness,
+            falloff_fraction: settings.falloff_fraction,
             deeper_layers_empty: 0,
             tile_list_offset: -1,
         }
@@ -122,6 +125,7 @@ impl AoParams {
         }
         out.extend_from_slice(&self.frame_index.to_le_bytes());
         out.extend_from_slice(&self.thickness_world.to_le_bytes());
+        out.extend_from_slice(&self.falloff_fraction.to_le_bytes());
         out.extend_from_slice(&self.deeper_layers_empty.to_le_bytes());
         out.extend_from_slice(&self.tile_list_offset.to_le_bytes());
         out.resize(Self::SIZE_BYTES, 0);
