@@ -163,7 +163,7 @@ pub struct AoSettings {
     /// the tiles that can reach one, and sky-only tiles are not dispatched. The output is the
     /// same as without. On by default: what it saves grows with the pixels, what it costs (two
     /// classification dispatches and a second kernel dispatch) is nearly fixed; on lavapipe
-    /// (`bench --tiles`, K = 4) it cost 5-31% at 160x120 and was -7% to +5% at 320x240, where
+    /// (`bench --tiles`, K = 4) it cost 5-31% at 160x120 and -7% to +6% at 320x240 (two runs), where
     /// kernels stop at the first empty layer anyway and fetches are cheap, so real GPUs at real
     /// sizes are where it pays. Turn it off for tiny images on CPU drivers.
     pub tiles: bool,
