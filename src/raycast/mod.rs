@@ -15,12 +15,16 @@
 //! lines and reaches the throughput the reference needs (see tests/reference.rs).
 
 mod bvh;
+mod near_field;
 mod traverse;
 mod triangle;
+mod wide;
+
+pub use near_field::NearField;
 
 use crate::scene::{Aabb, FlatMesh};
 use glam::{Vec2, Vec3, Vec3A};
-use traverse::{traverse, BoxRay, Flow};
+use traverse::{traverse, BoxRay};
 use triangle::{intersect, ShearedRay, TriangleHit};
 
 /// Relative part of the layer-merge epsilon: a hit within `1e-5 * t` of the previous kept hit
@@ -107,7 +111,10 @@ impl Hit {
 /// A BVH over one mesh's triangles. Owns copies of what it needs; the mesh can be dropped.
 #[derive(Clone, Debug)]
 pub struct RayCaster {
+    /// The binary tree: nearest and all-hits queries.
     nodes: Vec<bvh::Node>,
+    /// The same boxes collapsed four-wide: occlusion queries (see `wide.rs` for why both).
+    wide: wide::WideBvh,
     /// Triangle corners in leaf order, so a leaf reads one contiguous run; SIMD-aligned for
     /// the intersection test.
     corners: Vec<[Vec3A; 3]>,
@@ -155,11 +162,17 @@ impl RayCaster {
         }
         let prims: Vec<bvh::PrimBounds> = corners.iter().map(bvh::PrimBounds::of).collect();
         let tree = bvh::build(&prims);
+        let corners: Vec<[Vec3A; 3]> = tree
+            .order
+            .iter()
+            .map(|&i| corners[i as usize].map(Vec3A::from))
+            .collect();
         let reorder =
             |v: &[[Vec3; 3]]| -> Vec<[Vec3; 3]> { tree.order.iter().map(|&i| v[i as usize]).collect() };
         Self {
             skipped: mesh.triangle_count() - corners.len(),
-            corners: reorder(&corners).iter().map(|p| p.map(Vec3A::from)).collect(),
+            wide: wide::WideBvh::new(&tree.nodes, &corners),
+            corners,
             normals: if has_normals {
                 reorder(&normals)
             } else {
@@ -222,7 +235,6 @@ impl RayCaster {
                         }
                     }
                 }
-                Flow::Continue
             },
         );
         best.map(|(slot, h)| self.make_hit(slot, h, dir))
@@ -249,7 +261,6 @@ impl RayCaster {
                         raw.push((slot, h));
                     }
                 }
-                Flow::Continue
             },
         );
         raw.sort_by(|a, b| {
@@ -275,25 +286,7 @@ impl RayCaster {
         if !valid_ray(origin, dir) {
             return false;
         }
-        let sheared = ShearedRay::new(origin, dir);
-        let mut found = false;
-        let mut limit = t_max;
-        traverse(
-            &self.nodes,
-            &BoxRay::new(origin, dir),
-            t_min,
-            &mut limit,
-            |s, e, limit| {
-                for slot in s..e {
-                    if intersect(&sheared, &self.corners[slot], t_min, *limit).is_some() {
-                        found = true;
-                        return Flow::Stop;
-                    }
-                }
-                Flow::Continue
-            },
-        );
-        found
+        self.wide.occluded(&self.corners, origin, dir, t_min, t_max)
     }
 
     fn make_hit(&self, slot: usize, h: TriangleHit, dir: Vec3) -> Hit {

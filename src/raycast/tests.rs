@@ -214,3 +214,81 @@ fn spawned_rays_do_not_self_intersect_at_any_scale() {
         assert_eq!(self_hits, 0, "scale {scale}, shift {shift}");
     }
 }
+
+/// Any hit by brute force: the scalar watertight test on every triangle the caster holds.
+fn brute_occluded(caster: &RayCaster, o: Vec3, d: Vec3, t_max: f32) -> bool {
+    let ray = ShearedRay::new(o, d);
+    caster
+        .corners
+        .iter()
+        .any(|p| intersect(&ray, p, 0.0, t_max).is_some())
+}
+
+/// The wide tree (`wide.rs`) and the per-origin near field (`near_field.rs`) must give exactly
+/// the scalar test's answer on every ray, not just a close one: the reference's determinism and
+/// its "same occluded rays as Embree" check rest on it. Exercised on a triangulated grid (shared
+/// edges and vertices, rays aimed exactly at vertices so that edge functions are zero) at three
+/// scales, and on a random soup where near fields overflow into the tree.
+#[test]
+fn wide_tree_and_near_fields_match_brute_force_exactly() {
+    let mut rng = Rng(23);
+    let (mut checked, mut fields_used) = (0usize, 0usize);
+    for scale in [1e-3f32, 1.0, 1e3] {
+        let mut tris = Vec::new();
+        let p = |i: usize, j: usize, k: f32| Vec3::new(i as f32 * 0.25, j as f32 * 0.25, k) * scale;
+        for i in 0..8 {
+            for j in 0..8 {
+                // A floor and, at the grid's far edge, a wall: creases like a room's.
+                tris.push([p(i, j, 0.0), p(i + 1, j, 0.0), p(i + 1, j + 1, 0.0)]);
+                tris.push([p(i, j, 0.0), p(i + 1, j + 1, 0.0), p(i, j + 1, 0.0)]);
+                let w = |a: usize, b: usize| Vec3::new(a as f32 * 0.25, 2.0, b as f32 * 0.25) * scale;
+                tris.push([w(i, j), w(i + 1, j), w(i + 1, j + 1)]);
+                tris.push([w(i, j), w(i + 1, j + 1), w(i, j + 1)]);
+            }
+        }
+        let soup: Vec<[Vec3; 3]> = random_soup(300, &mut rng)
+            .iter()
+            .map(|t| t.map(|v| (v * 0.1 + Vec3::new(1.0, 1.0, 0.6)) * scale))
+            .collect();
+        for mesh in [tris.clone(), [tris, soup].concat()] {
+            let caster = RayCaster::new(&mesh_of(&mesh));
+            for _ in 0..60 {
+                let o = Vec3::new(2.0 * rng.next_f32(), 2.0 * rng.next_f32(), 0.0) * scale;
+                let o = o + Vec3::Z * (scale * 1e-6);
+                let reach = scale * (0.05 + 1.5 * rng.next_f32());
+                let field = caster.near_field(o, reach);
+                fields_used += field.triangle_count().is_some() as usize;
+                for k in 0..64 {
+                    let d = if k < 8 {
+                        // Exactly at a grid vertex of the floor or the wall.
+                        let target = if k % 2 == 0 {
+                            p(k, 7 - k, 0.0)
+                        } else {
+                            Vec3::new(k as f32 * 0.25, 2.0, 0.5) * scale
+                        };
+                        target - o
+                    } else {
+                        rng.vec3()
+                    };
+                    if d == Vec3::ZERO {
+                        continue;
+                    }
+                    let d = d.normalize();
+                    let expected = brute_occluded(&caster, o, d, reach);
+                    assert_eq!(caster.occluded(o, d, 0.0, reach), expected, "tree, scale {scale}");
+                    assert_eq!(
+                        field.occluded(d, 0.0, reach),
+                        expected,
+                        "near field, scale {scale}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    // Both paths must actually run: fields that answer themselves and fields that overflow.
+    assert!(
+        checked > 20_000 && fields_used > 30 && fields_used < 360,
+        "{fields_used}"
+    );
+}

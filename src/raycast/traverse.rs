@@ -1,5 +1,5 @@
-//! Stack-based, near-child-first BVH traversal shared by the nearest, all-hits and any-hit
-//! queries.
+//! Stack-based, near-child-first traversal of the binary BVH, shared by the nearest and
+//! all-hits queries (any-hit runs on the wide tree of `wide.rs`, with the same slab test).
 
 use super::bvh::{Node, STACK_SIZE};
 use glam::{Vec3, Vec3A};
@@ -7,7 +7,22 @@ use glam::{Vec3, Vec3A};
 /// 1 + 2 * gamma(3) with gamma(n) = n u / (1 - n u), u = 2^-24 (PBRT's robust slab test,
 /// Ize 2013): scaling the exit distance by it makes the f32 slab test conservative, so a ray
 /// that hits a triangle never misses the triangle's box through rounding.
-const ROBUST_EXIT: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+pub(crate) const ROBUST_EXIT: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+
+/// `1 / d`, or the largest finite value with the sign of `d` where that is infinite.
+///
+/// A zero direction component gives an infinite reciprocal, and 0 * inf = NaN where the origin
+/// lies on a slab plane. The largest finite value keeps the slab test exact in its outcome (the
+/// component is then effectively a tiny non-zero number) and NaN-free.
+#[inline]
+pub(crate) fn safe_recip(d: f32) -> f32 {
+    let r = 1.0 / d;
+    if r.is_finite() {
+        r
+    } else {
+        f32::MAX.copysign(d)
+    }
+}
 
 /// The ray as the slab test wants it.
 #[derive(Clone, Copy, Debug)]
@@ -18,20 +33,9 @@ pub(crate) struct BoxRay {
 
 impl BoxRay {
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
-        // A zero direction component gives an infinite reciprocal, and 0 * inf = NaN where the
-        // origin lies on a slab plane. The largest finite value keeps the slab test exact in
-        // its outcome (the component is then effectively a tiny non-zero number) and NaN-free.
-        let safe = |d: f32| {
-            let r = 1.0 / d;
-            if r.is_finite() {
-                r
-            } else {
-                f32::MAX.copysign(d)
-            }
-        };
         Self {
             origin: origin.into(),
-            inv_dir: Vec3A::new(safe(dir.x), safe(dir.y), safe(dir.z)),
+            inv_dir: Vec3A::new(safe_recip(dir.x), safe_recip(dir.y), safe_recip(dir.z)),
         }
     }
 
@@ -46,23 +50,16 @@ impl BoxRay {
     }
 }
 
-/// What a leaf visitor tells the traversal.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Flow {
-    Continue,
-    Stop,
-}
-
 /// Visits the leaves whose boxes the ray enters within `(t_min, *t_max]`, nearer child first.
 /// `visit(first, end, t_max)` gets the leaf's range of triangle slots and may lower `t_max`
-/// (nearest-hit) or stop the traversal (any-hit).
+/// (nearest-hit).
 #[inline]
 pub(crate) fn traverse(
     nodes: &[Node],
     ray: &BoxRay,
     t_min: f32,
     t_max: &mut f32,
-    mut visit: impl FnMut(usize, usize, &mut f32) -> Flow,
+    mut visit: impl FnMut(usize, usize, &mut f32),
 ) {
     let Some(root) = nodes.first() else {
         return;
@@ -79,9 +76,7 @@ pub(crate) fn traverse(
         let node = &nodes[current];
         if node.count > 0 {
             let first = node.first as usize;
-            if visit(first, first + node.count as usize, t_max) == Flow::Stop {
-                return;
-            }
+            visit(first, first + node.count as usize, t_max);
         } else {
             let left = node.first as usize;
             let right = left + 1;

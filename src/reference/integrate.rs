@@ -106,10 +106,12 @@ impl<'a> Integrator<'a> {
         let rotation = pixel_rotation(x, y, self.settings.seed);
         let n = self.points.len();
         let radius = self.settings.radius;
+        // All N rays leave one point and reach at most R: collect what they can hit once.
+        let field = self.caster.near_field(surface.origin, radius);
         let unoccluded = (0..n)
             .filter(|&i| {
                 let w = direction(&self.points, i, rotation, self.settings.variant, &frame);
-                !self.caster.occluded(surface.origin, w, 0.0, radius)
+                !field.occluded(w, 0.0, radius)
             })
             .count();
         let k = unoccluded as f64 / n as f64;
