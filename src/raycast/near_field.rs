@@ -1,7 +1,8 @@
 //! Occlusion rays that share an origin and a maximum length: a reference pixel's N hemisphere
 //! rays. [`RayCaster::near_field`] collects, once per origin, the few triangles such a ray can
-//! hit at all; each ray then runs the watertight test on those (four at a time) and never
-//! touches the tree.
+//! hit at all, four to a packet and four packet boxes to a node; each ray then runs the slab
+//! test on those boxes and the watertight test on the packets it enters, and never touches the
+//! tree.
 //!
 //! Why: an AO ray is short (the radius R), so from a given point only the triangles within R
 //! matter, typically one to three packets of four, while a traversal from the root tests
@@ -20,16 +21,18 @@
 //! beyond the reach that the field leaves out. `examples/raybench.rs` checks the whole
 //! reference ray list against the tree, and the unit tests against brute force.
 
-use super::wide::{Packet, Shear};
+use super::wide::{Packet, Shear, Slabs, WideNode};
 use super::{valid_ray, RayCaster};
 use glam::{DVec3, Vec3, Vec3A};
 use std::cell::Cell;
 
-/// The most triangles a near field holds. Beyond it each ray traverses the tree: testing
-/// every near triangle would cost more than the traversal. 16 triangles (4 packets) was the
-/// fastest of 8, 16 and 32 on `cornell` with `examples/raybench.rs`.
-pub const MAX_TRIANGLES: usize = 16;
+/// The most triangles a near field holds. Beyond it each ray traverses the tree. Without
+/// packet boxes 16 was the fastest of 8, 16 and 32 on `cornell`; with them 64 (at most four
+/// box tests per ray) roughly doubled the rate on `thin`, whose fields overflowed at 16, and
+/// 128 was slower on `spheres` (measured with `examples/raybench.rs`).
+pub const MAX_TRIANGLES: usize = 64;
 const MAX_PACKETS: usize = MAX_TRIANGLES / 4;
+const MAX_NODES: usize = MAX_PACKETS / 4;
 
 /// Rays may be this much (relative) longer than the reach and still use the near field, so
 /// that a unit direction that rounds to a length of 1 + 1 ulp with `t_max = reach` does. Ten
@@ -95,6 +98,8 @@ pub struct NearField<'a> {
     /// (reach (1 + REACH_SLACK))^2: the longest ray the field answers, squared.
     reach_squared: f32,
     packets: [Packet; MAX_PACKETS],
+    /// Boxes of `packets`, four to a node.
+    nodes: [WideNode; MAX_NODES],
     packet_count: usize,
     /// Whether `packets` holds every triangle that may be hit within `reach`; when not (too
     /// many, or an invalid origin or reach), every ray goes to the tree.
@@ -111,6 +116,7 @@ impl RayCaster {
             origin,
             reach_squared: (reach as f64 * (1.0 + REACH_SLACK)).powi(2) as f32,
             packets: [empty; MAX_PACKETS],
+            nodes: [WideNode::of_packets(&[], 0); MAX_NODES],
             packet_count: 0,
             complete: false,
         };
@@ -150,6 +156,9 @@ impl RayCaster {
             field.packets[i] = Packet::new(&self.corners, lanes);
         }
         field.packet_count = count.div_ceil(4);
+        for (i, node) in field.nodes.iter_mut().enumerate() {
+            *node = WideNode::of_packets(&field.packets[..field.packet_count], 4 * i);
+        }
         field.complete = true;
         field
     }
@@ -168,10 +177,21 @@ impl NearField<'_> {
         if !valid_ray(self.origin, dir) || self.packet_count == 0 {
             return false;
         }
-        let shear = Shear::new(self.origin, dir, t_min, t_max);
-        self.packets[..self.packet_count]
-            .iter()
-            .any(|p| shear.hits_any(p, &self.caster.corners))
+        let slabs = Slabs::new(self.origin, dir, t_min, t_max);
+        // Built at the first packet entered: most rays of an open scene enter none.
+        let mut shear: Option<Shear> = None;
+        for node in &self.nodes[..self.packet_count.div_ceil(4)] {
+            let mut mask = node.entered_by(&slabs);
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let shear = shear.get_or_insert_with(|| Shear::new(self.origin, dir, t_min, t_max));
+                if shear.hits_any(&self.packets[node.packet_of(lane)], &self.caster.corners) {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Triangles the field holds, or `None` when its rays go to the tree.

@@ -51,6 +51,44 @@ pub(crate) struct WideNode {
     min_altitude: [f32; 4],
 }
 
+impl WideNode {
+    /// A node whose up to four children are the leaves `packets[first + i]`, one packet each,
+    /// boxed by the packets' own triangles (so [`Slabs::enters`] never culls a triangle the
+    /// watertight test would hit, for the same reason the tree's boxes do not).
+    pub fn of_packets(packets: &[Packet], first: usize) -> Self {
+        let mut node = WideNode {
+            min: [Vec4::ZERO; 3],
+            max: [Vec4::ZERO; 3],
+            child: [0; 4],
+            packets: [0; 4],
+            valid: 0,
+            min_altitude: [0.0; 4],
+        };
+        for (lane, p) in packets.iter().skip(first).take(4).enumerate() {
+            for axis in 0..3 {
+                let c = |k: usize| p.corner[k][axis];
+                node.min[axis][lane] = c(0).min(c(1)).min(c(2)).min_element();
+                node.max[axis][lane] = c(0).max(c(1)).max(c(2)).max_element();
+            }
+            node.child[lane] = (first + lane) as u32;
+            node.packets[lane] = 1;
+            node.valid |= 1 << lane;
+        }
+        node
+    }
+
+    /// Bit i set when child i exists and the ray enters its box.
+    #[inline(always)]
+    pub fn entered_by(&self, slabs: &Slabs) -> u32 {
+        slabs.enters(self) & self.valid
+    }
+
+    /// The packet of child `lane` (for nodes built by [`WideNode::of_packets`]).
+    pub fn packet_of(&self, lane: usize) -> usize {
+        self.child[lane] as usize
+    }
+}
+
 /// Four triangles, corner c's coordinate on axis a in `corner[c][a]`, lane i = triangle i. A
 /// leaf whose size is not a multiple of four repeats its last triangle, which cannot change
 /// an any-hit answer.
@@ -315,7 +353,7 @@ impl Builder<'_> {
 }
 
 /// A ray splatted across the lanes for the slab test.
-struct Slabs {
+pub(crate) struct Slabs {
     origin: [Vec4; 3],
     /// Reciprocal direction, as [`super::traverse::BoxRay`] computes it.
     inv_dir: [Vec4; 3],
@@ -324,7 +362,7 @@ struct Slabs {
 }
 
 impl Slabs {
-    fn new(origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Self {
+    pub fn new(origin: Vec3, dir: Vec3, t_min: f32, t_max: f32) -> Self {
         Self {
             origin: [origin.x, origin.y, origin.z].map(Vec4::splat),
             inv_dir: [dir.x, dir.y, dir.z].map(|d| Vec4::splat(safe_recip(d))),
