@@ -22,6 +22,7 @@ pub struct Recorder<'g> {
     pub(crate) cmd: vk::CommandBuffer,
     image_barriers: Vec<vk::ImageMemoryBarrier2<'static>>,
     buffer_barriers: Vec<vk::BufferMemoryBarrier2<'static>>,
+    dispatches: u32,
 }
 
 impl<'g> Recorder<'g> {
@@ -31,7 +32,35 @@ impl<'g> Recorder<'g> {
             cmd,
             image_barriers: Vec::new(),
             buffer_barriers: Vec::new(),
+            dispatches: 0,
         }
+    }
+
+    /// Records into an engine's command buffer. Nothing is submitted: the crate's commands
+    /// run when the engine submits `cmd`. Barriers the crate derives are placed before the
+    /// command that needs them; call [`Recorder::flush`] (or [`Recorder::release`] for the
+    /// engine's images) before recording your own commands after the crate's.
+    ///
+    /// # Safety
+    /// `cmd` must be a primary command buffer of `gpu`'s device, from a pool of `gpu`'s queue
+    /// family, in the recording state, outside a render pass or dynamic rendering instance, and
+    /// not recorded into by another thread while the recorder lives. Resources the crate
+    /// records against must stay alive until the GPU has finished executing `cmd`.
+    pub unsafe fn external(gpu: &'g crate::vk::Gpu, cmd: vk::CommandBuffer) -> Self {
+        Self::new(&gpu.shared, cmd)
+    }
+
+    /// Leaves `image` (typically an engine's) in `after`: places the barrier from the crate's
+    /// last use of it to the engine's next use (stage, access, layout) and records it now.
+    /// An `after` layout of `UNDEFINED` means "keep the layout the crate left" (a transition
+    /// to UNDEFINED is not allowed).
+    pub fn release(&mut self, image: &Image, after: crate::vk::ExternalState) {
+        let mut next = after.access();
+        if next.layout == vk::ImageLayout::UNDEFINED {
+            next.layout = image.tracked_layout();
+        }
+        self.declare(&[Use::Image(image, next)]);
+        self.flush();
     }
 
     /// The command buffer being recorded (for engines that record their own commands between
@@ -39,6 +68,12 @@ impl<'g> Recorder<'g> {
     /// touch the crate's resources).
     pub fn command_buffer(&self) -> vk::CommandBuffer {
         self.cmd
+    }
+
+    /// How many compute dispatches this recorder has recorded (tests use it to show that a pass
+    /// left work out).
+    pub fn dispatches_recorded(&self) -> u32 {
+        self.dispatches
     }
 
     /// Declares the uses of the next command; the barriers they need are placed before it.
@@ -100,8 +135,10 @@ impl<'g> Recorder<'g> {
         }
     }
 
-    /// Places every pending barrier in one vkCmdPipelineBarrier2.
-    pub(crate) fn flush(&mut self) {
+    /// Places every pending barrier in one vkCmdPipelineBarrier2 (the crate's own commands do
+    /// this before each command; engines call it before recording their own commands after a
+    /// declaration).
+    pub fn flush(&mut self) {
         if self.image_barriers.is_empty() && self.buffer_barriers.is_empty() {
             return;
         }
@@ -118,7 +155,7 @@ impl<'g> Recorder<'g> {
     pub fn dispatch(
         &mut self,
         pipeline: &ComputePipeline,
-        set: &DescriptorSet,
+        set: &DescriptorSet<'_>,
         push: &[u8],
         groups: [u32; 3],
     ) -> VkResult<()> {
@@ -130,18 +167,18 @@ impl<'g> Recorder<'g> {
             )));
         }
         self.flush();
+        self.dispatches += 1;
         let d = &self.gpu.device;
         // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device and the set
         // was allocated with the pipeline's layout; push-constant size was checked above.
         unsafe {
             d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
-            d.cmd_bind_descriptor_sets(
+            self.gpu.push_descriptor_ext.cmd_push_descriptor_set(
                 self.cmd,
                 vk::PipelineBindPoint::COMPUTE,
                 pipeline.iface.layout,
                 0,
-                &[set.raw],
-                &[],
+                &set.writes(),
             );
             if !push.is_empty() {
                 d.cmd_push_constants(
@@ -261,6 +298,30 @@ impl<'g> Recorder<'g> {
         };
     }
 
+    /// Writes `data` at the start of `buffer` from inside the command buffer
+    /// (`vkCmdUpdateBuffer`): the write is ordered with the commands around it, so per-frame
+    /// parameters need no host-visible memory and no fence before they are rewritten.
+    pub fn update_buffer(&mut self, buffer: &Buffer, data: &[u8]) -> VkResult<()> {
+        // The command's limits: at most 65536 bytes, a multiple of 4, inside the buffer.
+        let fits = !data.is_empty()
+            && data.len() <= 65536
+            && data.len() % 4 == 0
+            && data.len() as u64 <= buffer.size_bytes();
+        if !fits || !buffer.usage.contains(vk::BufferUsageFlags::TRANSFER_DST) {
+            return Err(crate::vk::VkError::InvalidArgument(format!(
+                "update_buffer: {} bytes into a buffer of {} with usage {:?}",
+                data.len(),
+                buffer.size_bytes(),
+                buffer.usage
+            )));
+        }
+        self.declare(&[Use::Buffer(buffer, Access::TRANSFER_WRITE)]);
+        self.flush();
+        // SAFETY: `cmd` is recording; size, alignment and TRANSFER_DST usage were checked above.
+        unsafe { self.gpu.device.cmd_update_buffer(self.cmd, buffer.raw, 0, data) };
+        Ok(())
+    }
+
     /// Fills a buffer with a repeated 32-bit word.
     pub fn fill_buffer(&mut self, buffer: &Buffer, word: u32) {
         self.declare(&[Use::Buffer(buffer, Access::TRANSFER_WRITE)]);
@@ -285,6 +346,24 @@ impl<'g> Recorder<'g> {
                 image.raw,
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 &color,
+                &[image.range()],
+            );
+        }
+    }
+
+    /// Clears the depth aspect of a depth (or depth/stencil) image to `depth`, stencil to 0.
+    pub fn clear_depth(&mut self, image: &Image, depth: f32) {
+        self.declare(&[Use::Image(image, Access::TRANSFER_WRITE)]);
+        self.flush();
+        let value = vk::ClearDepthStencilValue { depth, stencil: 0 };
+        // SAFETY: `cmd` is recording, the image is in TRANSFER_DST_OPTIMAL; the range is the
+        // image's (every aspect of its format).
+        unsafe {
+            self.gpu.device.cmd_clear_depth_stencil_image(
+                self.cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &value,
                 &[image.range()],
             );
         }
