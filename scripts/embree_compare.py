@@ -2,8 +2,8 @@
 """Times Embree's occlusion rays on the triangles and rays that `examples/raybench.rs --export DIR`
 wrote, checks that Embree finds the same occluded rays, and prints the rate against ours.
 
-    python3 -m venv /tmp/emb && /tmp/emb/bin/pip install embreex numpy
-    /tmp/emb/bin/python scripts/embree_compare.py DIR [--repeat K]
+    python3 -m venv VENV && VENV/bin/pip install embreex numpy
+    VENV/bin/python scripts/embree_compare.py DIR [--repeat K]
 
 embreex's `run(query="OCCLUDED")` casts one `rtcOccluded1` call per ray on one thread, so its
 rate is compared with raybench's single-thread replay of the same list (per core). Both sides
