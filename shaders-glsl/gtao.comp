@@ -48,6 +48,7 @@
 // radius sphere; a pixel whose view ray misses the sphere fetches nothing.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
+#include "tiles.glsl"
 
 // The first sample is the nearest neighbour: closer ones would only fetch the receiver itself.
 const float START_PX = 1.0;
@@ -73,7 +74,7 @@ float own_slice_angle(vec3 to, vec3 e_own, vec3 v) {
 }
 
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 p = ao_pixel();
     vec3 position;
     float depth;
     if (!load_receiver(p, position, depth)) return;

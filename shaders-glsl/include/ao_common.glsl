@@ -43,8 +43,13 @@ layout(set = 0, binding = 0, std140) uniform AoParams {
     // HBAO only: the outer fraction of the radius over which its attenuation W falls from 1 to 0
     // (1 = the classic W(r) = 1 - r^2 / R^2 over the whole radius).
     float falloff_fraction;
-    float reserved1;
-    float reserved2;
+    // 1 when the layers from layer_count on were peeled and are known to be empty within this
+    // dispatch's reach (the single-layer tile list, include/tiles.glsl): an open surface's
+    // missing exit is then evidence of nothing behind it, as if the empty layer had been read.
+    int deeper_layers_empty;
+    // Where this dispatch's tile list starts in the tile buffer; < 0: the dispatch covers the
+    // whole image (no tile list).
+    int tile_list_offset;
 } ao;
 
 layout(set = 0, binding = 1, r32f) uniform writeonly image2D out_ao;
@@ -212,6 +217,8 @@ bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float 
                 exit_kind = EXIT_PEELED;
                 ++k;
             }
+        } else if (ao.deeper_layers_empty != 0) {
+            exit_kind = EXIT_OPEN;
         }
         return true;
     }

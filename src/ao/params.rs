@@ -21,11 +21,16 @@ pub struct AoParams {
     pub frame_index: u32,
     pub thickness_world: f32,
     pub falloff_fraction: f32,
+    /// 1 when the layers from `layer_count` on are known to be empty wherever this dispatch
+    /// fetches (the single-layer tile list), so a missing exit reads as an open surface.
+    pub deeper_layers_empty: i32,
+    /// Start of this dispatch's tile list in the tile buffer; -1 for a whole-image dispatch.
+    pub tile_list_offset: i32,
 }
 
 impl AoParams {
     /// std140 offsets in declaration order; the layout test compares them with the SPIR-V.
-    pub const OFFSETS: [(&'static str, u32); 14] = [
+    pub const OFFSETS: [(&'static str, u32); 16] = [
         ("size_px", 0),
         ("inv_size_px", 8),
         ("half_extent_per_depth", 16),
@@ -40,6 +45,8 @@ impl AoParams {
         ("frame_index", 60),
         ("thickness_world", 64),
         ("falloff_fraction", 68),
+        ("deeper_layers_empty", 72),
+        ("tile_list_offset", 76),
     ];
     pub const SIZE_BYTES: usize = 80;
 
@@ -68,6 +75,8 @@ impl AoParams {
             frame_index: settings.frame_index,
             thickness_world: settings.thickness,
             falloff_fraction: settings.falloff_fraction,
+            deeper_layers_empty: 0,
+            tile_list_offset: -1,
         }
     }
 
@@ -117,6 +126,8 @@ impl AoParams {
         out.extend_from_slice(&self.frame_index.to_le_bytes());
         out.extend_from_slice(&self.thickness_world.to_le_bytes());
         out.extend_from_slice(&self.falloff_fraction.to_le_bytes());
+        out.extend_from_slice(&self.deeper_layers_empty.to_le_bytes());
+        out.extend_from_slice(&self.tile_list_offset.to_le_bytes());
         out.resize(Self::SIZE_BYTES, 0);
         out
     }
