@@ -189,10 +189,11 @@ fn soak_1000_frames_with_reconfiguration_stays_flat() {
             );
         }
         drop((filtered, out, g));
-        // Everything of the frame is freed; only the temporal history (3 images) remains.
+        // Everything of the frame is freed; only the temporal history remains: two alternating
+        // slots of four images each (AO, depth, normal, frame count).
         let live = v.gpu.live_allocations();
         assert!(
-            live <= baseline_allocations + 3,
+            live <= baseline_allocations + 2 * 4,
             "frame {frame}: {live} allocations live"
         );
         if let Some(rss) = resident_bytes() {
