@@ -10,7 +10,7 @@
 //! alternates between them: a frame reads the slot the last frame wrote and writes the other,
 //! so [`TemporalFilter::record`] needs no copies and records into any command buffer.
 
-use crate::ao::{AoError, AoOutput, AoParams, OUTPUT_USAGE};
+use crate::ao::{AoError, AoMethod, AoOutput, AoParams, AoSettings, OUTPUT_USAGE};
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
 use crate::vk::ash::vk;
@@ -58,6 +58,40 @@ impl TemporalSettings {
                 "temporal settings out of range: {self:?}"
             )))
         }
+    }
+}
+
+/// The first frame that [`accumulating_settings`] rebalances. In the filter's running mean
+/// frames 0, 1 and 2 weigh 1, 1/2 and 1/3 of the output, so their noise shows; from frame 3
+/// on a fresh frame weighs at most 1/4. Measured (cornell, 16-frame orbit, see the README):
+/// starting at frame 1 gave the same RMSE on frames 12-15 but a higher mean over the 16 frames
+/// for gtao (0.058 against 0.055) and hbao (0.060 against 0.057); starting at 6 or 9 gave
+/// up part of the gain on frames 12-15.
+pub const FIRST_REBALANCED_FRAME: u32 = 3;
+
+/// The AO settings for a frame that the filter blends into an older history: from
+/// [`FIRST_REBALANCED_FRAME`] on, the marching kernels (gtao, hbao, ssao-normal) take half the
+/// directions and twice the steps, the same samples per pixel (fewer for an odd direction
+/// count); earlier frames, ssao and a single-direction setting are returned unchanged, so
+/// frame 0, which the single-frame benchmarks measure, keeps its preset exactly.
+///
+/// Why: a kernel's error splits into noise over its directions, which the rotated noise turns
+/// into variance the filter averages away, and a bias from its steps, which averaging keeps.
+/// The march is a union of the occluders its samples hit (a horizon, a bitmask, a ray blocked
+/// by any step), so sparse steps miss occluders between them on every frame and the mean of
+/// many frames is too bright. Measured on `cornell` (K = 4, 160x120, static camera, host mean
+/// of 32 unfiltered frames against 256 rays): gtao converges to RMSE 0.045 (bias +0.024) with
+/// 2 or 4 directions x 4 steps alike and to 0.029 (+0.012) with 2 or 4 x 8; ssao-normal 8 x 4
+/// converges to 0.039 (+0.020), 4 x 8 to 0.025 (+0.009).
+pub fn accumulating_settings(ao: &AoSettings) -> AoSettings {
+    let marches = matches!(ao.method, AoMethod::Gtao | AoMethod::Hbao | AoMethod::SsaoNormal);
+    if ao.frame_index < FIRST_REBALANCED_FRAME || !marches || ao.directions < 2 {
+        return *ao;
+    }
+    AoSettings {
+        directions: ao.directions / 2,
+        steps: ao.steps.saturating_mul(2),
+        ..*ao
     }
 }
 
@@ -327,5 +361,52 @@ impl TemporalFilter {
         }
         b.extend_from_slice(&MAX_COUNT.to_le_bytes());
         b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ao::Preset;
+
+    #[test]
+    fn accumulating_frames_trade_directions_for_steps() {
+        for method in AoMethod::ALL {
+            let first = AoSettings::new(method, Preset::Low, 1.0);
+            // The young history's frames, frame 0 (what single-frame runs measure) included,
+            // keep the preset.
+            for frame_index in 0..FIRST_REBALANCED_FRAME {
+                let young = AoSettings { frame_index, ..first };
+                assert_eq!(accumulating_settings(&young), young);
+            }
+            let later = AoSettings {
+                frame_index: FIRST_REBALANCED_FRAME,
+                ..first
+            };
+            let got = accumulating_settings(&later);
+            if method == AoMethod::Ssao {
+                // One point per sample, no march: nothing to trade.
+                assert_eq!(got, later);
+            } else {
+                assert_eq!(got.directions, later.directions / 2, "{method:?}");
+                assert_eq!(got.steps, later.steps * 2, "{method:?}");
+                assert_eq!(got.directions * got.steps, later.directions * later.steps);
+                assert_eq!(
+                    AoSettings {
+                        directions: later.directions,
+                        steps: later.steps,
+                        ..got
+                    },
+                    later
+                );
+            }
+        }
+        // A single direction has nothing to give.
+        let one = AoSettings {
+            directions: 1,
+            frame_index: FIRST_REBALANCED_FRAME,
+            ..AoSettings::new(AoMethod::Gtao, Preset::Low, 1.0)
+        };
+        assert_eq!(accumulating_settings(&one), one);
     }
 }

@@ -40,6 +40,7 @@ use layered_ao::camera::Camera;
 use layered_ao::dual::{DualPass, DualSettings};
 use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
+use layered_ao::temporal::accumulating_settings;
 use layered_ao::timing::{measure, median, TIMED_FRAMES, WARMUP_FRAMES};
 use layered_ao::vk::{Gpu, GpuOptions};
 use output::Timing;
@@ -155,15 +156,19 @@ fn frame_request(options: &Options, config: &AoConfig) -> FrameRequest {
     }
 }
 
-/// `request` for frame `frame`: the kernels rotate their noise by the frame index.
+/// `request` for frame `frame`: the kernels rotate their noise by the frame index, and with
+/// temporal filtering the frames past the young history spend their samples as
+/// `layered_ao::temporal::accumulating_settings` says.
 pub fn request_for_frame(request: &FrameRequest, frame: u32) -> FrameRequest {
-    FrameRequest {
-        ao: AoSettings {
-            frame_index: frame,
-            ..request.ao
-        },
-        ..*request
-    }
+    let ao = AoSettings {
+        frame_index: frame,
+        ..request.ao
+    };
+    let ao = match request.temporal {
+        Some(_) => accumulating_settings(&ao),
+        None => ao,
+    };
+    FrameRequest { ao, ..*request }
 }
 
 /// The plan's G-buffer bytes against what a peel allocated.
