@@ -742,7 +742,7 @@ fn grazing_bound(method: AoMethod) -> f64 {
     match method {
         AoMethod::Ssao => 0.025,      // measured 0.0195
         AoMethod::SsaoNormal => 0.01, // measured 0.0026
-        AoMethod::Hbao => 0.01,       // measured 0.0050
+        AoMethod::Hbao => 0.01,       // measured 0.0024
         AoMethod::Gtao => 0.01,       // measured 0.0023
     }
 }
