@@ -213,17 +213,7 @@ impl DualTargets {
         }
         let (hw, hh) = (half_size(width), half_size(height));
         let image = |format, w, h, usage, name: &str| {
-            Image::new(
-                gpu,
-                &ImageDesc {
-                    format,
-                    width: w,
-                    height: h,
-                    layers: 1,
-                    usage,
-                },
-                name,
-            )
+            Image::new(gpu, &ImageDesc::single_layer(format, w, h, usage), name)
         };
         let mut half_layers = Vec::with_capacity(layers as usize);
         for k in 0..layers {
@@ -532,13 +522,12 @@ impl DualPass {
     ) -> Result<(Image, f64), AoError> {
         let out = Image::new(
             gpu,
-            &ImageDesc {
-                format: vk::Format::R32_SFLOAT,
-                width: first.depth.width,
-                height: first.depth.height,
-                layers: 1,
-                usage: OUTPUT_USAGE,
-            },
+            &ImageDesc::single_layer(
+                vk::Format::R32_SFLOAT,
+                first.depth.width,
+                first.depth.height,
+                OUTPUT_USAGE,
+            ),
             "dual ao",
         )?;
         let timer = GpuTimer::new(gpu, 1)?;

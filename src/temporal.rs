@@ -116,17 +116,7 @@ impl Slots {
     fn new(gpu: &Gpu, width: u32, height: u32, has_normals: bool) -> Result<Self, AoError> {
         let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED;
         let image = |format, w, h, usage, name: &str| {
-            Image::new(
-                gpu,
-                &ImageDesc {
-                    format,
-                    width: w,
-                    height: h,
-                    layers: 1,
-                    usage,
-                },
-                name,
-            )
+            Image::new(gpu, &ImageDesc::single_layer(format, w, h, usage), name)
         };
         let (nw, nh) = if has_normals { (width, height) } else { (1, 1) };
         let make = || -> Result<Slot, AoError> {
@@ -210,13 +200,7 @@ impl TemporalFilter {
         let image = &current.image;
         let out = Image::new(
             gpu,
-            &ImageDesc {
-                format: vk::Format::R32_SFLOAT,
-                width: image.width,
-                height: image.height,
-                layers: 1,
-                usage: OUTPUT_USAGE,
-            },
+            &ImageDesc::single_layer(vk::Format::R32_SFLOAT, image.width, image.height, OUTPUT_USAGE),
             "temporal ao",
         )?;
         let timer = GpuTimer::new(gpu, 1)?;

@@ -56,6 +56,19 @@ pub struct ImageDesc {
     pub usage: vk::ImageUsageFlags,
 }
 
+impl ImageDesc {
+    /// A 2D image of one layer: what every target but a G-buffer's layer array is.
+    pub fn single_layer(format: vk::Format, width: u32, height: u32, usage: vk::ImageUsageFlags) -> Self {
+        Self {
+            format,
+            width,
+            height,
+            layers: 1,
+            usage,
+        }
+    }
+}
+
 impl Buffer {
     /// `location`: `GpuOnly` for device data, `CpuToGpu` for uploads, `GpuToCpu` for readback.
     pub fn new(

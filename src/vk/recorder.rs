@@ -159,37 +159,12 @@ impl<'g> Recorder<'g> {
         push: &[u8],
         groups: [u32; 3],
     ) -> VkResult<()> {
-        pipeline.check_push_size(push.len())?;
-        if !pipeline.owns(set) {
-            return Err(crate::vk::VkError::InvalidArgument(format!(
-                "{}: descriptor set from another pipeline",
-                pipeline.name
-            )));
-        }
-        self.flush();
-        self.dispatches += 1;
-        let d = &self.gpu.device;
-        // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device and the set
-        // was allocated with the pipeline's layout; push-constant size was checked above.
+        self.bind_compute(pipeline, set, push)?;
+        // SAFETY: `cmd` is recording with a compute pipeline bound by `bind_compute`.
         unsafe {
-            d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
-            self.gpu.push_descriptor_ext.cmd_push_descriptor_set(
-                self.cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                pipeline.iface.layout,
-                0,
-                &set.writes(),
-            );
-            if !push.is_empty() {
-                d.cmd_push_constants(
-                    self.cmd,
-                    pipeline.iface.layout,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    push,
-                );
-            }
-            d.cmd_dispatch(self.cmd, groups[0], groups[1], groups[2]);
+            self.gpu
+                .device
+                .cmd_dispatch(self.cmd, groups[0], groups[1], groups[2]);
         }
         Ok(())
     }
@@ -206,13 +181,6 @@ impl<'g> Recorder<'g> {
         args: &Buffer,
         offset_bytes: u64,
     ) -> VkResult<()> {
-        pipeline.check_push_size(push.len())?;
-        if !pipeline.owns(set) {
-            return Err(crate::vk::VkError::InvalidArgument(format!(
-                "{}: descriptor set from another pipeline",
-                pipeline.name
-            )));
-        }
         // The command's rules: INDIRECT_BUFFER usage, a 4-byte aligned offset and 12 bytes of
         // arguments inside the buffer.
         let command_bytes = std::mem::size_of::<vk::DispatchIndirectCommand>() as u64;
@@ -227,11 +195,38 @@ impl<'g> Recorder<'g> {
                 args.usage
             )));
         }
+        self.bind_compute(pipeline, set, push)?;
+        // SAFETY: `cmd` is recording with a compute pipeline bound by `bind_compute`; buffer
+        // usage, alignment and bounds were checked above.
+        unsafe {
+            self.gpu
+                .device
+                .cmd_dispatch_indirect(self.cmd, args.raw, offset_bytes);
+        }
+        Ok(())
+    }
+
+    /// What every dispatch does first: checks the push-constant size and that the set was made
+    /// for this pipeline, places the pending barriers, and binds the pipeline, its descriptors
+    /// and push constants.
+    fn bind_compute(
+        &mut self,
+        pipeline: &ComputePipeline,
+        set: &DescriptorSet<'_>,
+        push: &[u8],
+    ) -> VkResult<()> {
+        pipeline.check_push_size(push.len())?;
+        if !pipeline.owns(set) {
+            return Err(crate::vk::VkError::InvalidArgument(format!(
+                "{}: descriptor set from another pipeline",
+                pipeline.name
+            )));
+        }
         self.flush();
         self.dispatches += 1;
         let d = &self.gpu.device;
-        // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device; push size,
-        // buffer usage, alignment and bounds were checked above.
+        // SAFETY: `cmd` is recording; pipeline, layout and set belong to this device and the set
+        // was made for the pipeline's layout; the push-constant size was checked above.
         unsafe {
             d.cmd_bind_pipeline(self.cmd, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
             self.gpu.push_descriptor_ext.cmd_push_descriptor_set(
@@ -250,7 +245,6 @@ impl<'g> Recorder<'g> {
                     push,
                 );
             }
-            d.cmd_dispatch_indirect(self.cmd, args.raw, offset_bytes);
         }
         Ok(())
     }
