@@ -4,13 +4,12 @@
 mod common;
 
 use common::Validated;
-use glam::{DMat4, Vec3};
+use glam::Vec3;
 use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
-use layered_ao::scene::builtin::{box_mesh, builtin, BUILTIN_NAMES};
-use layered_ao::scene::Node;
+use layered_ao::scene::builtin::{builtin, plane_with_floating_box, BUILTIN_NAMES};
 use layered_ao::vk::VkError;
 
 const SIZE: (u32, u32) = (64, 48);
@@ -176,24 +175,6 @@ fn layers_grow_and_shrink_with_the_scene_without_leaks() {
     );
     drop(peeler);
     v.finish();
-}
-
-/// `plane` with one small closed box floating above its middle: a second (and third) layer
-/// only where the box is, a few percent of the screen (the tile-list scene of issue 9; the
-/// same as `bench --tiles`). Radius 0.5: about 12 px at 128x96, so the tiles within reach of
-/// the box stay a minority.
-fn plane_with_floating_box() -> layered_ao::scene::builtin::BuiltinScene {
-    let mut scene = builtin("plane").expect("scene");
-    scene.radius = 0.5;
-    scene
-        .scene
-        .meshes
-        .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
-    scene.scene.nodes.push(Node {
-        mesh: scene.scene.meshes.len() - 1,
-        world_from_object: DMat4::IDENTITY,
-    });
-    scene
 }
 
 /// Big enough that tile counts mean something (16 x 12 tiles).

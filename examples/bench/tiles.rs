@@ -5,30 +5,12 @@
 
 use crate::args::BenchArgs;
 use crate::sweep::BoxError;
-use glam::{DMat4, Vec3};
 use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset};
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, MAX_LAYERS};
-use layered_ao::scene::builtin::{box_mesh, builtin, BuiltinScene};
-use layered_ao::scene::Node;
+use layered_ao::scene::builtin::plane_with_floating_box;
 use layered_ao::timing::median;
 use layered_ao::vk::{Gpu, GpuOptions, GpuTimer, VkError};
 use std::fmt::Write as _;
-
-/// The scene of `tests/plan.rs`: `plane` and a 0.4-unit closed box floating 0.6 above it,
-/// radius 0.5 (about 15 px at 160x120).
-pub fn plane_with_floating_box() -> Result<BuiltinScene, BoxError> {
-    let mut scene = builtin("plane").ok_or("no built-in scene plane")?;
-    scene.radius = 0.5;
-    scene
-        .scene
-        .meshes
-        .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
-    scene.scene.nodes.push(Node {
-        mesh: scene.scene.meshes.len() - 1,
-        world_from_object: DMat4::IDENTITY,
-    });
-    Ok(scene)
-}
 
 pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
     let gpu = Gpu::new(&GpuOptions {
@@ -37,7 +19,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
     })?;
     let peeler = DepthPeeler::new(&gpu)?;
     let pass = AoPass::new(&gpu)?;
-    let scene = plane_with_floating_box()?;
+    let scene = plane_with_floating_box();
     let mesh = GpuMesh::upload(&gpu, &scene.scene.flatten())?;
     let (w, h) = (args.width, args.height);
     let preset = args.presets.first().copied().unwrap_or(Preset::Medium);

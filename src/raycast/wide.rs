@@ -52,18 +52,21 @@ pub(crate) struct WideNode {
 }
 
 impl WideNode {
+    /// No valid lane: what a node is before its children are filled in.
+    const EMPTY: WideNode = WideNode {
+        min: [Vec4::ZERO; 3],
+        max: [Vec4::ZERO; 3],
+        child: [0; 4],
+        packets: [0; 4],
+        valid: 0,
+        min_altitude: [0.0; 4],
+    };
+
     /// A node whose up to four children are the leaves `packets[first + i]`, one packet each,
     /// boxed by the packets' own triangles (so [`Slabs::enters`] never culls a triangle the
     /// watertight test would hit, for the same reason the tree's boxes do not).
     pub fn of_packets(packets: &[Packet], first: usize) -> Self {
-        let mut node = WideNode {
-            min: [Vec4::ZERO; 3],
-            max: [Vec4::ZERO; 3],
-            child: [0; 4],
-            packets: [0; 4],
-            valid: 0,
-            min_altitude: [0.0; 4],
-        };
+        let mut node = WideNode::EMPTY;
         for (lane, p) in packets.iter().skip(first).take(4).enumerate() {
             for axis in 0..3 {
                 let c = |k: usize| p.corner[k][axis];
@@ -282,14 +285,7 @@ impl Builder<'_> {
     /// depth first, everything below it; returns its index.
     fn emit(&self, wide: &mut WideBvh, group: &[usize]) -> u32 {
         let index = wide.nodes.len();
-        wide.nodes.push(WideNode {
-            min: [Vec4::ZERO; 3],
-            max: [Vec4::ZERO; 3],
-            child: [0; 4],
-            packets: [0; 4],
-            valid: 0,
-            min_altitude: [0.0; 4],
-        });
+        wide.nodes.push(WideNode::EMPTY);
         let mut node = wide.nodes[index];
         for (lane, &b) in group.iter().enumerate() {
             let n = &self.nodes[b];

@@ -523,6 +523,25 @@ fn plane() -> BuiltinScene {
     }
 }
 
+/// `plane` with one 0.4-unit closed box floating 0.6 above its middle: a second (and third)
+/// layer only where the box is, a few percent of the screen. Not in [`BUILTIN_NAMES`]: it is
+/// the scene on which tile lists (deeper-layer work only near the box) are tested and timed
+/// (`tests/plan.rs`, `bench --tiles`). Radius 0.5: about 15 px at 160x120, so the tiles within
+/// reach of the box stay a minority.
+pub fn plane_with_floating_box() -> BuiltinScene {
+    let mut scene = plane();
+    scene.radius = 0.5;
+    scene
+        .scene
+        .meshes
+        .push(box_mesh(Vec3::new(-0.2, 0.6, -1.2), Vec3::new(0.2, 1.0, -0.8)));
+    scene.scene.nodes.push(Node {
+        mesh: scene.scene.meshes.len() - 1,
+        world_from_object: DMat4::IDENTITY,
+    });
+    scene
+}
+
 /// A 400 x 400 ground plane seen from 0.25 above it, so it runs to the horizon; a row of
 /// small cubes off to the side at doubling distances shows how contact AO survives the
 /// steep depth gradients and the loss of depth precision with distance.
