@@ -13,9 +13,10 @@
 //   tiled 4 x 4 pattern ("positions from a randomised texture to avoid banding"), which also
 //   offsets the radius sequence. The bilateral blur's default 4 px radius spans two periods of
 //   the tile, so it averages the pattern out.
-// - Occupancy is the multi-layer rule `inside_solid` (include/ao_common.glsl): with one layer and
-//   infinite thickness this is the classic "sample behind the depth buffer" test; with layers,
-//   free space behind an object's exit does not occlude.
+// - Occupancy is the multi-layer rule `inside_solid` (include/ao_common.glsl; solid_entry below
+//   applies it in the same walk that finds the entry depth): with one layer and infinite
+//   thickness this is the classic "sample behind the depth buffer" test; with layers, free
+//   space behind an object's exit does not occlude.
 // - The occlusion of a sample inside solid matter is a function of its depth delta, the view
 //   depth by which it lies behind the surface where that solid begins at its pixel:
 //     delta <= eps           -> 0  (not behind it: in front, or within f32 rounding; plus the
@@ -98,22 +99,39 @@ struct ReceiverPlane {
 // floor stands out by far more).
 const float OWN_PLANE_TOLERANCE = 1e-3;
 
-// View depth at which the solid matter containing depth d at pixel q begins: the nearest
-// entry layer at or in front of d (a front face, or layer 0 whatever its facing: see
-// is_entry_layer in include/ao_common.glsl).
-float entry_depth(ivec2 q, float d) {
-    float entry = 0.0;
+// The multi-layer rule of inside_solid (include/ao_common.glsl) and the depth at which the solid
+// begins, from one walk of pixel q's layers: is view depth d inside solid matter, and if so, at
+// which view depth does that solid begin (the nearest entry layer at or in front of d: a front
+// face, or layer 0 whatever its facing, see is_entry_layer). `first` is layer 0's stored depth
+// at q, already fetched by the caller. Each layer is fetched once (the next layer, read to find
+// an entry's exit, is carried into the next step), where testing and then searching the entry
+// separately fetched layer 0 three times per sample and made the kernel 3.2x its fetch floor
+// (cornell, K = 1, preset low, 160 x 120).
+// The walk ends where both of the separate walks ended (an empty layer or one behind d), so d
+// is inside when any entry layer on it holds d in its interval, and the entry is the last
+// entry layer on it: the same answers as the separate walks.
+bool solid_entry(ivec2 q, float first, float d, out float entry) {
+    entry = 0.0;
+    bool inside = false;
+    float s = first;
     for (int k = 0; k < ao.layer_count; ++k) {
-        float s = stored_depth(k, q);
         if (is_empty_depth(s)) break;
         float z = linear_depth(s);
         if (z > d) break;
-        if (is_entry_layer(k, s)) entry = z;
+        float next = k + 1 < ao.layer_count ? stored_depth(k + 1, q) : 1.0 / 0.0;
+        if (is_entry_layer(k, s)) {
+            entry = z;
+            bool peeled_exit = !is_empty_depth(next) && !is_front_facing(next);
+            float exit_depth = peeled_exit ? linear_depth(next) : z + ao.thickness_world;
+            inside = inside || d <= exit_depth;
+        }
+        s = next;
     }
-    return entry;
+    return inside;
 }
 
-// Occlusion of one sample point s (view space) for a receiver at view depth d.
+// Occlusion of one sample point s (view space), projecting to fractional pixel f, for a
+// receiver at view depth d.
 //
 // The sample is looked up at the centre of the pixel it projects into, up to half a pixel from
 // where it really is. On a sloped surface that shift alone changes the depth comparison by
@@ -122,31 +140,32 @@ float entry_depth(ivec2 q, float d) {
 // at that pixel is the receiver's own plane, the sample's depth is moved by the plane's depth
 // difference between the sample's exact position and the pixel centre: judged against its own
 // plane the test is then exact, and every other surface is judged as stored.
-float sample_occlusion(vec3 s, float d, float radius, ReceiverPlane plane) {
+float sample_occlusion(vec3 s, vec2 f, float d, float radius, ReceiverPlane plane) {
     float ds = -s.z;
     // Behind the camera (perspective): in front of every surface, never occluded.
     if (ds <= 0.0) return 0.0;
-    vec2 f = project_px(s);
     ivec2 q = ivec2(floor(f));
     float at_centre = from_affine(plane.affine_depth + dot(plane.gradient, vec2(q) + 0.5 - plane.centre_px));
     float at_sample = from_affine(plane.affine_depth + dot(plane.gradient, f - plane.centre_px));
-    float stored = depth0(q);
+    float first = stored_depth(0, q);
+    float stored = is_empty_depth(first) ? 1.0 / 0.0 : linear_depth(first);
     if (abs(stored - at_centre) <= OWN_PLANE_TOLERANCE * d && !isinf(at_sample)) {
         ds += stored - at_sample;
     }
-    if (!inside_solid(q, ds)) return 0.0;
-    float delta = ds - entry_depth(q, ds);
+    float entry;
+    if (!solid_entry(q, first, ds, entry)) return 0.0;
+    float delta = ds - entry;
     // f32 rounding of the depths (a few ulps; 1e-5 relative is ample) and the configured bias.
     float eps = 1e-5 * ds + max(ao.bias, 0.0) * radius;
     if (delta <= eps) return 0.0;
     return 1.0 - smoothstep(2.0 * radius, 4.0 * radius, delta);
 }
 
-// Whether a view-space point projects inside the image (points behind a perspective camera
-// count as on screen: sample_occlusion treats them as unoccluded, which they are).
-bool on_screen(vec3 s) {
+// Whether a view-space point s, projecting to fractional pixel f, lies inside the image (points
+// behind a perspective camera count as on screen: sample_occlusion treats them as unoccluded,
+// which they are). The caller projects once for this test and the lookup.
+bool on_screen(vec3 s, vec2 f) {
     if (-s.z <= 0.0) return true;
-    vec2 f = project_px(s);
     return all(greaterThanEqual(f, vec2(0.0))) && all(lessThan(f, vec2(ao.size_px)));
 }
 
@@ -208,9 +227,13 @@ void main() {
         // A point off screen says nothing (the layers do not reach there), and counting it as
         // unoccluded would brighten every pair it belongs to: such pairs are left out. With a
         // radius larger than the screen most pairs are, and the estimate rests on the rest.
-        if (!on_screen(position + offset) || !on_screen(position - offset)) continue;
-        float pair_occlusion = sample_occlusion(position + offset, depth, radius, plane)
-            + sample_occlusion(position - offset, depth, radius, plane);
+        vec3 ahead = position + offset;
+        vec3 behind = position - offset;
+        vec2 ahead_px = project_px(ahead);
+        vec2 behind_px = project_px(behind);
+        if (!on_screen(ahead, ahead_px) || !on_screen(behind, behind_px)) continue;
+        float pair_occlusion = sample_occlusion(ahead, ahead_px, depth, radius, plane)
+            + sample_occlusion(behind, behind_px, depth, radius, plane);
         visible += clamp(2.0 - pair_occlusion, 0.0, 1.0);
         ++used;
     }
