@@ -104,9 +104,10 @@ const float OWN_PLANE_TOLERANCE = 1e-3;
 // which view depth does that solid begin (the nearest entry layer at or in front of d: a front
 // face, or layer 0 whatever its facing, see is_entry_layer). `first` is layer 0's stored depth
 // at q, already fetched by the caller. Each layer is fetched once (the next layer, read to find
-// an entry's exit, is carried into the next step), where testing and then searching the entry
-// separately fetched layer 0 three times per sample and made the kernel 3.2x its fetch floor
-// (cornell, K = 1, preset low, 160 x 120).
+// an entry's exit, is carried into the next step). Testing and then searching the entry
+// separately fetched layer 0 three times per sample: AO time over the fetch floor 2.78 against
+// 1.51 with one walk (geometric mean over the 160 x 120 sweep: 8 scenes, presets low and high,
+// K = 1, 2, 4; lavapipe on two cores).
 // The walk ends where both of the separate walks ended (an empty layer or one behind d), so d
 // is inside when any entry layer on it holds d in its interval, and the entry is the last
 // entry layer on it: the same answers as the separate walks.
@@ -184,6 +185,11 @@ void main() {
         store_ao(p, 1.0);
         return;
     }
+    // The plane fit's four neighbour fetches are cheap beside the samples: reading them from a
+    // workgroup tile in shared memory (100 fetches per 64 pixels) or from two textureGathers
+    // was measured no faster on lavapipe (process CPU time over the floor's, cornell and
+    // spheres, K = 1 and 4, low and high, 160 x 120: 1.46 to 1.51 and 1.41 to 1.42, against
+    // 1.43 to 1.45 with the fetches).
     ReceiverPlane plane;
     plane.centre_px = vec2(p) + 0.5;
     plane.affine_depth = affine(depth);
