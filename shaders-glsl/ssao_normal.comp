@@ -1,7 +1,7 @@
 #version 460
 // Normal-oriented hemisphere SSAO, estimating the same k_A as the reference: `directions`
 // cosine-weighted directions around the normal, each marched in `steps` jittered points up to
-// the radius; a direction is blocked when any of its points lies inside solid matter by the
+// the radius (with K > 1 the last one at the radius, see below); a direction is blocked when any of its points lies inside solid matter by the
 // multi-layer rule (include/ao_common.glsl). k_A = fraction of unblocked directions.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
@@ -40,6 +40,16 @@ void main() {
     float jitter = pixel_noise2(p, 1u);
     // Points closer than this to the receiver only see its own tessellation and depth rounding.
     float start = max(ao.bias, 0.0) * radius + 2.0 / px_per_world(depth);
+    // Where the layers bound the occluders (K > 1), the last point of every ray sits at the
+    // radius and the others are jittered over `steps - 1` strata before it. With `steps`
+    // jittered strata over the whole ray, an occluder that the ray enters in its last stratum
+    // is found only when that stratum's point lands past the entry, so every frame, and the
+    // mean of any number of frames, is too bright. Measured (cornell, low, K = 4, 160x120,
+    // 256 rays): single-frame RMSE 0.0645 -> 0.0580, bias +0.020 -> +0.006; filtered over a
+    // 16-frame orbit, frames 12-15, 0.0368 -> 0.0315. With one layer everything behind a
+    // silhouette reads as solid, and the point at the radius is the one most often there
+    // (a halo): cornell low K = 1 went 0.135 -> 0.141, so K = 1 keeps the plain strata.
+    bool pin_end = ao.layer_count > 1;
     int blocked = 0;
     int dirs = max(ao.directions, 1);
     int steps = max(ao.steps, 1);
@@ -50,7 +60,9 @@ void main() {
         float r = sqrt(u);
         vec3 dir = t * (r * cos(phi)) + bt * (r * sin(phi)) + n * sqrt(max(0.0, 1.0 - u));
         for (int j = 0; j < steps; ++j) {
-            float dist = start + (radius - start) * (float(j) + jitter) / float(steps);
+            float along = !pin_end ? (float(j) + jitter) / float(steps)
+                        : steps == 1 ? 1.0 : min((float(j) + jitter) / float(steps - 1), 1.0);
+            float dist = start + (radius - start) * along;
             vec3 s = position + dir * dist;
             if (-s.z <= 0.0) break;
             vec2 f = project_px(s);

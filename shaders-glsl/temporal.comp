@@ -5,8 +5,15 @@
 // For each pixel: its layer-0 view position now -> last frame's view space (one rigid matrix,
 // composed on the host in f64) -> a fractional position in last frame's image. The history is
 // read bilinearly from the four texels around that position, each tap kept only when it lies
-// on screen, its stored depth agrees with the reprojected depth within a relative tolerance and
+// on screen, its stored surface point lies on this pixel's tangent plane within a tolerance
+// relative to the depth (without normals: its depth agrees with the reprojected depth) and
 // (when normals exist) its normal agrees; the kept taps' bilinear weights are renormalised.
+// The plane, not the depth: on a surface seen at a grazing angle (cornell's floor and side
+// walls) the depth changes by more than 2% from one texel to the next, so a depth test dropped
+// taps of the very same surface on every frame of an orbit and restarted their history.
+// Measured (cornell, ssao-normal low, K = 4, 16-frame 10-degree orbit, 256 rays): filtered RMSE
+// over frames 12-15 0.0321 with the 2% depth test, 0.0517 with 0.5%, 0.0274 with 6%, 0.0274
+// with the 2% plane test; a static camera, which rejects nothing, reached 0.024.
 // Bilinear reads matter under sub-pixel motion: a nearest read resamples the history by up
 // to half a pixel every frame, which smears gradients and costs the filter its gain. When no
 // tap is kept the pixel was disoccluded and takes this frame's value alone.
@@ -109,7 +116,13 @@ void main() {
         ivec2 q = base + o;
         if (!(prev_depth > 0.0) || !inside(q, params.size_px)) continue;
         float hs = texelFetch(history_depth, q, 0).x;
-        if (is_empty_depth(hs) || abs(linear_depth(hs) - prev_depth) > params.depth_tolerance * prev_depth) continue;
+        if (is_empty_depth(hs)) continue;
+        // Distance of the tap's surface from this pixel's surface: along the normal (the
+        // tangent plane) where normals exist, else along the view ray.
+        float apart = params.has_normals != 0
+                          ? abs(dot(n_now, view_position(vec2(q) + 0.5, linear_depth(hs), params.previous_projection) - prev))
+                          : abs(linear_depth(hs) - prev_depth);
+        if (apart > params.depth_tolerance * prev_depth) continue;
         if (params.has_normals != 0 && dot(n_now, oct_decode(texelFetch(history_normal, q, 0).xy)) < params.normal_min_cos) {
             continue;
         }

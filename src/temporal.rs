@@ -28,8 +28,11 @@ pub struct TemporalSettings {
     /// frames weighs min(w, n / (n + 1)) (a running mean until it is old enough, see
     /// temporal.comp); 1 freezes the history.
     pub history_weight: f32,
-    /// Relative depth difference that marks a different surface: 2% is above the depth
-    /// interpolation error of a slow camera move and below every real depth gap of the scenes.
+    /// Distance of last frame's surface point from this pixel's tangent plane (along the
+    /// normal; without normals, the depth difference), relative to the depth, that marks a
+    /// different surface: 2% is above the reconstruction error of a slow camera move and below
+    /// every real gap between surfaces of the scenes. Measured along the plane rather than
+    /// the depth, it keeps the history of grazing surfaces (see temporal.comp).
     pub depth_tolerance: f32,
     /// Minimum cosine between the normals then and now (about 25 degrees).
     pub normal_min_cos: f32,

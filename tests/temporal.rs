@@ -68,10 +68,11 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
     .expect("m")
     .rmse;
     // The filter removes the noise of the low preset; what remains is the method's bias, which
-    // the ultra preset shares. Measured (64x48, 512 rays, lavapipe): single 0.0621, filtered
-    // 0.0372, ultra 0.0307. Bounds: filtering gains at least 25% over one frame (measured 40%)
-    // and ends within 35% of ultra (measured 21%; the low preset's 4 steps per ray miss thin
-    // occluders that no amount of averaging recovers).
+    // the ultra preset shares. Measured (64x48, 512 rays, lavapipe): single 0.0601, filtered
+    // 0.0315, ultra 0.0306 (before the last point of each ray sat at the radius: 0.0621,
+    // 0.0372, 0.0307). Bounds: filtering gains at least 25% over one frame (measured 48%) and
+    // ends within 35% of ultra (measured 3%; the margin covers the low preset's 4 steps per
+    // ray, which can step over a thin occluder on every frame).
     eprintln!("temporal: single {single_rmse:.4} filtered {filtered_rmse:.4} ultra {ultra_rmse:.4}");
     assert!(
         filtered_rmse < 0.75 * single_rmse,
@@ -142,8 +143,9 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
                 (c.y / c.w * 0.5 + 0.5) * h as f32,
             );
             // Bilinear taps around the reprojected position, as in temporal.comp; a tap is
-            // classified with margins around the shader's thresholds (2% depth, cosine 0.9) so
-            // that rounding near a threshold cannot flip the expectation.
+            // classified with margins around the shader's thresholds (2% of the depth off the
+            // tangent plane, cosine 0.9) so that rounding near a threshold cannot flip the
+            // expectation.
             let (fx, fy) = (px - 0.5, py - 0.5);
             let (bx, by) = (fx.floor() as i64, fy.floor() as i64);
             let (tx, ty) = (fx - fx.floor(), fy - fy.floor());
@@ -157,12 +159,16 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
                 }
                 let j = (qy as u32 * w + qx as u32) as usize;
                 let d = depth_then[j];
+                let n_then_view = prev_from_cur.transform_vector3(now.normal[i]);
+                // The tap's surface point, and its distance from this pixel's tangent plane.
+                let tap_ray = other.primary_ray_view(qx as u32, qy as u32, w, h);
+                let tap = tap_ray.origin + tap_ray.dir * (d / -tap_ray.dir.z);
                 let rel = if d.is_finite() {
-                    (d + q.z).abs() / -q.z
+                    n_then_view.dot(tap - q).abs() / -q.z
                 } else {
                     f32::INFINITY
                 };
-                let cos = prev_from_cur.transform_vector3(now.normal[i]).dot(then.normal[j]);
+                let cos = n_then_view.dot(then.normal[j]);
                 if rel <= 0.01 && cos >= 0.95 {
                     kept += 1;
                     sum_w += tap_w;

@@ -1,7 +1,8 @@
 //! `ssao-normal` (shaders-glsl/ssao_normal.comp): the normal-oriented hemisphere variant,
 //! marched so that it estimates the reference's k_A: `directions` cosine-weighted rays around
-//! the normal, `steps` points each; a ray is blocked when one of its points is inside solid
-//! matter by the multi-layer rule.
+//! the normal, `steps` points each (where K > 1 the last one at the radius, so that an
+//! occluder entered near the end of the ray is found on every frame); a ray is blocked when
+//! one of its points is inside solid matter by the multi-layer rule.
 
 use super::{MethodDefaults, Preset};
 
