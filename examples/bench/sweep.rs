@@ -4,7 +4,7 @@
 use crate::args::BenchArgs;
 use layered_ao::ao::floor::FetchFloor;
 use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
-use layered_ao::dual::{DualPass, DualSettings};
+use layered_ao::dual::{DualPass, DualSettings, DualTargets};
 use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings, MAX_LAYERS};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
 use layered_ao::raycast::RayCaster;
@@ -139,6 +139,18 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                 // Tile lists follow the settings (on by default) and the layers peeled.
                 let target_settings = AoSettings::new(method, Preset::Low, scene.radius);
                 let targets = AoTargets::for_settings(&gpu, w, h, &target_settings, gbuffer.layers_used())?;
+                // Dual resolution's own targets, made only when the sweep runs it.
+                let dual_targets = match args.resolutions.contains(&"dual") {
+                    true => Some(DualTargets::new(
+                        &gpu,
+                        w,
+                        h,
+                        gbuffer.layers_used().max(1),
+                        method.uses_normals(),
+                        target_settings.blur.is_some(),
+                    )?),
+                    false => None,
+                };
                 for &preset in &args.presets {
                     let ao_settings = AoSettings::new(method, preset, scene.radius);
                     // The floor of the full-resolution kernel, measured once and shared by both
@@ -149,22 +161,23 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                     })?;
                     for &resolution in &args.resolutions {
                         let (ao, ao_ms) = match resolution {
-                            // DualPass has no record form yet (src/dual.rs): each of its frames
-                            // is still a set of submissions with their own allocations.
+                            // Recorded like full resolution (every frame in one submission, each
+                            // in its own timestamp region), so the two compare like for like.
                             "dual" => {
-                                let (out, ms) = measure(args.warmup, args.frames, || {
-                                    let out = dual.run(
-                                        &gpu,
+                                let dual_targets =
+                                    dual_targets.as_ref().ok_or("dual targets were not made")?;
+                                let ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
+                                    dual.record(
+                                        rec,
                                         &pass,
                                         gbuffer,
                                         &scene.camera,
                                         &ao_settings,
                                         &DualSettings::default(),
-                                    )?;
-                                    let ms = out.ao_ms;
-                                    Ok::<_, BoxError>((out, ms))
+                                        dual_targets,
+                                    )
                                 })?;
-                                (gpu.read_image_f32(&out.image, 0)?, ms)
+                                (gpu.read_image_f32(&dual_targets.image, 0)?, ms)
                             }
                             _ => {
                                 let ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
