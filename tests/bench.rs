@@ -80,5 +80,8 @@ fn bench_quick_produces_every_output() {
     assert!(json.contains("\"rows\"") && json.contains("\"fetch_floor\""));
     let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
     assert!(md.contains("## halo") && md.contains("Dual over full"));
+    // The summary states both targets from the run's own numbers.
+    assert!(md.contains("## Means over the") && md.contains("Pareto front of the means, fastest first"));
+    assert!(md.contains("of the fetch floor") && md.contains("from the cheapest multi-layer configuration"));
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -10,6 +10,7 @@
 mod args;
 mod output;
 mod pictures;
+mod summary;
 mod sweep;
 mod tiles;
 

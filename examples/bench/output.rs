@@ -202,6 +202,8 @@ fn markdown(args: &BenchArgs, results: &Results) -> String {
         md.push('\n');
     }
     md.push_str(&ratios(results));
+    md.push('\n');
+    md.push_str(&crate::summary::markdown(results, geo_mean));
     md
 }
 

@@ -2,9 +2,10 @@
 //! sheet per scene.
 
 use crate::output::pareto_flags;
+use crate::summary::scene_means;
 use crate::sweep::{BoxError, Results, Row};
 use layered_ao::reference::{error_heatmap_rgba8, DEFAULT_HEATMAP_SCALE};
-use layered_ao::report::plot::{pareto_front, plot_error_vs_time, PlotPoint};
+use layered_ao::report::plot::{plot_error_vs_time, PlotPoint};
 use layered_ao::report::sheet::{contact_sheet_scaled, SheetTile, TilePixels};
 use std::path::Path;
 
@@ -47,40 +48,20 @@ pub fn write_pictures(dir: &Path, results: &Results) -> Result<(), BoxError> {
         write_sheet(dir, scene)?;
     }
     // All scenes: each configuration's mean time and mean RMSE over the scenes.
-    let mut configs: Vec<(&Row, f64, f64)> = Vec::new();
-    for r in &results.rows {
-        if configs.iter().any(|(c, _, _)| same_config(c, r)) {
-            continue;
-        }
-        let group: Vec<&Row> = results.rows.iter().filter(|o| same_config(o, r)).collect();
-        let n = group.len() as f64;
-        let t = group.iter().map(|o| o.total_ms()).sum::<f64>() / n;
-        let e = group.iter().map(|o| o.metrics.rmse).sum::<f64>() / n;
-        configs.push((r, t, e));
-    }
-    let front = pareto_front(&configs.iter().map(|(_, t, e)| (*t, *e)).collect::<Vec<_>>());
-    let points: Vec<PlotPoint> = configs
+    let points: Vec<PlotPoint> = scene_means(&results.rows)
         .iter()
-        .zip(front)
-        .map(|((r, t, e), p)| PlotPoint {
-            series: series(r),
-            marker: r.layers_requested,
-            label: label(r),
-            x_ms: *t,
-            y_rmse: *e,
-            pareto: p,
+        .map(|m| PlotPoint {
+            series: series(m.row),
+            marker: m.row.layers_requested,
+            label: label(m.row),
+            x_ms: m.total_ms,
+            y_rmse: m.rmse,
+            pareto: m.on_front,
         })
         .collect();
     let title = format!("Mean over {} scenes: RMSE against GPU time", results.scenes.len());
     plot_error_vs_time(&points, &title, PLOT_SIZE_PX.0, PLOT_SIZE_PX.1).save_png(&dir.join("plot.png"))?;
     Ok(())
-}
-
-fn same_config(a: &Row, b: &Row) -> bool {
-    a.method == b.method
-        && a.preset == b.preset
-        && a.layers_requested == b.layers_requested
-        && a.resolution == b.resolution
 }
 
 fn write_sheet(dir: &Path, scene: &crate::sweep::SceneResult) -> Result<(), BoxError> {
