@@ -1,6 +1,6 @@
 //! Temporal filtering on lavapipe, validated: a static camera converges towards the
-//! full-quality result, a camera cut leaves no trace of the previous view, and disoccluded
-//! pixels take the fresh value.
+//! full-quality result, a camera cut leaves no trace of the previous view, disoccluded
+//! pixels take the fresh value, and a slow orbit keeps the history of grazing surfaces.
 #![cfg(feature = "reference")]
 
 mod common;
@@ -205,5 +205,85 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
     drop((
         g, g2, g3, single, filtered, ultra_out, fresh, after_cut, fresh3, out3, filter, pass, peeler, mesh,
     ));
+    v.finish();
+}
+
+/// One step of the 10-degree, 16-frame orbit (`render --frames 16 --path orbit`) must keep the
+/// history of every surface that stays in view, grazing ones (cornell's floor, ceiling and
+/// side walls) included: only the slivers the move uncovers start afresh.
+#[test]
+fn slow_orbit_keeps_the_history_of_grazing_surfaces() {
+    let v = Validated::new();
+    let scene = builtin("cornell").expect("cornell");
+    let flat = scene.scene.flatten();
+    let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
+    let pass = AoPass::new(&v.gpu).expect("ao");
+    let mut filter = TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal");
+    let (w, h) = SIZE;
+    let peel = PeelSettings {
+        max_layers: 4,
+        ..Default::default()
+    };
+    // The history: a radius that reaches across the room, so that nearly every pixel's AO is
+    // below 1. The new frame: a radius under a pixel, which every kernel answers with exactly
+    // 1. A kept history then blends to (1 + history) / 2 < 1, a dropped one gives exactly 1.
+    let wide = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, 4.0 * scene.radius);
+    let tiny = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, 1e-5);
+    let g0 = peeler
+        .peel(&v.gpu, &mesh, &scene.camera, w, h, &peel)
+        .expect("peel");
+    let ao0 = pass.run(&v.gpu, &g0, &scene.camera, &wide).expect("ao");
+    let history = filter.apply(&v.gpu, &ao0, &g0, &scene.camera).expect("temporal");
+    let history_values = v.gpu.read_image_f32(&history.image, 0).expect("read");
+    // The scene's camera looks at (0, 2, 0), the orbit's pivot; 10/15 degrees is one frame.
+    let pivot = Vec3::new(0.0, 2.0, 0.0);
+    let turn = glam::Mat4::from_translation(pivot)
+        * glam::Mat4::from_axis_angle(Vec3::Y, -(10.0f32 / 15.0).to_radians())
+        * glam::Mat4::from_translation(-pivot);
+    let moved = Camera {
+        view_from_world: scene.camera.view_from_world * turn,
+        projection: scene.camera.projection,
+    };
+    let g1 = peeler.peel(&v.gpu, &mesh, &moved, w, h, &peel).expect("peel");
+    let ao1 = pass.run(&v.gpu, &g1, &moved, &tiny).expect("ao");
+    let fresh = v.gpu.read_image_f32(&ao1.image, 0).expect("read");
+    assert!(fresh.iter().all(|&k| k == 1.0), "a sub-pixel radius gives 1");
+    let out = filter.apply(&v.gpu, &ao1, &g1, &moved).expect("temporal");
+    let out_values = v.gpu.read_image_f32(&out.image, 0).expect("read");
+    let depth = g1.read_layer(&v.gpu, 0).expect("layer").depth;
+    // The move is under half a pixel at this size, so a pixel's history taps lie among its
+    // own 3x3 neighbours of last frame: where all of those are below 1, an output of exactly
+    // 1 means the history was dropped.
+    let below_one_around = |x: u32, y: u32| {
+        (-1i64..=1).all(|dy| {
+            (-1i64..=1).all(|dx| {
+                let (qx, qy) = (x as i64 + dx, y as i64 + dy);
+                let inside = (0..w as i64).contains(&qx) && (0..h as i64).contains(&qy);
+                inside && history_values[(qy as u32 * w + qx as u32) as usize] < 1.0
+            })
+        })
+    };
+    let (mut candidates, mut dropped) = (0usize, 0usize);
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            if depth[i].is_finite() && below_one_around(x, y) {
+                candidates += 1;
+                dropped += usize::from(out_values[i] == 1.0);
+            }
+        }
+    }
+    // Measured (64x48, lavapipe): 1692 candidates, 1 dropped (a sliver at a block's edge);
+    // with the relative depth test temporal.comp used before the tangent-plane test, 35
+    // (2.1%: grazing taps of one surface whose depths differ by more than 2% per texel).
+    // Bound 1%: 17 times the slivers measured, half of what the depth test lost.
+    eprintln!("orbit step: candidates {candidates}, dropped {dropped}");
+    assert!(candidates > 1000, "only {candidates} pixels to judge");
+    assert!(
+        (dropped as f64) < 0.01 * candidates as f64,
+        "dropped {dropped} of {candidates}"
+    );
+    drop((g0, g1, ao0, ao1, history, out, filter, pass, peeler, mesh));
     v.finish();
 }
