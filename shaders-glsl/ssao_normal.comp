@@ -49,7 +49,9 @@ void main() {
     // 16-frame orbit, frames 12-15, 0.0368 -> 0.0315. With one layer everything behind a
     // silhouette reads as solid, and the point at the radius is the one most often there
     // (a halo): cornell low K = 1 went 0.135 -> 0.141, so K = 1 keeps the plain strata.
-    bool pin_end = ao.layer_count > 1;
+    // "K > 1" is the peel's: a single-layer tile of a deeper peel (deeper_layers_empty) must
+    // read like the whole-image kernel (src/ao/tile_classify.rs), and has no silhouette.
+    bool pin_end = ao.layer_count > 1 || ao.deeper_layers_empty != 0;
     int blocked = 0;
     int dirs = max(ao.directions, 1);
     int steps = max(ao.steps, 1);

@@ -12,8 +12,9 @@
 // walls) the depth changes by more than 2% from one texel to the next, so a depth test dropped
 // taps of the very same surface on every frame of an orbit and restarted their history.
 // Measured (cornell, ssao-normal low, K = 4, 16-frame 10-degree orbit, 256 rays): filtered RMSE
-// over frames 12-15 0.0321 with the 2% depth test, 0.0517 with 0.5%, 0.0274 with 6%, 0.0274
-// with the 2% plane test; a static camera, which rejects nothing, reached 0.024.
+// over frames 12-15 0.0315 with the 2% depth test, 0.0516 with 0.5%, 0.0267 with 6%, 0.0268
+// with the 2% plane test, whose output did not change between 0.5% and 2% (gtao, cornell and
+// stairs, orbit and dolly); a static camera reached 0.0248.
 // Bilinear reads matter under sub-pixel motion: a nearest read resamples the history by up
 // to half a pixel every frame, which smears gradients and costs the filter its gain. When no
 // tap is kept the pixel was disoccluded and takes this frame's value alone.

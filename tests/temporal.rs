@@ -68,8 +68,8 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
     .expect("m")
     .rmse;
     // The filter removes the noise of the low preset; what remains is the method's bias, which
-    // the ultra preset shares. Measured (64x48, 512 rays, lavapipe): single 0.0601, filtered
-    // 0.0315, ultra 0.0306 (before the last point of each ray sat at the radius: 0.0621,
+    // the ultra preset shares. Measured (64x48, 512 rays, lavapipe): single 0.0604, filtered
+    // 0.0314, ultra 0.0306 (before the last point of each ray sat at the radius: 0.0621,
     // 0.0372, 0.0307). Bounds: filtering gains at least 25% over one frame (measured 48%) and
     // ends within 35% of ultra (measured 3%; the margin covers the low preset's 4 steps per
     // ray, which can step over a thin occluder on every frame).
