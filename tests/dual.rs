@@ -32,7 +32,9 @@ fn dual_stays_close_to_full_resolution_on_cornell_and_halo() {
     let pass = AoPass::new(&v.gpu).expect("ao");
     let dual = DualPass::new(&v.gpu).expect("dual");
     // Odd size on purpose: the last half-resolution row and column cover one full-res pixel.
-    let (w, h) = (97, 73);
+    // 161 x 121 rather than smaller: at 97 x 73 a crease is two or three pixels wide and the
+    // half-resolution term's own darkening there (cornell bias -0.016) is most of the error.
+    let (w, h) = (161, 121);
     for name in ["cornell", "halo"] {
         let scene = builtin(name).expect("scene");
         let flat = scene.scene.flatten();
@@ -70,10 +72,12 @@ fn dual_stays_close_to_full_resolution_on_cornell_and_halo() {
             "{name}: full {full_rmse:.4} dual {dual_rmse:.4} (ref stderr {:.4})",
             reference.mean_stderr
         );
-        // Half resolution loses contact detail in creases, more so at this small size where a
-        // crease is a few pixels wide (measured here: cornell 0.0389 -> 0.0519, +33%; halo
-        // 0.0114 -> 0.0089, better because the half-res term sees all layers at full radius;
-        // at 161x121 cornell is +9%). 1.5x bounds it with room for noise.
+        // Half resolution loses contact detail in creases: the second-nearest depth of a 2x2
+        // block puts the nearer surface of a crease into the half-resolution term, which
+        // darkens it (measured here: cornell 0.0351 -> 0.0447, bias +0.0024 -> -0.0100, +27%;
+        // halo 0.0101 -> 0.0074, better because the half-res term sees all layers at full
+        // radius). Before ssao-normal's rays ended at the radius (K > 1) its own brightness hid
+        // that darkening (cornell +9% here). 1.5x bounds it with room for noise.
         assert!(
             dual_rmse <= 1.5 * full_rmse,
             "{name}: dual {dual_rmse} vs full {full_rmse}"
