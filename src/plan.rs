@@ -5,7 +5,9 @@
 //! The passes allocate exactly the images listed here (`tests/plan.rs` checks the bytes against
 //! the allocator), so the plan is also the memory report of the benchmark and `render`.
 
-use crate::ao::tile_classify::{tile_buffer_bytes, tile_grid, DISPATCH_BUFFER_BYTES};
+use crate::ao::tile_classify::{
+    tile_buffer_bytes, tile_grid, TileLists, AUTO_MIN_TILES, DISPATCH_BUFFER_BYTES,
+};
 use crate::ao::{AoMethod, AoParams, AoSettings};
 use crate::dual::{half_size, Combine, DualSettings};
 use crate::json::Json;
@@ -304,13 +306,25 @@ impl FramePlan {
     /// reads `layers` layers (src/ao/tile_classify.rs; `AoTargets::for_settings` follows the same rule).
     /// Returns whether the kernel runs over tile lists (then it is recorded once per list).
     fn tiles(&mut self, label: &str, w: u32, h: u32, layers: u32, scratch: bool) -> bool {
-        if !self.request.ao.tiles {
+        let rule = self.request.ao.tiles;
+        if rule == TileLists::Off {
             return false;
         }
         if layers < 2 {
             self.left_out.push(LeftOut {
                 what: format!("tile lists{label}"),
                 why: format!("the kernel reads {layers} layer(s): no deeper-layer work to leave out"),
+            });
+            return false;
+        }
+        if !rule.used(w, h, layers) {
+            let (tx, ty) = tile_grid(w, h);
+            self.left_out.push(LeftOut {
+                what: format!("tile lists{label}"),
+                why: format!(
+                    "{} tiles, below the {AUTO_MIN_TILES} from which they save more than their fixed cost",
+                    tx * ty
+                ),
             });
             return false;
         }
@@ -548,7 +562,7 @@ fn request_json(r: &FrameRequest) -> Json {
                 ("radius_px_max", Json::f32(a.radius_px_max)),
                 ("frame_index", Json::uint(a.frame_index)),
                 ("blur", blur),
-                ("tiles", Json::Bool(a.tiles)),
+                ("tiles", Json::str(a.tiles.name())),
             ]),
         ),
         ("resolution", resolution),

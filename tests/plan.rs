@@ -5,7 +5,7 @@ mod common;
 
 use common::Validated;
 use glam::Vec3;
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
+use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset, TileLists};
 use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
 use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
@@ -225,10 +225,10 @@ fn tiled_and_untiled_ao_are_bit_identical() {
                 .expect("peel");
             assert!(g.layers_used() >= 2, "{name}: the test needs deeper layers");
             let mut settings = AoSettings::new(method, Preset::Medium, scene.radius);
-            settings.tiles = false;
+            settings.tiles = TileLists::Off;
             let whole = pass.run(&v.gpu, &g, &scene.camera, &settings).expect("untiled");
             let whole = v.gpu.read_image_f32(&whole.image, 0).expect("read");
-            settings.tiles = true;
+            settings.tiles = TileLists::On;
             let targets = AoTargets::for_settings(&v.gpu, w, h, &settings, g.layers_used()).expect("targets");
             let tiles = targets.tiles().expect("tile lists for 2+ layers");
             v.gpu
@@ -307,7 +307,10 @@ fn plans_list_the_tile_pass_only_where_deeper_layers_are_read() {
         let facts = SceneFacts {
             layers_present: Some(g.layers_used()),
         };
-        let plan = FramePlan::new(&request(method, 8), &facts).expect("plan");
+        // Forced on: at this test's size `Auto` leaves them out (checked below).
+        let mut req = request(method, 8);
+        req.ao.tiles = TileLists::On;
+        let plan = FramePlan::new(&req, &facts).expect("plan");
         let names: Vec<&str> = plan.passes.iter().map(|p| p.name).collect();
         let expected: &[&str] = if expect_tiles {
             &["peel", "tile classify", "ao"]
@@ -352,4 +355,35 @@ fn plans_list_the_tile_pass_only_where_deeper_layers_are_read() {
     }
     drop(peeler);
     v.finish();
+}
+
+#[test]
+fn auto_tile_lists_follow_the_image_size() {
+    let facts = SceneFacts {
+        layers_present: Some(3),
+    };
+    let tile_passes = |width: u32, height: u32| {
+        let req = FrameRequest {
+            width,
+            height,
+            ..request(AoMethod::Gtao, 8)
+        };
+        assert_eq!(req.ao.tiles, TileLists::Auto, "the default");
+        let plan = FramePlan::new(&req, &facts).expect("plan");
+        let why = plan
+            .left_out
+            .iter()
+            .find(|l| l.what == "tile lists")
+            .map(|l| l.why.clone());
+        (plan.passes.iter().any(|p| p.name == "tile classify"), why)
+    };
+    // 40 x 30 = 1200 tiles: the threshold itself uses them; one tile row fewer does not, and
+    // the plan says why.
+    assert_eq!(layered_ao::ao::tile_classify::AUTO_MIN_TILES, 1200);
+    assert_eq!(tile_passes(320, 240), (true, None));
+    let (used, why) = tile_passes(320, 232);
+    assert!(!used);
+    assert!(why.is_some_and(|w| w.starts_with("1160 tiles, below the 1200")));
+    assert!(TileLists::On.used(8, 8, 2) && !TileLists::On.used(4096, 4096, 1));
+    assert!(!TileLists::Off.used(4096, 4096, 8));
 }

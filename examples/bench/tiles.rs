@@ -5,7 +5,7 @@
 
 use crate::args::BenchArgs;
 use crate::sweep::BoxError;
-use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset};
+use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset, TileLists};
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, MAX_LAYERS};
 use layered_ao::scene::builtin::plane_with_floating_box;
 use layered_ao::timing::median;
@@ -49,11 +49,11 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         let g1 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(1))?;
         let g4 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(4))?;
         let whole_settings = AoSettings {
-            tiles: false,
+            tiles: TileLists::Off,
             ..AoSettings::new(method, preset, scene.radius)
         };
         let tiled_settings = AoSettings {
-            tiles: true,
+            tiles: TileLists::On,
             ..whole_settings
         };
         let whole_targets = AoTargets::new(&gpu, w, h, false)?;

@@ -17,7 +17,7 @@ pub mod tile_classify;
 
 pub use blur::BlurSettings;
 pub use params::AoParams;
-pub use tile_classify::{TilePass, TileTargets};
+pub use tile_classify::{TileLists, TilePass, TileTargets};
 
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
@@ -161,12 +161,11 @@ pub struct AoSettings {
     pub blur: Option<BlurSettings>,
     /// Tile lists (src/ao/tile_classify.rs): with two or more layers, deeper layers are read only by
     /// the tiles that can reach one, and sky-only tiles are not dispatched. The output is the
-    /// same as without. On by default: what it saves grows with the pixels, what it costs (two
-    /// classification dispatches and a second kernel dispatch) is nearly fixed; on lavapipe
-    /// (`bench --tiles`, K = 4) it cost 5-31% at 160x120 and -7% to +6% at 320x240 (two runs), where
-    /// kernels stop at the first empty layer anyway and fetches are cheap, so real GPUs at real
-    /// sizes are where it pays. Turn it off for tiny images on CPU drivers.
-    pub tiles: bool,
+    /// same as without. `Auto` by default: what they save grows with the pixels, what they cost
+    /// (two classification dispatches and a second kernel dispatch) is nearly fixed, so they are
+    /// used from [`tile_classify::AUTO_MIN_TILES`] tiles on (320x240; where they measured to
+    /// cost on lavapipe below it, see there). `On` forces them at any size, `Off` never.
+    pub tiles: TileLists,
 }
 
 /// Upper bound on directions x steps: beyond it a kernel takes seconds per frame on lavapipe.
@@ -190,7 +189,7 @@ impl AoSettings {
             radius_px_max: 256.0,
             frame_index: 0,
             blur: None,
-            tiles: true,
+            tiles: TileLists::Auto,
         }
     }
 
@@ -338,8 +337,8 @@ impl AoTargets {
     }
 
     /// The targets `settings` need for a G-buffer of `layers` layers: the blur's scratch image
-    /// when a blur is configured, the tile lists when tiles are on and there are deeper layers
-    /// to leave out (two or more; the frame plan lists them under the same rule).
+    /// when a blur is configured, the tile lists when the settings' [`TileLists`] rule uses them
+    /// at this size and layer count (the frame plan lists them under the same rule).
     pub fn for_settings(
         gpu: &Gpu,
         width: u32,
@@ -348,7 +347,7 @@ impl AoTargets {
         layers: u32,
     ) -> Result<Self, AoError> {
         let mut targets = Self::new(gpu, width, height, settings.blur.is_some())?;
-        if settings.tiles && layers >= 2 {
+        if settings.tiles.used(width, height, layers) {
             targets.tiles = Some(TileTargets::new(gpu, width, height)?);
         }
         Ok(targets)
@@ -503,7 +502,7 @@ impl AoPass {
         let tiles = targets
             .tiles
             .as_ref()
-            .filter(|_| settings.tiles && layer_count >= 2);
+            .filter(|_| settings.tiles.used(width, height, layer_count));
         let Some(tiles) = tiles else {
             rec.update_buffer(&targets.params, &params.to_bytes())?;
             let set = self.kernel_set(

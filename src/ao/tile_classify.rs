@@ -33,6 +33,46 @@ pub const DISPATCH_BUFFER_BYTES: u64 = 32;
 pub const WORDS_PER_TILE: u64 = 3;
 const PUSH_BYTES: u32 = 16;
 
+/// When the AO kernels run over tile lists instead of over the whole image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TileLists {
+    /// Never: every kernel dispatch covers the whole image.
+    Off,
+    /// With two or more layers, on images of at least [`AUTO_MIN_TILES`] tiles.
+    Auto,
+    /// Whenever there are two or more layers, whatever the size (tests, `bench --tiles`).
+    On,
+}
+
+/// The smallest image (in 8x8 tiles) on which [`TileLists::Auto`] uses tile lists: 1200 is
+/// 320x240. Their cost (two classification dispatches and a second kernel dispatch) is nearly
+/// fixed while what they save grows with the pixels. Measured on lavapipe with `bench --tiles`
+/// (K = 4 on `plane` with a floating box, 15% of the tiles multi-layer, tiled against
+/// whole-image AO time): at 160x120 (300 tiles) they cost 7-30%; at 320x240 -7% to +6%, at
+/// 640x480 -8% to +4% (2026-12-17), so below this size they only cost.
+pub const AUTO_MIN_TILES: u32 = 1200;
+
+impl TileLists {
+    /// Whether a kernel over `width` x `height` that reads `layers` layers runs over tile
+    /// lists: only with deeper layers to leave out, and under `Auto` only on large enough images.
+    pub fn used(self, width: u32, height: u32, layers: u32) -> bool {
+        let (tx, ty) = tile_grid(width, height);
+        match self {
+            TileLists::Off => false,
+            TileLists::Auto => layers >= 2 && tx as u64 * ty as u64 >= AUTO_MIN_TILES as u64,
+            TileLists::On => layers >= 2,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            TileLists::Off => "off",
+            TileLists::Auto => "auto",
+            TileLists::On => "on",
+        }
+    }
+}
+
 /// The tile grid of an image, rounded up so a partial edge tile is included.
 pub fn tile_grid(width: u32, height: u32) -> (u32, u32) {
     (width.div_ceil(TILE_PX), height.div_ceil(TILE_PX))
