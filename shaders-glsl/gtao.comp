@@ -45,9 +45,18 @@
 // sector quantisation, which measured no different from 64 or 128 sectors).
 //
 // Cost: directions x 2 steps pixel visits, each fetching layers until one lies behind the
-// radius sphere; a pixel whose view ray misses the sphere fetches nothing.
+// radius sphere; a pixel whose view ray misses the sphere fetches nothing. The per-step angles
+// use fast_atan2 (include/fast_math.glsl), the output unchanged (RMSE and edge RMSE identical to
+// six digits on all 8 scenes, low/high, K = 1/2/4). AO time over the fetch floor on lavapipe,
+// 160x120, geometric mean over cornell and spheres, low/high, K = 1/4, each time the fastest of
+// three interleaved runs: 2.83 with the built-in atan, 2.23 with fast_atan2. Restructuring the
+// step further (angles from coordinates affine in depth, gamma cancelled from the sector
+// coordinate, no normalize) measured no different (2.36), and a 16-entry cos table for the
+// slice integral's sector edges slower (3.3: glslang makes the constant array a function-local
+// copy), so neither is kept.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
+#include "fast_math.glsl"
 #include "tiles.glsl"
 
 // The first sample is the nearest neighbour: closer ones would only fetch the receiver itself.
@@ -69,8 +78,11 @@ int next_sector(uint bits, int from) {
 }
 
 // Angle from v towards e_own, in [0, pi], of to = S - P for a point S in the plane of v and e_own.
+// The callers' points lie on a chord the sphere test found and e_own is a unit vector, so the
+// arguments are finite: a NaN would otherwise come back as 0 from fast_atan2 and mark a sector
+// instead of failing the band's `!(hi > lo)` test.
 float own_slice_angle(vec3 to, vec3 e_own, vec3 v) {
-    return atan(max(dot(to, e_own), 0.0), dot(to, v));
+    return fast_atan2(max(dot(to, e_own), 0.0), dot(to, v));
 }
 
 void main() {
@@ -115,8 +127,9 @@ void main() {
         vec3 e = normalize(along - dot(along, v) * v);
         vec2 n_slice = vec2(dot(n, e), dot(n, v));
         float n_len = length(n_slice);
-        // n faces the camera, so gamma lies in [-pi/2, pi/2].
-        float gamma = atan(n_slice.x, max(n_slice.y, 0.0));
+        // n faces the camera, so gamma lies in [-pi/2, pi/2]. n is finite here (the NaN test
+        // above), as fast_atan2 needs: it returns 0, not NaN, for NaN.
+        float gamma = fast_atan2(n_slice.x, max(n_slice.y, 0.0));
         float sector_origin = gamma - 0.5 * PI;
 
         uint marked = 0u;
@@ -142,7 +155,7 @@ void main() {
                 float e_own_len = length(e_own);
                 if (!(e_own_len > 0.0)) continue;
                 e_own /= e_own_len;
-                float gamma_own = atan(dot(n, e_own), max(dot(n, v), 0.0));
+                float gamma_own = fast_atan2(dot(n, e_own), max(dot(n, v), 0.0));
                 int k = 0;
                 float entry_depth, exit_depth;
                 int exit_kind;
