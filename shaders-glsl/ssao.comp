@@ -30,7 +30,8 @@
 //   The fall-off starts at 2R, not R: a point R below a surface seen at incidence theta lies
 //   R / cos(theta) behind it in view depth, 2R at 60 degrees, and a range check at R was
 //   measured to lose the occlusion of oblique floors and walls (cornell, one layer, 96 x 72,
-//   preset high: RMSE 0.136 against 0.128). The smooth fall-off avoids a visible contour where a depth crosses 4R.
+//   preset high: RMSE 0.136 against 0.128). The smooth fall-off avoids a visible contour
+//   where a depth crosses 4R.
 // - k_A per pair is clamp(2 - occlusion(s) - occlusion(-s), 0, 1), the mean over pairs the
 //   result: on a plane that is 1, and it is the seed's clamp(2 x unoccluded fraction) applied
 //   per pair instead of over the whole sphere. The whole-sphere clamp lets a convex edge within
