@@ -48,10 +48,19 @@
 // ignored (depth rounding and interpolated normals live there).
 //
 // Cost: directions x steps pixel visits, each fetching layers until one lies behind the
-// radius; a pixel whose view ray misses the radius sphere fetches nothing.
+// radius; a pixel whose view ray misses the radius sphere fetches nothing. On lavapipe every
+// branch runs on all eight SIMD lanes and a loop runs until its last lane is done, so the
+// per-step work is shaped for that: layer 0 is fetched with a constant index (stored_depth with
+// a variable layer is a switch that runs all eight fetches), the deeper layers in one loop with
+// a single fetch and a single band per pass, and the band ends need one fast_atan2 each and no
+// cos (band_end_sectors). Measured in process CPU time against the fetch floor (160x120, 20
+// frames, cornell / halo / thin x low / high x K = 1 / 4, geometric mean): 2.7x before, 2.3x
+// with the closed form and fast_atan2 alone, 1.5x with the single-fetch layer loop, 1.2x with
+// layer 0 taken out of it; the output was the same to 1e-7.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
 #include "tiles.glsl"
+#include "fast_math.glsl"
 
 // The first sample is the nearest neighbour: closer ones would only fetch the receiver itself.
 const float START_PX = 1.0;
@@ -59,18 +68,68 @@ const float START_PX = 1.0;
 // steps, not repeated fetches of the same texel.
 const float MIN_STEP_PX = 1.0;
 
-// The cosine-weighted measure of the directions of one half slice between the tangent plane
-// and view-plane elevation `elev_rad` (a horizon), for a projected normal at angle gamma_rad
-// from v towards the half slice's screen direction: the integral of cos(theta - gamma)
-// sin(theta) over theta = pi/2 - elev .. gamma + pi/2 (theta from v, as gtao.comp's
-// slice_integral). Zero at the tangent plane, cos(gamma) + gamma sin(gamma) summed over the two
-// half slices of one slice at the zenith, and increasing in between, so sectors of equal
-// measure keep the order of the elevations.
-float cosine_measure(float elev_rad, float gamma_rad) {
-    float theta_rad = 0.5 * PI - elev_rad;
-    float edge_rad = gamma_rad + 0.5 * PI;
-    return 0.25 * (2.0 * (edge_rad - theta_rad) * sin(gamma_rad) - cos(2.0 * edge_rad - gamma_rad) +
-                   cos(2.0 * theta_rad - gamma_rad));
+// The cosine-weighted measure of one half slice's directions between the tangent plane (at
+// view-plane elevation t) and elevation t + delta (a horizon), for 0 <= delta <= pi/2 - t: the
+// integral of cos(theta - gamma) sin(theta) over theta from v, from pi/2 - t - delta to pi/2
+// - t, with gamma = -t the projected normal's angle from v (as gtao.comp's slice_integral).
+// In closed form
+//     M(delta) = cos(t) sin(delta)^2 / 2 - sin(t) (2 delta - sin(2 delta)) / 4,
+// zero at the tangent plane, M(pi/2 - t) = cos(t) / 2 - sin(t) (pi - 2t) / 4 at v (summed over
+// the two half slices of one slice, gtao's cos(gamma) + gamma sin(gamma)), and increasing in
+// between, so sectors of equal measure keep the order of the elevations. sin(delta)^2 and
+// sin(2 delta) come from the direction vector itself and only the linear term needs the angle,
+// from fast_atan2 (the form this replaced took a cos per band end and an atan per step and per
+// band end).
+//
+// `band_end_sectors` returns M(delta) in sectors (scaled so that M(pi/2 - t) is SECTORS) for the
+// point `w` = (along e_own, along v) of the sample's own slice, whose tangent direction there is
+// `tangent_own` (not normalised; delta is the angle from it to w). `coeff` holds
+// (cos(t) / 2, sin(t) / 4) in sectors per unit measure; below the tangent plane it is 0, above v
+// `full_sectors`. A NaN w gives 0 (fast_atan2 returns 0), which no band passes.
+float band_end_sectors(vec2 w, vec2 tangent_own, vec2 coeff, float delta_max_rad, float full_sectors) {
+    float c = dot(tangent_own, w);
+    float s = tangent_own.x * w.y - tangent_own.y * w.x;
+    float delta_rad = fast_atan2(s, c);
+    float r2 = c * c + s * s;
+    float sectors = (coeff.x * s * s + 2.0 * coeff.y * s * c) / r2 - 2.0 * coeff.y * delta_rad;
+    return delta_rad <= 0.0 ? 0.0 : (delta_rad >= delta_max_rad ? full_sectors : sectors);
+}
+
+// One solid interval [entry_depth, exit_depth] along a sample's view ray (origin + d axis):
+// clipped to the radius sphere's chord, it blocks the band of elevations between its ends; the
+// band marks the sectors whose centre it holds and adds W(r) times the count of those it is
+// the first to mark.
+void add_band(float entry_depth, float exit_depth, int exit_kind, vec2 chord_depth, vec3 origin, vec3 axis,
+              vec3 position, vec3 v, vec3 e_own, vec2 tangent_own, vec2 coeff, float delta_max_rad,
+              float full_sectors, float bias_sectors, float radius2_world, float falloff_band2_world,
+              inout uint marked, inout float weighted_sectors) {
+    // Behind a surface seen outside the radius only a peeled or open exit is evidence of matter.
+    if (exit_kind == EXIT_UNKNOWN && entry_depth < chord_depth.x) return;
+    float near_depth = max(entry_depth, chord_depth.x);
+    float far_depth = min(exit_depth, chord_depth.y);
+    if (!(far_depth > near_depth)) return;
+    vec3 to_near = origin + near_depth * axis - position;
+    vec3 to_far = origin + far_depth * axis - position;
+    // The band's ends in this half slice, below the tangent plane cut off, in sectors.
+    float near_sectors = band_end_sectors(vec2(max(dot(to_near, e_own), 0.0), dot(to_near, v)), tangent_own, coeff,
+                                          delta_max_rad, full_sectors);
+    float far_sectors = band_end_sectors(vec2(max(dot(to_far, e_own), 0.0), dot(to_far, v)), tangent_own, coeff,
+                                         delta_max_rad, full_sectors);
+    float hi = max(near_sectors, far_sectors);
+    float lo = max(min(near_sectors, far_sectors), bias_sectors);
+    // Also false for NaN.
+    if (!(hi > lo)) return;
+    // A sector is marked when its centre lies in the band (unbiased rounding).
+    uint fresh = sector_bits(int(floor(lo + 0.5)), int(floor(hi + 0.5))) & ~marked;
+    marked |= fresh;
+    // The falloff of the interval's closest point to P (the chord's midpoint clamped to it): a
+    // band clipped by the sphere ends on it, where W = 0, but its matter is nearer.
+    float closest_depth = clamp(0.5 * (chord_depth.x + chord_depth.y), near_depth, far_depth);
+    vec3 to_closest = origin + closest_depth * axis - position;
+    float falloff = falloff_band2_world > 0.0
+                        ? clamp((radius2_world - dot(to_closest, to_closest)) / falloff_band2_world, 0.0, 1.0)
+                        : 1.0;
+    weighted_sectors += falloff * float(bitCount(fresh));
 }
 
 void main() {
@@ -96,6 +155,7 @@ void main() {
     float falloff_band2_world = radius2_world * (1.0 - start * start);
     // Towards the eye: perspective -P, orthographic +Z (as load_normal).
     vec3 v = ao.half_extent_const.y > 0.0 ? vec3(0.0, 0.0, 1.0) : normalize(-position);
+    float n_dot_v = max(dot(n, v), 0.0);
 
     float rotation = pixel_noise(p, 0u);
     float jitter = pixel_noise2(p, 1u);
@@ -106,6 +166,9 @@ void main() {
     int steps = clamp(int(floor(span_px / MIN_STEP_PX + pixel_noise(p, 2u))), 1, max(ao.steps, 1));
     float step_px = span_px / float(steps);
     float bias_rad = clamp(ao.bias, 0.0, 0.5 * PI);
+    // M(bias) needs these; the bias is the same for every direction.
+    float sin_bias = sin(bias_rad);
+    float sin_2bias = sin(2.0 * bias_rad);
     vec2 pc = vec2(p) + 0.5;
 
     int dirs = max(ao.directions, 1);
@@ -118,16 +181,25 @@ void main() {
         // towards dir_px. Elevation from the view plane: sin = dot(dir, v).
         vec3 along = view_position(pc + dir_px, depth) - position;
         vec3 e = normalize(along - dot(along, v) * v);
-        // Tangent angle: the tangent plane's elevation in the slice, in [-pi/2, pi/2].
-        float tangent_rad = -atan(dot(n, e), max(dot(n, v), 0.0));
         vec2 n_slice = vec2(dot(n, e), dot(n, v));
         float n_len = length(n_slice);
-        float open_measure = cosine_measure(0.5 * PI, -tangent_rad);
+        // The tangent plane's direction in the slice, (cos t, sin t) for its elevation t in
+        // [-pi/2, pi/2] (n faces the camera).
+        vec2 tangent_dir = vec2(n_dot_v, -n_slice.x);
+        float tangent_len = length(tangent_dir);
+        tangent_dir = tangent_len > 0.0 ? tangent_dir / tangent_len : vec2(1.0, 0.0);
+        float tangent_rad = fast_atan2(tangent_dir.y, tangent_dir.x);
+        float delta_max_rad = 0.5 * PI - tangent_rad;
+        float open_measure = 0.5 * (tangent_dir.x - tangent_dir.y * delta_max_rad);
         hemisphere += n_len * open_measure;
         // Sectors of equal cosine-weighted measure, open_measure / SECTORS each, over the half
         // slice from the tangent plane to v; those within the angle bias are never marked.
         float to_sectors = open_measure > 0.0 ? float(SECTORS) / open_measure : 0.0;
-        float bias_sectors = cosine_measure(min(tangent_rad + bias_rad, 0.5 * PI), -tangent_rad) * to_sectors;
+        float full_sectors = open_measure > 0.0 ? float(SECTORS) : 0.0;
+        vec2 coeff = vec2(0.5 * tangent_dir.x, 0.25 * tangent_dir.y) * to_sectors;
+        float bias_sectors = bias_rad >= delta_max_rad
+                                 ? full_sectors
+                                 : coeff.x * sin_bias * sin_bias - coeff.y * (2.0 * bias_rad - sin_2bias);
         uint marked = 0u;
         // Sum over samples of W(r) x the sectors the sample was the first to mark.
         float weighted_sectors = 0.0;
@@ -141,48 +213,46 @@ void main() {
             if (!view_ray_sphere(vec2(q) + 0.5, position, radius_world, origin, axis, chord_depth)) continue;
             // The sample's own slice (see gtao.comp): the pixel centre is off the slice line,
             // its view ray is not; elevations are carried over as offsets from that slice's
-            // own tangent angle, which keeps a sample on the tangent plane exactly on it.
+            // own tangent direction, which keeps a sample on the tangent plane exactly on it.
             vec3 beside = origin + depth * axis - position;
             vec3 e_own = beside - dot(beside, v) * v;
-            float e_own_len = length(e_own);
-            if (!(e_own_len > 0.0)) continue;
-            e_own /= e_own_len;
-            float tangent_own = -atan(dot(n, e_own), max(dot(n, v), 0.0));
-            int k = 0;
-            float entry_depth, exit_depth;
-            int exit_kind;
-            while (next_solid_interval(q, k, entry_depth, exit_depth, exit_kind)) {
+            float e_own_len2 = dot(e_own, e_own);
+            if (!(e_own_len2 > 0.0)) continue;
+            e_own *= inversesqrt(e_own_len2);
+            vec2 tangent_own = vec2(n_dot_v, -dot(n, e_own));
+            // The layers front to back, each fetched once: the solid-interval rule of
+            // include/ao_common.glsl next_solid_interval, walked as one loop with a single fetch
+            // and a single band per pass (see the header's cost note). Layer 0 opens an interval
+            // whatever its facing, and is fetched before the loop with a constant index (one
+            // texelFetch, not stored_depth's switch over the layer bindings). An open interval
+            // ends at the next layer: a back face is its peeled exit, an empty texel an open
+            // surface's missing exit, a front face an unknown one (and opens the next interval);
+            // past the last layer the exit is open where the deeper layers are known to be
+            // empty, else unknown.
+            float s0 = stored_depth(0, q);
+            if (is_empty_depth(s0)) continue;
+            bool interval_open = true;
+            float entry_depth = linear_depth(s0);
+            if (entry_depth >= chord_depth.y) continue;
+            for (int k = 1; k <= ao.layer_count; ++k) {
+                bool past = k >= ao.layer_count;
+                float s = stored_depth(min(k, ao.layer_count - 1), q);
+                bool empty = past ? ao.deeper_layers_empty != 0 : is_empty_depth(s);
+                bool exit_face = !past && !empty && !is_front_facing(s);
+                if (interval_open) {
+                    float exit_depth = exit_face ? linear_depth(s) : entry_depth + ao.thickness_world;
+                    int exit_kind = exit_face ? EXIT_PEELED : (empty ? EXIT_OPEN : EXIT_UNKNOWN);
+                    add_band(entry_depth, exit_depth, exit_kind, chord_depth, origin, axis, position, v, e_own,
+                             tangent_own, coeff, delta_max_rad, full_sectors, bias_sectors, radius2_world,
+                             falloff_band2_world, marked, weighted_sectors);
+                }
+                // A back face consumed as an exit, or one following another exit (overlapping
+                // objects), opens nothing.
+                bool opens = !past && !empty && is_front_facing(s);
+                interval_open = opens;
+                entry_depth = opens ? linear_depth(s) : entry_depth;
                 // Intervals come front to back: once one starts behind the sphere, so do the rest.
-                if (entry_depth >= chord_depth.y) break;
-                if (exit_kind == EXIT_UNKNOWN && entry_depth < chord_depth.x) continue;
-                float near_depth = max(entry_depth, chord_depth.x);
-                float far_depth = min(exit_depth, chord_depth.y);
-                if (!(far_depth > near_depth)) continue;
-                vec3 to_near = origin + near_depth * axis - position;
-                vec3 to_far = origin + far_depth * axis - position;
-                float near_rad = atan(dot(to_near, v), max(dot(to_near, e_own), 0.0)) - tangent_own;
-                float far_rad = atan(dot(to_far, v), max(dot(to_far, e_own), 0.0)) - tangent_own;
-                // The band's ends in this half slice, below the tangent plane cut off, in sectors.
-                float hi = to_sectors *
-                           cosine_measure(clamp(tangent_rad + max(near_rad, far_rad), tangent_rad, 0.5 * PI), -tangent_rad);
-                float lo = to_sectors *
-                           cosine_measure(clamp(tangent_rad + min(near_rad, far_rad), tangent_rad, 0.5 * PI), -tangent_rad);
-                lo = max(lo, bias_sectors);
-                // Also false for NaN.
-                if (!(hi > lo)) continue;
-                // A sector is marked when its centre lies in the band (unbiased rounding).
-                uint fresh = sector_bits(int(floor(lo + 0.5)), int(floor(hi + 0.5))) & ~marked;
-                if (fresh == 0u) continue;
-                marked |= fresh;
-                // The falloff of the interval's closest point to P (the chord's midpoint clamped
-                // to it): a band clipped by the sphere ends on it, where W = 0, but its matter
-                // is nearer.
-                float closest_depth = clamp(0.5 * (chord_depth.x + chord_depth.y), near_depth, far_depth);
-                vec3 to_closest = origin + closest_depth * axis - position;
-                float falloff = falloff_band2_world > 0.0
-                                    ? clamp((radius2_world - dot(to_closest, to_closest)) / falloff_band2_world, 0.0, 1.0)
-                                    : 1.0;
-                weighted_sectors += falloff * float(bitCount(fresh));
+                if (past || empty || (opens && entry_depth >= chord_depth.y)) break;
             }
         }
         occlusion += n_len * open_measure * weighted_sectors / float(SECTORS);
