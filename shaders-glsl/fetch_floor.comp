@@ -26,7 +26,14 @@ void main() {
         float phi = 2.0 * PI * fract(float(i) * 0.6180339887 + rot);
         float r = radius_px * sqrt((float(i) + 0.5) / float(samples));
         ivec2 q = p + ivec2(r * vec2(cos(phi), sin(phi)));
-        for (int k = 0; k < ao.layer_count; ++k) {
+        // Layer 0 with a constant index, as the kernels fetch it: stored_depth with a variable
+        // index is a switch over the eight bindings, which lavapipe runs in full, so a floor
+        // that paid it for layer 0 too would be several times dearer than the kernels' own
+        // fetch and flatter them (hbao measured 0.7x such a floor).
+        float s0 = stored_depth(0, q);
+        if (is_empty_depth(s0)) continue;
+        acc += s0;
+        for (int k = 1; k < ao.layer_count; ++k) {
             float s = stored_depth(k, q);
             if (is_empty_depth(s)) break;
             acc += s;
