@@ -85,6 +85,28 @@ float own_slice_angle(vec3 to, vec3 e_own, vec3 v) {
     return fast_atan2(max(dot(to, e_own), 0.0), dot(to, v));
 }
 
+// The sectors blocked by one solid interval [entry_depth, exit_depth] along a sample's view
+// ray (origin + d axis), clipped to the radius sphere's chord; 0 where it blocks nothing.
+uint band_bits(float entry_depth, float exit_depth, int exit_kind, vec2 chord_depth, vec3 origin, vec3 axis,
+               vec3 position, vec3 v, vec3 e_own, float gamma, float s, float gamma_own, float sector_origin,
+               float bias_sectors) {
+    // Behind a surface seen outside the radius only a peeled or open exit is evidence of matter.
+    if (exit_kind == EXIT_UNKNOWN && entry_depth < chord_depth.x) return 0u;
+    float near_depth = max(entry_depth, chord_depth.x);
+    float far_depth = min(exit_depth, chord_depth.y);
+    if (!(far_depth > near_depth)) return 0u;
+    float theta_near = gamma + s * (own_slice_angle(origin + near_depth * axis - position, e_own, v) - gamma_own);
+    float theta_far = gamma + s * (own_slice_angle(origin + far_depth * axis - position, e_own, v) - gamma_own);
+    float lo = (min(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
+    float hi = (max(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
+    lo = max(lo, bias_sectors);
+    hi = min(hi, float(SECTORS) - bias_sectors);
+    // Also false for NaN.
+    if (!(hi > lo)) return 0u;
+    // A sector is marked when its centre lies in the band (unbiased rounding).
+    return sector_bits(int(floor(lo + 0.5)), int(floor(hi + 0.5)));
+}
+
 void main() {
     ivec2 p = ao_pixel();
     vec3 position;
@@ -156,29 +178,38 @@ void main() {
                 if (!(e_own_len > 0.0)) continue;
                 e_own /= e_own_len;
                 float gamma_own = fast_atan2(dot(n, e_own), max(dot(n, v), 0.0));
-                int k = 0;
-                float entry_depth, exit_depth;
-                int exit_kind;
-                while (next_solid_interval(q, k, entry_depth, exit_depth, exit_kind)) {
-                    // Intervals come front to back: once one starts behind the sphere, so do
-                    // the rest.
-                    if (entry_depth >= chord_depth.y) break;
-                    if (exit_kind == EXIT_UNKNOWN && entry_depth < chord_depth.x) continue;
-                    float near_depth = max(entry_depth, chord_depth.x);
-                    float far_depth = min(exit_depth, chord_depth.y);
-                    if (!(far_depth > near_depth)) continue;
-                    float theta_near =
-                        gamma + s * (own_slice_angle(origin + near_depth * axis - position, e_own, v) - gamma_own);
-                    float theta_far =
-                        gamma + s * (own_slice_angle(origin + far_depth * axis - position, e_own, v) - gamma_own);
-                    float lo = (min(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
-                    float hi = (max(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
-                    lo = max(lo, bias_sectors);
-                    hi = min(hi, float(SECTORS) - bias_sectors);
-                    // Also false for NaN.
-                    if (!(hi > lo)) continue;
-                    // A sector is marked when its centre lies in the band (unbiased rounding).
-                    marked |= sector_bits(int(floor(lo + 0.5)), int(floor(hi + 0.5)));
+                // The layers front to back, each fetched once: the solid-interval rule of
+                // include/ao_common.glsl next_solid_interval, walked as one loop (as hbao.comp
+                // does). Layer 0 opens an interval whatever its facing and is fetched with a
+                // constant index (stored_depth with a variable index is a switch over the eight
+                // layer bindings that lavapipe runs in full, and next_solid_interval makes two
+                // such calls per interval). An open interval ends at the next layer: a back
+                // face is its peeled exit, an empty texel an open surface's missing exit, a
+                // front face an unknown one (and opens the next interval); past the last layer
+                // the exit is open where the deeper layers are known to be empty, else unknown.
+                float s0 = stored_depth(0, q);
+                if (is_empty_depth(s0)) continue;
+                bool interval_open = true;
+                float entry_depth = linear_depth(s0);
+                // Intervals come front to back: once one starts behind the sphere, so do the rest.
+                if (entry_depth >= chord_depth.y) continue;
+                for (int k = 1; k <= ao.layer_count; ++k) {
+                    bool past = k >= ao.layer_count;
+                    float stored = past ? 1.0 / 0.0 : stored_depth(k, q);
+                    bool empty = past ? ao.deeper_layers_empty != 0 : is_empty_depth(stored);
+                    bool exit_face = !past && !empty && !is_front_facing(stored);
+                    if (interval_open) {
+                        float exit_depth = exit_face ? linear_depth(stored) : entry_depth + ao.thickness_world;
+                        int exit_kind = exit_face ? EXIT_PEELED : (empty ? EXIT_OPEN : EXIT_UNKNOWN);
+                        marked |= band_bits(entry_depth, exit_depth, exit_kind, chord_depth, origin, axis, position,
+                                            v, e_own, gamma, s, gamma_own, sector_origin, bias_sectors);
+                    }
+                    // A back face consumed as an exit, or one following another exit
+                    // (overlapping objects), opens nothing.
+                    bool opens = !past && !empty && is_front_facing(stored);
+                    interval_open = opens;
+                    entry_depth = opens ? linear_depth(stored) : entry_depth;
+                    if (past || empty || (opens && entry_depth >= chord_depth.y)) break;
                 }
             }
         }
