@@ -13,7 +13,7 @@
 //
 // Occluders: `steps` samples per side at equal screen steps (with a per-pixel start offset) out
 // to the projected radius. A sample pixel q holds solid intervals along its view ray (front face
-// to exit layer, or to front face + thickness; include/ao_common.glsl next_solid_interval), each
+// to exit layer, or to front face + thickness; the solid-interval rule of include/ao_common.glsl), each
 // clipped to the radius sphere around P: the reference counts hits within R only, so the cut at
 // R is hard (a falloff, tried over the last 10% and 30% of R, only raised the error). The
 // steps are equally spaced with a per-pixel jitter: quadratic spacing (denser near P) raised
@@ -179,11 +179,11 @@ void main() {
                 e_own /= e_own_len;
                 float gamma_own = fast_atan2(dot(n, e_own), max(dot(n, v), 0.0));
                 // The layers front to back, each fetched once: the solid-interval rule of
-                // include/ao_common.glsl next_solid_interval, walked as one loop (as hbao.comp
-                // does). Layer 0 opens an interval whatever its facing and is fetched with a
-                // constant index (stored_depth with a variable index is a switch over the eight
-                // layer bindings that lavapipe runs in full, and next_solid_interval makes two
-                // such calls per interval). An open interval ends at the next layer: a back
+                // include/ao_common.glsl, walked as one loop (as hbao.comp does). Layer 0 opens
+                // an interval whatever its facing and is fetched with a constant index
+                // (stored_depth with a variable index is a switch over the eight layer bindings
+                // that lavapipe runs in full; the shared interval iterator this replaced made
+                // two such calls per interval). An open interval ends at the next layer: a back
                 // face is its peeled exit, an empty texel an open surface's missing exit, a
                 // front face an unknown one (and opens the next interval); past the last layer
                 // the exit is open where the deeper layers are known to be empty, else unknown.

@@ -31,7 +31,7 @@
 // a tenth of R (src/ao/hbao.rs FALLOFF_FRACTION); gtao.comp has no falloff.
 //
 // Multi-layer rule: a sample pixel q holds solid intervals along its view ray (front face to
-// exit layer, or to front face + thickness; include/ao_common.glsl next_solid_interval),
+// exit layer, or to front face + thickness; the solid-interval rule of include/ao_common.glsl),
 // clipped to the radius sphere around P (only matter within R occludes). Along a view ray the
 // elevation falls with depth, so an interval covers the band of elevations from its far end's up
 // to its near end's, and only that band: a slab with free space behind it blocks its own
@@ -221,7 +221,7 @@ void main() {
             e_own *= inversesqrt(e_own_len2);
             vec2 tangent_own = vec2(n_dot_v, -dot(n, e_own));
             // The layers front to back, each fetched once: the solid-interval rule of
-            // include/ao_common.glsl next_solid_interval, walked as one loop with a single fetch
+            // include/ao_common.glsl, walked as one loop with a single fetch
             // and a single band per pass (see the header's cost note). Layer 0 opens an interval
             // whatever its facing, and is fetched before the loop with a constant index (one
             // texelFetch, not stored_depth's switch over the layer bindings). An open interval

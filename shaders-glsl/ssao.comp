@@ -13,10 +13,10 @@
 //   tiled 4 x 4 pattern ("positions from a randomised texture to avoid banding"), which also
 //   offsets the radius sequence. The bilateral blur's default 4 px radius spans two periods of
 //   the tile, so it averages the pattern out.
-// - Occupancy is the multi-layer rule `inside_solid` (include/ao_common.glsl; solid_entry below
-//   applies it in the same walk that finds the entry depth): with one layer and infinite
-//   thickness this is the classic "sample behind the depth buffer" test; with layers, free
-//   space behind an object's exit does not occlude.
+// - Occupancy is the multi-layer rule (include/ao_common.glsl; solid_entry applies it in the
+//   same walk that finds the entry depth): with one layer and infinite thickness this is the
+//   classic "sample behind the depth buffer" test; with layers, free space behind an object's
+//   exit does not occlude.
 // - The occlusion of a sample inside solid matter is a function of its depth delta, the view
 //   depth by which it lies behind the surface where that solid begins at its pixel:
 //     delta <= eps           -> 0  (not behind it: in front, or within f32 rounding; plus the
@@ -99,38 +99,6 @@ struct ReceiverPlane {
 // few pixels; below any real step (the peel separates layers by 1e-4 relative, a box on a
 // floor stands out by far more).
 const float OWN_PLANE_TOLERANCE = 1e-3;
-
-// The multi-layer rule of inside_solid (include/ao_common.glsl) and the depth at which the solid
-// begins, from one walk of pixel q's layers: is view depth d inside solid matter, and if so, at
-// which view depth does that solid begin (the nearest entry layer at or in front of d: a front
-// face, or layer 0 whatever its facing, see is_entry_layer). `first` is layer 0's stored depth
-// at q, already fetched by the caller. Each layer is fetched once (the next layer, read to find
-// an entry's exit, is carried into the next step). Testing and then searching the entry
-// separately fetched layer 0 three times per sample: AO time over the fetch floor 2.78 against
-// 1.51 with one walk (geometric mean over the 160 x 120 sweep: 8 scenes, presets low and high,
-// K = 1, 2, 4; lavapipe on two cores).
-// The walk ends where both of the separate walks ended (an empty layer or one behind d), so d
-// is inside when any entry layer on it holds d in its interval, and the entry is the last
-// entry layer on it: the same answers as the separate walks.
-bool solid_entry(ivec2 q, float first, float d, out float entry) {
-    entry = 0.0;
-    bool inside = false;
-    float s = first;
-    for (int k = 0; k < ao.layer_count; ++k) {
-        if (is_empty_depth(s)) break;
-        float z = linear_depth(s);
-        if (z > d) break;
-        float next = k + 1 < ao.layer_count ? stored_depth(k + 1, q) : 1.0 / 0.0;
-        if (is_entry_layer(k, s)) {
-            entry = z;
-            bool peeled_exit = !is_empty_depth(next) && !is_front_facing(next);
-            float exit_depth = peeled_exit ? linear_depth(next) : z + ao.thickness_world;
-            inside = inside || d <= exit_depth;
-        }
-        s = next;
-    }
-    return inside;
-}
 
 // Occlusion of one sample point s (view space), projecting to fractional pixel f, for a
 // receiver at view depth d.

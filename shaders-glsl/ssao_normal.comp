@@ -1,8 +1,9 @@
 #version 460
 // Normal-oriented hemisphere SSAO, estimating the same k_A as the reference: `directions`
 // cosine-weighted directions around the normal, each marched in `steps` jittered points up to
-// the radius (with K > 1 the last one at the radius, see below); a direction is blocked when any of its points lies inside solid matter by the
-// multi-layer rule (include/ao_common.glsl). k_A = fraction of unblocked directions.
+// the radius (with K > 1 the last one at the radius, see below); a direction is blocked when
+// any of its points lies inside solid matter by the multi-layer rule (include/ao_common.glsl
+// inside_solid). k_A = fraction of unblocked directions.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
 #include "tiles.glsl"
@@ -15,28 +16,6 @@ float plane_depth_at(vec2 pixel, vec3 p, vec3 n) {
     vec3 r = view_position(pixel, 1.0) - o;
     float denom = dot(r, n);
     return abs(denom) < 1e-6 ? 0.0 : dot(p - o, n) / denom;
-}
-
-// inside_solid (include/ao_common.glsl) for a pixel whose layer-0 value s0 is already fetched:
-// the same walk and the same answers, but each deeper layer is fetched once and carried into
-// the next step. On lavapipe `stored_depth(k, q)` with a variable k is a switch over the eight
-// layer bindings that runs in full, and inside_solid makes two such calls per entry layer, one
-// of them for layer 0, which the march has just read with a constant index.
-bool inside_solid_from(ivec2 q, float s0, float d) {
-    float s = s0;
-    for (int k = 0; k < ao.layer_count; ++k) {
-        if (is_empty_depth(s)) return false;
-        float z = linear_depth(s);
-        if (z > d) return false;
-        float next = k + 1 < ao.layer_count ? stored_depth(k + 1, q) : 1.0 / 0.0;
-        if (is_entry_layer(k, s)) {
-            float exit_depth = z + ao.thickness_world;
-            if (!is_empty_depth(next) && !is_front_facing(next)) exit_depth = linear_depth(next);
-            if (d <= exit_depth) return true;
-        }
-        s = next;
-    }
-    return false;
 }
 
 void main() {
@@ -101,7 +80,7 @@ void main() {
             float at_q = linear_depth(s0);
             bool coplanar = abs(at_q - centre_depth) <= 0.01 * centre_depth;
             float to_centre = coplanar ? centre_depth - plane_depth_at(f, position, n) : 0.0;
-            if (inside_solid_from(q, s0, -s.z + to_centre)) {
+            if (inside_solid(q, s0, -s.z + to_centre)) {
                 ++blocked;
                 break;
             }

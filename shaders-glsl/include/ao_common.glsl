@@ -110,21 +110,38 @@ bool is_entry_layer(int k, float stored) {
     return k == 0 || is_front_facing(stored);
 }
 
-bool inside_solid(ivec2 q, float d) {
+// The rule applied to view depth d at pixel q, from one walk of q's layers: whether d is inside
+// solid matter, and the view depth at which that solid begins (the nearest entry layer at or in
+// front of d). `s0` is layer 0's stored depth at q, fetched by the caller with a constant
+// index. Each deeper layer is fetched once: the next layer, read to find an entry's exit, is
+// carried into the next step. On lavapipe `stored_depth(k, q)` with a variable k is a switch
+// over the eight layer bindings that runs in full, so fetching a layer twice, or layer 0
+// through it, was most of a kernel's cost (ssao: AO time over the fetch floor 2.78 -> 1.51,
+// ssao-normal 2.02 -> 1.30, identical output). The walk ends at an empty layer or at one behind
+// d; d is inside when any entry layer on the way holds it in its interval.
+bool solid_entry(ivec2 q, float s0, float d, out float entry) {
+    entry = 0.0;
+    bool inside = false;
+    float s = s0;
     for (int k = 0; k < ao.layer_count; ++k) {
-        float s = stored_depth(k, q);
-        if (is_empty_depth(s)) return false;
+        if (is_empty_depth(s)) break;
         float z = linear_depth(s);
-        if (z > d) return false;
-        if (!is_entry_layer(k, s)) continue;
-        float exit_depth = z + ao.thickness_world;
-        if (k + 1 < ao.layer_count) {
-            float next = stored_depth(k + 1, q);
-            if (!is_empty_depth(next) && !is_front_facing(next)) exit_depth = linear_depth(next);
+        if (z > d) break;
+        float next = k + 1 < ao.layer_count ? stored_depth(k + 1, q) : 1.0 / 0.0;
+        if (is_entry_layer(k, s)) {
+            entry = z;
+            bool peeled_exit = !is_empty_depth(next) && !is_front_facing(next);
+            float exit_depth = peeled_exit ? linear_depth(next) : z + ao.thickness_world;
+            inside = inside || d <= exit_depth;
         }
-        if (d <= exit_depth) return true;
+        s = next;
     }
-    return false;
+    return inside;
+}
+
+bool inside_solid(ivec2 q, float s0, float d) {
+    float entry;
+    return solid_entry(q, s0, d, entry);
 }
 
 // Interleaved gradient noise in [0, 1), each salt advancing by its own step per frame
@@ -170,60 +187,18 @@ vec3 load_normal(ivec2 p, vec3 position) {
 }
 #endif
 
-// --- Solid intervals along a sample pixel's view ray (used by hbao and gtao) ---
-// The same rule as inside_solid, but enumerating the intervals instead of testing one depth,
-// so that a horizon kernel can see where each occluder starts and ends. Front to back:
-//
-//     int k = 0;
-//     float entry_depth, exit_depth;
-//     int exit_kind;
-//     while (next_solid_interval(q, k, entry_depth, exit_depth, exit_kind)) { ... }
-//
-// entry_depth is a front-facing layer (or layer 0 whatever its facing, see inside_solid),
-// exit_depth the next layer when that one is back-facing, else entry +
-// thickness_world (+inf by default: the single-layer assumption). exit_kind says how much the
-// layers know about the exit:
+// --- Solid intervals along a sample pixel's view ray (hbao and gtao) ---
+// The same rule, enumerating the intervals instead of testing one depth, so that a horizon
+// kernel can see where each occluder starts and ends. Each kernel walks the layers in its own
+// loop (hbao.comp, gtao.comp: one fetch per layer, its band computed inside the loop); an
+// interval's entry is a front-facing layer (or layer 0 whatever its facing), its exit the next
+// layer when that one is back-facing, else entry + thickness_world (+inf by default: the
+// single-layer assumption). The exit kind says how much the layers know about the exit:
 #define EXIT_PEELED 0  // the exit is a peeled back face
 #define EXIT_OPEN 1    // the next layer was peeled and is empty: an open surface (a wall, a
                        // floor) with nothing behind it, so the assumed thickness is all there is
 #define EXIT_UNKNOWN 2 // the next layer was not peeled (the last layer, every layer when K = 1),
                        // or it is another front face: what lies behind is not known
-// An exit layer is consumed with its entry, so each layer is fetched once unless two front
-// faces follow each other.
-bool next_solid_interval(ivec2 q, inout int k, out float entry_depth, out float exit_depth,
-                         out int exit_kind) {
-    entry_depth = 0.0;
-    exit_depth = 0.0;
-    exit_kind = EXIT_UNKNOWN;
-    while (k < ao.layer_count) {
-        float s = stored_depth(k, q);
-        ++k;
-        if (is_empty_depth(s)) {
-            // Layers are packed front to back: nothing lies behind an empty texel.
-            k = ao.layer_count;
-            return false;
-        }
-        // A second exit in a row (overlapping objects) ends no interval of its own.
-        if (!is_entry_layer(k - 1, s)) continue;
-        entry_depth = linear_depth(s);
-        exit_depth = entry_depth + ao.thickness_world;
-        if (k < ao.layer_count) {
-            float next = stored_depth(k, q);
-            if (is_empty_depth(next)) {
-                exit_kind = EXIT_OPEN;
-                k = ao.layer_count;
-            } else if (!is_front_facing(next)) {
-                exit_depth = linear_depth(next);
-                exit_kind = EXIT_PEELED;
-                ++k;
-            }
-        } else if (ao.deeper_layers_empty != 0) {
-            exit_kind = EXIT_OPEN;
-        }
-        return true;
-    }
-    return false;
-}
 
 // The view ray through the centre of pixel q as an affine function of view depth,
 // view_position(qc, d) = origin + d * axis (perspective: origin 0; orthographic: axis -Z), and
