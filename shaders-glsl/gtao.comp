@@ -49,11 +49,20 @@
 // use fast_atan2 (include/fast_math.glsl), the output unchanged (RMSE and edge RMSE identical to
 // six digits on all 8 scenes, low/high, K = 1/2/4). AO time over the fetch floor on lavapipe,
 // 160x120, geometric mean over cornell and spheres, low/high, K = 1/4, each time the fastest of
-// three interleaved runs: 2.83 with the built-in atan, 2.23 with fast_atan2. Restructuring the
-// step further (angles from coordinates affine in depth, gamma cancelled from the sector
-// coordinate, no normalize) measured no different (2.36), and a 16-entry cos table for the
-// slice integral's sector edges slower (3.3: glslang makes the constant array a function-local
-// copy), so neither is kept.
+// three interleaved runs: 2.83 with the built-in atan, 2.23 with fast_atan2. A 16-entry cos
+// table for the slice integral's sector edges was slower (3.3: glslang makes the constant array
+// a function-local copy). With each layer fetched once (1.77), arithmetic is what is left;
+// taking pieces out (timing only, the output wrong; cornell, spheres, thin, low/high, K = 1/4,
+// kernel 1.83 in the same run) saved 0.17 of the floor for the slice integral, 0.21 for the
+// band ends' atans and 0.08 for gamma_own's atan. Hence: sin and cos of gamma once per slice,
+// not at every run end (lavapipe hoists nothing out of the run loop); gamma_own folded into the
+// band ends' atan (own_slice_offset); band-end coordinates affine in depth, gamma cancelled
+// from the sector coordinate and inversesqrt for e_own (these alone had measured no different
+// while fetches dominated). On the same 12 configurations at 160x120, 20 frames, four
+// interleaved before/after pairs: 1.75/1.67, 1.63/1.57, 1.70/1.52, 1.73/1.81, mean 1.70 -> 1.64
+// (a shared machine: single runs scatter by about 7%). RMSE, MAE, bias and edge RMSE within
+// 8e-6 on all 8 scenes, low/high, K = 1/2/4 (thin, halo, grazing at K >= 2: the one atan
+// instead of two rounds a few band ends differently); plane and nested keep RMSE 0.
 #define AO_USES_NORMALS
 #include "ao_common.glsl"
 #include "fast_math.glsl"
@@ -65,9 +74,11 @@ const float START_PX = 1.0;
 // steps, not repeated fetches of the same texel.
 const float MIN_STEP_PX = 1.0;
 
-// The antiderivative of cos(theta - gamma) |sin theta| (zero at theta = 0).
-float slice_integral(float theta, float gamma) {
-    float f = 0.25 * (2.0 * theta * sin(gamma) + cos(gamma) - cos(2.0 * theta - gamma));
+// The antiderivative of cos(theta - gamma) |sin theta| (zero at theta = 0). cos_sin_gamma is
+// (cos gamma, sin gamma), computed once per slice by the caller: lavapipe moves nothing out of
+// the run loop, so the built-in sin and cos of gamma written here ran at every run end.
+float slice_integral(float theta, float gamma, vec2 cos_sin_gamma) {
+    float f = 0.25 * (2.0 * theta * cos_sin_gamma.y + cos_sin_gamma.x - cos(2.0 * theta - gamma));
     return theta < 0.0 ? -f : f;
 }
 
@@ -77,30 +88,41 @@ int next_sector(uint bits, int from) {
     return bits == 0u ? SECTORS : findLSB(bits);
 }
 
-// Angle from v towards e_own, in [0, pi], of to = S - P for a point S in the plane of v and e_own.
-// The callers' points lie on a chord the sphere test found and e_own is a unit vector, so the
-// arguments are finite: a NaN would otherwise come back as 0 from fast_atan2 and mark a sector
-// instead of failing the band's `!(hi > lo)` test.
-float own_slice_angle(vec3 to, vec3 e_own, vec3 v) {
-    return fast_atan2(max(dot(to, e_own), 0.0), dot(to, v));
+// a - gamma_own for the point S at view depth d on a sample's view ray: a, in [0, pi], is S's
+// angle from v towards e_own, gamma_own, in [-pi/2, pi/2], that of the normal's projection
+// n_own = (n.e_own, n.v) (n.v clamped at 0). S - P is affine in d, so its coordinates along
+// e_own and v are too: (to.x + d to.y, to.z + d to.w), set up once per sample for both ends of
+// each of its bands. One atan of S's direction rotated by -gamma_own replaces an atan for a and
+// one per sample for gamma_own (n_own need not be a unit vector for that). The difference lies
+// in [-pi/2, 3pi/2], the atan in [-pi, pi]: values above pi come back below -pi/2 and are moved
+// up by 2 pi. Those need a > pi + gamma_own >= pi/2, so S's v coordinate is negative, while an
+// atan below -pi/4 that is not wrapped needs a < gamma_own - pi/4 <= pi/4, a positive one: the
+// test has a margin of pi/4 either way. The callers' depths lie on a chord the sphere test found
+// and e_own is a unit vector, so the arguments are finite: a NaN would otherwise come back as 0
+// from fast_atan2 and mark a sector instead of failing the band's `!(hi > lo)` test.
+float own_slice_offset(float d, vec4 to, vec2 n_own) {
+    float x = max(to.x + d * to.y, 0.0);
+    float y = to.z + d * to.w;
+    float r = fast_atan2(x * n_own.y - y * n_own.x, y * n_own.y + x * n_own.x);
+    return (y <= 0.0 && r < -0.25 * PI) ? r + 2.0 * PI : r;
 }
 
 // The sectors blocked by one solid interval [entry_depth, exit_depth] along a sample's view
-// ray (origin + d axis), clipped to the radius sphere's chord; 0 where it blocks nothing.
-uint band_bits(float entry_depth, float exit_depth, int exit_kind, vec2 chord_depth, vec3 origin, vec3 axis,
-               vec3 position, vec3 v, vec3 e_own, float gamma, float s, float gamma_own, float sector_origin,
-               float bias_sectors) {
+// ray, clipped to the radius sphere's chord; 0 where it blocks nothing. A band end at angle a
+// in the sample's own slice lies at gamma + s (a - gamma_own) in the receiver's, which is sector
+// (SECTORS / 2) + s (a - gamma_own) SECTORS / pi (sector_scale = s SECTORS / pi): gamma itself
+// cancels.
+uint band_bits(float entry_depth, float exit_depth, int exit_kind, vec2 chord_depth, vec4 to_affine,
+               vec2 n_own, float sector_scale, float bias_sectors) {
     // Behind a surface seen outside the radius only a peeled or open exit is evidence of matter.
     if (exit_kind == EXIT_UNKNOWN && entry_depth < chord_depth.x) return 0u;
     float near_depth = max(entry_depth, chord_depth.x);
     float far_depth = min(exit_depth, chord_depth.y);
     if (!(far_depth > near_depth)) return 0u;
-    float theta_near = gamma + s * (own_slice_angle(origin + near_depth * axis - position, e_own, v) - gamma_own);
-    float theta_far = gamma + s * (own_slice_angle(origin + far_depth * axis - position, e_own, v) - gamma_own);
-    float lo = (min(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
-    float hi = (max(theta_near, theta_far) - sector_origin) * float(SECTORS) / PI;
-    lo = max(lo, bias_sectors);
-    hi = min(hi, float(SECTORS) - bias_sectors);
+    float near_sectors = 0.5 * float(SECTORS) + sector_scale * own_slice_offset(near_depth, to_affine, n_own);
+    float far_sectors = 0.5 * float(SECTORS) + sector_scale * own_slice_offset(far_depth, to_affine, n_own);
+    float lo = max(min(near_sectors, far_sectors), bias_sectors);
+    float hi = min(max(near_sectors, far_sectors), float(SECTORS) - bias_sectors);
     // Also false for NaN.
     if (!(hi > lo)) return 0u;
     // A sector is marked when its centre lies in the band (unbiased rounding).
@@ -126,6 +148,7 @@ void main() {
     // Towards the eye: perspective -P, orthographic +Z (as load_normal).
     vec3 v = ao.half_extent_const.y > 0.0 ? vec3(0.0, 0.0, 1.0) : normalize(-position);
 
+    float n_dot_v = max(dot(n, v), 0.0);
     float rotation = pixel_noise(p, 0u);
     float jitter = pixel_noise2(p, 1u);
     // Dithered step count (see hbao.comp): fewer steps when the radius spans few pixels.
@@ -152,6 +175,11 @@ void main() {
         // n faces the camera, so gamma lies in [-pi/2, pi/2]. n is finite here (the NaN test
         // above), as fast_atan2 needs: it returns 0, not NaN, for NaN.
         float gamma = fast_atan2(n_slice.x, max(n_slice.y, 0.0));
+        // cos and sin of gamma from the same vector, without the built-ins (equal to gamma's
+        // own within fast_atan2's 1.7e-6 rad).
+        vec2 gamma_dir = vec2(max(n_slice.y, 0.0), n_slice.x);
+        float gamma_len2 = dot(gamma_dir, gamma_dir);
+        vec2 cos_sin_gamma = gamma_len2 > 0.0 ? gamma_dir * inversesqrt(gamma_len2) : vec2(1.0, 0.0);
         float sector_origin = gamma - 0.5 * PI;
 
         uint marked = 0u;
@@ -172,12 +200,19 @@ void main() {
                 // sample on the receiver's tangent plane exactly on the hemisphere's edge;
                 // projecting it onto the slice instead would tilt it into the hemisphere
                 // (self-occlusion on every flat surface).
-                vec3 beside = origin + depth * axis - position;
+                vec3 to_origin = origin - position;
+                vec3 beside = to_origin + depth * axis;
                 vec3 e_own = beside - dot(beside, v) * v;
-                float e_own_len = length(e_own);
-                if (!(e_own_len > 0.0)) continue;
-                e_own /= e_own_len;
-                float gamma_own = fast_atan2(dot(n, e_own), max(dot(n, v), 0.0));
+                float e_own_len2 = dot(e_own, e_own);
+                if (!(e_own_len2 > 0.0)) continue;
+                e_own *= inversesqrt(e_own_len2);
+                // Both ends of every band of this sample come from these (own_slice_offset).
+                // A zero n_own (n perpendicular to the own slice) has gamma_own 0, as fast_atan2
+                // gives for it.
+                vec2 n_own = vec2(dot(n, e_own), n_dot_v);
+                n_own = dot(n_own, n_own) > 0.0 ? n_own : vec2(0.0, 1.0);
+                vec4 to_affine =
+                    vec4(dot(to_origin, e_own), dot(axis, e_own), dot(to_origin, v), dot(axis, v));
                 // The layers front to back, each fetched once: the solid-interval rule of
                 // include/ao_common.glsl, walked as one loop (as hbao.comp does). Layer 0 opens
                 // an interval whatever its facing and is fetched with a constant index
@@ -201,8 +236,8 @@ void main() {
                     if (interval_open) {
                         float exit_depth = exit_face ? linear_depth(stored) : entry_depth + ao.thickness_world;
                         int exit_kind = exit_face ? EXIT_PEELED : (empty ? EXIT_OPEN : EXIT_UNKNOWN);
-                        marked |= band_bits(entry_depth, exit_depth, exit_kind, chord_depth, origin, axis, position,
-                                            v, e_own, gamma, s, gamma_own, sector_origin, bias_sectors);
+                        marked |= band_bits(entry_depth, exit_depth, exit_kind, chord_depth, to_affine, n_own,
+                                            s * float(SECTORS) / PI, bias_sectors);
                     }
                     // A back face consumed as an exit, or one following another exit
                     // (overlapping objects), opens nothing.
@@ -221,12 +256,13 @@ void main() {
             int run_start = next_sector(~marked, at);
             if (run_start >= SECTORS) break;
             int run_end = run_start + 1 < SECTORS ? next_sector(marked, run_start + 1) : SECTORS;
-            visible += slice_integral(sector_origin + PI * float(run_end) / float(SECTORS), gamma) -
-                       slice_integral(sector_origin + PI * float(run_start) / float(SECTORS), gamma);
+            float end_rad = sector_origin + PI * float(run_end) / float(SECTORS);
+            float start_rad = sector_origin + PI * float(run_start) / float(SECTORS);
+            visible += slice_integral(end_rad, gamma, cos_sin_gamma) - slice_integral(start_rad, gamma, cos_sin_gamma);
             at = run_end;
         }
         visible_sum += n_len * visible;
-        open_sum += n_len * (cos(gamma) + gamma * sin(gamma));
+        open_sum += n_len * (cos_sin_gamma.x + gamma * cos_sin_gamma.y);
     }
     store_ao(p, open_sum > 1e-6 ? visible_sum / open_sum : 1.0);
 }
