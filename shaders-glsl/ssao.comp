@@ -181,7 +181,11 @@ void main() {
     int pairs = max((ao.directions + 1) / 2, 1);
     float visible = 0.0;
     int used = 0;
-    for (int i = 0; i < pairs; ++i) {
+    // A do-while (pairs >= 1): llvmpipe runs a `for` loop's body once more after its test at
+    // the top has sent every lane out, a whole pair's work (see solid_entry in
+    // include/ao_common.glsl for the measurement).
+    int i = 0;
+    do {
         // Spherical Fibonacci direction i of `pairs` over one hemisphere (z > 0): with their
         // antithetic partners the 2 x pairs points cover the whole sphere evenly, where a
         // whole-sphere set would put partners next to other points of the set.
@@ -211,7 +215,7 @@ void main() {
             + sample_occlusion(behind, behind_px, depth, radius, plane);
         visible += clamp(2.0 - pair_occlusion, 0.0, 1.0);
         ++used;
-    }
+    } while (++i < pairs);
     // No pair on screen: nothing is known, and AO 1 (no occlusion found) is the safe answer.
     store_ao(p, used > 0 ? visible / float(used) : 1.0);
 }

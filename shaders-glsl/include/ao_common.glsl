@@ -119,23 +119,40 @@ bool is_entry_layer(int k, float stored) {
 // through it, was most of a kernel's cost (ssao: AO time over the fetch floor 2.78 -> 1.51,
 // ssao-normal 2.02 -> 1.30, identical output). The walk ends at an empty layer or at one behind
 // d; d is inside when any entry layer on the way holds it in its interval.
+//
+// Step k closes layer k - 1's interval with layer k (+inf past the last layer), in a do-while
+// loop of at most layer_count steps. On llvmpipe control flow skips work only at a loop's end:
+// an `if` body runs under a lane mask whatever its condition, and a `for` loop runs its body
+// once more after its test at the top has sent every lane out (a loop with no trips runs it
+// once). The earlier form, a `for` loop over every layer fetching layer k + 1 under
+// `k + 1 < layer_count`, so paid one eight-binding switch more per sample than it needed,
+// even with one layer; the do-while's test at its end leaves as soon as every lane's walk has
+// ended. Measured with ssao (cornell, spheres, thin; K = 1 and 4; low and high; 160 x 120;
+// geometric mean of AO time over the fetch floor, each the minimum of 40 single-frame
+// submissions): 1.75 to 2.00 -> 1.45 to 1.49 with ssao's pair loop made a do-while too,
+// identical output. Wrapping a loop in `if (ao.layer_count > 1)` measured no faster; with one
+// layer the remaining step still costs (removing it: AO over floor 1.3-2.0 -> 0.4-1.1 at K =
+// 1), which only a shader specialised on the layer count could save.
 bool solid_entry(ivec2 q, float s0, float d, out float entry) {
     entry = 0.0;
     bool inside = false;
+    // Layer k - 1's stored depth; the walk goes on while it is present and not behind d.
     float s = s0;
-    for (int k = 0; k < ao.layer_count; ++k) {
-        if (is_empty_depth(s)) break;
-        float z = linear_depth(s);
-        if (z > d) break;
-        float next = k + 1 < ao.layer_count ? stored_depth(k + 1, q) : 1.0 / 0.0;
-        if (is_entry_layer(k, s)) {
+    bool walking = ao.layer_count > 0 && !is_empty_depth(s) && linear_depth(s) <= d;
+    int k = 1;
+    do {
+        float next = k < ao.layer_count ? stored_depth(k, q) : 1.0 / 0.0;
+        if (walking && is_entry_layer(k - 1, s)) {
+            float z = linear_depth(s);
             entry = z;
             bool peeled_exit = !is_empty_depth(next) && !is_front_facing(next);
             float exit_depth = peeled_exit ? linear_depth(next) : z + ao.thickness_world;
             inside = inside || d <= exit_depth;
         }
         s = next;
-    }
+        walking = walking && !is_empty_depth(s) && linear_depth(s) <= d;
+        ++k;
+    } while (walking && k <= ao.layer_count);
     return inside;
 }
 
