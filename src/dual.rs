@@ -139,18 +139,22 @@ pub fn large_term_directions(method: AoMethod, directions: u32) -> u32 {
 
 /// Default sample counts (directions, steps) of the small-radius full-resolution term.
 ///
-/// hbao: 3 directions x 2 steps. Its radius is a quarter of the large one, a few pixels, so
-/// the kernel's step count is already clamped to about one step per pixel. With the k_A form of
-/// hbao (cosine-weighted half slices) the crease detail of this term decides cornell: measured
-/// (hbao high, K = 4, 640x480, 256 reference rays, 5 timed frames, 2-core lavapipe; dual/full
-/// RMSE on cornell, and AO time as the geometric mean over cornell, halo, spheres, thin):
-/// 2 x 2 1.225 at 0.31x, 3 x 2 1.013 at 0.37x, 4 x 2 0.911 at 0.40x; 4 x 4 0.914 at 0.51x
-/// (cornell alone); 2 x 2 with 8 half-resolution directions 1.185. (Before that change, at
-/// 160x120, 2 x 2 had been enough.) The other methods keep their low preset's counts (not
-/// measured yet).
+/// hbao: 3 directions x 1 step. Its radius is a quarter of the large one, a few pixels, and
+/// the one step lands at a jittered distance in it (the kernel dithers the step position per
+/// pixel), so directions, not steps, resolve the crease detail this term adds. Measured
+/// (hbao high, K = 4, 640x480, 256 reference rays, 3 timed frames, 2-core lavapipe, 2026-12-17;
+/// dual/full RMSE per scene cornell / halo / spheres / thin and their geometric mean):
+/// 3 x 2 1.013 / 0.973 / 0.907 / 0.883, 0.942; 3 x 1 0.963 / 0.973 / 0.895 / 0.903, 0.933;
+/// 4 x 1 0.905 / 0.973 / 0.883 / 0.902, 0.915; 2 x 1 1.092 / 0.973 / 0.917 / 0.928, 0.975.
+/// In process CPU time of the whole dual chain over full resolution (steadier than GPU time on
+/// a shared machine; two interleaved runs each, same scenes) 3 x 1 cost 0.349 and 0.390
+/// against 3 x 2's 0.387 and 0.440, and 4 x 1 the same as 3 x 2. So 3 x 1 is cheaper than the
+/// previous 3 x 2 and no less accurate in the mean; 2 x 1 saves more but puts cornell at the
+/// edge of the 10% allowance. The other methods keep their low preset's counts (not measured
+/// yet).
 pub fn small_term_samples(method: AoMethod) -> (u32, u32) {
     match method {
-        AoMethod::Hbao => (3, 2),
+        AoMethod::Hbao => (3, 1),
         other => {
             let low = AoSettings::new(other, Preset::Low, 1.0);
             (low.directions, low.steps)
