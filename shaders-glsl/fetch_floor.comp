@@ -22,7 +22,11 @@ void main() {
     float rot = pixel_noise(p, 0u);
     float acc = 0.0;
     int samples = max(ao.directions, 1) * max(ao.steps, 1);
-    for (int i = 0; i < samples; ++i) {
+    // Do-while loops, as the kernels': llvmpipe runs a `for` loop's body once more after its
+    // test has sent every lane out (solid_entry in include/ao_common.glsl), which would add a
+    // sample's fetches to the floor.
+    int i = 0;
+    do {
         float phi = 2.0 * PI * fract(float(i) * 0.6180339887 + rot);
         float r = radius_px * sqrt((float(i) + 0.5) / float(samples));
         ivec2 q = p + ivec2(r * vec2(cos(phi), sin(phi)));
@@ -33,12 +37,15 @@ void main() {
         float s0 = stored_depth(0, q);
         if (is_empty_depth(s0)) continue;
         acc += s0;
-        for (int k = 1; k < ao.layer_count; ++k) {
-            float s = stored_depth(k, q);
-            if (is_empty_depth(s)) break;
-            acc += s;
+        if (ao.layer_count > 1) {
+            int k = 1;
+            do {
+                float s = stored_depth(k, q);
+                if (is_empty_depth(s)) break;
+                acc += s;
+            } while (++k < ao.layer_count);
         }
-    }
+    } while (++i < samples);
     // The sum must reach memory, or the compiler would drop the fetches.
     imageStore(out_ao, p, vec4(acc));
 }

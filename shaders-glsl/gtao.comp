@@ -163,7 +163,11 @@ void main() {
     int dirs = max(ao.directions, 1);
     float visible_sum = 0.0;
     float open_sum = 0.0;
-    for (int i = 0; i < dirs; ++i) {
+    // The direction, side and step loops are do-while loops (each runs at least once):
+    // llvmpipe runs a `for` loop's body once more after its test has sent every lane out
+    // (solid_entry in include/ao_common.glsl).
+    int i = 0;
+    do {
         float angle_rad = PI * (float(i) + rotation) / float(dirs);
         vec2 dir_px = vec2(cos(angle_rad), sin(angle_rad));
         // Slice basis: v and e, the unit vector in the slice perpendicular to v towards dir_px.
@@ -183,9 +187,11 @@ void main() {
         float sector_origin = gamma - 0.5 * PI;
 
         uint marked = 0u;
-        for (int side = -1; side <= 1; side += 2) {
+        int side = -1;
+        do {
             float s = float(side);
-            for (int j = 0; j < steps; ++j) {
+            int j = 0;
+            do {
                 vec2 qc_raw = pc + s * dir_px * (START_PX + step_px * (float(j) + jitter));
                 ivec2 q = ivec2(floor(qc_raw));
                 if (q == p) continue;
@@ -246,8 +252,9 @@ void main() {
                     entry_depth = opens ? linear_depth(stored) : entry_depth;
                     if (past || empty || (opens && entry_depth >= chord_depth.y)) break;
                 }
-            }
-        }
+            } while (++j < steps);
+            side += 2;
+        } while (side <= 1);
 
         // Integrate the unmarked runs.
         float visible = 0.0;
@@ -263,6 +270,6 @@ void main() {
         }
         visible_sum += n_len * visible;
         open_sum += n_len * (cos_sin_gamma.x + gamma * cos_sin_gamma.y);
-    }
+    } while (++i < dirs);
     store_ao(p, open_sum > 1e-6 ? visible_sum / open_sum : 1.0);
 }

@@ -174,7 +174,11 @@ void main() {
     int dirs = max(ao.directions, 1);
     float occlusion = 0.0;
     float hemisphere = 0.0;
-    for (int i = 0; i < dirs; ++i) {
+    // The three loops are do-while loops (each runs at least once): llvmpipe runs a `for`
+    // loop's body once more after its test has sent every lane out (solid_entry in
+    // include/ao_common.glsl).
+    int i = 0;
+    do {
         float angle_rad = 2.0 * PI * (float(i) + rotation) / float(dirs);
         vec2 dir_px = vec2(cos(angle_rad), sin(angle_rad));
         // Slice basis (as gtao.comp): v and e, the unit vector in the slice perpendicular to v
@@ -203,7 +207,8 @@ void main() {
         uint marked = 0u;
         // Sum over samples of W(r) x the sectors the sample was the first to mark.
         float weighted_sectors = 0.0;
-        for (int j = 0; j < steps; ++j) {
+        int j = 0;
+        do {
             vec2 qc_raw = pc + dir_px * (START_PX + step_px * (float(j) + jitter));
             ivec2 q = ivec2(floor(qc_raw));
             if (q == p) continue;
@@ -234,7 +239,8 @@ void main() {
             bool interval_open = true;
             float entry_depth = linear_depth(s0);
             if (entry_depth >= chord_depth.y) continue;
-            for (int k = 1; k <= ao.layer_count; ++k) {
+            int k = 1;
+            do {
                 bool past = k >= ao.layer_count;
                 float s = stored_depth(min(k, ao.layer_count - 1), q);
                 bool empty = past ? ao.deeper_layers_empty != 0 : is_empty_depth(s);
@@ -253,9 +259,9 @@ void main() {
                 entry_depth = opens ? linear_depth(s) : entry_depth;
                 // Intervals come front to back: once one starts behind the sphere, so do the rest.
                 if (past || empty || (opens && entry_depth >= chord_depth.y)) break;
-            }
-        }
+            } while (++k <= ao.layer_count);
+        } while (++j < steps);
         occlusion += n_len * open_measure * weighted_sectors / float(SECTORS);
-    }
+    } while (++i < dirs);
     store_ao(p, hemisphere > 1e-6 ? 1.0 - occlusion / hemisphere : 1.0);
 }

@@ -56,13 +56,17 @@ void main() {
     int blocked = 0;
     int dirs = max(ao.directions, 1);
     int steps = max(ao.steps, 1);
-    for (int i = 0; i < dirs; ++i) {
+    // Do-while loops (each runs at least once): llvmpipe runs a `for` loop's body once more
+    // after its test has sent every lane out (solid_entry in include/ao_common.glsl).
+    int i = 0;
+    do {
         // Cosine-weighted direction from a rotated Fibonacci point set on the unit disc.
         float u = (float(i) + 0.5) / float(dirs);
         float phi = 2.0 * PI * fract(float(i) * 0.6180339887 + rot);
         float r = sqrt(u);
         vec3 dir = t * (r * cos(phi)) + bt * (r * sin(phi)) + n * sqrt(max(0.0, 1.0 - u));
-        for (int j = 0; j < steps; ++j) {
+        int j = 0;
+        do {
             float along = !pin_end ? (float(j) + jitter) / float(steps)
                         : steps == 1 ? 1.0 : min((float(j) + jitter) / float(steps - 1), 1.0);
             float dist = start + (radius - start) * along;
@@ -84,7 +88,7 @@ void main() {
                 ++blocked;
                 break;
             }
-        }
-    }
+        } while (++j < steps);
+    } while (++i < dirs);
     store_ao(p, 1.0 - float(blocked) / float(dirs));
 }
