@@ -312,14 +312,16 @@ fn ratios(results: &Results) -> String {
     }
     let _ = writeln!(
         md,
-        "AO time over its fetch floor (same fetches, no AO math), all configurations:\n"
+        "AO time over its fetch floor (same fetches, no AO math), full-resolution configurations \
+         (a dual configuration's time is its whole chain; the next table compares it with full \
+         resolution):\n"
     );
     let _ = writeln!(md, "| method | AO/floor |");
     let _ = writeln!(md, "|---|---|");
     for &m in &methods {
         let v: Vec<f64> = rows
             .iter()
-            .filter(|r| r.method == m)
+            .filter(|r| r.method == m && r.resolution == "full")
             .map(|r| r.ao_ms / r.floor_ms)
             .collect();
         let _ = writeln!(

@@ -128,14 +128,18 @@ fn targets(
     geo_mean: impl Fn(&[f64]) -> Option<f64>,
 ) -> String {
     let mut md = String::from("## Targets (issue 7), from this run\n\n");
-    // The fetch floor, per method: the geometric mean over every configuration and the worst.
+    // The fetch floor, per method: the geometric mean over the full-resolution configurations
+    // and the worst. The floor is the full-resolution kernel's (sweep.rs); a dual configuration's
+    // AO time is its whole chain (downsample, two kernels, upsample), which says how dual
+    // compares with full resolution (the ratios' own table), not how close a kernel is to its
+    // fetches.
     let mut floor_cells = Vec::new();
     let mut floor_met = true;
     for m in AoMethod::ALL {
         let ratios: Vec<f64> = results
             .rows
             .iter()
-            .filter(|r| r.method == m)
+            .filter(|r| r.method == m && r.resolution == "full")
             .map(|r| r.ao_ms / r.floor_ms)
             .collect();
         let Some(g) = geo_mean(&ratios) else { continue };
@@ -146,9 +150,13 @@ fn targets(
     let _ = writeln!(
         md,
         "- AO time within {FLOOR_TARGET}x of the fetch floor (geometric mean of each method's \
-         configurations): {}. {}.",
+         full-resolution configurations): {}. {}.",
         floor_cells.join(", "),
-        if floor_met { "Met" } else { "Not met" }
+        match (floor_cells.is_empty(), floor_met) {
+            (true, _) => "Not measured (no full-resolution configuration in this run)",
+            (false, true) => "Met",
+            (false, false) => "Not met",
+        }
     );
     // The front: a K = 1 configuration does a subset of the work of the same configuration with
     // more layers, so below the cheapest multi-layer configuration only single-layer ones exist;
