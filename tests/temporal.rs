@@ -12,25 +12,57 @@ use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, ReferenceSettings};
-use layered_ao::scene::builtin::builtin;
+use layered_ao::scene::builtin::{builtin, BuiltinScene};
+use layered_ao::scene::FlatMesh;
 use layered_ao::temporal::{TemporalFilter, TemporalSettings};
 
 const SIZE: (u32, u32) = (64, 48);
 
+/// What both tests start from: cornell on the GPU, four-layer peel settings, the peeler, the
+/// AO pass and a fresh filter.
+struct Cornell {
+    scene: BuiltinScene,
+    peel: PeelSettings,
+    flat: FlatMesh,
+    mesh: GpuMesh,
+    peeler: DepthPeeler,
+    pass: AoPass,
+    filter: TemporalFilter,
+}
+
+impl Cornell {
+    fn new(v: &Validated) -> Self {
+        let scene = builtin("cornell").expect("cornell");
+        let flat = scene.scene.flatten();
+        let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+        Self {
+            scene,
+            peel: PeelSettings {
+                max_layers: 4,
+                ..Default::default()
+            },
+            flat,
+            mesh,
+            peeler: DepthPeeler::new(&v.gpu).expect("peeler"),
+            pass: AoPass::new(&v.gpu).expect("ao"),
+            filter: TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal"),
+        }
+    }
+}
+
 #[test]
 fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
     let v = Validated::new();
-    let scene = builtin("cornell").expect("cornell");
-    let flat = scene.scene.flatten();
-    let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
-    let mut filter = TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal");
+    let Cornell {
+        scene,
+        peel,
+        flat,
+        mesh,
+        peeler,
+        pass,
+        mut filter,
+    } = Cornell::new(&v);
     let (w, h) = SIZE;
-    let peel = PeelSettings {
-        max_layers: 4,
-        ..Default::default()
-    };
     let reference = compute_reference(
         &flat,
         &RayCaster::new(&flat),
@@ -214,17 +246,16 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
 #[test]
 fn slow_orbit_keeps_the_history_of_grazing_surfaces() {
     let v = Validated::new();
-    let scene = builtin("cornell").expect("cornell");
-    let flat = scene.scene.flatten();
-    let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
-    let mut filter = TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal");
+    let Cornell {
+        scene,
+        peel,
+        flat: _,
+        mesh,
+        peeler,
+        pass,
+        mut filter,
+    } = Cornell::new(&v);
     let (w, h) = SIZE;
-    let peel = PeelSettings {
-        max_layers: 4,
-        ..Default::default()
-    };
     // The history: a radius that reaches across the room, so that nearly every pixel's AO is
     // below 1. The new frame: a radius under a pixel, which every kernel answers with exactly
     // 1. A kept history then blends to (1 + history) / 2 < 1, a dropped one gives exactly 1.
