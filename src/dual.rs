@@ -10,9 +10,7 @@ use crate::ao::{AoError, AoMethod, AoOutput, AoPass, AoSettings, AoTargets, Pres
 use crate::camera::Camera;
 use crate::peel::{Layer, LayeredGBuffer, DEPTH_FORMAT, MAX_LAYERS, NORMAL_FORMAT};
 use crate::vk::ash::vk;
-use crate::vk::{
-    Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder, Use,
-};
+use crate::vk::{Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder};
 
 /// How the half-resolution (large radius) and full-resolution (small radius) terms combine.
 ///
@@ -162,14 +160,36 @@ pub fn small_term_samples(method: AoMethod) -> (u32, u32) {
     }
 }
 
-/// The downsample and upsample pipelines.
-pub struct DualPass {
-    downsample: ComputePipeline,
-    upsample: ComputePipeline,
+crate::vk::gpu_block! {
+    /// Host mirror of upsample.comp's push constants.
+    struct UpsamplePush {
+        full_size_px: [i32; 2],
+        half_size_px: [i32; 2],
+        depth_tolerance: f32,
+        normal_power: f32,
+        combine_min: i32,
+        has_normals: i32,
+    }
 }
 
-const UPSAMPLE_PUSH_BYTES: u32 = 32;
-const DOWNSAMPLE_PUSH_BYTES: u32 = 32;
+crate::vk::gpu_block! {
+    /// Host mirror of downsample.comp's push constants.
+    struct DownsamplePush {
+        full_size_px: [i32; 2],
+        half_size_px: [i32; 2],
+        has_normals: i32,
+        layer_count: i32,
+        out_layer_count: i32,
+        reserved: i32,
+    }
+}
+
+/// The downsample and upsample pipelines.
+pub struct DualPass {
+    downsample: ComputePipeline<DownsamplePush>,
+    upsample: ComputePipeline<UpsamplePush>,
+}
+
 /// Storage bindings of downsample.comp for the half-resolution depth layers.
 const DOWNSAMPLE_DEPTH_SLOTS: usize = MAX_LAYERS as usize;
 
@@ -315,18 +335,9 @@ const STAGES: [&str; 4] = ["downsample", "large", "small", "upsample"];
 
 impl DualPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
-        use BindingKind::{SampledImage as S, StorageImage as St};
-        let mut down = vec![BindingKind::SampledImageArray(MAX_LAYERS), S];
-        down.extend([St; DOWNSAMPLE_DEPTH_SLOTS]);
-        down.push(St);
         Ok(Self {
-            downsample: ComputePipeline::new(gpu, "downsample.comp", &down, DOWNSAMPLE_PUSH_BYTES)?,
-            upsample: ComputePipeline::new(
-                gpu,
-                "upsample.comp",
-                &[S, S, S, S, S, S, St],
-                UPSAMPLE_PUSH_BYTES,
-            )?,
+            downsample: ComputePipeline::new(gpu, "downsample.comp")?,
+            upsample: ComputePipeline::new(gpu, "upsample.comp")?,
         })
     }
 
@@ -586,29 +597,15 @@ impl DualPass {
             Bound::SampledImage(small_ao),
             Bound::StorageImage(out),
         ])?;
-        let mut push = Vec::with_capacity(UPSAMPLE_PUSH_BYTES as usize);
-        for v in [fw as i32, fh as i32, hw as i32, hh as i32] {
-            push.extend_from_slice(&v.to_le_bytes());
-        }
-        push.extend_from_slice(&dual.depth_tolerance.to_le_bytes());
-        push.extend_from_slice(&dual.normal_power.to_le_bytes());
-        push.extend_from_slice(&((dual.combine == Combine::Min) as i32).to_le_bytes());
-        push.extend_from_slice(&(has_normals as i32).to_le_bytes());
-        let mut inputs = vec![
-            &first.depth,
-            full_normal,
-            &half.depth,
-            half_normal,
-            half_ao,
-            small_ao,
-        ];
-        inputs.sort_by_key(|i| i.handle());
-        inputs.dedup_by_key(|i| i.handle());
-        for img in inputs {
-            rec.declare(&[Use::Image(img, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        rec.declare(&[Use::Image(out, Access::COMPUTE_STORAGE_WRITE)]);
-        rec.dispatch(&self.upsample, &set, &push, [fw.div_ceil(8), fh.div_ceil(8), 1])?;
+        let push = UpsamplePush {
+            full_size_px: [fw as i32, fh as i32],
+            half_size_px: [hw as i32, hh as i32],
+            depth_tolerance: dual.depth_tolerance,
+            normal_power: dual.normal_power,
+            combine_min: (dual.combine == Combine::Min) as i32,
+            has_normals: has_normals as i32,
+        };
+        rec.dispatch(&self.upsample, &set, &push, [fw, fh])?;
         Ok(())
     }
 
@@ -704,31 +701,23 @@ impl DualPass {
         }
         bound.push(Bound::StorageImage(half_normal));
         let set = self.downsample.descriptor_set(&bound)?;
-        let mut push = Vec::with_capacity(DOWNSAMPLE_PUSH_BYTES as usize);
-        for v in [
-            gbuffer.width as i32,
-            gbuffer.height as i32,
-            half.width as i32,
-            half.height as i32,
-            has_normals as i32,
-            gbuffer.layers.len() as i32,
-            half.layers.len() as i32,
-            0,
-        ] {
-            push.extend_from_slice(&v.to_le_bytes());
-        }
-        for layer in &gbuffer.layers {
-            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        if let Some(n) = &first.normal {
-            rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        for layer in &half.layers {
-            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_STORAGE_WRITE)]);
-        }
-        rec.declare(&[Use::Image(half_normal, Access::COMPUTE_STORAGE_WRITE)]);
+        let push = DownsamplePush {
+            full_size_px: [gbuffer.width as i32, gbuffer.height as i32],
+            half_size_px: [half.width as i32, half.height as i32],
+            has_normals: has_normals as i32,
+            layer_count: gbuffer.layers.len() as i32,
+            out_layer_count: half.layers.len() as i32,
+            reserved: 0,
+        };
         let (hw, hh) = (half.width, half.height);
-        rec.dispatch(&self.downsample, &set, &push, [hw.div_ceil(8), hh.div_ceil(8), 1])?;
+        rec.dispatch(&self.downsample, &set, &push, [hw, hh])?;
         Ok(())
     }
 }
+
+/// The blocks' places in their shaders, for the crate's block test.
+#[cfg(test)]
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[
+    crate::vk::BlockEntry::push::<UpsamplePush>("UpsamplePush", &["upsample.comp"]),
+    crate::vk::BlockEntry::push::<DownsamplePush>("DownsamplePush", &["downsample.comp"]),
+];

@@ -32,3 +32,6 @@ pub mod shaders {
         ALL.iter().find(|(n, _)| *n == name).map(|(_, words)| *words)
     }
 }
+
+#[cfg(test)]
+mod block_tests;

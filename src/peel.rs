@@ -15,10 +15,10 @@ use crate::camera::{Camera, DepthMode, Projection};
 use crate::scene::FlatMesh;
 use crate::vk::ash::vk;
 use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Draw, DrawItem, Gpu, GpuTimer, GraphicsDesc,
-    GraphicsPipeline, Image, ImageDesc, MemoryLocation, Recorder, Use, VkError,
+    Access, Bound, Buffer, ComputePipeline, Draw, DrawItem, Gpu, GpuTimer, GraphicsDesc, GraphicsPipeline,
+    Image, ImageDesc, MemoryLocation, Recorder, Use, VkError,
 };
-use glam::{DMat4, Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use std::fmt;
 
 mod geometry;
@@ -227,64 +227,40 @@ impl GpuMesh {
     }
 }
 
-/// Host mirror of the GLSL `PeelParams` push-constant block (include/peel_params.glsl).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PeelParams {
-    pub view_from_model: Mat4,
-    pub clip_scale: [f32; 4],
-    pub clip_w: [f32; 2],
-    pub relative_epsilon: f32,
-    pub min_separation_world: f32,
-    pub has_previous: i32,
-    /// 1 where `view_from_model` is not a similarity and normals need its inverse transpose.
-    pub normal_cofactor: i32,
+crate::vk::gpu_block! {
+    /// Host mirror of the GLSL `PeelParams` push-constant block (include/peel_params.glsl).
+    pub struct PeelParams {
+        pub view_from_model: [[f32; 4]; 4],
+        pub clip_scale: [f32; 4],
+        pub clip_w: [f32; 2],
+        pub relative_epsilon: f32,
+        pub min_separation_world: f32,
+        pub has_previous: i32,
+        /// 1 where `view_from_model` is not a similarity and normals need its inverse transpose.
+        pub normal_cofactor: i32,
+        /// Up to the block's 16-byte alignment.
+        pub _pad: [i32; 2],
+    }
 }
 
 impl PeelParams {
-    /// Byte offset of each member in std430/push-constant layout, in declaration order; the
-    /// layout test compares these against the SPIR-V of `peel.vert`.
-    pub const OFFSETS: [(&'static str, u32); 7] = [
-        ("view_from_model", 0),
-        ("clip_scale", 64),
-        ("clip_w", 80),
-        ("relative_epsilon", 88),
-        ("min_separation_world", 92),
-        ("has_previous", 96),
-        ("normal_cofactor", 100),
-    ];
-    /// Size rounded up to 16 bytes, the block's alignment; within the 128 bytes of push
-    /// constants every Vulkan device offers.
-    pub const SIZE_BYTES: u32 = 112;
+    /// Within the 128 bytes of push constants every Vulkan device offers.
+    pub const SIZE_BYTES: u32 = std::mem::size_of::<PeelParams>() as u32;
 
     /// The block for a world-space mesh; per-draw placements replace `view_from_model` and
     /// `normal_cofactor` (`PeelGeometry::push_constants`).
     fn new(camera: &Camera, aspect: f32, settings: &PeelSettings, has_previous: bool) -> Self {
         let m = camera.clip_from_view(aspect);
         Self {
-            view_from_model: camera.view_from_world,
+            view_from_model: camera.view_from_world.to_cols_array_2d(),
             clip_scale: [m.x_axis.x, m.y_axis.y, m.z_axis.z, m.w_axis.z],
             clip_w: [m.z_axis.w, m.w_axis.w],
             relative_epsilon: RELATIVE_EPSILON,
             min_separation_world: settings.min_separation,
             has_previous: has_previous as i32,
             normal_cofactor: 0,
+            _pad: [0; 2],
         }
-    }
-
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
-        for c in self.view_from_model.to_cols_array() {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-        for c in self.clip_scale.iter().chain(&self.clip_w) {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-        b.extend_from_slice(&self.relative_epsilon.to_le_bytes());
-        b.extend_from_slice(&self.min_separation_world.to_le_bytes());
-        b.extend_from_slice(&self.has_previous.to_le_bytes());
-        b.extend_from_slice(&self.normal_cofactor.to_le_bytes());
-        b.resize(Self::SIZE_BYTES as usize, 0);
-        b
     }
 }
 
@@ -372,15 +348,15 @@ pub struct DepthPeeler {
     layout: VertexLayout,
     with_normals: [GraphicsPipeline; 2],
     depth_only: [GraphicsPipeline; 2],
-    count: ComputePipeline,
+    count: ComputePipeline<CountPush>,
 }
 
-/// Push constants of `peel_count.comp`: size in pixels and the coverage slot.
-fn count_push(width: u32, height: u32, layer: u32) -> Vec<u8> {
-    [width as i32, height as i32, layer as i32]
-        .iter()
-        .flat_map(|v| v.to_le_bytes())
-        .collect()
+crate::vk::gpu_block! {
+    /// Push constants of `peel_count.comp`: size in pixels and the coverage slot.
+    struct CountPush {
+        size_px: [i32; 2],
+        layer: i32,
+    }
 }
 
 /// What every layer of one peel shares.
@@ -389,7 +365,7 @@ pub(crate) struct PeelPass<'a> {
     z_clear: f32,
     geometry: &'a PeelGeometry<'a>,
     /// Per draw: the push constants of the first layer and of every later one.
-    pushes: Vec<[Vec<u8>; 2]>,
+    pushes: Vec<[PeelParams; 2]>,
     zbuffer: &'a Image,
     width: u32,
     height: u32,
@@ -414,7 +390,7 @@ impl DepthPeeler {
                 (true, true) => "peel.vert",
                 (true, false) => "peel_face_normal.vert",
             };
-            GraphicsPipeline::new(
+            GraphicsPipeline::new::<PeelParams>(
                 gpu,
                 &GraphicsDesc {
                     vertex_shader,
@@ -428,8 +404,6 @@ impl DepthPeeler {
                     color_formats: colors,
                     depth_format: ZBUFFER_FORMAT,
                     depth_compare: compare,
-                    bindings: vec![BindingKind::SampledImage],
-                    push_constant_bytes: PeelParams::SIZE_BYTES,
                 },
             )
         };
@@ -443,12 +417,7 @@ impl DepthPeeler {
                 make(false, vk::CompareOp::LESS)?,
                 make(false, vk::CompareOp::GREATER)?,
             ],
-            count: ComputePipeline::new(
-                gpu,
-                "peel_count.comp",
-                &[BindingKind::SampledImage, BindingKind::StorageBuffer],
-                12,
-            )?,
+            count: ComputePipeline::new(gpu, "peel_count.comp")?,
         })
     }
 
@@ -496,11 +465,7 @@ impl DepthPeeler {
             pipeline,
             z_clear,
             geometry,
-            pushes: first
-                .iter()
-                .zip(&later)
-                .map(|(a, b)| [a.to_bytes(), b.to_bytes()])
-                .collect(),
+            pushes: first.iter().zip(&later).map(|(a, b)| [*a, *b]).collect(),
             zbuffer,
             width,
             height,
@@ -534,13 +499,12 @@ impl DepthPeeler {
             .iter()
             .zip(&pass.pushes)
             .map(|(d, push)| DrawItem {
-                push: &push[later],
+                push: bytemuck::bytes_of(&push[later]),
                 first_index: d.first_index,
                 index_count: d.index_count,
                 vertex_offset: d.vertex_offset,
             })
             .collect();
-        rec.declare(&[Use::Image(previous, Access::FRAGMENT_SAMPLED_READ)]);
         rec.draw_indexed(&Draw {
             pipeline: pass.pipeline,
             set: &set,
@@ -551,17 +515,11 @@ impl DepthPeeler {
             index_type: pass.geometry.index_type,
             items: &items,
         })?;
-        rec.declare(&[
-            Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ),
-            Use::Buffer(coverage, Access::COMPUTE_STORAGE_READ_WRITE),
-        ]);
-        let groups = [pass.width.div_ceil(8), pass.height.div_ceil(8), 1];
-        rec.dispatch(
-            &self.count,
-            &count_set,
-            &count_push(pass.width, pass.height, slot),
-            groups,
-        )?;
+        let push = CountPush {
+            size_px: [pass.width as i32, pass.height as i32],
+            layer: slot as i32,
+        };
+        rec.dispatch(&self.count, &count_set, &push, [pass.width, pass.height])?;
         Ok(())
     }
 
@@ -794,74 +752,25 @@ fn oct_decode(x: f32, y: f32) -> Vec3 {
     n.normalize_or_zero()
 }
 
+/// The blocks' places in their shaders, for the crate's block test.
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::vk::push_constant_members;
-
-    #[test]
-    fn peel_params_match_the_glsl_block() {
-        for shader in [
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[
+    crate::vk::BlockEntry::push::<PeelParams>(
+        "PeelParams",
+        &[
             "peel.vert",
             "peel_face_normal.vert",
             "peel_depth_only.vert",
             "peel.frag",
             "peel_depth_only.frag",
-        ] {
-            let words = crate::shaders::by_name(shader).expect("compiled");
-            let members = push_constant_members(words).expect("a push-constant block");
-            let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
-            // The optimiser drops members a stage does not read; what remains must sit where
-            // the host writes it.
-            for m in &members {
-                let host = PeelParams::OFFSETS.iter().find(|(n, _)| *n == m.name);
-                match host {
-                    Some((_, off)) => assert_eq!(*off, m.offset_bytes, "{shader}: {}", m.name),
-                    None => assert!(
-                        m.name.is_empty(),
-                        "{shader}: member {} unknown to the host",
-                        m.name
-                    ),
-                }
-            }
-            if members.iter().all(|m| m.name.is_empty()) {
-                let host: Vec<u32> = PeelParams::OFFSETS.iter().map(|(_, o)| *o).collect();
-                assert_eq!(offsets, host[..offsets.len()], "{shader}");
-            }
-        }
-        assert_eq!(
-            PeelParams::new(&test_camera(), 1.0, &PeelSettings::default(), true)
-                .to_bytes()
-                .len(),
-            112
-        );
-    }
+        ],
+    ),
+    crate::vk::BlockEntry::push::<CountPush>("CountPush", &["peel_count.comp"]),
+];
 
-    #[test]
-    fn peel_count_params_match_the_glsl_block() {
-        let words = crate::shaders::by_name("peel_count.comp").expect("compiled");
-        let members = push_constant_members(words).expect("a push-constant block");
-        // size_px at 0, layer at 8, as `count_push` writes them (names may be stripped).
-        let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
-        assert_eq!(offsets, [0, 8]);
-        for (m, name) in members.iter().zip(["size_px", "layer"]) {
-            assert!(m.name.is_empty() || m.name == name, "{}", m.name);
-        }
-        assert_eq!(count_push(3, 4, 5).len(), 12);
-    }
-
-    fn test_camera() -> Camera {
-        Camera::look_at(
-            Vec3::new(0.0, 0.0, 3.0),
-            Vec3::ZERO,
-            Vec3::Y,
-            Projection::Orthographic {
-                height: 2.0,
-                near: 0.1,
-                far: 10.0,
-            },
-        )
-    }
+#[cfg(test)]
+mod tests {
+    use super::*;
 
     #[test]
     fn oct_decode_inverts_the_glsl_encoding() {

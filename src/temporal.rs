@@ -14,10 +14,7 @@ use crate::ao::{AoError, AoMethod, AoOutput, AoParams, AoSettings, OUTPUT_USAGE}
 use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
 use crate::vk::ash::vk;
-use crate::vk::{
-    Access, BindingKind, Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder, Use,
-};
-use glam::DMat4;
+use crate::vk::{Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder};
 
 /// Blend settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -146,8 +143,24 @@ impl Slots {
     }
 }
 
+crate::vk::gpu_block! {
+    /// Host mirror of temporal.comp's push constants.
+    struct TemporalPush {
+        previous_from_current: [[f32; 4]; 4],
+        current_projection: [f32; 4],
+        previous_projection: [f32; 4],
+        size_px: [i32; 2],
+        history_weight: f32,
+        depth_tolerance: f32,
+        normal_min_cos: f32,
+        history_valid: i32,
+        has_normals: i32,
+        max_count: f32,
+    }
+}
+
 pub struct TemporalFilter {
-    pipeline: ComputePipeline,
+    pipeline: ComputePipeline<TemporalPush>,
     slots: Option<Slots>,
     /// The slot the last frame wrote.
     latest: usize,
@@ -156,7 +169,6 @@ pub struct TemporalFilter {
     pub settings: TemporalSettings,
 }
 
-const PUSH_BYTES: u32 = 128;
 /// Largest frame count a history records: far past the ramp's end (9 frames at weight 0.9,
 /// 99 at 0.99), and exact in R32F.
 const MAX_COUNT: f32 = 1024.0;
@@ -164,13 +176,7 @@ const MAX_COUNT: f32 = 1024.0;
 impl TemporalFilter {
     pub fn new(gpu: &Gpu, settings: TemporalSettings) -> Result<Self, AoError> {
         settings.validate()?;
-        use BindingKind::{SampledImage as S, StorageImage as St};
-        let pipeline = ComputePipeline::new(
-            gpu,
-            "temporal.comp",
-            &[S, S, S, S, S, S, S, St, St, St, St],
-            PUSH_BYTES,
-        )?;
+        let pipeline = ComputePipeline::new(gpu, "temporal.comp")?;
         Ok(Self {
             pipeline,
             slots: None,
@@ -283,30 +289,13 @@ impl TemporalFilter {
             Bound::StorageImage(&write.normal),
             Bound::StorageImage(&write.count),
         ])?;
-        let mut inputs = vec![
-            current,
-            &layer0.depth,
-            normal_now,
-            &read.ao,
-            &read.depth,
-            &read.normal,
-            &read.count,
-        ];
-        inputs.sort_by_key(|i| i.handle());
-        inputs.dedup_by_key(|i| i.handle());
-        for img in inputs {
-            rec.declare(&[Use::Image(img, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        for img in [&write.ao, &write.depth, &write.normal, &write.count] {
-            rec.declare(&[Use::Image(img, Access::COMPUTE_STORAGE_WRITE)]);
-        }
-        rec.dispatch(&self.pipeline, &set, &push, [w.div_ceil(8), h.div_ceil(8), 1])?;
+        rec.dispatch(&self.pipeline, &set, &push, [w, h])?;
         self.history_camera = Some(*camera);
         self.latest = 1 - self.latest;
         Ok(&slots.slot[self.latest].ao)
     }
 
-    fn push_constants(&self, camera: &Camera, w: u32, h: u32, has_normals: bool) -> Vec<u8> {
+    fn push_constants(&self, camera: &Camera, w: u32, h: u32, has_normals: bool) -> TemporalPush {
         let (cur_scale, cur_const) = AoParams::projection(camera, w, h);
         let (prev_cam, valid) = match &self.history_camera {
             Some(cam) => (*cam, true),
@@ -316,40 +305,27 @@ impl TemporalFilter {
         // Composed in f64: far from the origin the two view matrices hold large translations
         // that cancel, which f32 would not survive.
         let prev_from_cur = prev_cam.view_from_world.as_dmat4() * camera.view_from_world.as_dmat4().inverse();
-        let m: [f32; 16] = DMat4::to_cols_array(&prev_from_cur).map(|v| v as f32);
-        let mut b = Vec::with_capacity(PUSH_BYTES as usize);
-        for v in m {
-            b.extend_from_slice(&v.to_le_bytes());
+        TemporalPush {
+            previous_from_current: prev_from_cur.as_mat4().to_cols_array_2d(),
+            current_projection: [cur_scale.x, cur_scale.y, cur_const.x, cur_const.y],
+            previous_projection: [prev_scale.x, prev_scale.y, prev_const.x, prev_const.y],
+            size_px: [w as i32, h as i32],
+            history_weight: self.settings.history_weight,
+            depth_tolerance: self.settings.depth_tolerance,
+            normal_min_cos: self.settings.normal_min_cos,
+            history_valid: valid as i32,
+            has_normals: has_normals as i32,
+            max_count: MAX_COUNT,
         }
-        for v in [
-            cur_scale.x,
-            cur_scale.y,
-            cur_const.x,
-            cur_const.y,
-            prev_scale.x,
-            prev_scale.y,
-            prev_const.x,
-            prev_const.y,
-        ] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in [w as i32, h as i32] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in [
-            self.settings.history_weight,
-            self.settings.depth_tolerance,
-            self.settings.normal_min_cos,
-        ] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in [valid as i32, has_normals as i32] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        b.extend_from_slice(&MAX_COUNT.to_le_bytes());
-        b
     }
 }
+
+/// The block's place in its shader, for the crate's block test.
+#[cfg(test)]
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[crate::vk::BlockEntry::push::<TemporalPush>(
+    "TemporalPush",
+    &["temporal.comp"],
+)];
 
 #[cfg(test)]
 mod tests {

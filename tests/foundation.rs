@@ -6,8 +6,8 @@ mod common;
 use common::{f16_to_f32, Validated};
 use layered_ao::vk::ash::vk;
 use layered_ao::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, DeviceChoice, Gpu, GpuOptions, GpuTimer, Image,
-    ImageDesc, MemoryLocation, Use, VkError,
+    Bound, Buffer, ComputePipeline, DeviceChoice, ExternalState, GlslField, Gpu, GpuBlock, GpuOptions,
+    GpuTimer, HostMember, Image, ImageDesc, MemoryLocation, VkError,
 };
 
 fn storage_image(gpu: &Gpu, format: vk::Format, width: u32, height: u32) -> Image {
@@ -21,12 +21,48 @@ fn storage_image(gpu: &Gpu, format: vk::Format, width: u32, height: u32) -> Imag
     Image::new(gpu, &desc, "test image").expect("image")
 }
 
-fn groups(size: u32, local: u32) -> u32 {
-    size.div_ceil(local)
+/// Push constants of roundtrip.comp and copyimage.comp: the image size.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct SizePush {
+    size_px: [i32; 2],
 }
 
-fn ivec2_bytes(x: i32, y: i32) -> Vec<u8> {
-    [x.to_le_bytes(), y.to_le_bytes()].concat()
+impl GpuBlock for SizePush {
+    const MEMBERS: &'static [HostMember] = &[HostMember {
+        name: "size_px",
+        offset_bytes: 0,
+        ty: <[i32; 2] as GlslField>::TYPE,
+    }];
+}
+
+/// Push constants of busywork.comp.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct BusyworkPush {
+    count: u32,
+    iterations: u32,
+}
+
+impl GpuBlock for BusyworkPush {
+    const MEMBERS: &'static [HostMember] = &[
+        HostMember {
+            name: "count",
+            offset_bytes: 0,
+            ty: <u32 as GlslField>::TYPE,
+        },
+        HostMember {
+            name: "iterations",
+            offset_bytes: 4,
+            ty: <u32 as GlslField>::TYPE,
+        },
+    ];
+}
+
+fn size_push(w: u32, h: u32) -> SizePush {
+    SizePush {
+        size_px: [w as i32, h as i32],
+    }
 }
 
 #[test]
@@ -37,17 +73,7 @@ fn compute_round_trip_is_exact_in_three_formats() {
     let r32 = storage_image(&v.gpu, vk::Format::R32_SFLOAT, w, h);
     let rg16 = storage_image(&v.gpu, vk::Format::R16G16_SFLOAT, w, h);
     let r8 = storage_image(&v.gpu, vk::Format::R8_UNORM, w, h);
-    let pipeline = ComputePipeline::new(
-        &v.gpu,
-        "roundtrip.comp",
-        &[
-            BindingKind::StorageImage,
-            BindingKind::StorageImage,
-            BindingKind::StorageImage,
-        ],
-        8,
-    )
-    .expect("pipeline");
+    let pipeline = ComputePipeline::<SizePush>::new(&v.gpu, "roundtrip.comp").expect("pipeline");
     let set = pipeline
         .descriptor_set(&[
             Bound::StorageImage(&r32),
@@ -56,19 +82,7 @@ fn compute_round_trip_is_exact_in_three_formats() {
         ])
         .expect("set");
     v.gpu
-        .submit_once(|rec| {
-            rec.declare(&[
-                Use::Image(&r32, Access::COMPUTE_STORAGE_WRITE),
-                Use::Image(&rg16, Access::COMPUTE_STORAGE_WRITE),
-                Use::Image(&r8, Access::COMPUTE_STORAGE_WRITE),
-            ]);
-            rec.dispatch(
-                &pipeline,
-                &set,
-                &ivec2_bytes(w as i32, h as i32),
-                [groups(w, 8), groups(h, 8), 1],
-            )
-        })
+        .submit_once(|rec| rec.dispatch(&pipeline, &set, &size_push(w, h), [w, h]))
         .expect("submit");
 
     let got32 = v.gpu.read_image_f32(&r32, 0).expect("read r32f");
@@ -92,9 +106,11 @@ fn compute_round_trip_is_exact_in_three_formats() {
 }
 
 /// Records two dispatches of `copyimage.comp`: a -> b, then b -> a. The second reads what the
-/// first wrote; it declares its uses only when `declare_second` is set, so without it no
-/// barrier orders the read after the write.
-fn producer_then_consumer(v: &Validated, declare_second: bool) {
+/// first wrote. Binding a resource declares its use, so the recorder places the barrier
+/// between them; with `hide_the_write`, `b`'s tracked state is overwritten in between (as an
+/// engine does with `set_external_state`) to say nothing wrote it, so no barrier orders the
+/// read after the write.
+fn producer_then_consumer(v: &Validated, hide_the_write: bool) {
     let desc = ImageDesc {
         format: vk::Format::R32_SFLOAT,
         width: 16,
@@ -104,30 +120,26 @@ fn producer_then_consumer(v: &Validated, declare_second: bool) {
     };
     let a = Image::new(&v.gpu, &desc, "a").expect("image a");
     let b = Image::new(&v.gpu, &desc, "b").expect("image b");
-    let pipeline =
-        ComputePipeline::new(&v.gpu, "copyimage.comp", &[BindingKind::StorageImage; 2], 8).expect("pipeline");
+    let pipeline = ComputePipeline::<SizePush>::new(&v.gpu, "copyimage.comp").expect("pipeline");
     let a_to_b = pipeline
         .descriptor_set(&[Bound::StorageImage(&a), Bound::StorageImage(&b)])
         .expect("set");
     let b_to_a = pipeline
         .descriptor_set(&[Bound::StorageImage(&b), Bound::StorageImage(&a)])
         .expect("set");
-    let push = ivec2_bytes(16, 16);
+    let push = size_push(16, 16);
     v.gpu
         .submit_once(|rec| {
             rec.clear_color(&a, [1.0; 4]);
-            rec.declare(&[
-                Use::Image(&a, Access::COMPUTE_STORAGE_READ),
-                Use::Image(&b, Access::COMPUTE_STORAGE_WRITE),
-            ]);
-            rec.dispatch(&pipeline, &a_to_b, &push, [2, 2, 1])?;
-            if declare_second {
-                rec.declare(&[
-                    Use::Image(&b, Access::COMPUTE_STORAGE_READ),
-                    Use::Image(&a, Access::COMPUTE_STORAGE_WRITE),
-                ]);
+            rec.dispatch(&pipeline, &a_to_b, &push, [16, 16])?;
+            if hide_the_write {
+                b.set_external_state(ExternalState::new(
+                    vk::ImageLayout::GENERAL,
+                    vk::PipelineStageFlags2::NONE,
+                    vk::AccessFlags2::NONE,
+                ));
             }
-            rec.dispatch(&pipeline, &b_to_a, &push, [2, 2, 1])
+            rec.dispatch(&pipeline, &b_to_a, &push, [16, 16])
         })
         .expect("submit");
 }
@@ -135,7 +147,7 @@ fn producer_then_consumer(v: &Validated, declare_second: bool) {
 #[test]
 fn monitor_catches_a_missing_barrier_and_stays_silent_with_it() {
     let v = Validated::new();
-    producer_then_consumer(&v, false);
+    producer_then_consumer(&v, true);
     let caught = v.monitor.counts();
     assert!(
         caught.total() > 0,
@@ -147,7 +159,7 @@ fn monitor_catches_a_missing_barrier_and_stays_silent_with_it() {
         v.monitor.messages()
     );
     v.monitor.reset();
-    producer_then_consumer(&v, true);
+    producer_then_consumer(&v, false);
     v.finish();
 }
 
@@ -163,26 +175,26 @@ fn timestamps_order_small_and_large_work() {
         "acc",
     )
     .expect("buffer");
-    let pipeline =
-        ComputePipeline::new(&v.gpu, "busywork.comp", &[BindingKind::StorageBuffer], 8).expect("pipeline");
+    let pipeline = ComputePipeline::<BusyworkPush>::new(&v.gpu, "busywork.comp").expect("pipeline");
     let set = pipeline
         .descriptor_set(&[Bound::StorageBuffer(&buffer)])
         .expect("set");
     let timer = GpuTimer::new(&v.gpu, 4).expect("timer");
     // 1 vs 2000 hash iterations per invocation: three orders of magnitude apart, so noise on a
     // shared machine cannot swap them.
-    let small = [count.to_le_bytes(), 1u32.to_le_bytes()].concat();
-    let large = [count.to_le_bytes(), 2000u32.to_le_bytes()].concat();
+    let small = BusyworkPush { count, iterations: 1 };
+    let large = BusyworkPush {
+        count,
+        iterations: 2000,
+    };
     v.gpu
         .submit_once(|rec| {
             rec.fill_buffer(&buffer, 0);
             rec.begin_region(&timer, "small")?;
-            rec.declare(&[Use::Buffer(&buffer, Access::COMPUTE_STORAGE_READ_WRITE)]);
-            rec.dispatch(&pipeline, &set, &small, [groups(count, 64), 1, 1])?;
+            rec.dispatch(&pipeline, &set, &small, [count, 1])?;
             rec.end_region(&timer, "small")?;
             rec.begin_region(&timer, "large")?;
-            rec.declare(&[Use::Buffer(&buffer, Access::COMPUTE_STORAGE_READ_WRITE)]);
-            rec.dispatch(&pipeline, &set, &large, [groups(count, 64), 1, 1])?;
+            rec.dispatch(&pipeline, &set, &large, [count, 1])?;
             rec.end_region(&timer, "large")
         })
         .expect("submit");
@@ -309,7 +321,7 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
         Err(VkError::InvalidArgument(_))
     ));
     assert!(matches!(
-        ComputePipeline::new(&v.gpu, "nope.comp", &[], 0),
+        ComputePipeline::<()>::new(&v.gpu, "nope.comp"),
         Err(VkError::UnknownShader(_))
     ));
     // A storage binding given an image without STORAGE usage is refused before Vulkan sees it.
@@ -323,29 +335,50 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
         "sampled only",
     )
     .expect("image");
-    let p =
-        ComputePipeline::new(&v.gpu, "roundtrip.comp", &[BindingKind::StorageImage; 3], 8).expect("pipeline");
+    let p = ComputePipeline::<SizePush>::new(&v.gpu, "roundtrip.comp").expect("pipeline");
     let r = p.descriptor_set(&[
         Bound::StorageImage(&sampled_only),
         Bound::StorageImage(&sampled_only),
         Bound::StorageImage(&sampled_only),
     ]);
     assert!(matches!(r, Err(VkError::InvalidArgument(_))));
-    // Wrong push-constant size is refused at record time.
+    // A host push block that does not mirror the shader's is refused when the pipeline is
+    // made: roundtrip.comp's block is an ivec2, not two uints.
+    assert!(matches!(
+        ComputePipeline::<BusyworkPush>::new(&v.gpu, "roundtrip.comp"),
+        Err(VkError::InvalidArgument(_))
+    ));
+    // The same image in three storage slots is one use with the accesses merged ...
     let img = storage_image(&v.gpu, vk::Format::R32_SFLOAT, 4, 4);
     let set = p.descriptor_set(&[
         Bound::StorageImage(&img),
         Bound::StorageImage(&img),
         Bound::StorageImage(&img),
     ]);
-    // Three bindings of the same image with three formats would mismatch the shader; only the
-    // size check is exercised here, so nothing is dispatched.
-    let set = set.expect("set");
+    let set = set.expect("one use");
+    // ... but one image bound as sampled and as storage in one dispatch would have to be in
+    // two layouts at once: refused (blur.comp samples its input and stores its output).
+    let both = Image::new(
+        &v.gpu,
+        &ImageDesc {
+            width: 4,
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::STORAGE,
+            ..zero
+        },
+        "sampled and storage",
+    )
+    .expect("image");
+    let blur = ComputePipeline::<layered_ao::ao::blur::BlurParams>::new(&v.gpu, "blur.comp").expect("blur");
     assert!(matches!(
-        v.gpu
-            .submit_once(|rec| rec.dispatch(&p, &set, &[0u8; 4], [1, 1, 1])),
+        blur.descriptor_set(&[
+            Bound::SampledImage(&both),
+            Bound::StorageImage(&both),
+            Bound::SampledImage(&both),
+            Bound::SampledImage(&both),
+        ]),
         Err(VkError::InvalidArgument(_))
     ));
+    drop((blur, both));
     drop(set);
     drop((p, img, sampled_only));
     v.finish();

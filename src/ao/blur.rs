@@ -12,7 +12,7 @@
 use super::AoError;
 use crate::camera::{Camera, Projection};
 use crate::vk::ash::vk;
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, Image, Recorder, Use, VkResult};
+use crate::vk::{Bound, ComputePipeline, Gpu, Image, Recorder, VkResult};
 
 pub const SHADER: &str = "blur.comp";
 
@@ -72,49 +72,22 @@ impl BlurSettings {
     }
 }
 
-/// Host mirror of the GLSL `BlurParams` push-constant block (std430); the layout test at the
-/// end of this file compares it with the SPIR-V.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BlurParams {
-    pub size_px: [i32; 2],
-    pub step_px: [i32; 2],
-    pub radius_px: i32,
-    pub use_normals: i32,
-    pub perspective: i32,
-    pub sharpness: f32,
-    pub sigma_px: f32,
-}
-
-impl BlurParams {
-    /// Byte offsets in declaration order.
-    pub const OFFSETS: [(&'static str, u32); 7] = [
-        ("size_px", 0),
-        ("step_px", 8),
-        ("radius_px", 16),
-        ("use_normals", 20),
-        ("perspective", 24),
-        ("sharpness", 28),
-        ("sigma_px", 32),
-    ];
-    pub const SIZE_BYTES: u32 = 36;
-
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
-        for v in self.size_px.iter().chain(&self.step_px) {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in [self.radius_px, self.use_normals, self.perspective] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        b.extend_from_slice(&self.sharpness.to_le_bytes());
-        b.extend_from_slice(&self.sigma_px.to_le_bytes());
-        b
+crate::vk::gpu_block! {
+    /// Host mirror of the GLSL `BlurParams` push-constant block (std430).
+    pub struct BlurParams {
+        pub size_px: [i32; 2],
+        pub step_px: [i32; 2],
+        pub radius_px: i32,
+        pub use_normals: i32,
+        pub perspective: i32,
+        pub sharpness: f32,
+        pub sigma_px: f32,
     }
 }
 
 /// The blur pipeline, created once.
 pub struct BlurPass {
-    pipeline: ComputePipeline,
+    pipeline: ComputePipeline<BlurParams>,
 }
 
 /// The images one blur reads and writes.
@@ -131,14 +104,8 @@ pub struct BlurTargets<'r> {
 
 impl BlurPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
-        let bindings = [
-            BindingKind::SampledImage,
-            BindingKind::StorageImage,
-            BindingKind::SampledImage,
-            BindingKind::SampledImage,
-        ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, SHADER, &bindings, BlurParams::SIZE_BYTES)?,
+            pipeline: ComputePipeline::new(gpu, SHADER)?,
         })
     }
 
@@ -163,7 +130,6 @@ impl BlurPass {
             sharpness: settings.sharpness,
             sigma_px: settings.sigma_px(),
         };
-        let groups = [width.div_ceil(8), height.div_ceil(8), 1];
         // (source, destination, step): ao -> scratch along x, scratch -> ao along y.
         for (src, dst, step) in [
             (targets.ao, targets.scratch, [1, 0]),
@@ -176,13 +142,7 @@ impl BlurPass {
                 Bound::SampledImage(targets.depth),
                 Bound::SampledImage(normal),
             ])?;
-            rec.declare(&[
-                Use::Image(src, Access::COMPUTE_SAMPLED_READ),
-                Use::Image(dst, Access::COMPUTE_STORAGE_WRITE),
-                Use::Image(targets.depth, Access::COMPUTE_SAMPLED_READ),
-                Use::Image(normal, Access::COMPUTE_SAMPLED_READ),
-            ]);
-            rec.dispatch(&self.pipeline, &set, &params.to_bytes(), groups)?;
+            rec.dispatch(&self.pipeline, &set, &params, [width, height])?;
         }
         Ok(())
     }
@@ -193,38 +153,14 @@ pub const SCRATCH_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
     vk::ImageUsageFlags::STORAGE.as_raw() | vk::ImageUsageFlags::SAMPLED.as_raw(),
 );
 
+/// The block's place in its shader, for the crate's block test.
+#[cfg(test)]
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] =
+    &[crate::vk::BlockEntry::push::<BlurParams>("BlurParams", &[SHADER])];
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vk::push_constant_members;
-
-    #[test]
-    fn blur_params_match_the_glsl_block() {
-        let words = crate::shaders::by_name(SHADER).expect("compiled");
-        let members = push_constant_members(words).expect("a push-constant block");
-        let names: Vec<&str> = members.iter().map(|m| m.name.as_str()).collect();
-        let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
-        let host_names: Vec<&str> = BlurParams::OFFSETS.iter().map(|(n, _)| *n).collect();
-        let host_offsets: Vec<u32> = BlurParams::OFFSETS.iter().map(|(_, o)| *o).collect();
-        // The kernel reads every member, so the optimiser keeps them all.
-        if names.iter().all(|n| !n.is_empty()) {
-            assert_eq!(names, host_names);
-        }
-        assert_eq!(offsets, host_offsets);
-        let bytes = BlurParams {
-            size_px: [1, 2],
-            step_px: [1, 0],
-            radius_px: 4,
-            use_normals: 1,
-            perspective: 1,
-            sharpness: 50.0,
-            sigma_px: 2.0,
-        }
-        .to_bytes();
-        assert_eq!(bytes.len() as u32, BlurParams::SIZE_BYTES);
-        // The last member sits at its offset.
-        assert_eq!(&bytes[32..36], &2.0f32.to_le_bytes());
-    }
 
     #[test]
     fn settings_are_validated() {

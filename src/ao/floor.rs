@@ -4,8 +4,8 @@
 
 use super::{AoError, AoMethod, AoParams, AoSettings, AoTargets};
 use crate::camera::Camera;
-use crate::peel::{LayeredGBuffer, MAX_LAYERS};
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, Recorder, Use};
+use crate::peel::LayeredGBuffer;
+use crate::vk::{Bound, ComputePipeline, Gpu, Recorder};
 
 /// Samples per pixel a method's kernel takes for these settings; each sample reads up to every
 /// layer. An upper bound: kernels stop early when a ray is blocked or leaves the screen.
@@ -26,13 +26,8 @@ pub struct FetchFloor {
 
 impl FetchFloor {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
-        let bindings = [
-            BindingKind::UniformBuffer,
-            BindingKind::StorageImage,
-            BindingKind::SampledImageArray(MAX_LAYERS),
-        ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, "fetch_floor.comp", &bindings, 0)?,
+            pipeline: ComputePipeline::new(gpu, "fetch_floor.comp")?,
         })
     }
 
@@ -64,23 +59,13 @@ impl FetchFloor {
         let mut params = AoParams::for_frame(camera, width, height, gbuffer.layers.len() as u32, settings);
         params.directions = samples_per_pixel(settings) as i32;
         params.steps = 1;
-        rec.update_buffer(&targets.params, &params.to_bytes())?;
+        rec.update_buffer(&targets.params, params.to_bytes())?;
         let set = self.pipeline.descriptor_set(&[
             Bound::UniformBuffer(&targets.params),
             Bound::StorageImage(&targets.image),
             Bound::SampledImages(&depths),
         ])?;
-        rec.declare(&[Use::Buffer(&targets.params, Access::COMPUTE_UNIFORM_READ)]);
-        for layer in &gbuffer.layers {
-            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        rec.declare(&[Use::Image(&targets.image, Access::COMPUTE_STORAGE_WRITE)]);
-        rec.dispatch(
-            &self.pipeline,
-            &set,
-            &[],
-            [width.div_ceil(8), height.div_ceil(8), 1],
-        )?;
+        rec.dispatch(&self.pipeline, &set, &(), [width, height])?;
         Ok(())
     }
 

@@ -10,7 +10,7 @@ pub mod blur;
 pub mod floor;
 pub mod gtao;
 pub mod hbao;
-mod params;
+pub(crate) mod params;
 pub mod ssao;
 pub mod ssao_normal;
 pub mod tile_classify;
@@ -23,8 +23,7 @@ use crate::camera::Camera;
 use crate::peel::{LayeredGBuffer, MAX_LAYERS};
 use crate::vk::ash::vk;
 use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation,
-    Recorder, Use, VkError,
+    Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation, Recorder, VkError,
 };
 use std::fmt;
 
@@ -381,17 +380,7 @@ impl AoPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
         let mut pipelines = Vec::new();
         for m in AoMethod::ALL {
-            let mut bindings = vec![
-                BindingKind::UniformBuffer,
-                BindingKind::StorageImage,
-                BindingKind::SampledImageArray(MAX_LAYERS),
-            ];
-            if m.uses_normals() {
-                bindings.push(BindingKind::SampledImage);
-            }
-            // The tile list (include/tiles.glsl), after the kernel's own bindings.
-            bindings.push(BindingKind::StorageBuffer);
-            pipelines.push((m, ComputePipeline::new(gpu, m.shader(), &bindings, 0)?));
+            pipelines.push((m, ComputePipeline::new(gpu, m.shader())?));
         }
         Ok(Self {
             pipelines,
@@ -504,7 +493,7 @@ impl AoPass {
             .as_ref()
             .filter(|_| settings.tiles.used(width, height, layer_count));
         let Some(tiles) = tiles else {
-            rec.update_buffer(&targets.params, &params.to_bytes())?;
+            rec.update_buffer(&targets.params, params.to_bytes())?;
             let set = self.kernel_set(
                 pipeline,
                 &targets.params,
@@ -513,8 +502,7 @@ impl AoPass {
                 normal,
                 &targets.params,
             )?;
-            self.declare_kernel_uses(rec, &targets.params, targets, gbuffer, normal, &targets.params);
-            rec.dispatch(pipeline, &set, &[], [width.div_ceil(8), height.div_ceil(8), 1])?;
+            rec.dispatch(pipeline, &set, &(), [width, height])?;
             return self.record_blur(rec, first, camera, settings, targets);
         };
         let count = tiles.tile_count() as i32;
@@ -525,18 +513,16 @@ impl AoPass {
         single.layer_count = 1;
         single.deeper_layers_empty = 1;
         single.tile_list_offset = count;
-        rec.update_buffer(&targets.params, &params.to_bytes())?;
-        rec.update_buffer(&tiles.single_params, &single.to_bytes())?;
+        rec.update_buffer(&targets.params, params.to_bytes())?;
+        rec.update_buffer(&tiles.single_params, single.to_bytes())?;
         self.tiles
-            .record(rec, &targets.params, &targets.image, gbuffer, &depths, tiles)?;
+            .record(rec, &targets.params, &targets.image, &depths, tiles)?;
         for (ubo, offset) in [
             (&tiles.single_params, tile_classify::DISPATCH_OFFSETS_BYTES[0]),
             (&targets.params, tile_classify::DISPATCH_OFFSETS_BYTES[1]),
         ] {
             let set = self.kernel_set(pipeline, ubo, targets, &depths, normal, &tiles.tiles)?;
-            self.declare_kernel_uses(rec, ubo, targets, gbuffer, normal, &tiles.tiles);
-            rec.declare(&[Use::Buffer(&tiles.dispatch, Access::INDIRECT_READ)]);
-            rec.dispatch_indirect(pipeline, &set, &[], &tiles.dispatch, offset)?;
+            rec.dispatch_indirect(pipeline, &set, &(), &tiles.dispatch, offset)?;
         }
         self.record_blur(rec, first, camera, settings, targets)
     }
@@ -562,28 +548,6 @@ impl AoPass {
         }
         resources.push(Bound::StorageBuffer(tile_list));
         Ok(pipeline.descriptor_set(&resources)?)
-    }
-
-    fn declare_kernel_uses(
-        &self,
-        rec: &mut Recorder<'_>,
-        params: &Buffer,
-        targets: &AoTargets,
-        gbuffer: &LayeredGBuffer,
-        normal: Option<&Image>,
-        tile_list: &Buffer,
-    ) {
-        rec.declare(&[
-            Use::Buffer(params, Access::COMPUTE_UNIFORM_READ),
-            Use::Buffer(tile_list, Access::COMPUTE_STORAGE_READ),
-        ]);
-        for layer in &gbuffer.layers {
-            rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        if let Some(n) = normal {
-            rec.declare(&[Use::Image(n, Access::COMPUTE_SAMPLED_READ)]);
-        }
-        rec.declare(&[Use::Image(&targets.image, Access::COMPUTE_STORAGE_WRITE)]);
     }
 
     fn record_blur(
@@ -619,45 +583,4 @@ pub(crate) fn layer_depth_slots(gbuffer: &LayeredGBuffer) -> Option<Vec<&Image>>
             .map(|k| &gbuffer.layers.get(k).unwrap_or(first).depth)
             .collect(),
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ao_params_match_the_glsl_block() {
-        for m in AoMethod::ALL {
-            let words = crate::shaders::by_name(m.shader()).expect("compiled");
-            let offsets = crate::vk::uniform_block_offsets(words, 0, 0).expect("AoParams block");
-            let host: Vec<u32> = AoParams::OFFSETS.iter().map(|(_, o)| *o).collect();
-            assert_eq!(&offsets[..host.len()], &host[..], "{}", m.shader());
-        }
-        assert_eq!(
-            AoParams { ..test_params() }.to_bytes().len(),
-            AoParams::SIZE_BYTES,
-            "host buffer size"
-        );
-    }
-
-    fn test_params() -> AoParams {
-        AoParams {
-            size_px: [1, 1],
-            inv_size_px: glam::Vec2::ONE,
-            half_extent_per_depth: glam::Vec2::ONE,
-            half_extent_const: glam::Vec2::ZERO,
-            radius_world: 1.0,
-            radius_px_max: 1.0,
-            bias: 0.0,
-            intensity: 1.0,
-            directions: 1,
-            steps: 1,
-            layer_count: 1,
-            frame_index: 0,
-            thickness_world: 1.0,
-            falloff_fraction: 1.0,
-            deeper_layers_empty: 0,
-            tile_list_offset: -1,
-        }
-    }
 }

@@ -1,54 +1,38 @@
-//! Host mirror of the GLSL `AoParams` block (shaders-glsl/include/ao_common.glsl), std140.
+//! Host mirror of the GLSL `AoParams` block (shaders-glsl/include/ao_common.glsl), std140;
+//! the crate's block test checks it against every kernel's SPIR-V.
 
 use crate::camera::{Camera, Projection};
 use crate::vk::ash::vk;
 use crate::vk::{Buffer, Gpu, MemoryLocation, VkError};
 use glam::Vec2;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AoParams {
-    pub size_px: [i32; 2],
-    pub inv_size_px: Vec2,
-    pub half_extent_per_depth: Vec2,
-    pub half_extent_const: Vec2,
-    pub radius_world: f32,
-    pub radius_px_max: f32,
-    pub bias: f32,
-    pub intensity: f32,
-    pub directions: i32,
-    pub steps: i32,
-    pub layer_count: i32,
-    pub frame_index: u32,
-    pub thickness_world: f32,
-    pub falloff_fraction: f32,
-    /// 1 when the layers from `layer_count` on are known to be empty wherever this dispatch
-    /// fetches (the single-layer tile list), so a missing exit reads as an open surface.
-    pub deeper_layers_empty: i32,
-    /// Start of this dispatch's tile list in the tile buffer; -1 for a whole-image dispatch.
-    pub tile_list_offset: i32,
+crate::vk::gpu_block! {
+    /// The kernels' parameter block (std140, binding 0 of every AO kernel).
+    pub struct AoParams {
+        pub size_px: [i32; 2],
+        pub inv_size_px: [f32; 2],
+        pub half_extent_per_depth: [f32; 2],
+        pub half_extent_const: [f32; 2],
+        pub radius_world: f32,
+        pub radius_px_max: f32,
+        pub bias: f32,
+        pub intensity: f32,
+        pub directions: i32,
+        pub steps: i32,
+        pub layer_count: i32,
+        pub frame_index: u32,
+        pub thickness_world: f32,
+        pub falloff_fraction: f32,
+        /// 1 when the layers from `layer_count` on are known to be empty wherever this dispatch
+        /// fetches (the single-layer tile list), so a missing exit reads as an open surface.
+        pub deeper_layers_empty: i32,
+        /// Start of this dispatch's tile list in the tile buffer; -1 for a whole-image dispatch.
+        pub tile_list_offset: i32,
+    }
 }
 
 impl AoParams {
-    /// std140 offsets in declaration order; the layout test compares them with the SPIR-V.
-    pub const OFFSETS: [(&'static str, u32); 16] = [
-        ("size_px", 0),
-        ("inv_size_px", 8),
-        ("half_extent_per_depth", 16),
-        ("half_extent_const", 24),
-        ("radius_world", 32),
-        ("radius_px_max", 36),
-        ("bias", 40),
-        ("intensity", 44),
-        ("directions", 48),
-        ("steps", 52),
-        ("layer_count", 56),
-        ("frame_index", 60),
-        ("thickness_world", 64),
-        ("falloff_fraction", 68),
-        ("deeper_layers_empty", 72),
-        ("tile_list_offset", 76),
-    ];
-    pub const SIZE_BYTES: usize = 80;
+    pub const SIZE_BYTES: usize = std::mem::size_of::<AoParams>();
 
     /// The parameters of one frame: projection from the camera and size, the rest from the
     /// settings; `layer_count` is the number of peeled layers.
@@ -62,9 +46,9 @@ impl AoParams {
         let (per_depth, constant) = Self::projection(camera, width, height);
         AoParams {
             size_px: [width as i32, height as i32],
-            inv_size_px: Vec2::new(1.0 / width as f32, 1.0 / height as f32),
-            half_extent_per_depth: per_depth,
-            half_extent_const: constant,
+            inv_size_px: [1.0 / width as f32, 1.0 / height as f32],
+            half_extent_per_depth: per_depth.to_array(),
+            half_extent_const: constant.to_array(),
             radius_world: settings.radius,
             radius_px_max: settings.radius_px_max,
             bias: settings.bias,
@@ -101,34 +85,26 @@ impl AoParams {
             MemoryLocation::CpuToGpu,
             name,
         )?;
-        ubo.write_bytes(&self.to_bytes())?;
+        ubo.write_bytes(self.to_bytes())?;
         Ok(ubo)
     }
 
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(Self::SIZE_BYTES);
-        out.extend_from_slice(&self.size_px[0].to_le_bytes());
-        out.extend_from_slice(&self.size_px[1].to_le_bytes());
-        for v in [
-            self.inv_size_px,
-            self.half_extent_per_depth,
-            self.half_extent_const,
-        ] {
-            out.extend_from_slice(&v.x.to_le_bytes());
-            out.extend_from_slice(&v.y.to_le_bytes());
-        }
-        for v in [self.radius_world, self.radius_px_max, self.bias, self.intensity] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        for v in [self.directions, self.steps, self.layer_count] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        out.extend_from_slice(&self.frame_index.to_le_bytes());
-        out.extend_from_slice(&self.thickness_world.to_le_bytes());
-        out.extend_from_slice(&self.falloff_fraction.to_le_bytes());
-        out.extend_from_slice(&self.deeper_layers_empty.to_le_bytes());
-        out.extend_from_slice(&self.tile_list_offset.to_le_bytes());
-        out.resize(Self::SIZE_BYTES, 0);
-        out
+    pub fn to_bytes(&self) -> &[u8] {
+        bytemuck::bytes_of(self)
     }
 }
+
+/// The block's place in its shaders, for the crate's block test.
+#[cfg(test)]
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[crate::vk::BlockEntry::uniform::<AoParams>(
+    "AoParams",
+    &[
+        "ssao.comp",
+        "ssao_normal.comp",
+        "hbao.comp",
+        "gtao.comp",
+        "fetch_floor.comp",
+        "tile_classify.comp",
+    ],
+    0,
+)];

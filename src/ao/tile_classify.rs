@@ -16,11 +16,8 @@
 //! they do after reading the empty layer. The output is the same, bit for bit (tests/plan.rs).
 
 use super::{AoError, AoParams};
-use crate::peel::{LayeredGBuffer, MAX_LAYERS};
 use crate::vk::ash::vk;
-use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, Image, MemoryLocation, Recorder, Use,
-};
+use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, MemoryLocation, Recorder};
 
 /// Tile edge in pixels: the kernels' workgroup is 8x8, one workgroup per tile.
 pub const TILE_PX: u32 = 8;
@@ -31,7 +28,15 @@ pub const DISPATCH_BUFFER_BYTES: u64 = 32;
 /// Words per tile in the tile buffer: its classification, its slot in the single-layer list and
 /// its slot in the multi-layer list (a tile lands in one list, but either may hold every tile).
 pub const WORDS_PER_TILE: u64 = 3;
-const PUSH_BYTES: u32 = 16;
+
+crate::vk::gpu_block! {
+    /// Host mirror of tile_classify.comp's push constants.
+    struct ClassifyPush {
+        tiles: [i32; 2],
+        stage: i32,
+        pad: i32,
+    }
+}
 
 /// When the AO kernels run over tile lists instead of over the whole image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -150,20 +155,13 @@ impl TileTargets {
 
 /// The classification pipeline.
 pub struct TilePass {
-    pipeline: ComputePipeline,
+    pipeline: ComputePipeline<ClassifyPush>,
 }
 
 impl TilePass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
-        let bindings = [
-            BindingKind::UniformBuffer,
-            BindingKind::StorageImage,
-            BindingKind::SampledImageArray(MAX_LAYERS),
-            BindingKind::StorageBuffer,
-            BindingKind::StorageBuffer,
-        ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, "tile_classify.comp", &bindings, PUSH_BYTES)?,
+            pipeline: ComputePipeline::new(gpu, "tile_classify.comp")?,
         })
     }
 
@@ -176,7 +174,6 @@ impl TilePass {
         rec: &mut Recorder<'_>,
         params: &Buffer,
         ao_image: &Image,
-        gbuffer: &LayeredGBuffer,
         depths: &[&Image],
         tiles: &TileTargets,
     ) -> Result<(), AoError> {
@@ -195,24 +192,21 @@ impl TilePass {
         ])?;
         let (tx, ty) = tiles.grid;
         for stage in 0..2i32 {
-            let mut push = Vec::with_capacity(PUSH_BYTES as usize);
-            for v in [tx as i32, ty as i32, stage, 0] {
-                push.extend_from_slice(&v.to_le_bytes());
-            }
-            rec.declare(&[Use::Buffer(params, Access::COMPUTE_UNIFORM_READ)]);
-            for layer in &gbuffer.layers {
-                rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            // Stage 0 writes the sky-only tiles' AO.
-            rec.declare(&[
-                Use::Image(ao_image, Access::COMPUTE_STORAGE_WRITE),
-                Use::Buffer(&tiles.tiles, Access::COMPUTE_STORAGE_READ_WRITE),
-                Use::Buffer(&tiles.dispatch, Access::COMPUTE_STORAGE_READ_WRITE),
-            ]);
-            // Both stages: one invocation per tile.
-            let groups = [tx.div_ceil(8), ty.div_ceil(8), 1];
-            rec.dispatch(&self.pipeline, &set, &push, groups)?;
+            let push = ClassifyPush {
+                tiles: [tx as i32, ty as i32],
+                stage,
+                pad: 0,
+            };
+            // Both stages: one invocation per tile; stage 0 writes the sky-only tiles' AO.
+            rec.dispatch(&self.pipeline, &set, &push, [tx, ty])?;
         }
         Ok(())
     }
 }
+
+/// The block's place in its shader, for the crate's block test.
+#[cfg(test)]
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[crate::vk::BlockEntry::push::<ClassifyPush>(
+    "ClassifyPush",
+    &["tile_classify.comp"],
+)];

@@ -7,10 +7,7 @@
 //! blending.
 
 use crate::vk::ash::vk;
-use crate::vk::{
-    format_features, Access, BindingKind, Blend, Bound, FullscreenPipeline, Gpu, Image, Recorder, Use,
-    VkError, VkResult,
-};
+use crate::vk::{format_features, Blend, Bound, FullscreenPipeline, Gpu, Image, Recorder, VkError, VkResult};
 
 /// The pass's shaders under `shaders-glsl/`.
 pub const VERTEX_SHADER: &str = "ao_output.vert";
@@ -49,14 +46,7 @@ impl AoOutputPass {
             OutputMode::Store => Blend::Replace,
             OutputMode::Multiply => Blend::Multiply,
         };
-        let pipeline = FullscreenPipeline::new(
-            gpu,
-            VERTEX_SHADER,
-            FRAGMENT_SHADER,
-            &[BindingKind::SampledImage],
-            format,
-            blend,
-        )?;
+        let pipeline = FullscreenPipeline::new(gpu, VERTEX_SHADER, FRAGMENT_SHADER, format, blend)?;
         Ok(Self { pipeline, mode })
     }
 
@@ -79,7 +69,6 @@ impl AoOutputPass {
             )));
         }
         let set = self.pipeline.descriptor_set(&[Bound::SampledImage(ao)])?;
-        rec.declare(&[Use::Image(ao, Access::FRAGMENT_SAMPLED_READ)]);
         rec.draw_fullscreen(&self.pipeline, &set, target)
     }
 }

@@ -19,7 +19,7 @@ use crate::ao::AoParams;
 use crate::camera::{Camera, DepthMode, Projection};
 use crate::peel::Layer;
 use crate::vk::ash::vk;
-use crate::vk::{Access, BindingKind, Bound, ComputePipeline, Gpu, Image, Recorder, Use, VkError, VkResult};
+use crate::vk::{Bound, ComputePipeline, Gpu, Image, Recorder, VkError, VkResult};
 use glam::{Mat3, Mat4};
 
 /// The import's compute shader under `shaders-glsl/`.
@@ -111,42 +111,28 @@ impl NormalsDesc {
     }
 }
 
-/// Host mirror of the GLSL `ImportParams` push-constant block.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ImportParams {
-    /// Rotation of world-space engine normals into view space (identity otherwise).
-    pub view_from_world: Mat4,
-    pub size_px: [i32; 2],
-    /// View position = ndc * (per_depth * d + const), as [`AoParams::projection`] gives them.
-    pub half_extent_per_depth: glam::Vec2,
-    pub half_extent_const: glam::Vec2,
-    pub near_world: f32,
-    /// near / far; 0 for an infinite far plane.
-    pub near_over_far: f32,
-    /// far - near (orthographic decode); 0 for an infinite far plane.
-    pub depth_range_world: f32,
-    /// 0 standard, 1 reversed, 2 reversed-infinite, 3 orthographic.
-    pub depth_mode: i32,
-    /// 0 reconstruct, 1 signed xyz, 2 unsigned xyz, 3 octahedral.
-    pub normal_source: i32,
+crate::vk::gpu_block! {
+    /// Host mirror of the GLSL `ImportParams` push-constant block.
+    pub struct ImportParams {
+        /// Rotation of world-space engine normals into view space (identity otherwise).
+        pub view_from_world: [[f32; 4]; 4],
+        pub size_px: [i32; 2],
+        /// View position = ndc * (per_depth * d + const), as [`AoParams::projection`] gives them.
+        pub half_extent_per_depth: [f32; 2],
+        pub half_extent_const: [f32; 2],
+        pub near_world: f32,
+        /// near / far; 0 for an infinite far plane.
+        pub near_over_far: f32,
+        /// far - near (orthographic decode); 0 for an infinite far plane.
+        pub depth_range_world: f32,
+        /// 0 standard, 1 reversed, 2 reversed-infinite, 3 orthographic.
+        pub depth_mode: i32,
+        /// 0 reconstruct, 1 signed xyz, 2 unsigned xyz, 3 octahedral.
+        pub normal_source: i32,
+    }
 }
 
 impl ImportParams {
-    /// Push-constant (std430) offsets in declaration order; a test compares them with the SPIR-V.
-    pub const OFFSETS: [(&'static str, u32); 9] = [
-        ("view_from_world", 0),
-        ("size_px", 64),
-        ("half_extent_per_depth", 72),
-        ("half_extent_const", 80),
-        ("near_world", 88),
-        ("near_over_far", 92),
-        ("depth_range_world", 96),
-        ("depth_mode", 100),
-        ("normal_source", 104),
-    ];
-    /// Bytes of the push-constant block.
-    pub const SIZE_BYTES: u32 = 108;
-
     /// The block for one frame of a `width` x `height` depth buffer rendered with `camera`.
     pub fn new(camera: &Camera, width: u32, height: u32, normals: Option<&NormalsDesc>) -> Self {
         let (per_depth, constant) = AoParams::projection(camera, width, height);
@@ -168,10 +154,10 @@ impl ImportParams {
             _ => Mat4::IDENTITY,
         };
         Self {
-            view_from_world: rotation,
+            view_from_world: rotation.to_cols_array_2d(),
             size_px: [width as i32, height as i32],
-            half_extent_per_depth: per_depth,
-            half_extent_const: constant,
+            half_extent_per_depth: per_depth.to_array(),
+            half_extent_const: constant.to_array(),
             near_world: near,
             near_over_far: if infinite { 0.0 } else { near / far },
             depth_range_world: if infinite { 0.0 } else { far - near },
@@ -184,45 +170,18 @@ impl ImportParams {
             },
         }
     }
-
-    /// The block's bytes, little-endian, [`ImportParams::SIZE_BYTES`] long.
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
-        for c in self.view_from_world.to_cols_array() {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-        for i in self.size_px {
-            b.extend_from_slice(&i.to_le_bytes());
-        }
-        for v in [self.half_extent_per_depth, self.half_extent_const] {
-            b.extend_from_slice(&v.x.to_le_bytes());
-            b.extend_from_slice(&v.y.to_le_bytes());
-        }
-        for f in [self.near_world, self.near_over_far, self.depth_range_world] {
-            b.extend_from_slice(&f.to_le_bytes());
-        }
-        b.extend_from_slice(&self.depth_mode.to_le_bytes());
-        b.extend_from_slice(&self.normal_source.to_le_bytes());
-        b
-    }
 }
 
 /// The import pipeline, created once.
 pub struct DepthImport {
-    pipeline: ComputePipeline,
+    pipeline: ComputePipeline<ImportParams>,
 }
 
 impl DepthImport {
     /// Creates the pipeline.
     pub fn new(gpu: &Gpu) -> VkResult<Self> {
-        let bindings = [
-            BindingKind::SampledImage,
-            BindingKind::SampledImage,
-            BindingKind::StorageImage,
-            BindingKind::StorageImage,
-        ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, SHADER, &bindings, ImportParams::SIZE_BYTES)?,
+            pipeline: ComputePipeline::new(gpu, SHADER)?,
         })
     }
 
@@ -248,46 +207,13 @@ impl DepthImport {
             Bound::StorageImage(&out.depth),
             Bound::StorageImage(out_normal),
         ])?;
-        rec.declare(&[
-            Use::Image(depth, Access::COMPUTE_SAMPLED_READ),
-            Use::Image(normal_source, Access::COMPUTE_SAMPLED_READ),
-            Use::Image(&out.depth, Access::COMPUTE_STORAGE_WRITE),
-            Use::Image(out_normal, Access::COMPUTE_STORAGE_WRITE),
-        ]);
-        let groups = [depth.width.div_ceil(8), depth.height.div_ceil(8), 1];
-        rec.dispatch(&self.pipeline, &set, &params.to_bytes(), groups)
+        rec.dispatch(&self.pipeline, &set, &params, [depth.width, depth.height])
     }
 }
 
+/// The block's place in its shader, for the crate's block test.
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn import_params_match_the_glsl_block() {
-        let words = crate::shaders::by_name(SHADER).expect("compiled");
-        let members = crate::vk::push_constant_members(words).expect("a push-constant block");
-        assert_eq!(members.len(), ImportParams::OFFSETS.len(), "member count");
-        for (m, (name, offset)) in members.iter().zip(ImportParams::OFFSETS) {
-            assert_eq!(m.offset_bytes, offset, "{name}");
-            // The optimised SPIR-V may carry no member names; where it does, they must match.
-            assert!(
-                m.name.is_empty() || m.name == name,
-                "{} is {name} on the host",
-                m.name
-            );
-        }
-        let camera = Camera::look_at(
-            glam::Vec3::Z,
-            glam::Vec3::ZERO,
-            glam::Vec3::Y,
-            Projection::Orthographic {
-                height: 2.0,
-                near: 0.1,
-                far: 10.0,
-            },
-        );
-        let bytes = ImportParams::new(&camera, 4, 4, None).to_bytes();
-        assert_eq!(bytes.len() as u32, ImportParams::SIZE_BYTES);
-    }
-}
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[crate::vk::BlockEntry::push::<ImportParams>(
+    "ImportParams",
+    &[SHADER],
+)];

@@ -240,7 +240,7 @@ impl PeelGeometry<'_> {
                     Placement::ViewFromModel(m) => m,
                 };
                 PeelParams {
-                    view_from_model: view_from_model.as_mat4(),
+                    view_from_model: view_from_model.as_mat4().to_cols_array_2d(),
                     normal_cofactor: !is_similarity(&DMat3::from_mat4(view_from_model)) as i32,
                     ..*base
                 }

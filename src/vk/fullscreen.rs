@@ -4,7 +4,7 @@
 use super::error::{Check, VkError, VkResult};
 use super::gpu::Gpu;
 use super::memory::Image;
-use super::pipeline::{BindingKind, Bound, DescriptorSet, ShaderInterface};
+use super::pipeline::{Bound, DescriptorSet, ShaderInterface};
 use super::recorder::{Recorder, Use};
 use super::sync::Access;
 use ash::vk;
@@ -33,12 +33,10 @@ impl FullscreenPipeline {
         gpu: &Gpu,
         vertex_shader: &'static str,
         fragment_shader: &'static str,
-        bindings: &[BindingKind],
         format: vk::Format,
         blend: Blend,
     ) -> VkResult<Self> {
-        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let iface = ShaderInterface::new(gpu, fragment_shader, stages, bindings, 0)?;
+        let iface = ShaderInterface::new::<()>(gpu, fragment_shader, &[vertex_shader, fragment_shader])?;
         let vs = iface.module(vertex_shader)?;
         let fs = match iface.module(fragment_shader) {
             Ok(m) => m,
@@ -144,8 +142,8 @@ impl Drop for FullscreenPipeline {
 }
 
 impl Recorder<'_> {
-    /// Draws the covering triangle into `target` (all of it). Sampled inputs must be declared
-    /// by the caller beforehand; the target is left in COLOR_ATTACHMENT_OPTIMAL.
+    /// Draws the covering triangle into `target` (all of it), declaring the set's resources;
+    /// the target is left in COLOR_ATTACHMENT_OPTIMAL.
     pub fn draw_fullscreen(
         &mut self,
         pipeline: &FullscreenPipeline,
@@ -171,6 +169,7 @@ impl Recorder<'_> {
                 has: target.usage,
             });
         }
+        self.declare(&set.uses);
         self.declare(&[Use::Image(target, Access::COLOR_ATTACHMENT_WRITE)]);
         self.flush();
         let load = match pipeline.blend {

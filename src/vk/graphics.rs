@@ -1,10 +1,11 @@
 //! Graphics pipelines for dynamic rendering (no render pass objects), and the recorder's
 //! indexed draw into colour and depth attachments.
 
+use super::block::GpuBlock;
 use super::error::{Check, VkError, VkResult};
 use super::gpu::Gpu;
 use super::memory::{Buffer, Image};
-use super::pipeline::{BindingKind, Bound, DescriptorSet, ShaderInterface};
+use super::pipeline::{Bound, DescriptorSet, ShaderInterface};
 use super::recorder::{Recorder, Use};
 use super::sync::Access;
 use ash::vk;
@@ -23,8 +24,6 @@ pub struct GraphicsDesc {
     pub depth_format: vk::Format,
     /// LESS for standard depth, GREATER for reversed depth.
     pub depth_compare: vk::CompareOp,
-    pub bindings: Vec<BindingKind>,
-    pub push_constant_bytes: u32,
 }
 
 /// A graphics pipeline; culling is off (depth peeling needs both facings).
@@ -35,14 +34,13 @@ pub struct GraphicsPipeline {
 }
 
 impl GraphicsPipeline {
-    pub fn new(gpu: &Gpu, desc: &GraphicsDesc) -> VkResult<Self> {
-        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let iface = ShaderInterface::new(
+    /// The pipeline of `desc`; its layout is reflected from the two shaders, each draw's push
+    /// constants are a `P`.
+    pub fn new<P: GpuBlock>(gpu: &Gpu, desc: &GraphicsDesc) -> VkResult<Self> {
+        let iface = ShaderInterface::new::<P>(
             gpu,
             desc.fragment_shader,
-            stages,
-            &desc.bindings,
-            desc.push_constant_bytes,
+            &[desc.vertex_shader, desc.fragment_shader],
         )?;
         let vs = iface.module(desc.vertex_shader)?;
         let fs = match iface.module(desc.fragment_shader) {
@@ -205,7 +203,7 @@ pub fn vertex_format_supported(gpu: &Gpu, format: vk::Format) -> bool {
 
 impl Recorder<'_> {
     /// Clears the attachments, draws, and leaves them in attachment layouts (the next declared
-    /// use transitions them). Sampled inputs must be declared by the caller beforehand.
+    /// use transitions them). The set's resources are declared with the attachments.
     pub fn draw_indexed(&mut self, draw: &Draw<'_>) -> VkResult<()> {
         let p = draw.pipeline;
         for item in draw.items {
@@ -242,6 +240,7 @@ impl Recorder<'_> {
                 p.iface.name
             )));
         }
+        self.declare(&draw.set.uses);
         for (img, _) in draw.colors {
             self.declare(&[Use::Image(img, Access::COLOR_ATTACHMENT_WRITE)]);
         }

@@ -8,6 +8,7 @@
 //! device, queue and allocator, [`Image::from_external`] wraps an engine's image,
 //! [`Recorder::external`] records into an engine's command buffer.
 
+mod block;
 mod budget;
 mod device;
 mod error;
@@ -26,6 +27,12 @@ mod timestamp;
 mod validation;
 
 pub use ash;
+#[cfg(test)]
+pub(crate) use block::check_block;
+pub(crate) use block::gpu_block;
+#[cfg(test)]
+pub(crate) use block::BlockEntry;
+pub use block::{GlslField, GpuBlock, HostMember};
 pub use device::DeviceChoice;
 pub use error::{VkError, VkResult};
 pub use external::{
@@ -38,9 +45,11 @@ pub use gpu_allocator::MemoryLocation;
 pub use graphics::{index_bytes, vertex_format_supported, Draw, DrawItem, GraphicsDesc, GraphicsPipeline};
 pub use instance::{validation_requested_by_env, VALIDATION_ENV};
 pub use memory::{format_features, texel_bytes, Buffer, ExternalState, Image, ImageDesc};
-pub use pipeline::{BindingKind, Bound, ComputePipeline, DescriptorSet};
+pub use pipeline::{Bound, ComputePipeline, DescriptorSet, LayoutBinding};
 pub use recorder::{Recorder, Use};
-pub use reflect::{push_constant_members, uniform_block_offsets, BlockMember};
+#[cfg(test)]
+pub(crate) use reflect::reflect;
+pub use reflect::{DescriptorKind, GlslType, Scalar};
 pub use sync::Access;
 pub use timestamp::{ticks_to_ms, GpuTimer, RegionTime};
 pub use validation::{attach_validation_monitor, ValidationAttachment, ValidationCounts, ValidationMonitor};

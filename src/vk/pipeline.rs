@@ -1,46 +1,25 @@
 //! Compute pipelines from the embedded SPIR-V, their descriptor layouts and descriptor sets.
+//!
+//! A pass names each resource it binds exactly once, in a [`Bound`] list in binding order.
+//! Everything else follows from that list and the shader: the descriptor layout is reflected
+//! from the SPIR-V (`reflect`), each resource's kind is checked against it, and each one's
+//! access (stage, read/write from the GLSL `readonly`/`writeonly` qualifiers, layout) is
+//! recorded in the [`DescriptorSet`], which the dispatch or draw that binds it declares to the
+//! recorder. Binding a resource is declaring its use: there is no way to do one without the
+//! other.
 
+use super::block::{check_block, GpuBlock};
 use super::error::{Check, VkError, VkResult};
 use super::gpu::{Gpu, GpuShared};
 use super::memory::{Buffer, Image};
+use super::recorder::Use;
+use super::reflect::{reflect, DescriptorKind, ReflectedBinding, ShaderReflection};
+use super::sync::Access;
 use ash::vk;
 use std::marker::PhantomData;
 use std::sync::Arc;
 
-/// What a binding slot holds. The slot number is the position in the list.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BindingKind {
-    StorageImage,
-    /// A sampled image with the pipeline's immutable nearest-filter sampler.
-    SampledImage,
-    /// An array of that many sampled images (GLSL `sampler2D name[N]`). Shaders index it with
-    /// constants only: dynamic indexing is an optional feature lavapipe lacks.
-    SampledImageArray(u32),
-    StorageBuffer,
-    UniformBuffer,
-}
-
-impl BindingKind {
-    fn count(self) -> u32 {
-        match self {
-            BindingKind::SampledImageArray(n) => n,
-            _ => 1,
-        }
-    }
-
-    fn descriptor_type(self) -> vk::DescriptorType {
-        match self {
-            BindingKind::StorageImage => vk::DescriptorType::STORAGE_IMAGE,
-            BindingKind::SampledImage | BindingKind::SampledImageArray(_) => {
-                vk::DescriptorType::COMBINED_IMAGE_SAMPLER
-            }
-            BindingKind::StorageBuffer => vk::DescriptorType::STORAGE_BUFFER,
-            BindingKind::UniformBuffer => vk::DescriptorType::UNIFORM_BUFFER,
-        }
-    }
-}
-
-/// A resource for one binding slot.
+/// A resource for one binding slot; the slots are the shader's bindings in order.
 pub enum Bound<'r> {
     StorageImage(&'r Image),
     /// Read in the layout SHADER_READ_ONLY_OPTIMAL.
@@ -51,8 +30,134 @@ pub enum Bound<'r> {
     UniformBuffer(&'r Buffer),
 }
 
-/// The layout side of a pipeline: a push-descriptor set layout, the pipeline layout and the
-/// immutable sampler for sampled images. Shared by compute and graphics pipelines.
+impl Bound<'_> {
+    fn kind(&self) -> DescriptorKind {
+        match self {
+            Bound::StorageImage(_) => DescriptorKind::StorageImage,
+            Bound::SampledImage(_) | Bound::SampledImages(_) => DescriptorKind::SampledImage,
+            Bound::StorageBuffer(_) => DescriptorKind::StorageBuffer,
+            Bound::UniformBuffer(_) => DescriptorKind::UniformBuffer,
+        }
+    }
+}
+
+/// One binding of a pipeline layout: the reflected binding (merged over the pipeline's stages)
+/// and the access its resource gets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LayoutBinding {
+    pub binding: u32,
+    pub kind: DescriptorKind,
+    pub count: u32,
+    pub stages: vk::ShaderStageFlags,
+    pub access: Access,
+}
+
+fn pipeline_stages(stages: vk::ShaderStageFlags) -> vk::PipelineStageFlags2 {
+    let mut out = vk::PipelineStageFlags2::NONE;
+    for (shader, pipeline) in [
+        (
+            vk::ShaderStageFlags::COMPUTE,
+            vk::PipelineStageFlags2::COMPUTE_SHADER,
+        ),
+        (
+            vk::ShaderStageFlags::VERTEX,
+            vk::PipelineStageFlags2::VERTEX_SHADER,
+        ),
+        (
+            vk::ShaderStageFlags::FRAGMENT,
+            vk::PipelineStageFlags2::FRAGMENT_SHADER,
+        ),
+    ] {
+        if stages.contains(shader) {
+            out |= pipeline;
+        }
+    }
+    out
+}
+
+impl LayoutBinding {
+    fn from_reflected(b: &ReflectedBinding, stages: vk::ShaderStageFlags) -> Self {
+        let stage = pipeline_stages(stages);
+        let mut access_bits = vk::AccessFlags2::NONE;
+        let storage = |read, write| {
+            let mut a = vk::AccessFlags2::NONE;
+            if read {
+                a |= vk::AccessFlags2::SHADER_STORAGE_READ;
+            }
+            if write {
+                a |= vk::AccessFlags2::SHADER_STORAGE_WRITE;
+            }
+            a
+        };
+        let layout = match b.kind {
+            DescriptorKind::UniformBuffer => {
+                access_bits |= vk::AccessFlags2::UNIFORM_READ;
+                vk::ImageLayout::UNDEFINED
+            }
+            DescriptorKind::StorageBuffer => {
+                access_bits |= storage(b.reads, b.writes);
+                vk::ImageLayout::UNDEFINED
+            }
+            DescriptorKind::SampledImage => {
+                access_bits |= vk::AccessFlags2::SHADER_SAMPLED_READ;
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL
+            }
+            DescriptorKind::StorageImage => {
+                access_bits |= storage(b.reads, b.writes);
+                vk::ImageLayout::GENERAL
+            }
+        };
+        Self {
+            binding: b.binding,
+            kind: b.kind,
+            count: b.count,
+            stages,
+            access: Access::new(stage, access_bits, layout),
+        }
+    }
+}
+
+/// The bindings of several stages' modules as one layout: a binding both stages declare must
+/// agree in kind and count, and gets both stages and both accesses.
+fn merged_layout(name: &str, modules: &[(&str, &ShaderReflection)]) -> VkResult<Vec<LayoutBinding>> {
+    let mut out: Vec<LayoutBinding> = Vec::new();
+    for (module, r) in modules {
+        for b in &r.bindings {
+            let next = LayoutBinding::from_reflected(b, r.stage);
+            match out.iter_mut().find(|o| o.binding == b.binding) {
+                Some(o) if (o.kind, o.count) == (next.kind, next.count) => {
+                    o.stages |= next.stages;
+                    o.access = Access::new(
+                        o.access.stage | next.access.stage,
+                        o.access.access | next.access.access,
+                        o.access.layout,
+                    );
+                }
+                Some(o) => {
+                    return Err(VkError::InvalidArgument(format!(
+                        "{name}: binding {} is {:?} x {} in one stage and {:?} x {} in {module}",
+                        b.binding, o.kind, o.count, next.kind, next.count
+                    )))
+                }
+                None => out.push(next),
+            }
+        }
+    }
+    out.sort_by_key(|b| b.binding);
+    // Resources are given in binding order, so the bindings must be 0, 1, 2, ...
+    if let Some((i, b)) = out.iter().enumerate().find(|(i, b)| b.binding != *i as u32) {
+        return Err(VkError::InvalidArgument(format!(
+            "{name}: bindings are not numbered 0..{}: slot {i} holds binding {}",
+            out.len(),
+            b.binding
+        )));
+    }
+    Ok(out)
+}
+
+/// The layout side of a pipeline: a push-descriptor set layout reflected from the shaders, the
+/// pipeline layout and the immutable sampler for sampled images. Shared by compute and
+/// graphics pipelines.
 ///
 /// Resources are bound with push descriptors, written into the command buffer at record time:
 /// there is no descriptor pool to exhaust or reset, and a recorded command buffer stays valid
@@ -62,28 +167,33 @@ pub struct ShaderInterface {
     pub layout: vk::PipelineLayout,
     set_layout: vk::DescriptorSetLayout,
     sampler: vk::Sampler,
-    bindings: Vec<BindingKind>,
+    bindings: Vec<LayoutBinding>,
     pub stages: vk::ShaderStageFlags,
     push_constant_bytes: u32,
+    /// `local_size` of a compute shader.
+    pub(crate) local_size: Option<[u32; 3]>,
     pub name: &'static str,
 }
 
-/// A compute pipeline with its layout.
-pub struct ComputePipeline {
+/// A compute pipeline with its layout; `P` is its push-constant block (`()` for none).
+pub struct ComputePipeline<P: GpuBlock = ()> {
     pub(crate) iface: ShaderInterface,
     pub(crate) raw: vk::Pipeline,
     pub name: &'static str,
+    _push: PhantomData<P>,
 }
 
 /// The resources for every binding slot of one pipeline, checked against its layout and pushed
-/// into the command buffer by the dispatch or draw that uses them. It borrows the resources, so
-/// none can be dropped while a binding to it is pending.
+/// into the command buffer by the dispatch or draw that uses them, with the uses that command
+/// declares. It borrows the resources, so none can be dropped while a binding to it is
+/// pending.
 pub struct DescriptorSet<'r> {
     layout: vk::PipelineLayout,
     types: Vec<vk::DescriptorType>,
     images: Vec<Vec<vk::DescriptorImageInfo>>,
     buffers: Vec<[vk::DescriptorBufferInfo; 1]>,
-    _resources: PhantomData<&'r ()>,
+    /// One use per distinct resource (a resource bound twice has its accesses merged).
+    pub(crate) uses: Vec<Use<'r>>,
 }
 
 impl DescriptorSet<'_> {
@@ -107,14 +217,63 @@ impl DescriptorSet<'_> {
     }
 }
 
+/// Adds `next` to the uses, merging it with an earlier use of the same resource. An image
+/// bound twice in different layouts cannot be both in one command.
+fn add_use<'r>(uses: &mut Vec<Use<'r>>, next: Use<'r>, name: &str) -> VkResult<()> {
+    let merged = |a: Access, b: Access| Access::new(a.stage | b.stage, a.access | b.access, a.layout);
+    for u in uses.iter_mut() {
+        match (u, &next) {
+            (Use::Image(img, a), Use::Image(other, b)) if img.raw == other.raw => {
+                if a.layout != b.layout {
+                    return Err(VkError::InvalidArgument(format!(
+                        "{name}: one image bound in layouts {:?} and {:?}",
+                        a.layout, b.layout
+                    )));
+                }
+                *a = merged(*a, *b);
+                return Ok(());
+            }
+            (Use::Buffer(buf, a), Use::Buffer(other, b)) if buf.raw == other.raw => {
+                *a = merged(*a, *b);
+                return Ok(());
+            }
+            _ => {}
+        }
+    }
+    uses.push(next);
+    Ok(())
+}
+
+/// The host push-constant block against a stage's: the same members where the stage has
+/// them, and large enough.
+fn check_push<P: GpuBlock>(shader: &str, r: &ShaderReflection) -> VkResult<()> {
+    match &r.push_constants {
+        None => Ok(()),
+        Some(block) => check_block(P::MEMBERS, std::mem::size_of::<P>(), block)
+            .map(|_| ())
+            .map_err(|e| VkError::InvalidArgument(format!("{shader}: push constants: {e}"))),
+    }
+}
+
 impl ShaderInterface {
-    pub fn new(
-        gpu: &Gpu,
-        name: &'static str,
-        stages: vk::ShaderStageFlags,
-        bindings: &[BindingKind],
-        push_constant_bytes: u32,
-    ) -> VkResult<Self> {
+    /// The interface of the modules `shaders` (one per stage), each a file name under
+    /// `shaders-glsl/`, with push constants mirrored by the host block `P` (checked against
+    /// each stage's block). `name` labels errors.
+    pub fn new<P: GpuBlock>(gpu: &Gpu, name: &'static str, shaders: &[&'static str]) -> VkResult<Self> {
+        let push_constant_bytes = std::mem::size_of::<P>() as u32;
+        let mut reflections = Vec::with_capacity(shaders.len());
+        for shader in shaders {
+            let words =
+                crate::shaders::by_name(shader).ok_or_else(|| VkError::UnknownShader(shader.to_string()))?;
+            let r = reflect(words).map_err(|e| VkError::InvalidArgument(format!("{shader}: {e}")))?;
+            check_push::<P>(shader, &r)?;
+            reflections.push((*shader, r));
+        }
+        let refs: Vec<(&str, &ShaderReflection)> = reflections.iter().map(|(s, r)| (*s, r)).collect();
+        let bindings = merged_layout(name, &refs)?;
+        let stages = reflections
+            .iter()
+            .fold(vk::ShaderStageFlags::empty(), |s, (_, r)| s | r.stage);
         if push_constant_bytes > gpu.shared.properties.limits.max_push_constants_size
             || push_constant_bytes % 4 != 0
         {
@@ -127,9 +286,10 @@ impl ShaderInterface {
             layout: vk::PipelineLayout::null(),
             set_layout: vk::DescriptorSetLayout::null(),
             sampler: vk::Sampler::null(),
-            bindings: bindings.to_vec(),
+            bindings,
             stages,
             push_constant_bytes,
+            local_size: reflections.iter().find_map(|(_, r)| r.local_size),
             name,
         };
         // Every handle is created into `iface`, so an early return drops it and frees what exists.
@@ -150,22 +310,21 @@ impl ShaderInterface {
         // SAFETY: valid device; destroyed in Drop.
         self.sampler = unsafe { d.create_sampler(&sampler_info, None) }.check("vkCreateSampler")?;
         // Immutable samplers need one entry per array element.
-        let max_count = self.bindings.iter().map(|k| k.count()).max().unwrap_or(1) as usize;
+        let max_count = self.bindings.iter().map(|b| b.count).max().unwrap_or(1) as usize;
         let samplers = vec![self.sampler; max_count];
         let layout_bindings: Vec<_> = self
             .bindings
             .iter()
-            .enumerate()
-            .map(|(i, k)| {
-                let b = vk::DescriptorSetLayoutBinding::default()
-                    .binding(i as u32)
-                    .descriptor_type(k.descriptor_type())
-                    .descriptor_count(k.count())
-                    .stage_flags(self.stages);
-                if k.descriptor_type() == vk::DescriptorType::COMBINED_IMAGE_SAMPLER {
-                    b.immutable_samplers(&samplers[..k.count() as usize])
+            .map(|b| {
+                let lb = vk::DescriptorSetLayoutBinding::default()
+                    .binding(b.binding)
+                    .descriptor_type(b.kind.descriptor_type())
+                    .descriptor_count(b.count)
+                    .stage_flags(b.stages);
+                if b.kind == DescriptorKind::SampledImage {
+                    lb.immutable_samplers(&samplers[..b.count as usize])
                 } else {
-                    b
+                    lb
                 }
             })
             .collect();
@@ -211,8 +370,13 @@ impl ShaderInterface {
         &self.gpu.device
     }
 
-    /// Checks `resources` (one per binding slot) against the layout and collects them for the
-    /// push-descriptor write of the command that uses them.
+    /// The layout's bindings in slot order, as reflected from the shaders.
+    pub fn bindings(&self) -> &[LayoutBinding] {
+        &self.bindings
+    }
+
+    /// Checks `resources` (one per binding slot) against the reflected layout and collects them
+    /// for the push-descriptor write of the command that uses them, with each one's access.
     pub fn descriptor_set<'r>(&self, resources: &[Bound<'r>]) -> VkResult<DescriptorSet<'r>> {
         if resources.len() != self.bindings.len() {
             return Err(VkError::InvalidArgument(format!(
@@ -222,27 +386,39 @@ impl ShaderInterface {
                 self.bindings.len()
             )));
         }
-        for (slot, (r, k)) in resources.iter().zip(&self.bindings).enumerate() {
-            let ok = matches!(
-                (r, k),
-                (Bound::StorageImage(i), BindingKind::StorageImage) if i.usage.contains(vk::ImageUsageFlags::STORAGE)
-            ) || matches!(
-                (r, k),
-                (Bound::SampledImage(i), BindingKind::SampledImage) if i.usage.contains(vk::ImageUsageFlags::SAMPLED)
-            ) || matches!(
-                (r, k),
-                (Bound::SampledImages(list), BindingKind::SampledImageArray(n))
-                    if list.len() as u32 == *n && list.iter().all(|i| i.usage.contains(vk::ImageUsageFlags::SAMPLED))
-            ) || matches!(
-                (r, k),
-                (Bound::StorageBuffer(_), BindingKind::StorageBuffer)
-                    | (Bound::UniformBuffer(_), BindingKind::UniformBuffer)
-            );
-            if !ok {
+        let mut uses = Vec::with_capacity(resources.len());
+        for (slot, (r, b)) in resources.iter().zip(&self.bindings).enumerate() {
+            let usage_ok = match r {
+                Bound::StorageImage(i) => i.usage.contains(vk::ImageUsageFlags::STORAGE),
+                Bound::SampledImage(i) => i.usage.contains(vk::ImageUsageFlags::SAMPLED),
+                Bound::SampledImages(list) => {
+                    list.len() as u32 == b.count
+                        && list
+                            .iter()
+                            .all(|i| i.usage.contains(vk::ImageUsageFlags::SAMPLED))
+                }
+                Bound::StorageBuffer(_) | Bound::UniformBuffer(_) => true,
+            };
+            let plain = !matches!(r, Bound::SampledImages(_));
+            if r.kind() != b.kind || !usage_ok || (plain && b.count != 1) {
                 return Err(VkError::InvalidArgument(format!(
-                    "{}: binding {slot} expects {k:?}, got a resource of another kind or without that usage",
-                    self.name
+                    "{}: binding {slot} is {:?} x {} in the shader, got a resource of another kind, \
+                     count or without that usage",
+                    self.name, b.kind, b.count
                 )));
+            }
+            match r {
+                Bound::StorageImage(i) | Bound::SampledImage(i) => {
+                    add_use(&mut uses, Use::Image(i, b.access), self.name)?
+                }
+                Bound::SampledImages(list) => {
+                    for i in list.iter() {
+                        add_use(&mut uses, Use::Image(i, b.access), self.name)?;
+                    }
+                }
+                Bound::StorageBuffer(buf) | Bound::UniformBuffer(buf) => {
+                    add_use(&mut uses, Use::Buffer(buf, b.access), self.name)?
+                }
             }
         }
         let sampled = |i: &Image| {
@@ -250,7 +426,7 @@ impl ShaderInterface {
                 .image_view(i.view)
                 .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
         };
-        let image_infos: Vec<Vec<vk::DescriptorImageInfo>> = resources
+        let images: Vec<Vec<vk::DescriptorImageInfo>> = resources
             .iter()
             .map(|r| match r {
                 Bound::StorageImage(i) => vec![vk::DescriptorImageInfo::default()
@@ -261,7 +437,7 @@ impl ShaderInterface {
                 _ => Vec::new(),
             })
             .collect();
-        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = resources
+        let buffers: Vec<[vk::DescriptorBufferInfo; 1]> = resources
             .iter()
             .map(|r| match r {
                 Bound::StorageBuffer(b) | Bound::UniformBuffer(b) => [vk::DescriptorBufferInfo {
@@ -274,10 +450,10 @@ impl ShaderInterface {
             .collect();
         Ok(DescriptorSet {
             layout: self.layout,
-            types: self.bindings.iter().map(|k| k.descriptor_type()).collect(),
-            images: image_infos,
-            buffers: buffer_infos,
-            _resources: PhantomData,
+            types: self.bindings.iter().map(|b| b.kind.descriptor_type()).collect(),
+            images,
+            buffers,
+            uses,
         })
     }
 
@@ -309,21 +485,11 @@ impl Drop for ShaderInterface {
     }
 }
 
-impl ComputePipeline {
-    /// `shader`: the file name under `shaders-glsl/` (e.g. `"roundtrip.comp"`).
-    pub fn new(
-        gpu: &Gpu,
-        shader: &'static str,
-        bindings: &[BindingKind],
-        push_constant_bytes: u32,
-    ) -> VkResult<Self> {
-        let iface = ShaderInterface::new(
-            gpu,
-            shader,
-            vk::ShaderStageFlags::COMPUTE,
-            bindings,
-            push_constant_bytes,
-        )?;
+impl<P: GpuBlock> ComputePipeline<P> {
+    /// The pipeline of `shader` (a file name under `shaders-glsl/`, e.g. `"blur.comp"`): its
+    /// layout is reflected from the SPIR-V, its push constants are a `P`.
+    pub fn new(gpu: &Gpu, shader: &'static str) -> VkResult<Self> {
+        let iface = ShaderInterface::new::<P>(gpu, shader, &[shader])?;
         let module = iface.module(shader)?;
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
@@ -344,6 +510,7 @@ impl ComputePipeline {
             iface,
             raw,
             name: shader,
+            _push: PhantomData,
         })
     }
 
@@ -353,8 +520,16 @@ impl ComputePipeline {
         self.iface.descriptor_set(resources)
     }
 
-    pub(crate) fn check_push_size(&self, bytes: usize) -> VkResult<()> {
-        self.iface.check_push_size(bytes)
+    /// The workgroups that cover `extent` invocations in x and y (one invocation per pixel,
+    /// or per tile), from the shader's own `local_size`.
+    pub fn groups_for(&self, extent: [u32; 2]) -> [u32; 3] {
+        let [x, y, _] = self.iface.local_size.unwrap_or([1, 1, 1]);
+        [extent[0].div_ceil(x.max(1)), extent[1].div_ceil(y.max(1)), 1]
+    }
+
+    /// The layout's bindings in slot order.
+    pub fn bindings(&self) -> &[LayoutBinding] {
+        self.iface.bindings()
     }
 
     pub(crate) fn owns(&self, set: &DescriptorSet<'_>) -> bool {
@@ -362,7 +537,7 @@ impl ComputePipeline {
     }
 }
 
-impl Drop for ComputePipeline {
+impl<P: GpuBlock> Drop for ComputePipeline<P> {
     fn drop(&mut self) {
         // SAFETY: the crate waits for its submissions, so the pipeline is idle; the interface
         // (a field) is dropped after it.

@@ -1,6 +1,7 @@
 //! Recording into a command buffer. Passes declare what they use; the recorder turns the
 //! declarations into synchronization2 barriers (see `sync`) and records the work.
 
+use super::block::GpuBlock;
 use super::error::VkResult;
 use super::gpu::GpuShared;
 use super::memory::{Buffer, Image};
@@ -11,6 +12,7 @@ use ash::vk;
 use std::sync::Arc;
 
 /// One declared use of a resource by the next command.
+#[derive(Clone, Copy)]
 pub enum Use<'r> {
     Image(&'r Image, Access),
     Buffer(&'r Buffer, Access),
@@ -150,16 +152,19 @@ impl<'g> Recorder<'g> {
         self.buffer_barriers.clear();
     }
 
-    /// Dispatches `groups` workgroups of a compute pipeline with a descriptor set and push
-    /// constants, after the barriers of everything declared since the last command.
-    pub fn dispatch(
+    /// Dispatches a compute pipeline over `invocations` (x, y: one invocation per pixel, or per
+    /// tile; the workgroup count follows from the shader's `local_size`), with the set's
+    /// resources and push constants, after the barriers of the set's uses and of everything
+    /// declared since the last command.
+    pub fn dispatch<P: GpuBlock>(
         &mut self,
-        pipeline: &ComputePipeline,
+        pipeline: &ComputePipeline<P>,
         set: &DescriptorSet<'_>,
-        push: &[u8],
-        groups: [u32; 3],
+        push: &P,
+        invocations: [u32; 2],
     ) -> VkResult<()> {
-        self.bind_compute(pipeline, set, push)?;
+        let groups = pipeline.groups_for(invocations);
+        self.bind_compute(pipeline, set, bytemuck::bytes_of(push))?;
         // SAFETY: `cmd` is recording with a compute pipeline bound by `bind_compute`.
         unsafe {
             self.gpu
@@ -171,13 +176,13 @@ impl<'g> Recorder<'g> {
 
     /// Dispatches a compute pipeline with the workgroup counts read by the device from
     /// `args` at `offset_bytes` (a `VkDispatchIndirectCommand`: three u32), after the barriers
-    /// of everything declared since the last command. The caller declares `args` with
-    /// [`Access::INDIRECT_READ`], like any other use.
-    pub fn dispatch_indirect(
+    /// of the set's uses, of the read of `args` and of everything declared since the last
+    /// command.
+    pub fn dispatch_indirect<P: GpuBlock>(
         &mut self,
-        pipeline: &ComputePipeline,
+        pipeline: &ComputePipeline<P>,
         set: &DescriptorSet<'_>,
-        push: &[u8],
+        push: &P,
         args: &Buffer,
         offset_bytes: u64,
     ) -> VkResult<()> {
@@ -195,7 +200,8 @@ impl<'g> Recorder<'g> {
                 args.usage
             )));
         }
-        self.bind_compute(pipeline, set, push)?;
+        self.declare(&[Use::Buffer(args, Access::INDIRECT_READ)]);
+        self.bind_compute(pipeline, set, bytemuck::bytes_of(push))?;
         // SAFETY: `cmd` is recording with a compute pipeline bound by `bind_compute`; buffer
         // usage, alignment and bounds were checked above.
         unsafe {
@@ -207,21 +213,22 @@ impl<'g> Recorder<'g> {
     }
 
     /// What every dispatch does first: checks the push-constant size and that the set was made
-    /// for this pipeline, places the pending barriers, and binds the pipeline, its descriptors
-    /// and push constants.
-    fn bind_compute(
+    /// for this pipeline, declares the set's uses and places the pending barriers, and binds
+    /// the pipeline, its descriptors and push constants.
+    fn bind_compute<P: GpuBlock>(
         &mut self,
-        pipeline: &ComputePipeline,
+        pipeline: &ComputePipeline<P>,
         set: &DescriptorSet<'_>,
         push: &[u8],
     ) -> VkResult<()> {
-        pipeline.check_push_size(push.len())?;
+        pipeline.iface.check_push_size(push.len())?;
         if !pipeline.owns(set) {
             return Err(crate::vk::VkError::InvalidArgument(format!(
                 "{}: descriptor set from another pipeline",
                 pipeline.name
             )));
         }
+        self.declare(&set.uses);
         self.flush();
         self.dispatches += 1;
         let d = &self.gpu.device;
