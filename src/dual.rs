@@ -6,11 +6,10 @@
 //! resolution loses is contact detail in creases, which the small-radius full-resolution term
 //! restores. The two terms are combined by their minimum (see [`Combine`]).
 
-use crate::ao::{AoError, AoMethod, AoOutput, AoPass, AoSettings, AoTargets, Preset, OUTPUT_USAGE};
-use crate::camera::Camera;
-use crate::peel::{Layer, LayeredGBuffer, DEPTH_FORMAT, MAX_LAYERS, NORMAL_FORMAT};
+use crate::ao::{AoError, AoMethod, AoSettings, Preset};
+use crate::peel::{GBufferView, LayerRef, MAX_LAYERS};
 use crate::vk::ash::vk;
-use crate::vk::{Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder};
+use crate::vk::{Bound, ComputePipeline, Gpu, Image, Recorder};
 
 /// How the half-resolution (large radius) and full-resolution (small radius) terms combine.
 ///
@@ -21,6 +20,8 @@ use crate::vk::{Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorde
 /// already count the near field (the large radius contains the small one), so the product
 /// counts contact occlusion twice; the minimum does not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Combine {
     /// k = k_large * k_small: independent visibility factors.
     Product,
@@ -31,6 +32,7 @@ pub enum Combine {
 /// Settings of the dual-resolution mode, on top of the method's [`AoSettings`] (whose radius
 /// is the large radius).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct DualSettings {
     /// Small radius as a fraction of the large one: 1/4 keeps the full-resolution term inside a
     /// few pixels, where half resolution loses detail.
@@ -198,140 +200,13 @@ pub fn half_size(full: u32) -> u32 {
     full.div_ceil(2)
 }
 
-const HALF_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+/// Usage of the half-resolution layers: written by the downsample, read by the kernels and the
+/// upsample, read back by tests.
+pub const HALF_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
     vk::ImageUsageFlags::STORAGE.as_raw()
         | vk::ImageUsageFlags::SAMPLED.as_raw()
         | vk::ImageUsageFlags::TRANSFER_SRC.as_raw(),
 );
-
-/// Everything dual resolution writes, created once for a size and reused frame after frame:
-/// the half-resolution G-buffer (every layer's depth, layer 0's normal), the targets of the
-/// half-resolution (large radius) and full-resolution (small radius) AO, and the combined
-/// output [`DualTargets::image`].
-pub struct DualTargets {
-    /// The result: R32F k_A at full resolution.
-    pub image: Image,
-    half: LayeredGBuffer,
-    /// Bound to downsample.comp's normal slot when the G-buffer has no normals.
-    normal_placeholder: Option<Image>,
-    large: AoTargets,
-    small: AoTargets,
-}
-
-impl DualTargets {
-    /// Targets for a `width` x `height` G-buffer of at most `layers` layers. `has_normals`
-    /// must match the G-buffers recorded with them; `with_blur` makes room for the blur of the
-    /// half-resolution term (the AO settings' `blur`).
-    pub fn new(
-        gpu: &Gpu,
-        width: u32,
-        height: u32,
-        layers: u32,
-        has_normals: bool,
-        with_blur: bool,
-    ) -> Result<Self, AoError> {
-        if width == 0 || height == 0 || !(1..=MAX_LAYERS).contains(&layers) {
-            return Err(AoError::InvalidSettings(format!(
-                "dual targets {width}x{height} with {layers} layers (1..={MAX_LAYERS})"
-            )));
-        }
-        let (hw, hh) = (half_size(width), half_size(height));
-        let image = |format, w, h, usage, name: &str| {
-            Image::new(gpu, &ImageDesc::single_layer(format, w, h, usage), name)
-        };
-        let mut half_layers = Vec::with_capacity(layers as usize);
-        for k in 0..layers {
-            half_layers.push(Layer {
-                depth: image(DEPTH_FORMAT, hw, hh, HALF_USAGE, "half depth")?,
-                // Only layer 0's normal is read (by the kernels and the upsample).
-                normal: match has_normals && k == 0 {
-                    true => Some(image(NORMAL_FORMAT, hw, hh, HALF_USAGE, "half normal")?),
-                    false => None,
-                },
-            });
-        }
-        let normal_placeholder = match has_normals {
-            true => None,
-            // The smallest image that satisfies the binding; the shader never touches it.
-            false => Some(image(NORMAL_FORMAT, 1, 1, HALF_USAGE, "half normal placeholder")?),
-        };
-        Ok(Self {
-            image: image(vk::Format::R32_SFLOAT, width, height, OUTPUT_USAGE, "dual ao")?,
-            half: LayeredGBuffer {
-                width: hw,
-                height: hh,
-                layers: half_layers,
-                coverage_px: Vec::new(),
-                gbuffer_ms: 0.0,
-            },
-            normal_placeholder,
-            large: AoTargets::new(gpu, hw, hh, with_blur)?,
-            small: AoTargets::new(gpu, width, height, false)?,
-        })
-    }
-
-    pub fn width(&self) -> u32 {
-        self.image.width
-    }
-
-    pub fn height(&self) -> u32 {
-        self.image.height
-    }
-
-    /// The most layers these targets hold.
-    pub fn layers(&self) -> u32 {
-        self.half.layers.len() as u32
-    }
-
-    fn has_normals(&self) -> bool {
-        self.normal_placeholder.is_none()
-    }
-
-    /// Whether a G-buffer and settings fit these targets (size, layer count, normals, blur).
-    fn check(&self, gbuffer: &LayeredGBuffer, settings: &AoSettings) -> Result<(), AoError> {
-        let g_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
-        let fits = (self.width(), self.height()) == (gbuffer.width, gbuffer.height)
-            && gbuffer.layers.len() as u32 <= self.layers()
-            && (gbuffer.layers.is_empty() || g_normals == self.has_normals())
-            && (settings.blur.is_none() || self.large.has_blur());
-        match fits {
-            true => Ok(()),
-            false => Err(AoError::InvalidSettings(format!(
-                "dual targets ({}x{}, {} layers, normals {}, blur {}) do not fit a {}x{} G-buffer of \
-                 {} layers (normals {g_normals}, blur {})",
-                self.width(),
-                self.height(),
-                self.layers(),
-                self.has_normals(),
-                self.large.has_blur(),
-                gbuffer.width,
-                gbuffer.height,
-                gbuffer.layers.len(),
-                settings.blur.is_some()
-            ))),
-        }
-    }
-}
-
-/// GPU time of each stage of one dual-resolution run, milliseconds ([`DualPass::run_stages`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct DualStageTimes {
-    pub downsample_ms: f64,
-    /// Half resolution, large radius, every layer (blur included when configured).
-    pub large_ms: f64,
-    /// Full resolution, small radius.
-    pub small_ms: f64,
-    /// Joint bilateral upsample fused with the combination.
-    pub upsample_ms: f64,
-}
-
-impl DualStageTimes {
-    pub fn total_ms(&self) -> f64 {
-        self.downsample_ms + self.large_ms + self.small_ms + self.upsample_ms
-    }
-}
-
-const STAGES: [&str; 4] = ["downsample", "large", "small", "upsample"];
 
 impl DualPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
@@ -341,234 +216,64 @@ impl DualPass {
         })
     }
 
-    /// Dual-resolution AO of layer 0 of `gbuffer`: makes targets, records the whole chain into
-    /// one command buffer, submits and waits. `ao_ms` is the GPU time of everything after the
-    /// peel (downsample, both AO terms, upsample). A renderer that runs every frame keeps
-    /// [`DualTargets`] and calls [`DualPass::record`].
-    pub fn run(
+    /// Records the downsample of every layer of `gbuffer` into `half` (one dispatch; layers
+    /// of `half` past the G-buffer's get EMPTY). `half_normal` receives layer 0's normal at
+    /// half resolution; without normals it is a placeholder the shader never writes.
+    pub fn record_downsample(
         &self,
-        gpu: &Gpu,
-        pass: &AoPass,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-        dual: &DualSettings,
-    ) -> Result<AoOutput, AoError> {
-        let (out, times) = self.run_timed(gpu, pass, gbuffer, camera, settings, dual, false)?;
-        Ok(AoOutput {
-            image: out,
-            ao_ms: times.first().copied().unwrap_or(0.0),
-        })
-    }
-
-    /// As [`DualPass::run`], with every stage in a timing region of its own (each region ends
-    /// with an execution barrier, so the stages' sum is slightly above `run`'s time).
-    pub fn run_stages(
-        &self,
-        gpu: &Gpu,
-        pass: &AoPass,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-        dual: &DualSettings,
-    ) -> Result<(AoOutput, DualStageTimes), AoError> {
-        let (out, t) = self.run_timed(gpu, pass, gbuffer, camera, settings, dual, true)?;
-        let at = |i: usize| t.get(i).copied().unwrap_or(0.0);
-        let times = DualStageTimes {
-            downsample_ms: at(0),
-            large_ms: at(1),
-            small_ms: at(2),
-            upsample_ms: at(3),
+        rec: &mut Recorder<'_>,
+        gbuffer: &GBufferView<'_>,
+        half: &GBufferView<'_>,
+        half_normal: &Image,
+    ) -> Result<(), AoError> {
+        let (Some(first), Some(half0)) = (gbuffer.layers.first(), half.layers.first()) else {
+            return Err(AoError::MissingInput("downsample: no layer".into()));
         };
-        Ok((
-            AoOutput {
-                image: out,
-                ao_ms: times.total_ms(),
-            },
-            times,
-        ))
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn run_timed(
-        &self,
-        gpu: &Gpu,
-        pass: &AoPass,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-        dual: &DualSettings,
-        per_stage: bool,
-    ) -> Result<(Image, Vec<f64>), AoError> {
-        settings.validate()?;
-        dual.validate()?;
-        let has_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
-        let layers = (gbuffer.layers.len() as u32).clamp(1, MAX_LAYERS);
-        let (w, h) = (gbuffer.width, gbuffer.height);
-        let targets = DualTargets::new(gpu, w, h, layers, has_normals, settings.blur.is_some())?;
-        let timer = GpuTimer::new(gpu, STAGES.len() as u32)?;
-        // `record` checks everything before it records a command, so a refusal leaves an empty
-        // timing region behind, never half a chain.
-        let mut refused = None;
-        gpu.submit_once(|rec| {
-            if !per_stage {
-                rec.begin_region(&timer, "ao")?;
-            }
-            let stage_timer = per_stage.then_some(&timer);
-            match self.record_chain(rec, pass, gbuffer, camera, settings, dual, &targets, stage_timer) {
-                Err(AoError::Vk(e)) => return Err(e),
-                Err(other) => refused = Some(other),
-                Ok(()) => {}
-            }
-            if !per_stage {
-                rec.end_region(&timer, "ao")?;
-            }
-            Ok(())
-        })?;
-        if let Some(e) = refused {
-            return Err(e);
+        if half.layers.len() < gbuffer.layers.len() || half.layers.len() > DOWNSAMPLE_DEPTH_SLOTS {
+            return Err(AoError::InvalidSettings(format!(
+                "downsample: {} half-resolution layers for {}",
+                half.layers.len(),
+                gbuffer.layers.len()
+            )));
         }
-        let times = timer.read()?.iter().map(|t| t.ms).collect();
-        Ok((targets.image, times))
-    }
-
-    /// Records dual-resolution AO of layer 0 of `gbuffer` into `targets.image` (downsample,
-    /// large-radius AO at half resolution, small-radius AO at full resolution, upsample and
-    /// combination) into a command buffer being recorded. Declares every use, so the recorder
-    /// places the barriers; submits nothing. `targets` must have been made for the G-buffer's
-    /// size, at least its layer count, its normals and the settings' blur.
-    #[allow(clippy::too_many_arguments)]
-    pub fn record(
-        &self,
-        rec: &mut Recorder<'_>,
-        pass: &AoPass,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-        dual: &DualSettings,
-        targets: &DualTargets,
-    ) -> Result<(), AoError> {
-        self.record_chain(rec, pass, gbuffer, camera, settings, dual, targets, None)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn record_chain(
-        &self,
-        rec: &mut Recorder<'_>,
-        pass: &AoPass,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-        dual: &DualSettings,
-        targets: &DualTargets,
-        timer: Option<&GpuTimer>,
-    ) -> Result<(), AoError> {
-        settings.validate()?;
-        dual.validate()?;
-        targets.check(gbuffer, settings)?;
-        let small_settings = dual.small_settings(settings);
-        small_settings.validate()?;
-        let large_settings = dual.large_settings(settings);
-        large_settings.validate()?;
-        let Some(first) = gbuffer.layers.first() else {
-            // All sky: AO 1 everywhere, and no kernel runs.
-            rec.clear_color(&targets.image, [1.0; 4]);
-            return Ok(());
+        if (half.width, half.height) != (half_size(gbuffer.width), half_size(gbuffer.height)) {
+            return Err(AoError::InvalidSettings(format!(
+                "downsample of {}x{} to {}x{}: expected half the size, rounded up",
+                gbuffer.width, gbuffer.height, half.width, half.height
+            )));
+        }
+        let has_normals = first.normal.is_some();
+        let full_normal = first.normal.unwrap_or(first.depth);
+        let full_depths = crate::ao::layer_depth_slots(gbuffer).unwrap_or_default();
+        let mut bound = vec![
+            Bound::SampledImages(&full_depths),
+            Bound::SampledImage(full_normal),
+        ];
+        for k in 0..DOWNSAMPLE_DEPTH_SLOTS {
+            bound.push(Bound::StorageImage(half.layers.get(k).unwrap_or(half0).depth));
+        }
+        bound.push(Bound::StorageImage(half_normal));
+        let set = self.downsample.descriptor_set(&bound)?;
+        let push = DownsamplePush {
+            full_size_px: [gbuffer.width as i32, gbuffer.height as i32],
+            half_size_px: [half.width as i32, half.height as i32],
+            has_normals: has_normals as i32,
+            layer_count: gbuffer.layers.len() as i32,
+            out_layer_count: half.layers.len() as i32,
+            reserved: 0,
         };
-        let begin = |rec: &mut Recorder<'_>, i: usize| match timer {
-            Some(t) => rec.begin_region(t, STAGES[i]),
-            None => Ok(()),
-        };
-        let end = |rec: &mut Recorder<'_>, i: usize| match timer {
-            Some(t) => rec.end_region(t, STAGES[i]),
-            None => Ok(()),
-        };
-        begin(rec, 0)?;
-        self.record_downsample(rec, gbuffer, &targets.half, targets.normal_placeholder.as_ref())?;
-        end(rec, 0)?;
-        begin(rec, 1)?;
-        // The half-resolution G-buffer holds the targets' layer count; only this frame's
-        // layers are read (the rest hold EMPTY).
-        let layers = gbuffer.layers.len() as u32;
-        pass.record(
-            rec,
-            &targets.half,
-            camera,
-            &large_settings,
-            layers,
-            &targets.large,
-        )?;
-        end(rec, 1)?;
-        begin(rec, 2)?;
-        pass.record(
-            rec,
-            gbuffer,
-            camera,
-            &small_settings,
-            dual.small_layers,
-            &targets.small,
-        )?;
-        end(rec, 2)?;
-        begin(rec, 3)?;
-        let half0 = &targets.half.layers[0];
-        self.record_upsample(
-            rec,
-            first,
-            half0,
-            &targets.large.image,
-            &targets.small.image,
-            &targets.image,
-            dual,
-        )?;
-        end(rec, 3)?;
+        rec.dispatch(&self.downsample, &set, &push, [half.width, half.height])?;
         Ok(())
     }
 
-    /// The joint bilateral upsample of `half_ao` (guided by layer 0 at both resolutions)
-    /// combined with `small_ao`; returns the full-resolution result and its GPU time.
-    pub fn upsample(
-        &self,
-        gpu: &Gpu,
-        first: &Layer,
-        half: &Layer,
-        half_ao: &Image,
-        small_ao: &Image,
-        dual: &DualSettings,
-    ) -> Result<(Image, f64), AoError> {
-        let out = Image::new(
-            gpu,
-            &ImageDesc::single_layer(
-                vk::Format::R32_SFLOAT,
-                first.depth.width,
-                first.depth.height,
-                OUTPUT_USAGE,
-            ),
-            "dual ao",
-        )?;
-        let timer = GpuTimer::new(gpu, 1)?;
-        let mut refused = None;
-        gpu.submit_once(|rec| {
-            rec.begin_region(&timer, "upsample")?;
-            match self.record_upsample(rec, first, half, half_ao, small_ao, &out, dual) {
-                Err(AoError::Vk(e)) => return Err(e),
-                Err(other) => refused = Some(other),
-                Ok(()) => {}
-            }
-            rec.end_region(&timer, "upsample")
-        })?;
-        if let Some(e) = refused {
-            return Err(e);
-        }
-        let ms = timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok((out, ms))
-    }
-
+    /// Records the joint bilateral upsample of `half_ao` (guided by layer 0 at both
+    /// resolutions) combined with `small_ao` into `out`.
     #[allow(clippy::too_many_arguments)]
-    fn record_upsample(
+    pub fn record_upsample(
         &self,
         rec: &mut Recorder<'_>,
-        first: &Layer,
-        half: &Layer,
+        first: LayerRef<'_>,
+        half: LayerRef<'_>,
         half_ao: &Image,
         small_ao: &Image,
         out: &Image,
@@ -586,12 +291,12 @@ impl DualPass {
             ));
         }
         let has_normals = first.normal.is_some() && half.normal.is_some();
-        let full_normal = first.normal.as_ref().unwrap_or(&first.depth);
-        let half_normal = half.normal.as_ref().unwrap_or(&half.depth);
+        let full_normal = first.normal.unwrap_or(first.depth);
+        let half_normal = half.normal.unwrap_or(half.depth);
         let set = self.upsample.descriptor_set(&[
-            Bound::SampledImage(&first.depth),
+            Bound::SampledImage(first.depth),
             Bound::SampledImage(full_normal),
-            Bound::SampledImage(&half.depth),
+            Bound::SampledImage(half.depth),
             Bound::SampledImage(half_normal),
             Bound::SampledImage(half_ao),
             Bound::SampledImage(small_ao),
@@ -606,111 +311,6 @@ impl DualPass {
             has_normals: has_normals as i32,
         };
         rec.dispatch(&self.upsample, &set, &push, [fw, fh])?;
-        Ok(())
-    }
-
-    /// Every layer at half resolution, by the rule in downsample.comp, into new images (the
-    /// stand-alone form of the first stage, for tests and tools); `ms` gets its GPU time added.
-    pub fn downsample_layers(
-        &self,
-        gpu: &Gpu,
-        gbuffer: &LayeredGBuffer,
-        hw: u32,
-        hh: u32,
-        has_normals: bool,
-        ms: &mut f64,
-    ) -> Result<LayeredGBuffer, AoError> {
-        if (hw, hh) != (half_size(gbuffer.width), half_size(gbuffer.height)) {
-            return Err(AoError::InvalidSettings(format!(
-                "downsample of {}x{} to {hw}x{hh}: expected half the size, rounded up",
-                gbuffer.width, gbuffer.height
-            )));
-        }
-        let g_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
-        if has_normals != g_normals {
-            return Err(AoError::InvalidSettings(format!(
-                "downsample: has_normals {has_normals}, the G-buffer's normals {g_normals}"
-            )));
-        }
-        let layers = (gbuffer.layers.len() as u32).clamp(1, MAX_LAYERS);
-        let targets = DualTargets::new(gpu, gbuffer.width, gbuffer.height, layers, has_normals, false)?;
-        if gbuffer.layers.is_empty() {
-            return Ok(LayeredGBuffer {
-                layers: Vec::new(),
-                ..targets.half
-            });
-        }
-        let timer = GpuTimer::new(gpu, 1)?;
-        let mut refused = None;
-        gpu.submit_once(|rec| {
-            rec.begin_region(&timer, "downsample")?;
-            let placeholder = targets.normal_placeholder.as_ref();
-            match self.record_downsample(rec, gbuffer, &targets.half, placeholder) {
-                Err(AoError::Vk(e)) => return Err(e),
-                Err(other) => refused = Some(other),
-                Ok(()) => {}
-            }
-            rec.end_region(&timer, "downsample")
-        })?;
-        if let Some(e) = refused {
-            return Err(e);
-        }
-        *ms += timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok(LayeredGBuffer {
-            coverage_px: gbuffer.coverage_px.clone(),
-            ..targets.half
-        })
-    }
-
-    /// One dispatch writes every layer of `half` (layers past the G-buffer's get EMPTY).
-    fn record_downsample(
-        &self,
-        rec: &mut Recorder<'_>,
-        gbuffer: &LayeredGBuffer,
-        half: &LayeredGBuffer,
-        normal_placeholder: Option<&Image>,
-    ) -> Result<(), AoError> {
-        let (Some(first), Some(half0)) = (gbuffer.layers.first(), half.layers.first()) else {
-            return Err(AoError::MissingInput("downsample: no layer".into()));
-        };
-        if half.layers.len() < gbuffer.layers.len() || half.layers.len() > DOWNSAMPLE_DEPTH_SLOTS {
-            return Err(AoError::InvalidSettings(format!(
-                "downsample: {} half-resolution layers for {}",
-                half.layers.len(),
-                gbuffer.layers.len()
-            )));
-        }
-        let has_normals = first.normal.is_some();
-        let full_normal = first.normal.as_ref().unwrap_or(&first.depth);
-        let half_normal = match (&half0.normal, normal_placeholder) {
-            (Some(n), _) if has_normals => n,
-            (_, Some(p)) if !has_normals => p,
-            _ => {
-                return Err(AoError::InvalidSettings(
-                    "downsample: the half-resolution normals do not match the G-buffer's".into(),
-                ))
-            }
-        };
-        let full_depths = crate::ao::layer_depth_slots(gbuffer).unwrap_or_default();
-        let mut bound = vec![
-            Bound::SampledImages(&full_depths),
-            Bound::SampledImage(full_normal),
-        ];
-        for k in 0..DOWNSAMPLE_DEPTH_SLOTS {
-            bound.push(Bound::StorageImage(&half.layers.get(k).unwrap_or(half0).depth));
-        }
-        bound.push(Bound::StorageImage(half_normal));
-        let set = self.downsample.descriptor_set(&bound)?;
-        let push = DownsamplePush {
-            full_size_px: [gbuffer.width as i32, gbuffer.height as i32],
-            half_size_px: [half.width as i32, half.height as i32],
-            has_normals: has_normals as i32,
-            layer_count: gbuffer.layers.len() as i32,
-            out_layer_count: half.layers.len() as i32,
-            reserved: 0,
-        };
-        let (hw, hh) = (half.width, half.height);
-        rec.dispatch(&self.downsample, &set, &push, [hw, hh])?;
         Ok(())
     }
 }

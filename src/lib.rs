@@ -11,6 +11,7 @@ pub mod engine;
 pub mod image_io;
 pub mod json;
 pub mod peel;
+pub mod pipeline;
 pub mod plan;
 #[cfg(feature = "reference")]
 pub mod raycast;

@@ -27,7 +27,7 @@ mod record;
 pub use geometry::{
     InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, NORMAL_FORMATS, POSITION_FORMATS,
 };
-pub use record::{PeelTargets, RecordedPeel};
+pub use record::next_layer_count;
 
 /// Sentinel view depth of an empty texel: +infinity sorts behind every surface, so it never
 /// occludes and never needs a special case in a depth comparison.
@@ -52,6 +52,7 @@ pub const ZBUFFER_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// What to peel.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PeelSettings {
     /// At most this many layers, 1..=MAX_LAYERS.
     pub max_layers: u32,
@@ -271,6 +272,39 @@ pub struct Layer {
     pub normal: Option<Image>,
 }
 
+/// One layer by reference: what every pass after the peel reads.
+#[derive(Clone, Copy)]
+pub struct LayerRef<'a> {
+    pub depth: &'a Image,
+    pub normal: Option<&'a Image>,
+}
+
+impl Layer {
+    pub fn as_ref(&self) -> LayerRef<'_> {
+        LayerRef {
+            depth: &self.depth,
+            normal: self.normal.as_ref(),
+        }
+    }
+}
+
+/// A G-buffer's layers by reference, front to back (layer 0 is the visible surface): the
+/// crate's own layers of a frame, or a caller's.
+#[derive(Clone)]
+pub struct GBufferView<'a> {
+    pub width: u32,
+    pub height: u32,
+    pub layers: Vec<LayerRef<'a>>,
+}
+
+impl GBufferView<'_> {
+    /// Whether layer 0 carries normals (an empty G-buffer counts as having them: nothing reads
+    /// them).
+    pub fn has_normals(&self) -> bool {
+        self.layers.first().is_none_or(|l| l.normal.is_some())
+    }
+}
+
 /// The result of a peel: the layers that have coverage, and what it cost.
 pub struct LayeredGBuffer {
     pub width: u32,
@@ -294,6 +328,15 @@ pub struct LayerData {
 }
 
 impl LayeredGBuffer {
+    /// The layers by reference, for the passes that read them.
+    pub fn view(&self) -> GBufferView<'_> {
+        GBufferView {
+            width: self.width,
+            height: self.height,
+            layers: self.layers.iter().map(Layer::as_ref).collect(),
+        }
+    }
+
     pub fn layers_used(&self) -> u32 {
         self.layers.len() as u32
     }
@@ -306,13 +349,21 @@ impl LayeredGBuffer {
             .sum()
     }
 
+    /// Layer `k` read back to the host.
+    pub fn read_layer(&self, gpu: &Gpu, k: u32) -> Result<LayerData, PeelError> {
+        self.view().read_layer(gpu, k)
+    }
+}
+
+impl GBufferView<'_> {
+    /// Layer `k` read back to the host.
     pub fn read_layer(&self, gpu: &Gpu, k: u32) -> Result<LayerData, PeelError> {
         let layer = self
             .layers
             .get(k as usize)
             .ok_or_else(|| PeelError::InvalidSettings(format!("layer {k} of {}", self.layers.len())))?;
-        let stored = gpu.read_image_f32(&layer.depth, 0)?;
-        let normal = match &layer.normal {
+        let stored = gpu.read_image_f32(layer.depth, 0)?;
+        let normal = match layer.normal {
             Some(img) => {
                 let bytes = gpu.read_image_layer(img, 0)?;
                 bytes
@@ -481,15 +532,15 @@ impl DepthPeeler {
         pass: &PeelPass<'_>,
         k: u32,
         previous: &Image,
-        layer: &Layer,
+        layer: LayerRef<'_>,
         (coverage, slot): (&Buffer, u32),
     ) -> Result<(), PeelError> {
         let set = pass.pipeline.descriptor_set(&[Bound::SampledImage(previous)])?;
         let count_set = self
             .count
-            .descriptor_set(&[Bound::SampledImage(&layer.depth), Bound::StorageBuffer(coverage)])?;
-        let mut colors = vec![(&layer.depth, [EMPTY_DEPTH; 4])];
-        if let Some(n) = &layer.normal {
+            .descriptor_set(&[Bound::SampledImage(layer.depth), Bound::StorageBuffer(coverage)])?;
+        let mut colors = vec![(layer.depth, [EMPTY_DEPTH; 4])];
+        if let Some(n) = layer.normal {
             colors.push((n, [0.0; 4]));
         }
         let later = (k > 0) as usize;
@@ -601,7 +652,7 @@ impl DepthPeeler {
                 }
                 rec.fill_buffer(&counter, 0);
                 rec.begin_region(&timer, "peel")?;
-                match self.record_layer(rec, &pass, k, previous, &layer, (&counter, 0)) {
+                match self.record_layer(rec, &pass, k, previous, layer.as_ref(), (&counter, 0)) {
                     Err(PeelError::Vk(e)) => return Err(e),
                     Err(other) => refused = Some(other),
                     Ok(()) => {}
@@ -709,7 +760,7 @@ pub fn max_size_px(gpu: &Gpu) -> (u32, u32) {
     )
 }
 
-fn validate(settings: &PeelSettings, width: u32, height: u32) -> Result<(), PeelError> {
+pub(crate) fn validate(settings: &PeelSettings, width: u32, height: u32) -> Result<(), PeelError> {
     if !(1..=MAX_LAYERS).contains(&settings.max_layers) {
         return Err(PeelError::InvalidSettings(format!(
             "max_layers {} outside 1..={MAX_LAYERS}",

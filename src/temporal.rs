@@ -6,18 +6,19 @@
 //!
 //! The history is reset on the first frame, on a resize and on a camera cut.
 //!
-//! The filter owns two history slots (AO, layer-0 depth and normal, frame count) and
+//! A frame pipeline keeps two history slots (AO, layer-0 depth and normal, frame count) and
 //! alternates between them: a frame reads the slot the last frame wrote and writes the other,
-//! so [`TemporalFilter::record`] needs no copies and records into any command buffer.
+//! so [`TemporalPass::record`] needs no copies and records into any command buffer.
 
-use crate::ao::{AoError, AoMethod, AoOutput, AoParams, AoSettings, OUTPUT_USAGE};
+use crate::ao::{AoError, AoMethod, AoParams, AoSettings};
 use crate::camera::Camera;
-use crate::peel::{LayeredGBuffer, DEPTH_FORMAT, NORMAL_FORMAT};
+use crate::peel::LayerRef;
 use crate::vk::ash::vk;
-use crate::vk::{Bound, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, Recorder};
+use crate::vk::{Bound, ComputePipeline, Gpu, Image, Recorder};
 
 /// Blend settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TemporalSettings {
     /// Steady-state weight of the history in `mix(current, history, w)`. 0.9 averages about
     /// ten frames: in steady state per-pixel noise falls to sqrt((1 - w) / (1 + w)) = 0.23 of
@@ -95,53 +96,26 @@ pub fn accumulating_settings(ao: &AoSettings) -> AoSettings {
     }
 }
 
-/// One history slot: what a frame writes for the next one to read.
-struct Slot {
-    ao: Image,
-    depth: Image,
-    /// Layer-0 normals, or a 1x1 placeholder the shader never writes when there are none.
-    normal: Image,
+/// One history slot: what a frame writes for the next one to read. The frame's resources own
+/// the two slots; the filter borrows them for one record.
+#[derive(Clone, Copy)]
+pub struct HistorySlot<'a> {
+    /// The filtered AO (R32F), also what the frame hands out.
+    pub ao: &'a Image,
+    /// Layer 0's view depth (R32F).
+    pub depth: &'a Image,
+    /// Layer 0's normals (RG16F), or a 1x1 placeholder the shader never writes when the
+    /// G-buffer has none.
+    pub normal: &'a Image,
     /// Frames averaged into each pixel's history (R32F).
-    count: Image,
+    pub count: &'a Image,
 }
 
-struct Slots {
-    width: u32,
-    height: u32,
-    has_normals: bool,
-    slot: [Slot; 2],
-}
-
-impl Slots {
-    fn new(gpu: &Gpu, width: u32, height: u32, has_normals: bool) -> Result<Self, AoError> {
-        let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED;
-        let image = |format, w, h, usage, name: &str| {
-            Image::new(gpu, &ImageDesc::single_layer(format, w, h, usage), name)
-        };
-        let (nw, nh) = if has_normals { (width, height) } else { (1, 1) };
-        let make = || -> Result<Slot, AoError> {
-            Ok(Slot {
-                // The AO slot is also what `record` hands out: the usual AO output usage.
-                ao: image(vk::Format::R32_SFLOAT, width, height, OUTPUT_USAGE, "temporal ao")?,
-                depth: image(DEPTH_FORMAT, width, height, usage, "temporal history depth")?,
-                normal: image(NORMAL_FORMAT, nw, nh, usage, "temporal history normal")?,
-                count: image(
-                    vk::Format::R32_SFLOAT,
-                    width,
-                    height,
-                    usage,
-                    "temporal history count",
-                )?,
-            })
-        };
-        Ok(Self {
-            width,
-            height,
-            has_normals,
-            slot: [make()?, make()?],
-        })
-    }
-}
+/// Usage of the history images: written by the filter, read by the next frame's; the AO slot
+/// also has the usage of an AO output, since a frame hands it out.
+pub const HISTORY_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
+    vk::ImageUsageFlags::STORAGE.as_raw() | vk::ImageUsageFlags::SAMPLED.as_raw(),
+);
 
 crate::vk::gpu_block! {
     /// Host mirror of temporal.comp's push constants.
@@ -159,164 +133,94 @@ crate::vk::gpu_block! {
     }
 }
 
-pub struct TemporalFilter {
+/// The filter's pipeline.
+pub struct TemporalPass {
     pipeline: ComputePipeline<TemporalPush>,
-    slots: Option<Slots>,
-    /// The slot the last frame wrote.
-    latest: usize,
-    /// The camera of the last frame; `None` when there is no valid history.
-    history_camera: Option<Camera>,
-    pub settings: TemporalSettings,
 }
 
 /// Largest frame count a history records: far past the ramp's end (9 frames at weight 0.9,
 /// 99 at 0.99), and exact in R32F.
 const MAX_COUNT: f32 = 1024.0;
 
-impl TemporalFilter {
-    pub fn new(gpu: &Gpu, settings: TemporalSettings) -> Result<Self, AoError> {
-        settings.validate()?;
-        let pipeline = ComputePipeline::new(gpu, "temporal.comp")?;
+impl TemporalPass {
+    pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
         Ok(Self {
-            pipeline,
-            slots: None,
-            latest: 0,
-            history_camera: None,
-            settings,
+            pipeline: ComputePipeline::new(gpu, "temporal.comp")?,
         })
     }
 
-    /// Forgets the history (a camera cut); the next frame is this frame's AO alone.
-    pub fn reset(&mut self) {
-        self.history_camera = None;
-    }
-
-    /// Whether a history exists (false after `new`, `reset` or a resize).
-    pub fn has_history(&self) -> bool {
-        self.history_camera.is_some()
-    }
-
-    /// Filters this frame's AO: records the pass, submits and waits, and returns a copy of the
-    /// result that the caller owns. `gbuffer` is this frame's (its layer 0 is the surface the
-    /// AO belongs to). `ao_ms` is the AO's time plus the filter's.
-    pub fn apply(
-        &mut self,
-        gpu: &Gpu,
-        current: &AoOutput,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-    ) -> Result<AoOutput, AoError> {
-        let image = &current.image;
-        let out = Image::new(
-            gpu,
-            &ImageDesc::single_layer(vk::Format::R32_SFLOAT, image.width, image.height, OUTPUT_USAGE),
-            "temporal ao",
-        )?;
-        let timer = GpuTimer::new(gpu, 1)?;
-        let mut refused = None;
-        gpu.submit_once(|rec| {
-            rec.begin_region(&timer, "temporal")?;
-            match self.record(gpu, rec, image, gbuffer, camera) {
-                Err(AoError::Vk(e)) => return Err(e),
-                Err(other) => refused = Some(other),
-                Ok(filtered) => rec.copy_image(filtered, &out)?,
-            }
-            rec.end_region(&timer, "temporal")
-        })?;
-        if let Some(e) = refused {
-            return Err(e);
-        }
-        let ms = timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok(AoOutput {
-            image: out,
-            ao_ms: current.ao_ms + ms,
-        })
-    }
-
-    /// Records the filter of `current` (this frame's R32F AO of `gbuffer`'s layer 0) into a
-    /// command buffer being recorded, and returns the image that will hold the filtered AO: one
-    /// of the filter's history slots, valid until the frame after next is recorded. Declares
-    /// every use, so the recorder places the barriers; submits nothing. `gpu` is needed only
-    /// to make the history slots on the first frame and after a resize.
+    /// Records the filter of `current` (this frame's R32F AO of `layer0`, the visible
+    /// surface) against the history in `read` (written by the last frame, seen through
+    /// `history_camera`; `None` after a reset: no history) into `write`. With no layer (a sky
+    /// frame) the output is this frame's AO. Submits nothing.
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
-        &mut self,
-        gpu: &Gpu,
+        &self,
         rec: &mut Recorder<'_>,
         current: &Image,
-        gbuffer: &LayeredGBuffer,
+        layer0: Option<LayerRef<'_>>,
+        read: &HistorySlot<'_>,
+        write: &HistorySlot<'_>,
         camera: &Camera,
-    ) -> Result<&Image, AoError> {
-        self.settings.validate()?;
-        let (w, h) = (gbuffer.width, gbuffer.height);
-        if (current.width, current.height) != (w, h) {
-            return Err(AoError::InvalidSettings("AO and G-buffer sizes differ".into()));
+        history_camera: Option<&Camera>,
+        settings: &TemporalSettings,
+    ) -> Result<(), AoError> {
+        settings.validate()?;
+        let (w, h) = (current.width, current.height);
+        if (write.ao.width, write.ao.height) != (w, h) || (read.ao.width, read.ao.height) != (w, h) {
+            return Err(AoError::InvalidSettings("AO and history sizes differ".into()));
         }
-        let has_normals = gbuffer.layers.first().is_some_and(|l| l.normal.is_some());
-        let fits = self
-            .slots
-            .as_ref()
-            .is_some_and(|s| (s.width, s.height, s.has_normals) == (w, h, has_normals));
-        if !fits {
-            // A resize (or the first frame): nothing of the old history can be reprojected.
-            self.slots = Some(Slots::new(gpu, w, h, has_normals)?);
-            self.history_camera = None;
-        }
-        let push = self.push_constants(camera, w, h, has_normals);
-        let Some(slots) = self.slots.as_ref() else {
-            return Err(AoError::InvalidSettings("temporal history slots missing".into()));
+        let Some(layer0) = layer0 else {
+            return Ok(rec.copy_image(current, write.ao)?);
         };
-        let (read, write) = (&slots.slot[self.latest], &slots.slot[1 - self.latest]);
-        let Some(layer0) = gbuffer.layers.first() else {
-            // Nothing on screen: the output is this frame's AO, and nothing is remembered.
-            rec.copy_image(current, &write.ao)?;
-            self.history_camera = None;
-            self.latest = 1 - self.latest;
-            return Ok(&slots.slot[self.latest].ao);
-        };
+        let has_normals = layer0.normal.is_some();
         // Without normals the normal input slot gets the depth image, which the shader then
         // never reads (has_normals = 0); any sampled image satisfies the layout.
-        let normal_now = layer0.normal.as_ref().unwrap_or(&layer0.depth);
+        let normal_now = layer0.normal.unwrap_or(layer0.depth);
         let set = self.pipeline.descriptor_set(&[
             Bound::SampledImage(current),
-            Bound::SampledImage(&layer0.depth),
+            Bound::SampledImage(layer0.depth),
             Bound::SampledImage(normal_now),
-            Bound::SampledImage(&read.ao),
-            Bound::SampledImage(&read.depth),
-            Bound::SampledImage(&read.normal),
-            Bound::SampledImage(&read.count),
-            Bound::StorageImage(&write.ao),
-            Bound::StorageImage(&write.depth),
-            Bound::StorageImage(&write.normal),
-            Bound::StorageImage(&write.count),
+            Bound::SampledImage(read.ao),
+            Bound::SampledImage(read.depth),
+            Bound::SampledImage(read.normal),
+            Bound::SampledImage(read.count),
+            Bound::StorageImage(write.ao),
+            Bound::StorageImage(write.depth),
+            Bound::StorageImage(write.normal),
+            Bound::StorageImage(write.count),
         ])?;
+        let push = push_constants(camera, history_camera, w, h, has_normals, settings);
         rec.dispatch(&self.pipeline, &set, &push, [w, h])?;
-        self.history_camera = Some(*camera);
-        self.latest = 1 - self.latest;
-        Ok(&slots.slot[self.latest].ao)
+        Ok(())
     }
+}
 
-    fn push_constants(&self, camera: &Camera, w: u32, h: u32, has_normals: bool) -> TemporalPush {
-        let (cur_scale, cur_const) = AoParams::projection(camera, w, h);
-        let (prev_cam, valid) = match &self.history_camera {
-            Some(cam) => (*cam, true),
-            None => (*camera, false),
-        };
-        let (prev_scale, prev_const) = AoParams::projection(&prev_cam, w, h);
-        // Composed in f64: far from the origin the two view matrices hold large translations
-        // that cancel, which f32 would not survive.
-        let prev_from_cur = prev_cam.view_from_world.as_dmat4() * camera.view_from_world.as_dmat4().inverse();
-        TemporalPush {
-            previous_from_current: prev_from_cur.as_mat4().to_cols_array_2d(),
-            current_projection: [cur_scale.x, cur_scale.y, cur_const.x, cur_const.y],
-            previous_projection: [prev_scale.x, prev_scale.y, prev_const.x, prev_const.y],
-            size_px: [w as i32, h as i32],
-            history_weight: self.settings.history_weight,
-            depth_tolerance: self.settings.depth_tolerance,
-            normal_min_cos: self.settings.normal_min_cos,
-            history_valid: valid as i32,
-            has_normals: has_normals as i32,
-            max_count: MAX_COUNT,
-        }
+fn push_constants(
+    camera: &Camera,
+    history_camera: Option<&Camera>,
+    w: u32,
+    h: u32,
+    has_normals: bool,
+    settings: &TemporalSettings,
+) -> TemporalPush {
+    let (cur_scale, cur_const) = AoParams::projection(camera, w, h);
+    let prev_cam = history_camera.unwrap_or(camera);
+    let (prev_scale, prev_const) = AoParams::projection(prev_cam, w, h);
+    // Composed in f64: far from the origin the two view matrices hold large translations that
+    // cancel, which f32 would not survive.
+    let prev_from_cur = prev_cam.view_from_world.as_dmat4() * camera.view_from_world.as_dmat4().inverse();
+    TemporalPush {
+        previous_from_current: prev_from_cur.as_mat4().to_cols_array_2d(),
+        current_projection: [cur_scale.x, cur_scale.y, cur_const.x, cur_const.y],
+        previous_projection: [prev_scale.x, prev_scale.y, prev_const.x, prev_const.y],
+        size_px: [w as i32, h as i32],
+        history_weight: settings.history_weight,
+        depth_tolerance: settings.depth_tolerance,
+        normal_min_cos: settings.normal_min_cos,
+        history_valid: history_camera.is_some() as i32,
+        has_normals: has_normals as i32,
+        max_count: MAX_COUNT,
     }
 }
 

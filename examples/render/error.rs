@@ -15,8 +15,8 @@ pub enum RenderError {
     Gpu(layered_ao::vk::VkError),
     Peel(layered_ao::peel::PeelError),
     Ao(layered_ao::ao::AoError),
-    /// The frame plan refused the request.
-    Plan(layered_ao::plan::PlanError),
+    /// The AO pipeline refused the description or a frame.
+    Pipeline(layered_ao::pipeline::PipelineError),
     #[cfg(feature = "reference")]
     Reference(layered_ao::reference::ReferenceError),
     /// The AO image and the reference could not be compared.
@@ -52,7 +52,7 @@ impl fmt::Display for RenderError {
             RenderError::Gpu(e) => write!(f, "{e}"),
             RenderError::Peel(e) => write!(f, "{e}"),
             RenderError::Ao(e) => write!(f, "{e}"),
-            RenderError::Plan(e) => write!(f, "{e}"),
+            RenderError::Pipeline(e) => write!(f, "{e}"),
             #[cfg(feature = "reference")]
             RenderError::Reference(e) => write!(f, "reference: {e}"),
             #[cfg(feature = "reference")]
@@ -104,9 +104,9 @@ impl From<layered_ao::ao::AoError> for RenderError {
         RenderError::Ao(e)
     }
 }
-impl From<layered_ao::plan::PlanError> for RenderError {
-    fn from(e: layered_ao::plan::PlanError) -> Self {
-        RenderError::Plan(e)
+impl From<layered_ao::pipeline::PipelineError> for RenderError {
+    fn from(e: layered_ao::pipeline::PipelineError) -> Self {
+        RenderError::Pipeline(e)
     }
 }
 #[cfg(feature = "reference")]

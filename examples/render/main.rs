@@ -35,14 +35,13 @@ mod truth;
 
 use cli::{Command, Options};
 use error::RenderError;
-use layered_ao::ao::{AoOutput, AoPass, AoSettings};
+use layered_ao::ao::AoSettings;
 use layered_ao::camera::Camera;
-use layered_ao::dual::{DualPass, DualSettings};
-use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
-use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
-use layered_ao::temporal::accumulating_settings;
-use layered_ao::timing::{measure, median, TIMED_FRAMES, WARMUP_FRAMES};
-use layered_ao::vk::{Gpu, GpuOptions};
+use layered_ao::peel::{GBufferView, GpuMesh, LayerData, PeelSettings, VertexLayout};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Resolution, Source};
+use layered_ao::plan::FramePlan;
+use layered_ao::timing::{median, TIMED_FRAMES, WARMUP_FRAMES};
+use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
 use output::Timing;
 use sequence::FrameRun;
 use setup::{RadiusSource, Setup};
@@ -133,45 +132,35 @@ fn ao_config(options: &Options, setup: &Setup) -> Result<AoConfig, RenderError> 
     })
 }
 
-/// What the flags ask every frame to do; the library's plan is derived from it.
-fn frame_request(options: &Options, config: &AoConfig) -> FrameRequest {
-    FrameRequest {
+/// What the flags ask the frames to do: the library's pipeline description (the plan and
+/// every frame follow from it). A single frame has no temporal filter.
+fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
+    PipelineDesc {
         width: options.width_px,
         height: options.height_px,
-        peel: PeelSettings {
-            max_layers: options.layers,
-            min_separation: options.min_separation,
-            // A method without normals gets a G-buffer without them: the peel is cheaper, and
-            // that saving belongs to the method.
-            normals: config.settings.method.uses_normals(),
+        input: InputDesc::Peel {
+            peel: PeelSettings {
+                max_layers: options.layers,
+                min_separation: options.min_separation,
+                // A method without normals gets a G-buffer without them: the peel is cheaper,
+                // and that saving belongs to the method.
+                normals: config.settings.method.uses_normals(),
+            },
+            layout: VertexLayout::CRATE,
         },
         ao: config.settings,
         resolution: match options.ao.resolution {
             cli::Resolution::Full => Resolution::Full,
-            // The library's defaults, whose combination rule was chosen by measured error (see
-            // `layered_ao::dual::Combine`).
-            cli::Resolution::Dual => Resolution::Dual(DualSettings::default()),
+            cli::Resolution::Dual => Resolution::dual(),
         },
-        temporal: options.ao.temporal,
+        temporal: options.ao.temporal.filter(|_| options.ao.frames > 1),
+        output: OutputDesc::Own,
+        frames_in_flight: 1,
     }
 }
 
-/// `request` for frame `frame`: the kernels rotate their noise by the frame index, and with
-/// temporal filtering the frames past the young history spend their samples as
-/// `layered_ao::temporal::accumulating_settings` says.
-pub fn request_for_frame(request: &FrameRequest, frame: u32) -> FrameRequest {
-    let ao = AoSettings {
-        frame_index: frame,
-        ..request.ao
-    };
-    let ao = match request.temporal {
-        Some(_) => accumulating_settings(&ao),
-        None => ao,
-    };
-    FrameRequest { ao, ..*request }
-}
-
-/// The plan's G-buffer bytes against what a peel allocated.
+/// The plan's bytes against what the pipeline allocated (they differ only on a driver that
+/// pads images).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BytesCheck {
     pub planned: u64,
@@ -183,74 +172,73 @@ impl BytesCheck {
         self.planned == self.allocated
     }
 
-    /// The warning to print when they differ (a driver that pads images, or a plan that no
-    /// longer describes the peel).
+    /// The warning to print when they differ.
     pub fn warning(&self) -> Option<String> {
         (!self.matches()).then(|| {
             format!(
-                "warning: the frame plan counts {} G-buffer bytes but the peel allocated {}",
+                "warning: the frame plan counts {} bytes but the pipeline allocated {}",
                 self.planned, self.allocated
             )
         })
     }
 }
 
-/// The plan the next frame would use, from the layers this frame's peel found, and its
-/// G-buffer bytes against what the peel allocated: that plan keeps exactly the layers found
-/// (its probe layer is scratch), so the two must agree.
-pub fn next_frame_plan(
-    request: &FrameRequest,
-    gbuffer: &LayeredGBuffer,
-) -> Result<(FramePlan, BytesCheck), RenderError> {
-    let facts = SceneFacts {
-        layers_present: Some(gbuffer.layers_used()),
-    };
-    let plan = FramePlan::new(request, &facts)?;
-    let check = BytesCheck {
-        planned: plan.gbuffer_bytes(),
-        allocated: gbuffer.bytes(),
-    };
-    Ok((plan, check))
+/// The last frame's G-buffer read back to the host: the layers that had coverage, and the
+/// coverage of every recorded layer (the empty probe included).
+pub struct Peeled {
+    pub width: u32,
+    pub height: u32,
+    pub has_normals: bool,
+    pub coverage_px: Vec<u64>,
+    pub layers: Vec<LayerData>,
 }
 
-/// The AO pipelines a request needs: the kernels, and the dual-resolution passes with their
-/// settings when the request is dual.
-pub struct AoPipelines {
-    pass: AoPass,
-    dual: Option<(DualPass, DualSettings)>,
-}
-
-impl AoPipelines {
-    pub fn new(gpu: &Gpu, resolution: &Resolution) -> Result<Self, RenderError> {
+impl Peeled {
+    /// Reads the layers of `view` that `coverage_px` counts as covered.
+    pub fn read(gpu: &Gpu, view: &GBufferView<'_>, coverage_px: &[u64]) -> Result<Self, RenderError> {
+        let used = coverage_px.iter().take_while(|&&c| c > 0).count() as u32;
+        let layers = (0..used.min(view.layers.len() as u32))
+            .map(|k| view.read_layer(gpu, k))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
-            pass: AoPass::new(gpu)?,
-            dual: match resolution {
-                Resolution::Full => None,
-                Resolution::Dual(d) => Some((DualPass::new(gpu)?, *d)),
-            },
+            width: view.width,
+            height: view.height,
+            has_normals: view.has_normals(),
+            coverage_px: coverage_px.to_vec(),
+            layers,
         })
     }
 
-    /// The AO of layer 0 of `gbuffer`, at the resolution these pipelines were built for.
-    pub fn run(
-        &self,
-        gpu: &Gpu,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-    ) -> Result<AoOutput, RenderError> {
-        let out = match &self.dual {
-            Some((dual, d)) => dual.run(gpu, &self.pass, gbuffer, camera, settings, d)?,
-            None => self.pass.run(gpu, gbuffer, camera, settings)?,
-        };
-        Ok(out)
+    /// Layers with coverage.
+    pub fn layers_used(&self) -> u32 {
+        self.layers.len() as u32
     }
+}
+
+/// A frame of the crate's mesh seen by `camera`, with stage timings into `timer`.
+pub fn mesh_frame<'a>(
+    camera: &'a Camera,
+    mesh: &'a GpuMesh,
+    draws: &'a [layered_ao::peel::MeshDraw],
+    timer: &'a GpuTimer,
+) -> FrameInputs<'a> {
+    FrameInputs {
+        timer: Some((timer, layered_ao::pipeline::Timing::Stages)),
+        ..FrameInputs::new(camera, Source::Geometry(mesh.geometry(draws)))
+    }
+}
+
+/// The stage times of the frame the timer holds, milliseconds: (gbuffer, ao, temporal).
+pub fn stage_times(timer: &GpuTimer) -> Result<(f64, f64, Option<f64>), RenderError> {
+    let times = timer.read()?;
+    let get = |name: &str| times.iter().find(|t| t.name == name).map(|t| t.ms);
+    Ok((get("gbuffer").unwrap_or(0.0), get("ao").unwrap_or(0.0), get("temporal")))
 }
 
 /// What the GPU part of a run produced, single frame or sequence.
 struct Rendered {
     /// The last frame's G-buffer and camera.
-    gbuffer: LayeredGBuffer,
+    gbuffer: Peeled,
     camera: Camera,
     /// The last frame's result, row 0 at the top.
     ao: Vec<f32>,
@@ -271,9 +259,9 @@ fn run(options: &Options) -> Result<(), RenderError> {
     let aspect = options.width_px as f32 / options.height_px as f32;
     let setup = setup::load(&options.scene, &options.camera, aspect)?;
     let config = ao_config(options, &setup)?;
-    let request = frame_request(options, &config);
-    // Before anything is allocated, with nothing known about the scene yet (DESIGN §6).
-    let first_plan = FramePlan::new(&request, &SceneFacts::default())?;
+    let desc = pipeline_desc(options, &config);
+    // Before anything is allocated, with nothing known about the scene yet.
+    let first_plan = AoPipeline::plan_for(&desc)?;
     if let Some(path) = &options.export_gltf {
         output::export_geometry(&setup.flat, path)?;
     }
@@ -291,7 +279,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
     let monitor = gpu.validation();
     let device = gpu.device_name().to_string();
     let mut rendered = if options.ao.frames > 1 {
-        let s = sequence::render(&gpu, &setup, options, &first_plan)?;
+        let s = sequence::render(&gpu, &setup, options, &desc)?;
         let camera = s.frames.last().map_or(setup.camera, |f| f.camera);
         let each =
             |f: fn(&FrameRun) -> Option<f64>| median(&s.frames.iter().filter_map(f).collect::<Vec<_>>());
@@ -310,14 +298,14 @@ fn run(options: &Options) -> Result<(), RenderError> {
             frames: s.frames,
         }
     } else {
-        render_timed(&gpu, &setup, &first_plan)?
+        render_timed(&gpu, &setup, &desc)?
     };
     let check = rendered.check;
     if let Some(text) = check.warning() {
         warn(&text);
     }
     let g = &rendered.gbuffer;
-    let mut files_written = output::write_layers(&gpu, g, dir)?.files_written;
+    let mut files_written = output::write_layers(g, dir)?.files_written;
     files_written += output::write_ao(dir, g.width, g.height, &rendered.ao)?.files_written;
     if options.print_plan {
         say(&output::plan_text(
@@ -403,37 +391,39 @@ fn run(options: &Options) -> Result<(), RenderError> {
     }
 }
 
-/// One frame, no temporal filter: peels and runs the AO, each warmed up and timed on its own,
-/// so that the AO median is not mixed with peel time. The AO of every timed run reads the same
-/// (last) G-buffer.
-fn render_timed(gpu: &Gpu, setup: &Setup, plan: &FramePlan) -> Result<Rendered, RenderError> {
-    let request = &plan.request;
-    let peel = PeelSettings {
-        max_layers: plan.layers_planned,
-        ..request.peel
-    };
-    let peeler = DepthPeeler::new(gpu)?;
+/// One frame, no temporal filter: [`WARMUP_FRAMES`] frames, then [`TIMED_FRAMES`] timed ones
+/// (the layer count settles after the first, from its coverage), each a submission of its own
+/// with the peel and the AO in timing regions of their own; the times are the medians.
+fn render_timed(gpu: &Gpu, setup: &Setup, desc: &PipelineDesc) -> Result<Rendered, RenderError> {
+    let mut pipeline = AoPipeline::new(gpu, desc)?;
     let mesh = GpuMesh::upload(gpu, &setup.flat)?;
+    let draws = [mesh.draw()];
     let camera = &setup.camera;
-    let (gbuffer, gbuffer_ms) = measure(WARMUP_FRAMES, TIMED_FRAMES, || {
-        let g = peeler.peel(gpu, &mesh, camera, request.width, request.height, &peel)?;
-        let ms = g.gbuffer_ms;
-        Ok::<_, RenderError>((g, ms))
-    })?;
-    let pipelines = AoPipelines::new(gpu, &request.resolution)?;
-    let (ao, ao_ms) = measure(WARMUP_FRAMES, TIMED_FRAMES, || {
-        let out = pipelines.run(gpu, &gbuffer, camera, &request.ao)?;
-        let ms = out.ao_ms;
-        Ok::<_, RenderError>((out, ms))
-    })?;
-    let values = gpu.read_image_f32(&ao.image, 0)?;
-    let (next_plan, check) = next_frame_plan(&request_for_frame(request, 1), &gbuffer)?;
+    let timer = GpuTimer::new(gpu, 4)?;
+    let (mut gbuffer_ms, mut ao_ms) = (Vec::new(), Vec::new());
+    for frame in 0..WARMUP_FRAMES + TIMED_FRAMES {
+        timer.reset();
+        pipeline.render(&mesh_frame(camera, &mesh, &draws, &timer))?;
+        let (g, a, _) = stage_times(&timer)?;
+        if frame >= WARMUP_FRAMES {
+            gbuffer_ms.push(g);
+            ao_ms.push(a);
+        }
+    }
+    let values = gpu.read_image_f32(pipeline.ao_image(), 0)?;
+    let coverage = pipeline.coverage_px().unwrap_or_default().to_vec();
+    let gbuffer = Peeled::read(gpu, &pipeline.gbuffer(), &coverage)?;
+    let next_plan = pipeline.plan();
+    let check = BytesCheck {
+        planned: next_plan.total_bytes(),
+        allocated: pipeline.bytes(),
+    };
     Ok(Rendered {
         gbuffer,
         camera: *camera,
         ao: values,
-        gbuffer_ms,
-        ao_ms,
+        gbuffer_ms: median(&gbuffer_ms),
+        ao_ms: median(&ao_ms),
         temporal_ms: None,
         timing: Timing::Median {
             frames_timed: TIMED_FRAMES,

@@ -7,16 +7,15 @@ use crate::cli::{CameraPath, Options};
 use crate::error::RenderError;
 use crate::sequence::FrameRun;
 use crate::setup::{projection_info, Setup};
-use crate::{AoConfig, BytesCheck, Measured};
+use crate::{AoConfig, BytesCheck, Measured, Peeled};
 use layered_ao::image_io::{
     is_empty_depth, write_exr_gray_f32, write_png_depth_preview, write_png_gray8, write_png_rgba8,
 };
 use layered_ao::json::Json;
-use layered_ao::peel::{self, LayeredGBuffer};
+use layered_ao::peel;
 use layered_ao::plan::FramePlan;
 use layered_ao::scene::{gltf_io, FlatMesh};
 use layered_ao::temporal::TemporalSettings;
-use layered_ao::vk::Gpu;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -43,12 +42,11 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), RenderError> {
 /// normals, `normal_layer0.png`; removes `depth_layer{k}` files left by an earlier, deeper run
 /// into the same directory, and a normal preview left by a run with normals (a stale file would
 /// misstate what this run peeled).
-pub fn write_layers(gpu: &Gpu, gbuffer: &LayeredGBuffer, dir: &Path) -> Result<Written, RenderError> {
+pub fn write_layers(gbuffer: &Peeled, dir: &Path) -> Result<Written, RenderError> {
     let (w, h) = (gbuffer.width, gbuffer.height);
-    let has_normals = gbuffer.layers.first().is_some_and(|l| l.normal.is_some());
+    let has_normals = gbuffer.has_normals;
     let mut files_written = 0;
-    for k in 0..gbuffer.layers_used() {
-        let layer = gbuffer.read_layer(gpu, k)?;
+    for (k, layer) in gbuffer.layers.iter().enumerate() {
         // The EXR keeps the sentinel: +inf for an empty texel, exactly as the G-buffer holds it.
         write_exr_gray_f32(&dir.join(format!("depth_layer{k}.exr")), w, h, &layer.depth)?;
         write_png_depth_preview(&dir.join(format!("depth_layer{k}.png")), w, h, &layer.depth)?;
@@ -175,7 +173,7 @@ fn projection_json(setup: &Setup) -> Json {
     ])
 }
 
-fn pixels(g: &LayeredGBuffer) -> u64 {
+fn pixels(g: &Peeled) -> u64 {
     u64::from(g.width) * u64::from(g.height)
 }
 
@@ -238,7 +236,7 @@ fn temporal_json(t: Option<TemporalSettings>) -> Json {
 }
 
 /// The measured coverage of the (last) peel: every peeled layer, the empty probe included.
-fn coverage_json(g: &LayeredGBuffer, frame: u32) -> Json {
+fn coverage_json(g: &Peeled, frame: u32) -> Json {
     let used = g.layers_used();
     let total_px = pixels(g);
     let layers = g
@@ -275,7 +273,7 @@ pub fn plan_json(
     config: &AoConfig,
     first: &FramePlan,
     next: &FramePlan,
-    g: &LayeredGBuffer,
+    g: &Peeled,
     check: BytesCheck,
 ) -> Json {
     Json::object([
@@ -307,7 +305,7 @@ pub fn plan_text(
     options: &Options,
     first: &FramePlan,
     next: &FramePlan,
-    g: &LayeredGBuffer,
+    g: &Peeled,
     check: BytesCheck,
 ) -> String {
     let used = g.layers_used();

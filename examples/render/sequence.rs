@@ -1,7 +1,7 @@
-//! `--frames N` with N > 1: N frames along the camera path, each planned from the previous
-//! frame's peel (`layered_ao::plan`), peeled, shaded with the noise rotated
-//! (`AoSettings::frame_index`) and, unless `--no-temporal`, blended with the history by the
-//! temporal filter. Every frame is timed once: the GPU times of a moving camera are one
+//! `--frames N` with N > 1: N frames along the camera path through one `AoPipeline`: each
+//! frame's layers follow the previous frame's coverage, its noise is rotated
+//! (`AoSettings::frame_index`) and, unless `--no-temporal`, it is blended with the history by
+//! the temporal filter. Every frame is timed once: the GPU times of a moving camera are one
 //! sample each, not a median.
 
 use crate::cli::Options;
@@ -9,14 +9,13 @@ use crate::error::RenderError;
 use crate::output::FrameErrors;
 use crate::path::CameraTrack;
 use crate::setup::Setup;
-use crate::{next_frame_plan, request_for_frame, warn, AoPipelines, BytesCheck};
+use crate::{mesh_frame, stage_times, BytesCheck, Peeled};
+use layered_ao::ao::AoSettings;
 use layered_ao::camera::Camera;
-use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
+use layered_ao::peel::GpuMesh;
+use layered_ao::pipeline::{AoPipeline, PipelineDesc};
 use layered_ao::plan::FramePlan;
-use layered_ao::temporal::TemporalFilter;
-use layered_ao::vk::Gpu;
-
-const NS_PER_MS: f64 = 1e6;
+use layered_ao::vk::{Gpu, GpuTimer};
 
 /// Host copies of one frame's AO, kept for the reference comparison after the GPU is gone.
 // Read only by that comparison, which a build without the `reference` feature leaves out.
@@ -32,7 +31,7 @@ pub struct FrameImages {
 pub struct FrameRun {
     pub frame: u32,
     pub camera: Camera,
-    /// Layers this frame's plan allowed the peel (from the previous frame's count).
+    /// Layers this frame recorded (from the previous frame's count: its layers plus a probe).
     pub layers_planned: u32,
     pub layers_used: u32,
     /// GPU time of this frame's peel, milliseconds.
@@ -52,7 +51,7 @@ pub struct FrameRun {
 pub struct Sequence {
     pub frames: Vec<FrameRun>,
     /// The last frame's G-buffer (its layers are written as files).
-    pub gbuffer: LayeredGBuffer,
+    pub gbuffer: Peeled,
     /// The last frame's result, row 0 at the top: filtered, or with `--no-temporal` the AO.
     pub ao: Vec<f32>,
     /// The plan a frame after the last would use, and its G-buffer bytes against the last
@@ -61,12 +60,7 @@ pub struct Sequence {
     pub check: BytesCheck,
 }
 
-pub fn render(
-    gpu: &Gpu,
-    setup: &Setup,
-    options: &Options,
-    first_plan: &FramePlan,
-) -> Result<Sequence, RenderError> {
+pub fn render(gpu: &Gpu, setup: &Setup, options: &Options, desc: &PipelineDesc) -> Result<Sequence, RenderError> {
     let count = options.ao.frames;
     let track = CameraTrack {
         base: setup.camera,
@@ -75,85 +69,68 @@ pub fn render(
         path: options.ao.path,
         frames: count,
     };
-    let request = first_plan.request;
-    let (w, h) = (request.width, request.height);
-    let peeler = DepthPeeler::new(gpu)?;
+    let mut pipeline = AoPipeline::new(gpu, desc)?;
     let mesh = GpuMesh::upload(gpu, &setup.flat)?;
-    let pipelines = AoPipelines::new(gpu, &request.resolution)?;
-    let mut filter = request
-        .temporal
-        .map(|t| TemporalFilter::new(gpu, t))
-        .transpose()?;
+    let draws = [mesh.draw()];
+    let timer = GpuTimer::new(gpu, 4)?;
     let keep_images = options.ao.reference_rays > 0;
-    let mut plan = first_plan.clone();
     let mut frames = Vec::with_capacity(count as usize);
-    let mut mismatch_reported = false;
-    let mut last_frame = None;
     for frame in 0..count {
         let camera = track.camera(frame);
-        // Only the layers the plan allows: last frame's count plus one probe (DESIGN §6).
-        let peel = PeelSettings {
-            max_layers: plan.layers_planned,
-            ..plan.request.peel
-        };
-        let gbuffer = peeler.peel(gpu, &mesh, &camera, w, h, &peel)?;
-        let ao = pipelines.run(gpu, &gbuffer, &camera, &plan.request.ao)?;
-        let filtered = filter
-            .as_mut()
-            .map(|f| f.apply(gpu, &ao, &gbuffer, &camera))
-            .transpose()?;
-        // `apply` reports the AO time plus its own. Rounded to whole nanoseconds (the
-        // timestamps' resolution), so that the subtraction's rounding does not show in the files.
-        let temporal_ms = filtered
-            .as_ref()
-            .map(|f| ((f.ao_ms - ao.ao_ms) * NS_PER_MS).round() / NS_PER_MS);
+        if desc.temporal.is_none() {
+            // Unfiltered frames rotate their noise too, so the comparison differs only by
+            // the filter (with it, the pipeline turns the noise itself).
+            pipeline.set_ao(&AoSettings {
+                frame_index: frame,
+                ..desc.ao
+            })?;
+        }
+        timer.reset();
+        let recorded = pipeline.render(&mesh_frame(&camera, &mesh, &draws, &timer))?;
+        let (gbuffer_ms, ao_ms, temporal_ms) = stage_times(&timer)?;
         let images = if keep_images {
             Some(FrameImages {
-                unfiltered: gpu.read_image_f32(&ao.image, 0)?,
-                filtered: filtered
-                    .as_ref()
-                    .map(|f| gpu.read_image_f32(&f.image, 0))
+                unfiltered: gpu.read_image_f32(pipeline.unfiltered_ao_image(), 0)?,
+                filtered: desc
+                    .temporal
+                    .map(|_| gpu.read_image_f32(pipeline.ao_image(), 0))
                     .transpose()?,
             })
         } else {
             None
         };
-        let (next, check) = next_frame_plan(&request_for_frame(&request, frame + 1), &gbuffer)?;
-        // main checks the last frame's G-buffer itself.
-        if let (Some(text), false) = (check.warning(), frame + 1 == count) {
-            if !mismatch_reported {
-                warn(&format!("frame {frame}: {text} (later frames are not reported)"));
-                mismatch_reported = true;
-            }
-        }
+        let coverage = pipeline.coverage_px().unwrap_or_default();
         frames.push(FrameRun {
             frame,
             camera,
-            layers_planned: plan.layers_planned,
-            layers_used: gbuffer.layers_used(),
-            gbuffer_ms: gbuffer.gbuffer_ms,
-            ao_ms: ao.ao_ms,
-            temporal_ms,
+            layers_planned: recorded.layers,
+            layers_used: coverage.iter().take_while(|&&c| c > 0).count() as u32,
+            gbuffer_ms,
+            ao_ms,
+            temporal_ms: desc.temporal.and(temporal_ms),
             images,
             errors: None,
         });
-        plan = next;
-        if frame + 1 == count {
-            let result = filtered.as_ref().map_or(&ao.image, |f| &f.image);
-            last_frame = Some((gbuffer, gpu.read_image_f32(result, 0)?, check));
-        }
     }
-    let Some((gbuffer, ao, check)) = last_frame else {
+    if frames.is_empty() {
         // The parser accepts no count below 1.
         return Err(RenderError::usage(format!(
             "--frames {count}: no frame to render"
         )));
+    }
+    let coverage = pipeline.coverage_px().unwrap_or_default().to_vec();
+    let gbuffer = Peeled::read(gpu, &pipeline.gbuffer(), &coverage)?;
+    let ao = gpu.read_image_f32(pipeline.ao_image(), 0)?;
+    let next_plan = pipeline.plan();
+    let check = BytesCheck {
+        planned: next_plan.total_bytes(),
+        allocated: pipeline.bytes(),
     };
     Ok(Sequence {
         frames,
         gbuffer,
         ao,
-        next_plan: plan,
+        next_plan,
         check,
     })
 }

@@ -22,6 +22,7 @@ pub const MAX_RADIUS_PX: u32 = 16;
 
 /// How the bilateral blur filters.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct BlurSettings {
     /// Half width of the filter window in pixels, 1..=[`MAX_RADIUS_PX`]; each pass reads
     /// 2 r + 1 pixels. The spatial Gaussian has sigma = r / 2, so the window's ends keep

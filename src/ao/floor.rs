@@ -2,10 +2,11 @@
 //! same depth fetches per pixel as an AO configuration and does no AO math. A method's AO time
 //! divided by its floor's time says how far it is from being fetch-bound.
 
-use super::{AoError, AoMethod, AoParams, AoSettings, AoTargets};
+use super::{AoError, AoMethod, AoParams, AoSettings, OUTPUT_USAGE, PARAMS_USAGE};
 use crate::camera::Camera;
-use crate::peel::LayeredGBuffer;
-use crate::vk::{Bound, ComputePipeline, Gpu, Recorder};
+use crate::peel::GBufferView;
+use crate::vk::ash::vk;
+use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, ImageDesc, MemoryLocation, Recorder};
 
 /// Samples per pixel a method's kernel takes for these settings; each sample reads up to every
 /// layer. An upper bound: kernels stop early when a ray is blocked or leaves the screen.
@@ -17,6 +18,28 @@ pub fn samples_per_pixel(settings: &AoSettings) -> u32 {
         AoMethod::SsaoNormal | AoMethod::Hbao => d * s,
         // Both sides of every slice.
         AoMethod::Gtao => 2 * d * s,
+    }
+}
+
+/// What the floor writes: an R32F image the size of the G-buffer and its parameter block.
+pub struct FloorTargets {
+    pub image: Image,
+    params: Buffer,
+}
+
+impl FloorTargets {
+    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Self, AoError> {
+        let desc = ImageDesc::single_layer(vk::Format::R32_SFLOAT, width, height, OUTPUT_USAGE);
+        Ok(Self {
+            image: Image::new(gpu, &desc, "fetch floor")?,
+            params: Buffer::new(
+                gpu,
+                AoParams::SIZE_BYTES as u64,
+                PARAMS_USAGE,
+                MemoryLocation::GpuOnly,
+                "fetch floor params",
+            )?,
+        })
     }
 }
 
@@ -38,18 +61,17 @@ impl FetchFloor {
     pub fn record(
         &self,
         rec: &mut Recorder<'_>,
-        gbuffer: &LayeredGBuffer,
+        gbuffer: &GBufferView<'_>,
         camera: &Camera,
         settings: &AoSettings,
-        targets: &AoTargets,
+        targets: &FloorTargets,
     ) -> Result<(), AoError> {
         settings.validate()?;
         let (width, height) = (gbuffer.width, gbuffer.height);
-        if (targets.width(), targets.height()) != (width, height) {
+        if (targets.image.width, targets.image.height) != (width, height) {
             return Err(AoError::InvalidSettings(format!(
                 "floor targets are {}x{}, the G-buffer {width}x{height}",
-                targets.width(),
-                targets.height()
+                targets.image.width, targets.image.height
             )));
         }
         let Some(depths) = super::layer_depth_slots(gbuffer) else {
@@ -70,15 +92,15 @@ impl FetchFloor {
     }
 
     /// GPU milliseconds of one floor dispatch matching `settings` on `gbuffer` (its own targets
-    /// and one submission; a benchmark keeps [`AoTargets`] and calls [`FetchFloor::record`]).
+    /// and one submission; a benchmark keeps [`FloorTargets`] and calls [`FetchFloor::record`]).
     pub fn time_ms(
         &self,
         gpu: &Gpu,
-        gbuffer: &LayeredGBuffer,
+        gbuffer: &GBufferView<'_>,
         camera: &Camera,
         settings: &AoSettings,
     ) -> Result<f64, AoError> {
-        let targets = AoTargets::new(gpu, gbuffer.width, gbuffer.height, false)?;
+        let targets = FloorTargets::new(gpu, gbuffer.width, gbuffer.height)?;
         crate::timing::record_frames(gpu, 0, 1, |rec, _| {
             self.record(rec, gbuffer, camera, settings, &targets)
         })

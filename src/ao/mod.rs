@@ -20,15 +20,15 @@ pub use params::AoParams;
 pub use tile_classify::{TileLists, TilePass, TileTargets};
 
 use crate::camera::Camera;
-use crate::peel::{LayeredGBuffer, MAX_LAYERS};
+use crate::peel::{GBufferView, MAX_LAYERS};
 use crate::vk::ash::vk;
-use crate::vk::{
-    Bound, Buffer, ComputePipeline, Gpu, GpuTimer, Image, ImageDesc, MemoryLocation, Recorder, VkError,
-};
+use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, Recorder, VkError};
 use std::fmt;
 
 /// The AO methods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum AoMethod {
     /// Crytek-style sphere sampling, no normals.
     Ssao,
@@ -74,7 +74,8 @@ impl AoMethod {
         }
     }
 
-    fn shader(self) -> &'static str {
+    /// The kernel's shader under `shaders-glsl/`.
+    pub fn shader(self) -> &'static str {
         match self {
             AoMethod::Ssao => ssao::SHADER,
             AoMethod::SsaoNormal => ssao_normal::SHADER,
@@ -95,6 +96,8 @@ impl AoMethod {
 
 /// Quality presets; each method documents its sample counts per preset in its own file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Preset {
     Low,
     Medium,
@@ -132,6 +135,7 @@ pub struct MethodDefaults {
 
 /// Everything a kernel needs to know. Build with [`AoSettings::new`] and adjust fields.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AoSettings {
     pub method: AoMethod,
     pub preset: Preset,
@@ -272,14 +276,6 @@ impl From<VkError> for AoError {
     }
 }
 
-/// The result of one AO run.
-pub struct AoOutput {
-    /// R32F k_A, row 0 at the top.
-    pub image: Image,
-    /// GPU time of the AO work, from timestamps.
-    pub ao_ms: f64,
-}
-
 /// Usage of the AO output: written by the kernel, read by the blur, upsample and temporal
 /// passes and by readback, cleared for sky-only frames.
 pub const OUTPUT_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
@@ -289,193 +285,103 @@ pub const OUTPUT_USAGE: vk::ImageUsageFlags = vk::ImageUsageFlags::from_raw(
         | vk::ImageUsageFlags::TRANSFER_DST.as_raw(),
 );
 
-/// What one AO run writes, created once for a size and reused frame after frame: the R32F
-/// output, the parameter block (device-local, rewritten inside the command buffer by
-/// [`AoPass::record`], so a frame still in flight keeps its own values) and the blur's
-/// ping-pong partner, which exists only when a blur is configured.
-pub struct AoTargets {
-    pub image: Image,
-    params: Buffer,
-    blur_scratch: Option<Image>,
-    tiles: Option<TileTargets>,
+/// Usage of a kernel's parameter block: rewritten inside the command buffer (so a frame still
+/// in flight keeps its own values) and read as a uniform buffer. A whole-image dispatch also
+/// binds it in the kernels' tile-list slot, which they do not read then (`tile_list_offset` <
+/// 0), so no buffer exists just for that slot.
+pub const PARAMS_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
+    vk::BufferUsageFlags::UNIFORM_BUFFER.as_raw()
+        | vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_DST.as_raw(),
+);
+
+/// What one AO term (one kernel run over one G-buffer) writes: the R32F output, its parameter
+/// block, and where configured the blur's ping-pong partner and the tile lists. The frame's
+/// resources own them; a term borrows them for one record.
+pub struct TermTargets<'a> {
+    pub image: &'a Image,
+    pub params: &'a Buffer,
+    pub blur_scratch: Option<&'a Image>,
+    pub tiles: Option<TileTargets<'a>>,
 }
 
-impl AoTargets {
-    /// Targets without tile lists: every kernel dispatch covers the whole image, whatever
-    /// `AoSettings::tiles` says. [`AoTargets::for_settings`] makes what the settings ask for.
-    pub fn new(gpu: &Gpu, width: u32, height: u32, with_blur: bool) -> Result<Self, AoError> {
-        let desc = |usage| ImageDesc {
-            format: vk::Format::R32_SFLOAT,
-            width,
-            height,
-            layers: 1,
-            usage,
-        };
-        let image = Image::new(gpu, &desc(OUTPUT_USAGE), "ao")?;
-        // Also STORAGE_BUFFER: a whole-image dispatch binds it in the kernels' tile-list slot,
-        // which they do not read then (tile_list_offset < 0), so no buffer exists just for that.
-        let params = Buffer::new(
-            gpu,
-            AoParams::SIZE_BYTES as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER
-                | vk::BufferUsageFlags::STORAGE_BUFFER
-                | vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuOnly,
-            "ao params",
-        )?;
-        let blur_scratch = match with_blur {
-            true => Some(Image::new(gpu, &desc(blur::SCRATCH_USAGE), "ao blur scratch")?),
-            false => None,
-        };
-        Ok(Self {
-            image,
-            params,
-            blur_scratch,
-            tiles: None,
-        })
-    }
-
-    /// The targets `settings` need for a G-buffer of `layers` layers: the blur's scratch image
-    /// when a blur is configured, the tile lists when the settings' [`TileLists`] rule uses them
-    /// at this size and layer count (the frame plan lists them under the same rule).
-    pub fn for_settings(
-        gpu: &Gpu,
-        width: u32,
-        height: u32,
-        settings: &AoSettings,
-        layers: u32,
-    ) -> Result<Self, AoError> {
-        let mut targets = Self::new(gpu, width, height, settings.blur.is_some())?;
-        if settings.tiles.used(width, height, layers) {
-            targets.tiles = Some(TileTargets::new(gpu, width, height)?);
-        }
-        Ok(targets)
-    }
-
-    pub fn tiles(&self) -> Option<&TileTargets> {
-        self.tiles.as_ref()
-    }
-
-    pub fn width(&self) -> u32 {
-        self.image.width
-    }
-
-    pub fn height(&self) -> u32 {
-        self.image.height
-    }
-
-    pub fn has_blur(&self) -> bool {
-        self.blur_scratch.is_some()
-    }
-}
-
-/// The AO pipelines, created once.
+/// The AO kernels (each created the first time a frame asks for its method), the blur and
+/// the tile classification (created when first needed).
 pub struct AoPass {
     pipelines: Vec<(AoMethod, ComputePipeline)>,
-    blur: blur::BlurPass,
-    tiles: TilePass,
+    blur: Option<blur::BlurPass>,
+    tiles: Option<TilePass>,
 }
 
 impl AoPass {
-    pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
-        let mut pipelines = Vec::new();
-        for m in AoMethod::ALL {
-            pipelines.push((m, ComputePipeline::new(gpu, m.shader())?));
+    /// No pipelines yet; [`AoPass::prepare`] makes what a configuration needs.
+    pub fn new() -> Self {
+        Self {
+            pipelines: Vec::new(),
+            blur: None,
+            tiles: None,
         }
-        Ok(Self {
-            pipelines,
-            blur: blur::BlurPass::new(gpu)?,
-            tiles: TilePass::new(gpu)?,
-        })
     }
 
-    /// Computes AO for layer 0 of `gbuffer`, using all its layers.
-    pub fn run(
-        &self,
-        gpu: &Gpu,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-    ) -> Result<AoOutput, AoError> {
-        self.run_layers(gpu, gbuffer, camera, settings, MAX_LAYERS)
-    }
-
-    /// As [`AoPass::run`], reading at most `max_layers` of the G-buffer's layers (dual
-    /// resolution's full-resolution term uses layer 0 only). Creates its targets, submits and
-    /// waits; a renderer that runs every frame keeps [`AoTargets`] and calls [`AoPass::record`].
-    pub fn run_layers(
-        &self,
-        gpu: &Gpu,
-        gbuffer: &LayeredGBuffer,
-        camera: &Camera,
-        settings: &AoSettings,
-        max_layers: u32,
-    ) -> Result<AoOutput, AoError> {
-        settings.validate()?;
-        let layers = (gbuffer.layers.len() as u32).min(max_layers.max(1));
-        let targets = AoTargets::for_settings(gpu, gbuffer.width, gbuffer.height, settings, layers)?;
-        let timer = GpuTimer::new(gpu, 1)?;
-        // `record` checks everything else before it records a command, so a refusal leaves an
-        // empty timing region behind, never half a pass.
-        let mut refused = None;
-        gpu.submit_once(|rec| {
-            rec.begin_region(&timer, "ao")?;
-            match self.record(rec, gbuffer, camera, settings, max_layers, &targets) {
-                Err(AoError::Vk(e)) => return Err(e),
-                Err(other) => refused = Some(other),
-                Ok(()) => {}
-            }
-            rec.end_region(&timer, "ao")
-        })?;
-        if let Some(e) = refused {
-            return Err(e);
+    /// Creates the pipelines `settings` need that do not exist yet: the method's kernel, the
+    /// blur when one is configured, the tile classification when `tiles` says it runs.
+    pub fn prepare(&mut self, gpu: &Gpu, settings: &AoSettings, tiles: bool) -> Result<(), AoError> {
+        if !self.pipelines.iter().any(|(m, _)| *m == settings.method) {
+            let pipeline = ComputePipeline::new(gpu, settings.method.shader())?;
+            self.pipelines.push((settings.method, pipeline));
         }
-        let ao_ms = timer.read()?.first().map_or(0.0, |t| t.ms);
-        Ok(AoOutput {
-            image: targets.image,
-            ao_ms,
-        })
+        if settings.blur.is_some() && self.blur.is_none() {
+            self.blur = Some(blur::BlurPass::new(gpu)?);
+        }
+        if tiles && self.tiles.is_none() {
+            self.tiles = Some(TilePass::new(gpu)?);
+        }
+        Ok(())
     }
 
     /// Records AO of layer 0 of `gbuffer` (reading at most `max_layers` layers) into
     /// `targets.image`, blur included when configured, into a command buffer being recorded.
-    /// Declares every use it makes, so the recorder places the barriers; submits nothing.
+    /// The pipelines must have been prepared for `settings`; every check is made before the
+    /// first command is recorded. Submits nothing.
     pub fn record(
         &self,
         rec: &mut Recorder<'_>,
-        gbuffer: &LayeredGBuffer,
+        gbuffer: &GBufferView<'_>,
         camera: &Camera,
         settings: &AoSettings,
         max_layers: u32,
-        targets: &AoTargets,
+        targets: &TermTargets<'_>,
     ) -> Result<(), AoError> {
         settings.validate()?;
         let (width, height) = (gbuffer.width, gbuffer.height);
-        if (targets.width(), targets.height()) != (width, height) {
+        if (targets.image.width, targets.image.height) != (width, height) {
             return Err(AoError::InvalidSettings(format!(
-                "AO targets are {}x{}, the G-buffer {width}x{height}",
-                targets.width(),
-                targets.height()
+                "AO target is {}x{}, the G-buffer {width}x{height}",
+                targets.image.width, targets.image.height
             )));
         }
-        if settings.blur.is_some() && !targets.has_blur() {
-            return Err(AoError::InvalidSettings(
-                "a blur is configured but the AO targets were made without one".into(),
-            ));
-        }
+        let blur = match (&settings.blur, targets.blur_scratch, &self.blur) {
+            (None, _, _) => None,
+            (Some(b), Some(scratch), Some(pass)) => Some((b, scratch, pass)),
+            _ => {
+                return Err(AoError::InvalidSettings(
+                    "a blur is configured but its scratch image or pipeline was not made".into(),
+                ))
+            }
+        };
         let pipeline = self
             .pipelines
             .iter()
             .find(|(m, _)| *m == settings.method)
             .map(|(_, p)| p)
-            .ok_or_else(|| AoError::InvalidSettings(format!("{} not built", settings.method.name())))?;
+            .ok_or_else(|| AoError::InvalidSettings(format!("{} not prepared", settings.method.name())))?;
         let Some(first) = gbuffer.layers.first() else {
             // Nothing was peeled: the whole frame is sky, AO 1, and no kernel runs.
-            rec.clear_color(&targets.image, [1.0; 4]);
+            rec.clear_color(targets.image, [1.0; 4]);
             return Ok(());
         };
         let normal = if settings.method.uses_normals() {
-            Some(first.normal.as_ref().ok_or_else(|| {
+            Some(first.normal.ok_or_else(|| {
                 AoError::MissingInput(format!(
                     "{} needs normals; peel with normals on",
                     settings.method.name()
@@ -491,96 +397,86 @@ impl AoPass {
         let tiles = targets
             .tiles
             .as_ref()
-            .filter(|_| settings.tiles.used(width, height, layer_count));
-        let Some(tiles) = tiles else {
-            rec.update_buffer(&targets.params, params.to_bytes())?;
-            let set = self.kernel_set(
-                pipeline,
-                &targets.params,
-                targets,
-                &depths,
-                normal,
-                &targets.params,
-            )?;
-            rec.dispatch(pipeline, &set, &(), [width, height])?;
-            return self.record_blur(rec, first, camera, settings, targets);
-        };
-        let count = tiles.tile_count() as i32;
-        // Tile buffer words: classification [0, n), single-layer list [n, 2n), multi-layer
-        // list [2n, 3n) (src/ao/tile_classify.rs).
-        params.tile_list_offset = 2 * count;
-        let mut single = params;
-        single.layer_count = 1;
-        single.deeper_layers_empty = 1;
-        single.tile_list_offset = count;
-        rec.update_buffer(&targets.params, params.to_bytes())?;
-        rec.update_buffer(&tiles.single_params, single.to_bytes())?;
-        self.tiles
-            .record(rec, &targets.params, &targets.image, &depths, tiles)?;
-        for (ubo, offset) in [
-            (&tiles.single_params, tile_classify::DISPATCH_OFFSETS_BYTES[0]),
-            (&targets.params, tile_classify::DISPATCH_OFFSETS_BYTES[1]),
-        ] {
-            let set = self.kernel_set(pipeline, ubo, targets, &depths, normal, &tiles.tiles)?;
-            rec.dispatch_indirect(pipeline, &set, &(), &tiles.dispatch, offset)?;
+            .filter(|_| settings.tiles.used(width, height, layer_count))
+            .zip(self.tiles.as_ref());
+        match tiles {
+            None => {
+                rec.update_buffer(targets.params, params.to_bytes())?;
+                let set = kernel_set(pipeline, targets.params, targets, &depths, normal, targets.params)?;
+                rec.dispatch(pipeline, &set, &(), [width, height])?;
+            }
+            Some((tiles, classify)) => {
+                let count = tiles.tile_count() as i32;
+                // Tile buffer words: classification [0, n), single-layer list [n, 2n),
+                // multi-layer list [2n, 3n) (src/ao/tile_classify.rs).
+                params.tile_list_offset = 2 * count;
+                let mut single = params;
+                single.layer_count = 1;
+                single.deeper_layers_empty = 1;
+                single.tile_list_offset = count;
+                rec.update_buffer(targets.params, params.to_bytes())?;
+                rec.update_buffer(tiles.single_params, single.to_bytes())?;
+                classify.record(rec, targets.params, targets.image, &depths, tiles)?;
+                for (ubo, offset) in [
+                    (tiles.single_params, tile_classify::DISPATCH_OFFSETS_BYTES[0]),
+                    (targets.params, tile_classify::DISPATCH_OFFSETS_BYTES[1]),
+                ] {
+                    let set = kernel_set(pipeline, ubo, targets, &depths, normal, tiles.tiles)?;
+                    rec.dispatch_indirect(pipeline, &set, &(), tiles.dispatch, offset)?;
+                }
+            }
         }
-        self.record_blur(rec, first, camera, settings, targets)
-    }
-
-    /// The kernel's bindings: parameters, output, layers, layer 0's normal (methods that read
-    /// it) and the tile list.
-    fn kernel_set<'r>(
-        &self,
-        pipeline: &ComputePipeline,
-        params: &'r Buffer,
-        targets: &'r AoTargets,
-        depths: &'r [&'r Image],
-        normal: Option<&'r Image>,
-        tile_list: &'r Buffer,
-    ) -> Result<crate::vk::DescriptorSet<'r>, AoError> {
-        let mut resources = vec![
-            Bound::UniformBuffer(params),
-            Bound::StorageImage(&targets.image),
-            Bound::SampledImages(depths),
-        ];
-        if let Some(n) = normal {
-            resources.push(Bound::SampledImage(n));
-        }
-        resources.push(Bound::StorageBuffer(tile_list));
-        Ok(pipeline.descriptor_set(&resources)?)
-    }
-
-    fn record_blur(
-        &self,
-        rec: &mut Recorder<'_>,
-        first: &crate::peel::Layer,
-        camera: &Camera,
-        settings: &AoSettings,
-        targets: &AoTargets,
-    ) -> Result<(), AoError> {
-        if let (Some(blur_settings), Some(scratch)) = (&settings.blur, &targets.blur_scratch) {
+        if let Some((b, scratch, pass)) = blur {
             let blur_targets = blur::BlurTargets {
-                ao: &targets.image,
+                ao: targets.image,
                 scratch,
-                depth: &first.depth,
+                depth: first.depth,
                 // The blur uses normals whenever the G-buffer has them, also for a method that
                 // does not: they separate the faces of a crease that depth alone cannot.
-                normal: first.normal.as_ref(),
+                normal: first.normal,
             };
-            self.blur.record(rec, &blur_targets, camera, blur_settings)?;
+            pass.record(rec, &blur_targets, camera, b)?;
         }
         Ok(())
     }
 }
 
+impl Default for AoPass {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The kernel's bindings: parameters, output, layers, layer 0's normal (methods that read it)
+/// and the tile list.
+fn kernel_set<'r>(
+    pipeline: &ComputePipeline,
+    params: &'r Buffer,
+    targets: &TermTargets<'r>,
+    depths: &'r [&'r Image],
+    normal: Option<&'r Image>,
+    tile_list: &'r Buffer,
+) -> Result<crate::vk::DescriptorSet<'r>, AoError> {
+    let mut resources = vec![
+        Bound::UniformBuffer(params),
+        Bound::StorageImage(targets.image),
+        Bound::SampledImages(depths),
+    ];
+    if let Some(n) = normal {
+        resources.push(Bound::SampledImage(n));
+    }
+    resources.push(Bound::StorageBuffer(tile_list));
+    Ok(pipeline.descriptor_set(&resources)?)
+}
+
 /// The G-buffer's depth layers for the kernels' `layer_depth[MAX_LAYERS]` array: slots past
 /// the peeled layers are bound to layer 0 (valid descriptors the kernels never read, since they
 /// stop at `layer_count`). `None` when nothing was peeled.
-pub(crate) fn layer_depth_slots(gbuffer: &LayeredGBuffer) -> Option<Vec<&Image>> {
+pub(crate) fn layer_depth_slots<'a>(gbuffer: &GBufferView<'a>) -> Option<Vec<&'a Image>> {
     let first = gbuffer.layers.first()?;
     Some(
         (0..MAX_LAYERS as usize)
-            .map(|k| &gbuffer.layers.get(k).unwrap_or(first).depth)
+            .map(|k| gbuffer.layers.get(k).unwrap_or(first).depth)
             .collect(),
     )
 }

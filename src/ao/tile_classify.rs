@@ -15,9 +15,9 @@
 //! says so (`deeper_layers_empty`), so the kernels treat a missing exit as an open surface as
 //! they do after reading the empty layer. The output is the same, bit for bit (tests/plan.rs).
 
-use super::{AoError, AoParams};
+use super::AoError;
 use crate::vk::ash::vk;
-use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, MemoryLocation, Recorder};
+use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, Recorder};
 
 /// Tile edge in pixels: the kernels' workgroup is 8x8, one workgroup per tile.
 pub const TILE_PX: u32 = 8;
@@ -40,6 +40,8 @@ crate::vk::gpu_block! {
 
 /// When the AO kernels run over tile lists instead of over the whole image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum TileLists {
     /// Never: every kernel dispatch covers the whole image.
     Off,
@@ -89,68 +91,41 @@ pub fn tile_buffer_bytes(width: u32, height: u32) -> u64 {
     WORDS_PER_TILE * 4 * tx as u64 * ty as u64
 }
 
-/// The buffers of the tile lists for one image size, created once and rewritten every frame.
-pub struct TileTargets {
-    pub(crate) tiles: Buffer,
-    pub(crate) dispatch: Buffer,
-    /// The single-layer list's parameter block (the multi-layer list uses the AO targets' own).
-    pub(crate) single_params: Buffer,
-    grid: (u32, u32),
+/// Usage of the tile buffer: written by the classification, read by the kernels.
+pub const TILES_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::STORAGE_BUFFER;
+/// Usage of the dispatch buffer: reset by an update, written by the classification, read by
+/// the indirect dispatches and, in tests, read back.
+pub const DISPATCH_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
+    vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
+        | vk::BufferUsageFlags::INDIRECT_BUFFER.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_DST.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_SRC.as_raw(),
+);
+
+/// The buffers of one image's tile lists, rewritten every frame: the tile buffer, the two
+/// indirect commands, and the single-layer list's parameter block (the multi-layer list uses
+/// the term's own).
+#[derive(Clone, Copy)]
+pub struct TileTargets<'a> {
+    pub tiles: &'a Buffer,
+    pub dispatch: &'a Buffer,
+    pub single_params: &'a Buffer,
+    /// The tile grid of the image.
+    pub grid: (u32, u32),
 }
 
-impl TileTargets {
-    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Self, AoError> {
-        let grid = tile_grid(width, height);
-        let tiles = Buffer::new(
-            gpu,
-            tile_buffer_bytes(width, height),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::GpuOnly,
-            "ao tile lists",
-        )?;
-        let dispatch = Buffer::new(
-            gpu,
-            DISPATCH_BUFFER_BYTES,
-            vk::BufferUsageFlags::STORAGE_BUFFER
-                | vk::BufferUsageFlags::INDIRECT_BUFFER
-                | vk::BufferUsageFlags::TRANSFER_DST
-                | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-            "ao tile dispatch",
-        )?;
-        let single_params = Buffer::new(
-            gpu,
-            AoParams::SIZE_BYTES as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuOnly,
-            "ao params (single-layer tiles)",
-        )?;
-        Ok(Self {
-            tiles,
-            dispatch,
-            single_params,
-            grid,
-        })
-    }
-
+impl TileTargets<'_> {
     pub fn tile_count(&self) -> u32 {
         self.grid.0 * self.grid.1
     }
+}
 
-    /// Bytes of the three buffers (what the frame plan lists).
-    pub fn bytes(&self) -> u64 {
-        self.tiles.size_bytes() + self.dispatch.size_bytes() + self.single_params.size_bytes()
-    }
-
-    /// The two indirect commands of the last frame, read back (tests: how many tiles each list
-    /// got). Each is (x, y, z) workgroups.
-    pub fn read_dispatch(&self, gpu: &Gpu) -> Result<[[u32; 3]; 2], AoError> {
-        let bytes = gpu.read_buffer(&self.dispatch)?;
-        let word = |i: usize| {
-            u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]])
-        };
-        Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
-    }
+/// The two indirect commands of the last frame in a dispatch buffer read back (tests: how
+/// many tiles each list got). Each is (x, y, z) workgroups.
+pub fn read_dispatch(gpu: &Gpu, dispatch: &Buffer) -> Result<[[u32; 3]; 2], AoError> {
+    let bytes = gpu.read_buffer(dispatch)?;
+    let word = |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+    Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
 }
 
 /// The classification pipeline.
@@ -175,20 +150,20 @@ impl TilePass {
         params: &Buffer,
         ao_image: &Image,
         depths: &[&Image],
-        tiles: &TileTargets,
+        tiles: &TileTargets<'_>,
     ) -> Result<(), AoError> {
         // Both lists start empty; y and z of each command are 1.
         let mut reset = Vec::with_capacity(DISPATCH_BUFFER_BYTES as usize);
         for word in [0u32, 1, 1, 0, 0, 1, 1, 0] {
             reset.extend_from_slice(&word.to_le_bytes());
         }
-        rec.update_buffer(&tiles.dispatch, &reset)?;
+        rec.update_buffer(tiles.dispatch, &reset)?;
         let set = self.pipeline.descriptor_set(&[
             Bound::UniformBuffer(params),
             Bound::StorageImage(ao_image),
             Bound::SampledImages(depths),
-            Bound::StorageBuffer(&tiles.tiles),
-            Bound::StorageBuffer(&tiles.dispatch),
+            Bound::StorageBuffer(tiles.tiles),
+            Bound::StorageBuffer(tiles.dispatch),
         ])?;
         let (tx, ty) = tiles.grid;
         for stage in 0..2i32 {

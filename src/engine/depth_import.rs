@@ -17,7 +17,7 @@
 
 use crate::ao::AoParams;
 use crate::camera::{Camera, DepthMode, Projection};
-use crate::peel::Layer;
+use crate::peel::LayerRef;
 use crate::vk::ash::vk;
 use crate::vk::{Bound, ComputePipeline, Gpu, Image, Recorder, VkError, VkResult};
 use glam::{Mat3, Mat4};
@@ -193,18 +193,17 @@ impl DepthImport {
         camera: &Camera,
         depth: &Image,
         normals: Option<(&Image, &NormalsDesc)>,
-        out: &Layer,
+        out: LayerRef<'_>,
     ) -> VkResult<()> {
         let out_normal = out
             .normal
-            .as_ref()
             .ok_or_else(|| VkError::InvalidArgument("depth import: output layer without normals".into()))?;
         let params = ImportParams::new(camera, depth.width, depth.height, normals.map(|(_, d)| d));
         let normal_source = normals.map_or(depth, |(image, _)| image);
         let set = self.pipeline.descriptor_set(&[
             Bound::SampledImage(depth),
             Bound::SampledImage(normal_source),
-            Bound::StorageImage(&out.depth),
+            Bound::StorageImage(out.depth),
             Bound::StorageImage(out_normal),
         ])?;
         rec.dispatch(&self.pipeline, &set, &params, [depth.width, depth.height])

@@ -47,7 +47,7 @@ pub struct Image {
 }
 
 /// What an image is for.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ImageDesc {
     pub format: vk::Format,
     pub width: u32,

@@ -2,6 +2,8 @@
 //! stayed silent, leaks included.
 #![allow(dead_code)] // each test binary uses a different subset
 
+pub mod engine;
+
 use layered_ao::vk::{Gpu, GpuOptions, ValidationMonitor};
 use std::sync::Arc;
 
