@@ -71,7 +71,7 @@ pub fn builtin(name: &str) -> Option<BuiltinScene> {
 /// Appends a flat quad with centre `centre` and half-extent vectors `u`, `v` to `mesh`. The
 /// corners are `centre -u -v`, `+u -v`, `+u +v`, `-u +v` in that (counter-clockwise) order,
 /// so the front side, and the normal, is `u x v`. Four fresh vertices keep the normal crisp.
-fn push_quad(mesh: &mut Mesh, centre: Vec3, u: Vec3, v: Vec3) {
+pub(crate) fn push_quad(mesh: &mut Mesh, centre: Vec3, u: Vec3, v: Vec3) {
     let normal = u.cross(v).normalize();
     let first = mesh.positions.len() as u32;
     mesh.positions
@@ -100,7 +100,7 @@ const BOX_FACES: [(Vec3, Vec3, Vec3); 6] = [
 ];
 
 /// Box faces from `min` to `max` whose outward axis passes `keep`, facing outward.
-fn box_faces(min: Vec3, max: Vec3, keep: impl Fn(Vec3) -> bool) -> Mesh {
+pub(crate) fn box_faces(min: Vec3, max: Vec3, keep: impl Fn(Vec3) -> bool) -> Mesh {
     let centre = 0.5 * (min + max);
     let half = 0.5 * (max - min);
     let mut mesh = Mesh::default();
