@@ -7,6 +7,7 @@
 use glam::{DMat4, DVec3, Vec3};
 
 pub mod builtin;
+pub mod corpus;
 #[cfg(feature = "gltf")]
 pub mod gltf_io;
 
