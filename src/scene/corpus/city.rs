@@ -153,7 +153,9 @@ pub(crate) fn generate(seed: u64) -> Generated {
             Vec3::new(0.55 * extent_m, 0.45 * extent_m, 0.75 * extent_m),
             Vec3::ZERO,
             45.0,
-            1.0,
+            // The nearest geometry is at least a quarter of the city minus 20 m away: a near
+            // plane far out keeps the depth buffer's precision at the city's far side.
+            0.1 * extent_m,
             &bounds,
         ),
         camera(
@@ -162,7 +164,7 @@ pub(crate) fn generate(seed: u64) -> Generated {
             Vec3::new(street_x + 1.5, 1.7, half + 5.0),
             Vec3::new(street_x, 8.0, 0.0),
             fov,
-            0.1,
+            0.5,
             &bounds,
         ),
         camera(
@@ -171,7 +173,7 @@ pub(crate) fn generate(seed: u64) -> Generated {
             low,
             aim_edge_through(low, ahead, fov, Edge::Bottom),
             fov,
-            0.02,
+            0.3,
             &bounds,
         ),
     ];

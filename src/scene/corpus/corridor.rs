@@ -65,7 +65,7 @@ fn cameras(width_m: f32, height_m: f32, length_m: f32, radius_m: f32, bounds: &A
             low,
             aim_edge_through(low, ahead, fov, Edge::Bottom),
             fov,
-            0.02,
+            0.1,
             bounds,
         ),
     ]
