@@ -83,7 +83,7 @@ fn cabinet_against_wall(b: &mut Builder, rng: &mut Rng, taken: &mut Footprints, 
     let size = Vec3::new(rng.range(0.8, 1.6), rng.range(0.9, 2.0), rng.range(0.4, 0.6));
     let reach = 0.5 * Vec2::new(size.x, size.z).length();
     for _ in 0..30 {
-        // Which wall, and where along it; the cabinet's back (local -Z) faces the wall.
+        // Which wall, and where along it.
         let (centre, facing) = match rng.below(4) {
             0 => (
                 Vec2::new(rng.range(lo.x + reach, hi.x - reach), lo.y + 0.03 + 0.5 * size.z),
@@ -106,7 +106,7 @@ fn cabinet_against_wall(b: &mut Builder, rng: &mut Rng, taken: &mut Footprints, 
             continue;
         }
         taken.take(centre, reach);
-        // yaw(facing) turns +X to `facing`, so local -Z (the back) ends up at the wall.
+        // Turned so that its depth (local Z) runs away from the wall.
         cabinet(b, place(yaw(facing), Vec3::new(centre.x, 0.0, centre.y)), size);
         return;
     }
