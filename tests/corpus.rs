@@ -20,7 +20,7 @@ fn scenes() -> &'static [CorpusScene] {
     SCENES.get_or_init(corpus::all)
 }
 
-/// The held-out scenes. The split is decided by the seed (odd = held out); this list pins it,
+/// The held-out scenes. A scene's seed decides its split (odd = held out); this list pins it,
 /// so that no edit of the table or of the rule moves a scene between the sets unnoticed.
 const HELD_OUT: &[&str] = &[
     "clutter-sparse-s1",

@@ -18,7 +18,7 @@
 //! parameters overstates what a user will see; keeping some scenes out of every choice is the
 //! only way to have a figure that does not.
 //!
-//! The rule is a property of the seed, not a field a scene could be given, and the seed is
+//! The rule is a property of a scene's seed, not a field a scene could be given, and its seed is
 //! part of the scene's name (`clutter-dense-s3`), so the split of a scene can be read off its
 //! name and cannot drift; `tests/corpus.rs` pins the list of held-out names. Every family has
 //! scenes of both splits. The built-in scenes count as tuning scenes
@@ -271,7 +271,7 @@ enum Kind {
 /// A corpus scene before its geometry exists: cheap to list and to copy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SceneSpec {
-    /// Stable and lower-case: family, variant, `s` and the seed (`clutter-dense-s3`).
+    /// Stable and lower-case: family, variant, `s` and the scene's seed (`clutter-dense-s3`).
     pub name: &'static str,
     pub family: Family,
     /// The generator's seed; also decides the [`Split`].
