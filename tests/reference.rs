@@ -27,6 +27,7 @@ fn mesh_of(tris: &[Tri]) -> FlatMesh {
         positions: tris.iter().flatten().copied().collect(),
         normals: Vec::new(),
         indices: (0..3 * tris.len() as u32).collect(),
+        albedo: Vec::new(),
     }
 }
 

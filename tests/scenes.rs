@@ -352,6 +352,91 @@ fn other_closed_objects_are_watertight() {
 }
 
 #[test]
+fn builtin_albedos_are_valid_and_cornell_has_red_and_green_walls() {
+    for s in all_builtins() {
+        for m in &s.scene.meshes {
+            assert!(
+                m.albedo.to_array().iter().all(|c| (0.0..=1.0).contains(c)),
+                "{}",
+                s.name
+            );
+        }
+    }
+    // Seen from the default camera, the left wall (x = -2) is red and the right one green.
+    let cornell = builtin("cornell").expect("cornell");
+    let wall_at = |x: f32| {
+        cornell
+            .scene
+            .meshes
+            .iter()
+            .find(|m| m.positions.iter().all(|p| p.x == x))
+            .map(|m| m.albedo)
+            .expect("side wall")
+    };
+    let (left, right) = (wall_at(-2.0), wall_at(2.0));
+    assert!(left.x > 3.0 * left.y && left.x > 3.0 * left.z, "left {left}");
+    assert!(
+        right.y > 2.0 * right.x && right.y > 2.0 * right.z,
+        "right {right}"
+    );
+}
+
+#[test]
+fn flatten_repeats_each_mesh_albedo_and_only_the_albedo_hash_sees_it() {
+    let s = builtin("spheres").expect("spheres");
+    let flat = s.scene.flatten();
+    assert_eq!(flat.albedo.len(), flat.positions.len());
+    let mut at = 0;
+    for m in &s.scene.meshes {
+        assert!(flat.albedo[at..at + m.positions.len()]
+            .iter()
+            .all(|&a| a == m.albedo));
+        at += m.positions.len();
+    }
+    // Meshes without normals get unshared vertices; each still carries its mesh's albedo.
+    let mut recoloured = s.scene.clone();
+    recoloured.meshes[0].normals.clear();
+    recoloured.meshes[0].albedo = Vec3::new(0.1, 0.2, 0.3);
+    let faceted = recoloured.flatten();
+    assert_eq!(faceted.albedo.len(), faceted.positions.len());
+    assert_eq!(faceted.albedo[0], Vec3::new(0.1, 0.2, 0.3));
+
+    // AO does not depend on colour: the AO cache key ignores it, the albedo hash does not.
+    let mut repainted = s.scene.clone();
+    repainted.meshes[1].albedo = Vec3::splat(0.5);
+    let repainted = repainted.flatten();
+    assert_eq!(repainted.content_hash(), flat.content_hash());
+    assert_ne!(repainted.albedo_hash(), flat.albedo_hash());
+    // An empty list means the default everywhere, and hashes as such.
+    let mut implicit = flat.clone();
+    implicit.albedo.clear();
+    let mut explicit = flat.clone();
+    explicit.albedo = vec![Mesh::DEFAULT_ALBEDO; flat.positions.len()];
+    assert_eq!(implicit.albedo_hash(), explicit.albedo_hash());
+    assert_eq!(implicit.albedo_at(3), Mesh::DEFAULT_ALBEDO);
+}
+
+#[test]
+fn validate_refuses_an_albedo_outside_the_unit_range() {
+    use layered_ao::scene::GeometryError;
+    let mut scene = builtin("plane").expect("plane").scene;
+    for bad in [
+        Vec3::new(1.5, 0.5, 0.5),
+        Vec3::new(0.5, -0.1, 0.5),
+        Vec3::splat(f32::NAN),
+    ] {
+        scene.meshes[0].albedo = bad;
+        assert!(
+            matches!(
+                scene.validate(),
+                Err(GeometryError::AlbedoOutOfRange { mesh: 0, .. })
+            ),
+            "{bad}"
+        );
+    }
+}
+
+#[test]
 fn spheres_touch_the_floor_in_one_point() {
     let s = builtin("spheres").expect("spheres");
     for mesh in &s.scene.meshes[1..] {
@@ -372,17 +457,19 @@ mod gltf_tests {
         export_glb, export_glb_bytes, load_glb_bytes, load_gltf, load_gltf_bytes, GltfError,
     };
 
-    /// A triangle as 18 floats: three positions then three normals.
-    fn sorted_triangles(flat: &FlatMesh) -> Vec<[f32; 18]> {
-        let mut out: Vec<[f32; 18]> = flat
+    /// A triangle as 27 floats: three positions, three normals, three albedos.
+    fn sorted_triangles(flat: &FlatMesh) -> Vec<[f32; 27]> {
+        let mut out: Vec<[f32; 27]> = flat
             .indices
             .chunks_exact(3)
             .map(|t| {
-                let mut a = [0.0; 18];
+                let mut a = [0.0; 27];
                 for k in 0..3 {
-                    let (p, n) = (flat.positions[t[k] as usize], flat.normals[t[k] as usize]);
+                    let v = t[k] as usize;
+                    let (p, n) = (flat.positions[v], flat.normals[v]);
                     a[3 * k..3 * k + 3].copy_from_slice(&p.to_array());
                     a[9 + 3 * k..9 + 3 * k + 3].copy_from_slice(&n.to_array());
+                    a[18 + 3 * k..18 + 3 * k + 3].copy_from_slice(&flat.albedo_at(v).to_array());
                 }
                 a
             })
@@ -407,8 +494,9 @@ mod gltf_tests {
             let back = loaded.scene.flatten();
             let (a, b) = (sorted_triangles(&flat), sorted_triangles(&back));
             assert_eq!(a.len(), b.len(), "{}", s.name);
-            // Positions go through f32 bits unchanged and the node is the identity; normals
-            // are renormalised on load, which moves a unit vector by at most a few ulps.
+            // Positions and albedos go through f32 bits unchanged and the node is the
+            // identity; normals are renormalised on load, which moves a unit vector by at
+            // most a few ulps.
             for (x, y) in a.iter().zip(&b) {
                 for (u, v) in x.iter().zip(y) {
                     assert!((u - v).abs() <= 1e-6, "{}: {u} vs {v}", s.name);
@@ -453,6 +541,45 @@ mod gltf_tests {
         let back = load_gltf(&path).expect("load").scene.flatten();
         assert_eq!(back.positions, flat.positions);
         assert_eq!(back.indices, flat.indices);
+        assert_eq!(back.albedo, flat.albedo);
+    }
+
+    #[test]
+    fn export_writes_one_diffuse_material_per_albedo() {
+        let b = builtin("cornell").expect("cornell");
+        let flat = b.scene.flatten();
+        let glb = export_glb_bytes(&flat).expect("export");
+        let doc = gltf::Gltf::from_slice(&glb).expect("valid glTF");
+        let mut colours: Vec<[f32; 4]> = doc
+            .materials()
+            .map(|m| {
+                assert_eq!(m.pbr_metallic_roughness().metallic_factor(), 0.0);
+                m.pbr_metallic_roughness().base_color_factor()
+            })
+            .collect();
+        // White, red and green: the blocks share the white walls' material.
+        assert_eq!(colours.len(), 3, "{colours:?}");
+        colours.dedup();
+        assert_eq!(colours.len(), 3);
+        for m in &b.scene.meshes {
+            assert!(colours.iter().any(|c| Vec3::new(c[0], c[1], c[2]) == m.albedo));
+        }
+        // Every primitive names a material; loading gives back one mesh per albedo.
+        let mesh = doc.meshes().next().expect("mesh 0");
+        assert!(mesh.primitives().all(|p| p.material().index().is_some()));
+        let loaded = load_glb_bytes(&glb).expect("load");
+        assert_eq!(loaded.scene.meshes.len(), 3);
+        // Hand-built geometry without albedo exports the default.
+        let mut plain = flat.clone();
+        plain.albedo.clear();
+        let back = load_glb_bytes(&export_glb_bytes(&plain).expect("export")).expect("load");
+        assert!(back.scene.meshes.iter().all(|m| m.albedo == Mesh::DEFAULT_ALBEDO));
+        // An albedo glTF cannot hold is refused.
+        plain.albedo = vec![Vec3::splat(1.5); plain.positions.len()];
+        assert!(matches!(
+            export_glb_bytes(&plain),
+            Err(GltfError::InvalidGeometry { .. })
+        ));
     }
 
     #[test]
@@ -960,6 +1087,39 @@ mod gltf_tests {
             let want = if i < 3 { Vec3::Z } else { Vec3::Y };
             assert!((v - want).length() < 1e-6, "vertex {i}: {v} vs {want}");
         }
+    }
+
+    #[test]
+    fn base_colour_factor_becomes_albedo_per_material() {
+        // One mesh, three primitives: red, no material (glTF's default: white), red again.
+        // The two red ones merge; a textured material's texture is ignored with a warning.
+        let d = one_triangle(&[0, 1, 2]);
+        let body = single_node(
+            r#""meshes":[{"primitives":[
+                {"attributes":{"POSITION":0},"indices":1,"material":0},
+                {"attributes":{"POSITION":0},"indices":1},
+                {"attributes":{"POSITION":0},"indices":1,"material":1}]}],
+              "materials":[
+                {"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.25,0.125,1.0]}},
+                {"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.25,0.125,0.5],
+                                         "baseColorTexture":{"index":0}}}],
+              "textures":[{"source":0}],
+              "images":[{"uri":"never-read.png"}]"#,
+        );
+        let loaded = load_gltf_bytes(&d.embedded(&body), None).expect("load");
+        let albedos: Vec<Vec3> = loaded.scene.meshes.iter().map(|m| m.albedo).collect();
+        assert_eq!(albedos, [Vec3::new(0.5, 0.25, 0.125), Vec3::ONE]);
+        assert_eq!(loaded.scene.meshes[0].indices.len(), 6);
+        assert_eq!(loaded.scene.nodes.len(), 2);
+        assert_eq!(loaded.warnings.len(), 1, "{:?}", loaded.warnings);
+        assert!(
+            loaded.warnings[0].contains("base colour texture ignored: albedo is baseColorFactor"),
+            "{:?}",
+            loaded.warnings
+        );
+        let flat = loaded.scene.flatten();
+        assert_eq!(flat.albedo.len(), flat.positions.len());
+        assert_eq!(flat.albedo_at(0), Vec3::new(0.5, 0.25, 0.125));
     }
 
     #[test]

@@ -353,6 +353,7 @@ fn translated_cornell(b: &BuiltinScene, offset: f64) -> Scene {
             positions: flat.positions,
             normals: flat.normals,
             indices: flat.indices,
+            albedo: Mesh::DEFAULT_ALBEDO,
         }],
         nodes: vec![Node {
             mesh: 0,

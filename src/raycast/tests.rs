@@ -22,6 +22,7 @@ fn mesh_of(tris: &[[Vec3; 3]]) -> FlatMesh {
         positions: tris.iter().flatten().copied().collect(),
         normals: Vec::new(),
         indices: (0..3 * tris.len() as u32).collect(),
+        albedo: Vec::new(),
     }
 }
 

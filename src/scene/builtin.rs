@@ -1,6 +1,6 @@
-//! Built-in procedural scenes (DESIGN.md §9): small, exactly known geometry with a stated
-//! purpose, a default camera and a default AO radius, so that tests, benchmarks and outside
-//! checks can run without any file.
+//! Built-in procedural scenes: small, exactly known geometry with a stated purpose, a default
+//! camera and a default AO radius, so that tests, benchmarks and outside checks can run
+//! without any file.
 //!
 //! Conventions: world +Y is up, units are "metres" of a room-sized scene (a few units across).
 //! Every closed object is a closed mesh wound counter-clockwise seen from outside (the
@@ -8,6 +8,11 @@
 //! normals are crisp; spheres share vertices and carry smooth normals. No two surfaces of a
 //! scene are coincident (they would z-fight and duplicate peeled layers): an object that
 //! rests on a floor has no bottom face, the floor closes it.
+//!
+//! Colours: every mesh has a linear-RGB albedo ([`Mesh::albedo`]). Neutral surfaces keep
+//! [`Mesh::DEFAULT_ALBEDO`]; `cornell` has the classic red and green side walls, and the
+//! objects of the other scenes have moderate colours (no channel above 0.8), so that bounced
+//! light shows a visible tint without any surface reflecting nearly everything.
 //!
 //! Depth complexity (the number of distinct surfaces a primary ray of the default camera
 //! crosses) at the image centre, which `tests/scenes.rs` checks, and its maximum over a
@@ -62,6 +67,31 @@ pub fn builtin(name: &str) -> Option<BuiltinScene> {
         "grazing" => Some(grazing()),
         _ => None,
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Colours (linear RGB)
+// ---------------------------------------------------------------------------------------------
+
+/// The Cornell box's white, red and green (the measured reflectances that the usual
+/// renderer test scenes use, linear RGB), so that colour bleeding looks as it does there.
+const CORNELL_WHITE: Vec3 = Vec3::new(0.725, 0.71, 0.68);
+const CORNELL_RED: Vec3 = Vec3::new(0.63, 0.065, 0.05);
+const CORNELL_GREEN: Vec3 = Vec3::new(0.14, 0.45, 0.091);
+/// Saturated but not extreme object colours: a strong tint in bounced light, albedo well
+/// below 1.
+const BLUE: Vec3 = Vec3::new(0.15, 0.25, 0.6);
+const OCHRE: Vec3 = Vec3::new(0.6, 0.45, 0.2);
+const ORANGE: Vec3 = Vec3::new(0.8, 0.4, 0.1);
+const YELLOW: Vec3 = Vec3::new(0.75, 0.7, 0.2);
+/// Unpainted wood and concrete: the darker, less saturated surfaces of real rooms.
+const WOOD: Vec3 = Vec3::new(0.4, 0.26, 0.13);
+const CONCRETE: Vec3 = Vec3::new(0.5, 0.5, 0.48);
+
+/// `mesh` with albedo `albedo`.
+fn coloured(mut mesh: Mesh, albedo: Vec3) -> Mesh {
+    mesh.albedo = albedo;
+    mesh
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -232,18 +262,42 @@ fn cornell() -> BuiltinScene {
     let h = 2.0;
     let mut b = SceneBuilder::default();
     // Inward-facing walls (u x v points into the room). No front wall: the camera looks in.
-    b.add(quad_mesh(Vec3::new(0.0, 0.0, 0.0), Vec3::Z * h, Vec3::X * h)) // floor, +Y
-        .add(quad_mesh(Vec3::new(0.0, 2.0 * h, 0.0), Vec3::X * h, Vec3::Z * h)) // ceiling, -Y
-        .add(quad_mesh(Vec3::new(0.0, h, -h), Vec3::X * h, Vec3::Y * h)) // back wall, +Z
-        .add(quad_mesh(Vec3::new(-h, h, 0.0), Vec3::Y * h, Vec3::Z * h)) // left wall, +X
-        .add(quad_mesh(Vec3::new(h, h, 0.0), Vec3::Z * h, Vec3::Y * h)); // right wall, -X
+    // White floor, ceiling and back wall; red left and green right wall, as in the original.
+    let wall = |centre: Vec3, u: Vec3, v: Vec3, albedo: Vec3| coloured(quad_mesh(centre, u, v), albedo);
+    b.add(wall(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::Z * h,
+        Vec3::X * h,
+        CORNELL_WHITE,
+    )) // floor, +Y
+    .add(wall(
+        Vec3::new(0.0, 2.0 * h, 0.0),
+        Vec3::X * h,
+        Vec3::Z * h,
+        CORNELL_WHITE,
+    )) // ceiling, -Y
+    .add(wall(
+        Vec3::new(0.0, h, -h),
+        Vec3::X * h,
+        Vec3::Y * h,
+        CORNELL_WHITE,
+    )) // back wall, +Z
+    .add(wall(Vec3::new(-h, h, 0.0), Vec3::Y * h, Vec3::Z * h, CORNELL_RED)) // left wall, +X
+    .add(wall(
+        Vec3::new(h, h, 0.0),
+        Vec3::Z * h,
+        Vec3::Y * h,
+        CORNELL_GREEN,
+    )); // right wall, -X
 
     // Blocks of footprint 1.1 x 1.1 (half-diagonal 0.78): placed so their turned footprints
     // stay 0.35+ from the walls and from each other, and clear of x = 0, where the centre ray
     // runs. They stand on the floor (no bottom face) and are placed by node transforms.
     let half = 0.55;
-    let block =
-        |height: f32| box_mesh_open_bottom(Vec3::new(-half, 0.0, -half), Vec3::new(half, height, half));
+    let block = |height: f32| {
+        let mesh = box_mesh_open_bottom(Vec3::new(-half, 0.0, -half), Vec3::new(half, height, half));
+        coloured(mesh, CORNELL_WHITE)
+    };
     let place = |x: f64, z: f64, yaw_deg: f64| {
         DMat4::from_rotation_translation(
             DQuat::from_rotation_y(yaw_deg.to_radians()),
@@ -284,7 +338,11 @@ fn halo() -> BuiltinScene {
     b.add(wall_facing_pos_z(0.0, -6.0, 6.0, -2.0, 6.0));
     // Slab 2 x 1.5 x 0.25, its back face 0.6 from the wall: thinner than R and closer than R,
     // so both the slab's thickness and the free gap matter within the radius.
-    b.add(box_mesh(Vec3::new(-1.0, 1.25, 0.6), Vec3::new(1.0, 2.75, 0.85)));
+    // Blue, so that its bounce onto the grey wall is told apart from the wall's own light.
+    b.add(coloured(
+        box_mesh(Vec3::new(-1.0, 1.25, 0.6), Vec3::new(1.0, 2.75, 0.85)),
+        BLUE,
+    ));
     BuiltinScene {
         name: "halo",
         purpose: "slab floating in front of a wall: single-layer halos; 3 layers at the centre \
@@ -310,8 +368,9 @@ fn halo() -> BuiltinScene {
 /// inner box's footprint (the image centre), 4 in the middle one's, 2 in the outer one's.
 fn nested() -> BuiltinScene {
     let mut b = SceneBuilder::default();
-    for half in [1.5, 1.0, 0.5] {
-        b.add(box_mesh(Vec3::splat(-half), Vec3::splat(half)));
+    // A different colour per shell, so each deeper layer's surface can be told by its colour.
+    for (half, albedo) in [(1.5, Mesh::DEFAULT_ALBEDO), (1.0, OCHRE), (0.5, BLUE)] {
+        b.add(coloured(box_mesh(Vec3::splat(-half), Vec3::splat(half)), albedo));
     }
     BuiltinScene {
         name: "nested",
@@ -337,27 +396,28 @@ fn thin() -> BuiltinScene {
     b.add(floor_quad(0.0, -3.0, 3.0, -2.0, 3.0))
         .add(wall_facing_pos_z(-2.0, -3.0, 3.0, 0.0, 4.5));
     // Five pillars 0.1 x 2.5 x 0.1, 1 apart, 1 in front of the wall: 0.1 is a fraction of R.
+    // Painted pillars, a wooden fence.
     for k in -2..=2 {
         let x = k as f32;
-        b.add(box_mesh_open_bottom(
-            Vec3::new(x - 0.05, 0.0, -1.05),
-            Vec3::new(x + 0.05, 2.5, -0.95),
+        b.add(coloured(
+            box_mesh_open_bottom(Vec3::new(x - 0.05, 0.0, -1.05), Vec3::new(x + 0.05, 2.5, -0.95)),
+            CORNELL_WHITE,
         ));
     }
     // Fence: 17 pickets 0.04 x 1.0 x 0.04 every 0.25 (a few pixels wide at the default view).
     for k in 0..17 {
         let x = -2.0 + 0.25 * k as f32;
-        b.add(box_mesh_open_bottom(
-            Vec3::new(x - 0.02, 0.0, 0.78),
-            Vec3::new(x + 0.02, 1.0, 0.82),
+        b.add(coloured(
+            box_mesh_open_bottom(Vec3::new(x - 0.02, 0.0, 0.78), Vec3::new(x + 0.02, 1.0, 0.82)),
+            WOOD,
         ));
     }
     // Two rails 4.2 x 0.04 x 0.04, 0.02 in front of the pickets: close but never touching,
     // so no faces are coincident or intersecting.
     for y in [0.35, 0.8] {
-        b.add(box_mesh(
-            Vec3::new(-2.1, y - 0.02, 0.84),
-            Vec3::new(2.1, y + 0.02, 0.88),
+        b.add(coloured(
+            box_mesh(Vec3::new(-2.1, y - 0.02, 0.84), Vec3::new(2.1, y + 0.02, 0.88)),
+            WOOD,
         ));
     }
     BuiltinScene {
@@ -390,8 +450,8 @@ fn stairs() -> BuiltinScene {
     let wall_top_y = 3.0;
     let mut b = SceneBuilder::default();
     // One continuous surface of floor, risers and treads: consecutive quads share their
-    // edge exactly, so the stair profile has no cracks.
-    let mut profile = Mesh::default();
+    // edge exactly, so the stair profile has no cracks. Concrete steps between white walls.
+    let mut profile = coloured(Mesh::default(), CONCRETE);
     // Floor from z = 3 to the first riser.
     push_quad(
         &mut profile,
@@ -420,28 +480,18 @@ fn stairs() -> BuiltinScene {
     }
     b.add(profile);
     // Wall at the end of the landing, standing on it.
-    b.add(wall_facing_pos_z(
-        landing_end_z,
-        -half_width,
-        half_width,
-        top_y,
-        wall_top_y,
+    b.add(coloured(
+        wall_facing_pos_z(landing_end_z, -half_width, half_width, top_y, wall_top_y),
+        CORNELL_WHITE,
     ));
     // Side walls from the floor level up, facing into the corridor; the steps end on them.
     let (z0, z1) = (landing_end_z, 3.0);
     let wall_centre = |x: f32| Vec3::new(x, 0.5 * wall_top_y, 0.5 * (z0 + z1));
     let (half_y, half_z) = (0.5 * wall_top_y, 0.5 * (z1 - z0));
     // Left wall faces +X (Y x Z), right wall faces -X (Z x Y).
-    b.add(quad_mesh(
-        wall_centre(-half_width),
-        Vec3::Y * half_y,
-        Vec3::Z * half_z,
-    ))
-    .add(quad_mesh(
-        wall_centre(half_width),
-        Vec3::Z * half_z,
-        Vec3::Y * half_y,
-    ));
+    let side_wall = |x: f32, u: Vec3, v: Vec3| coloured(quad_mesh(wall_centre(x), u, v), CORNELL_WHITE);
+    b.add(side_wall(-half_width, Vec3::Y * half_y, Vec3::Z * half_z))
+        .add(side_wall(half_width, Vec3::Z * half_z, Vec3::Y * half_y));
     BuiltinScene {
         name: "stairs",
         purpose: "six steps between two walls: tread-riser and wall-step creases; 1 layer at \
@@ -472,13 +522,17 @@ fn spheres() -> BuiltinScene {
     let (segments, rings) = (48, 24);
     // Centres at height = radius (touching the floor); pairwise centre distances exceed the
     // sum of radii by at least 0.2, so no two spheres touch.
-    for (x, z, r) in [
-        (0.0, 0.0, 0.8),
-        (1.4, 0.6, 0.5),
-        (-1.2, 0.9, 0.3),
-        (-0.5, 1.3, 0.2),
+    // One colour per sphere on a grey floor: each contact shadow picks up its sphere's tint.
+    for (x, z, r, albedo) in [
+        (0.0, 0.0, 0.8, CORNELL_RED),
+        (1.4, 0.6, 0.5, BLUE),
+        (-1.2, 0.9, 0.3, YELLOW),
+        (-0.5, 1.3, 0.2, CORNELL_GREEN),
     ] {
-        b.add(sphere_mesh(Vec3::new(x, r, z), r, segments, rings));
+        b.add(coloured(
+            sphere_mesh(Vec3::new(x, r, z), r, segments, rings),
+            albedo,
+        ));
     }
     BuiltinScene {
         name: "spheres",
@@ -550,10 +604,11 @@ fn grazing() -> BuiltinScene {
     // 400 x 400: at 0.25 above it, the far edge is within ~0.04 degrees of the horizon.
     b.add(floor_quad(0.0, -200.0, 200.0, -200.0, 200.0));
     // Cubes of 0.5 standing on the plane at x = 1 (clear of the centre ray), 3 to 48 away.
+    // Orange cubes on the grey ground: easy to find at a distance.
     for z in [-3.0, -6.0, -12.0, -24.0, -48.0] {
-        b.add(box_mesh_open_bottom(
-            Vec3::new(0.75, 0.0, z - 0.25),
-            Vec3::new(1.25, 0.5, z + 0.25),
+        b.add(coloured(
+            box_mesh_open_bottom(Vec3::new(0.75, 0.0, z - 0.25), Vec3::new(1.25, 0.5, z + 0.25)),
+            ORANGE,
         ));
     }
     BuiltinScene {

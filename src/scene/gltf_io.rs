@@ -13,6 +13,12 @@
 //! restarts, are dropped). Points and lines are skipped with one warning that counts them.
 //! Missing or unusable normals are computed: area-weighted vertex normals, which for flat
 //! data (no vertex shared between triangles) are exactly the face normals.
+//!
+//! Colour: each primitive's albedo is its material's `pbrMetallicRoughness.baseColorFactor`
+//! RGB (linear in glTF; a primitive without material gets the spec's default material,
+//! white). Primitives of one glTF mesh with the same albedo become one [`Mesh`], so a mesh of
+//! several materials becomes several. Base-colour textures and `COLOR_0` are not sampled: a
+//! file that has them loads with a warning. The exporter writes one material per albedo.
 
 use std::fmt;
 use std::io::Read;
@@ -261,6 +267,12 @@ struct Ctx<'a> {
     warnings: Vec<String>,
     skipped_non_triangle: usize,
     skipped_no_position: usize,
+    /// Materials (by index) whose base-colour texture was ignored, each reported once.
+    ignored_textures: std::collections::BTreeSet<usize>,
+    /// Primitives whose `COLOR_0` was ignored.
+    ignored_vertex_colours: usize,
+    /// Materials whose baseColorFactor had to be clamped into 0..=1.
+    clamped_albedo: std::collections::BTreeSet<usize>,
 }
 
 impl Ctx<'_> {
@@ -289,6 +301,9 @@ fn load_impl(bytes: &[u8], base: Option<&Path>, file: &Path) -> Result<LoadedSce
         warnings: Vec::new(),
         skipped_non_triangle: 0,
         skipped_no_position: 0,
+        ignored_textures: Default::default(),
+        ignored_vertex_colours: 0,
+        clamped_albedo: Default::default(),
     };
     ctx.buffers = resolve_buffers(&doc, base, bin, file)?;
     let scene = build_scene(&doc, &mut ctx)?;
@@ -304,6 +319,27 @@ fn load_impl(bytes: &[u8], base: Option<&Path>, file: &Path) -> Result<LoadedSce
             "{}: skipped {} primitive(s) without POSITION",
             file.display(),
             ctx.skipped_no_position
+        ));
+    }
+    if !ctx.ignored_textures.is_empty() {
+        ctx.warnings.push(format!(
+            "{}: material(s) {:?}: base colour texture ignored: albedo is baseColorFactor",
+            file.display(),
+            ctx.ignored_textures
+        ));
+    }
+    if ctx.ignored_vertex_colours > 0 {
+        ctx.warnings.push(format!(
+            "{}: COLOR_0 of {} primitive(s) ignored: albedo is baseColorFactor",
+            file.display(),
+            ctx.ignored_vertex_colours
+        ));
+    }
+    if !ctx.clamped_albedo.is_empty() {
+        ctx.warnings.push(format!(
+            "{}: material(s) {:?}: baseColorFactor outside 0..=1, clamped",
+            file.display(),
+            ctx.clamped_albedo
         ));
     }
     let triangles: usize = scene
@@ -922,9 +958,33 @@ pub fn area_weighted_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
     sum.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
 }
 
-/// Converts one glTF mesh (all its triangle primitives merged) into a [`Mesh`].
-fn convert_mesh(ctx: &mut Ctx<'_>, mesh: &gltf::Mesh<'_>) -> Result<Mesh, GltfError> {
-    let mut out = Mesh::default();
+/// The albedo of a primitive's material (see the module docs), noting what is ignored.
+fn primitive_albedo(ctx: &mut Ctx<'_>, prim: &gltf::Primitive<'_>) -> Vec3 {
+    let material = prim.material();
+    let pbr = material.pbr_metallic_roughness();
+    if let (Some(index), Some(_)) = (material.index(), pbr.base_color_texture()) {
+        ctx.ignored_textures.insert(index);
+    }
+    if prim.get(&Semantic::Colors(0)).is_some() {
+        ctx.ignored_vertex_colours += 1;
+    }
+    let [r, g, b, _alpha] = pbr.base_color_factor();
+    let raw = Vec3::new(r, g, b);
+    // JSON cannot say NaN, but a huge literal becomes infinity as f32; clamp and say so.
+    let clamped = Vec3::from_array(
+        raw.to_array()
+            .map(|c| if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) }),
+    );
+    if clamped != raw {
+        ctx.clamped_albedo.insert(material.index().unwrap_or(usize::MAX));
+    }
+    clamped
+}
+
+/// Converts one glTF mesh into one [`Mesh`] per distinct albedo (in order of first
+/// appearance), each merging the triangle primitives of that albedo.
+fn convert_mesh(ctx: &mut Ctx<'_>, mesh: &gltf::Mesh<'_>) -> Result<Vec<Mesh>, GltfError> {
+    let mut meshes: Vec<Mesh> = Vec::new();
     for prim in mesh.primitives() {
         let mode = prim.mode();
         if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
@@ -969,9 +1029,20 @@ fn convert_mesh(ctx: &mut Ctx<'_>, mesh: &gltf::Mesh<'_>) -> Result<Mesh, GltfEr
         }
         let indices = triangle_list(mode, &seq);
         let normals = primitive_normals(ctx, &prim, mi, &positions, &indices)?;
-        append_primitive(ctx, &mut out, positions, normals, &indices)?;
+        let albedo = primitive_albedo(ctx, &prim);
+        let slot = match meshes.iter().position(|m| m.albedo == albedo) {
+            Some(k) => k,
+            None => {
+                meshes.push(Mesh {
+                    albedo,
+                    ..Mesh::default()
+                });
+                meshes.len() - 1
+            }
+        };
+        append_primitive(ctx, &mut meshes[slot], positions, normals, &indices)?;
     }
-    Ok(out)
+    Ok(meshes)
 }
 
 /// The primitive's own normals if usable, else computed ones (with a warning when the file
@@ -1035,8 +1106,8 @@ fn append_primitive(
 /// Walks the node hierarchy and instantiates meshes.
 struct Walker<'c, 'f> {
     ctx: &'c mut Ctx<'f>,
-    /// glTF mesh index -> index in `scene.meshes`, converted on first use.
-    converted: Vec<Option<usize>>,
+    /// glTF mesh index -> its slots in `scene.meshes` (one per albedo), converted on first use.
+    converted: Vec<Option<std::ops::Range<usize>>>,
     on_path: Vec<bool>,
     visits: u64,
     instances: u64,
@@ -1088,29 +1159,32 @@ impl Walker<'_, '_> {
     }
 
     fn instantiate(&mut self, mesh: &gltf::Mesh<'_>, world: DMat4) -> Result<(), GltfError> {
-        let slot = match self.converted.get(mesh.index()).copied().flatten() {
-            Some(slot) => slot,
+        let slots = match self.converted.get(mesh.index()).cloned().flatten() {
+            Some(slots) => slots,
             None => {
                 let converted = convert_mesh(self.ctx, mesh)?;
-                let slot = self.scene.meshes.len();
-                self.scene.meshes.push(converted);
+                let first = self.scene.meshes.len();
+                self.scene.meshes.extend(converted);
+                let slots = first..self.scene.meshes.len();
                 if let Some(entry) = self.converted.get_mut(mesh.index()) {
-                    *entry = Some(slot);
+                    *entry = Some(slots.clone());
                 }
-                slot
+                slots
             }
         };
-        let triangles = (self.scene.meshes[slot].indices.len() / 3) as u64;
-        if triangles == 0 {
-            return Ok(());
+        for slot in slots {
+            let triangles = (self.scene.meshes[slot].indices.len() / 3) as u64;
+            if triangles == 0 {
+                continue;
+            }
+            self.instances += 1;
+            self.triangles += triangles;
+            self.check_limits()?;
+            self.scene.nodes.push(Node {
+                mesh: slot,
+                world_from_object: world,
+            });
         }
-        self.instances += 1;
-        self.triangles += triangles;
-        self.check_limits()?;
-        self.scene.nodes.push(Node {
-            mesh: slot,
-            world_from_object: world,
-        });
         Ok(())
     }
 
@@ -1190,8 +1264,9 @@ fn build_scene(doc: &gltf::Document, ctx: &mut Ctx<'_>) -> Result<Scene, GltfErr
 // Export
 // ---------------------------------------------------------------------------------------------
 
-/// Writes `flat` as a binary glTF 2.0 file: one mesh with one triangle-list primitive
-/// (POSITION, NORMAL, u32 indices) under one identity node.
+/// Writes `flat` as a binary glTF 2.0 file: one mesh under one identity node, with one
+/// triangle-list primitive (POSITION, NORMAL, u32 indices) per run of consecutive triangles
+/// of one albedo, and one material per albedo (`baseColorFactor`, not metallic).
 pub fn export_glb(flat: &FlatMesh, path: &Path) -> Result<(), GltfError> {
     let bytes = glb_bytes(flat, path)?;
     std::fs::write(path, bytes).map_err(|source| GltfError::Io {
@@ -1250,6 +1325,21 @@ fn check_exportable(flat: &FlatMesh, file: &Path) -> Result<(), GltfError> {
     if flat.normals.iter().any(|n| !n.is_finite()) {
         return Err(invalid("a normal is not finite".into()));
     }
+    if !flat.albedo.is_empty() && flat.albedo.len() != flat.positions.len() {
+        return Err(invalid(format!(
+            "{} albedo values for {} positions",
+            flat.albedo.len(),
+            flat.positions.len()
+        )));
+    }
+    // glTF's baseColorFactor is within 0..=1 (and JSON has no NaN).
+    if let Some(bad) = flat
+        .albedo
+        .iter()
+        .find(|a| !a.to_array().iter().all(|c| (0.0..=1.0).contains(c)))
+    {
+        return Err(invalid(format!("albedo {bad} is not within 0..=1")));
+    }
     // glTF sizes are u32 in the GLB header: the whole file must stay under 4 GiB.
     let bytes = (flat.positions.len() as u64) * 24 + (flat.indices.len() as u64) * 4;
     if bytes > u32::MAX as u64 / 2 {
@@ -1273,41 +1363,149 @@ fn json_vec3(v: Vec3) -> String {
     format!("[{},{},{}]", json_f32(v.x), json_f32(v.y), json_f32(v.z))
 }
 
+/// One exported primitive: a run of consecutive triangles of one albedo (a triangle's albedo
+/// is its first corner's), with the vertices it uses in their original order.
+struct Run {
+    albedo: Vec3,
+    /// Indices into the flat mesh's vertices, ascending.
+    vertices: Vec<u32>,
+    /// Triangle list into `vertices`.
+    indices: Vec<u32>,
+}
+
+/// Splits `flat` into [`Run`]s. Runs keep the triangle order, and for geometry from
+/// [`crate::scene::Scene::flatten`] (each mesh's vertices contiguous, one albedo per mesh) the
+/// runs' vertices concatenate back to the original vertex order.
+fn albedo_runs(flat: &FlatMesh) -> Vec<Run> {
+    let mut runs: Vec<Run> = Vec::new();
+    let mut start = 0;
+    let triangles = flat.indices.chunks_exact(3).collect::<Vec<_>>();
+    let colour = |t: &[u32]| flat.albedo_at(t[0] as usize);
+    // Old vertex index -> index within the current run; only the current run's entries are read.
+    let mut local = vec![0u32; flat.positions.len()];
+    while start < triangles.len() {
+        let albedo = colour(triangles[start]);
+        let end = (start..triangles.len())
+            .find(|&t| colour(triangles[t]) != albedo)
+            .unwrap_or(triangles.len());
+        let mut vertices: Vec<u32> = triangles[start..end]
+            .iter()
+            .flat_map(|t| t.iter().copied())
+            .collect();
+        vertices.sort_unstable();
+        vertices.dedup();
+        for (k, &v) in vertices.iter().enumerate() {
+            local[v as usize] = k as u32;
+        }
+        let indices = triangles[start..end]
+            .iter()
+            .flat_map(|t| t.iter().map(|&v| local[v as usize]))
+            .collect();
+        runs.push(Run {
+            albedo,
+            vertices,
+            indices,
+        });
+        start = end;
+    }
+    runs
+}
+
 fn glb_bytes(flat: &FlatMesh, file: &Path) -> Result<Vec<u8>, GltfError> {
     check_exportable(flat, file)?;
-    let vertex_count = flat.positions.len();
-    let index_count = flat.indices.len();
-    // Binary layout: positions, normals, indices; each a multiple of 4 bytes, so every view
-    // starts 4-byte aligned as the spec requires.
+    let runs = albedo_runs(flat);
+    // Binary layout: all positions, all normals, all indices, run after run within each; every
+    // element is 4-byte sized, so every view and accessor starts 4-byte aligned as required.
+    let vertex_count: usize = runs.iter().map(|r| r.vertices.len()).sum();
+    let index_count: usize = runs.iter().map(|r| r.indices.len()).sum();
     let mut bin = Vec::with_capacity(vertex_count * 24 + index_count * 4);
-    for p in &flat.positions {
-        for c in p.to_array() {
-            bin.extend_from_slice(&c.to_le_bytes());
+    for attribute in [&flat.positions, &flat.normals] {
+        for run in &runs {
+            for &v in &run.vertices {
+                for c in attribute[v as usize].to_array() {
+                    bin.extend_from_slice(&c.to_le_bytes());
+                }
+            }
         }
     }
-    for n in &flat.normals {
-        for c in n.to_array() {
-            bin.extend_from_slice(&c.to_le_bytes());
+    for run in &runs {
+        for &i in &run.indices {
+            bin.extend_from_slice(&i.to_le_bytes());
         }
     }
-    for &i in &flat.indices {
-        bin.extend_from_slice(&i.to_le_bytes());
+    // Vertices shared between runs are written once per run, so the size is checked again.
+    if bin.len() as u64 > u32::MAX as u64 / 2 {
+        return Err(GltfError::TooLarge {
+            file: file.to_path_buf(),
+            what: "the binary size of the mesh in bytes",
+            count: bin.len() as u64,
+            limit: u32::MAX as u64 / 2,
+        });
     }
-    let bounds = flat.bounds();
     let vec3_bytes = vertex_count * 12;
     let index_bytes = index_count * 4;
-    // 5126 = FLOAT, 5125 = UNSIGNED_INT, 34962 = ARRAY_BUFFER, 34963 = ELEMENT_ARRAY_BUFFER,
-    // mode 4 = TRIANGLES.
+
+    // One material per distinct albedo; metallic 0 and roughness 1 make it the plain diffuse
+    // surface the albedo describes (glTF's default material is metallic).
+    let mut materials: Vec<Vec3> = Vec::new();
+    let (mut accessors, mut primitives) = (Vec::new(), Vec::new());
+    let (mut vertex_at, mut index_at) = (0usize, 0usize);
+    for run in &runs {
+        let material = match materials.iter().position(|&m| m == run.albedo) {
+            Some(m) => m,
+            None => {
+                materials.push(run.albedo);
+                materials.len() - 1
+            }
+        };
+        let mut bounds = super::Aabb::EMPTY;
+        for &v in &run.vertices {
+            bounds.grow(flat.positions[v as usize]);
+        }
+        let (vc, ic) = (run.vertices.len(), run.indices.len());
+        let a = accessors.len();
+        // 5126 = FLOAT, 5125 = UNSIGNED_INT.
+        accessors.push(format!(
+            r#"{{"bufferView":0,"byteOffset":{},"componentType":5126,"count":{vc},"type":"VEC3","min":{},"max":{}}}"#,
+            vertex_at * 12,
+            json_vec3(bounds.min),
+            json_vec3(bounds.max)
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":1,"byteOffset":{},"componentType":5126,"count":{vc},"type":"VEC3"}}"#,
+            vertex_at * 12
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":2,"byteOffset":{},"componentType":5125,"count":{ic},"type":"SCALAR"}}"#,
+            index_at * 4
+        ));
+        // mode 4 = TRIANGLES.
+        primitives.push(format!(
+            r#"{{"attributes":{{"POSITION":{a},"NORMAL":{}}},"indices":{},"material":{material},"mode":4}}"#,
+            a + 1,
+            a + 2
+        ));
+        vertex_at += vc;
+        index_at += ic;
+    }
+    let materials: Vec<String> = materials
+        .iter()
+        .map(|m| {
+            format!(
+                r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[{},{},{},1.0],"metallicFactor":0.0,"roughnessFactor":1.0}}}}"#,
+                json_f32(m.x),
+                json_f32(m.y),
+                json_f32(m.z)
+            )
+        })
+        .collect();
+    // 34962 = ARRAY_BUFFER, 34963 = ELEMENT_ARRAY_BUFFER.
     let json = format!(
         concat!(
             r#"{{"asset":{{"version":"2.0","generator":"layered-ao {version}"}},"#,
             r#""scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],"#,
-            r#""meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":1}},"#,
-            r#""indices":2,"mode":4}}]}}],"#,
-            r#""accessors":["#,
-            r#"{{"bufferView":0,"componentType":5126,"count":{vc},"type":"VEC3","min":{min},"max":{max}}},"#,
-            r#"{{"bufferView":1,"componentType":5126,"count":{vc},"type":"VEC3"}},"#,
-            r#"{{"bufferView":2,"componentType":5125,"count":{ic},"type":"SCALAR"}}],"#,
+            r#""meshes":[{{"primitives":[{primitives}]}}],"materials":[{materials}],"#,
+            r#""accessors":[{accessors}],"#,
             r#""bufferViews":["#,
             r#"{{"buffer":0,"byteOffset":0,"byteLength":{vb},"target":34962}},"#,
             r#"{{"buffer":0,"byteOffset":{vb},"byteLength":{vb},"target":34962}},"#,
@@ -1315,10 +1513,9 @@ fn glb_bytes(flat: &FlatMesh, file: &Path) -> Result<Vec<u8>, GltfError> {
             r#""buffers":[{{"byteLength":{total}}}]}}"#
         ),
         version = env!("CARGO_PKG_VERSION"),
-        vc = vertex_count,
-        ic = index_count,
-        min = json_vec3(bounds.min),
-        max = json_vec3(bounds.max),
+        primitives = primitives.join(","),
+        materials = materials.join(","),
+        accessors = accessors.join(","),
         vb = vec3_bytes,
         nb_end = 2 * vec3_bytes,
         ib = index_bytes,

@@ -12,12 +12,35 @@ pub mod gltf_io;
 
 /// One triangle mesh in its own object space. `normals` is either empty (use face normals) or
 /// has one entry per position.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Mesh {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
     /// Triangle list; every index is `< positions.len()`.
     pub indices: Vec<u32>,
+    /// Diffuse reflectance of the whole mesh, linear RGB, each channel in 0..=1 (what glTF's
+    /// `baseColorFactor.rgb` holds). Ambient occlusion ignores it; directional occlusion and
+    /// indirect light scale by it. [`Mesh::default`] has [`Mesh::DEFAULT_ALBEDO`].
+    pub albedo: Vec3,
+}
+
+impl Mesh {
+    /// Albedo of a mesh that states none: a light grey, 0.8 per channel. It is the usual
+    /// "untextured clay" of modelling tools (Blender's default base colour), bright enough that
+    /// bounced light is visible, and below 1 because no real diffuse surface reflects
+    /// everything; a white default would overstate every interreflection.
+    pub const DEFAULT_ALBEDO: Vec3 = Vec3::splat(0.8);
+}
+
+impl Default for Mesh {
+    fn default() -> Self {
+        Self {
+            positions: Vec::new(),
+            normals: Vec::new(),
+            indices: Vec::new(),
+            albedo: Self::DEFAULT_ALBEDO,
+        }
+    }
 }
 
 /// A mesh placed in the world.
@@ -77,6 +100,12 @@ pub struct FlatMesh {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
     pub indices: Vec<u32>,
+    /// Linear-RGB albedo per vertex: [`Scene::flatten`] repeats each mesh's
+    /// [`Mesh::albedo`] over its vertices. Per vertex rather than per mesh so that a peel pass
+    /// can read it as a vertex attribute next to the normal. Either one per position or empty
+    /// (geometry built by hand): empty means [`Mesh::DEFAULT_ALBEDO`] everywhere, see
+    /// [`FlatMesh::albedo_at`].
+    pub albedo: Vec<Vec3>,
 }
 
 impl FlatMesh {
@@ -102,9 +131,20 @@ impl FlatMesh {
         b
     }
 
+    /// Albedo of vertex `vertex`: its entry in [`FlatMesh::albedo`], or
+    /// [`Mesh::DEFAULT_ALBEDO`] where the list does not reach it (empty for hand-built geometry).
+    pub fn albedo_at(&self, vertex: usize) -> Vec3 {
+        self.albedo.get(vertex).copied().unwrap_or(Mesh::DEFAULT_ALBEDO)
+    }
+
     /// A content hash of the geometry (FNV-1a 64 over the bit patterns of positions, normals
     /// and indices). Stable across runs, platforms and compiler versions, unlike `std`'s hasher,
     /// because it keys the on-disk reference cache.
+    ///
+    /// Albedo is left out on purpose: ambient occlusion does not depend on colour, so
+    /// recolouring a scene keeps its cached AO reference. Anything whose result does depend on
+    /// colour (a directional-occlusion or bounce reference) keys on this hash *and*
+    /// [`FlatMesh::albedo_hash`].
     pub fn content_hash(&self) -> u64 {
         let mut h = Fnv1a::default();
         h.write_u64(self.positions.len() as u64);
@@ -122,6 +162,21 @@ impl FlatMesh {
         h.write_u64(self.indices.len() as u64);
         for &i in &self.indices {
             h.write_u32(i);
+        }
+        h.finish()
+    }
+
+    /// A hash of every vertex's albedo as [`FlatMesh::albedo_at`] resolves it (FNV-1a 64 over
+    /// the bit patterns, stable like [`FlatMesh::content_hash`]), so an empty list and an
+    /// explicit list of defaults hash alike. A cache of colour-dependent results keys on the
+    /// pair (`content_hash`, `albedo_hash`).
+    pub fn albedo_hash(&self) -> u64 {
+        let mut h = Fnv1a::default();
+        h.write_u64(self.positions.len() as u64);
+        for v in 0..self.positions.len() {
+            for c in self.albedo_at(v).to_array() {
+                h.write_u32(c.to_bits());
+            }
         }
         h.finish()
     }
@@ -171,6 +226,8 @@ impl Scene {
                         .map(|&n| normal_m.transform_vector3(n).normalize_or_zero()),
                 );
                 out.indices.extend(mesh.indices.iter().map(|&i| base + i));
+                out.albedo
+                    .extend(std::iter::repeat(mesh.albedo).take(mesh.positions.len()));
             } else {
                 for tri in mesh.indices.chunks_exact(3) {
                     let p = [tri[0], tri[1], tri[2]].map(|i| place(&m, mesh.positions[i as usize]));
@@ -179,6 +236,7 @@ impl Scene {
                     out.positions.extend_from_slice(&p);
                     out.normals.extend_from_slice(&[n, n, n]);
                     out.indices.extend_from_slice(&[first, first + 1, first + 2]);
+                    out.albedo.extend_from_slice(&[mesh.albedo; 3]);
                 }
             }
         }
@@ -243,6 +301,8 @@ pub enum GeometryError {
     NonFinite { mesh: usize, vertex: usize },
     /// A node transform has a NaN or infinite entry.
     NonFiniteTransform { node: usize },
+    /// A mesh's albedo has a channel outside 0..=1 or not finite.
+    AlbedoOutOfRange { mesh: usize, albedo: Vec3 },
 }
 
 impl std::fmt::Display for GeometryError {
@@ -273,6 +333,9 @@ impl std::fmt::Display for GeometryError {
             GeometryError::NonFiniteTransform { node } => {
                 write!(f, "node {node} has a non-finite transform")
             }
+            GeometryError::AlbedoOutOfRange { mesh, albedo } => {
+                write!(f, "mesh {mesh}: albedo {albedo} is not within 0..=1")
+            }
         }
     }
 }
@@ -281,9 +344,9 @@ impl std::error::Error for GeometryError {}
 
 impl Scene {
     /// Checks what [`Scene::flatten`] relies on: nodes name existing meshes, index lists are
-    /// whole triangles within range, normals are absent or one per position, and every
-    /// position and transform is finite. Scenes built by hand should pass this before they are
-    /// flattened.
+    /// whole triangles within range, normals are absent or one per position, every position
+    /// and transform is finite, and every albedo lies within 0..=1. Scenes built by hand should
+    /// pass this before they are flattened.
     ///
     /// Normals are not checked for finiteness: a NaN, infinite or zero-length normal is
     /// repaired rather than refused, the same way on every path: [`Scene::flatten`] makes it
@@ -332,6 +395,14 @@ impl Mesh {
         }
         if let Some(vertex) = self.positions.iter().position(|v| !v.is_finite()) {
             return Err(GeometryError::NonFinite { mesh, vertex });
+        }
+        // NaN fails both comparisons, so it is refused too.
+        let in_unit_range = |c: f32| (0.0..=1.0).contains(&c);
+        if !self.albedo.to_array().into_iter().all(in_unit_range) {
+            return Err(GeometryError::AlbedoOutOfRange {
+                mesh,
+                albedo: self.albedo,
+            });
         }
         Ok(())
     }
