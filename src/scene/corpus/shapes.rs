@@ -17,6 +17,7 @@ pub(crate) fn mesh(positions: Vec<Vec3>, normals: Vec<Vec3>, indices: Vec<u32>) 
         positions,
         normals,
         indices,
+        albedo: Mesh::DEFAULT_ALBEDO,
     }
 }
 
