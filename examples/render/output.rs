@@ -505,6 +505,12 @@ pub fn metrics_json(
             "projection",
             Json::str(projection_info(&setup.camera).kind.name()),
         ),
+        // The clip planes actually used (far: null for an infinite projection).
+        ("near", Json::f32(projection_info(&setup.camera).near)),
+        (
+            "far",
+            projection_info(&setup.camera).far.map_or(Json::Null, Json::f32),
+        ),
         ("min_separation", Json::f32(options.min_separation)),
         (
             "coverage_px",
@@ -765,6 +771,8 @@ mod tests {
             "layers_used",
             "resolution",
             "radius",
+            "near",
+            "far",
             "device",
             "timings_ms",
             "frames_timed",
@@ -780,6 +788,9 @@ mod tests {
         assert_eq!(field(timings, "total"), Some(&Json::Num(3.75)));
         assert_eq!(field(&plain, "method"), Some(&Json::str("ssao")));
         assert_eq!(field(&plain, "resolution"), Some(&Json::str("dual")));
+        // halo's own camera keeps its own planes.
+        assert_eq!(field(&plain, "near"), Some(&Json::f32(2.0)));
+        assert_eq!(field(&plain, "far"), Some(&Json::f32(12.0)));
 
         let summary = ReferenceSummary {
             rays_per_pixel: 64,

@@ -6,7 +6,7 @@ use crate::error::RenderError;
 use glam::Vec3;
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::scene::builtin::{builtin, BUILTIN_NAMES};
-use layered_ao::scene::{gltf_io, FlatMesh, Scene};
+use layered_ao::scene::{gltf_io, ClipPlanes, FlatMesh, Scene};
 use std::path::Path;
 
 /// Vertical field of view of the camera made up for a glTF file without one: a moderate lens,
@@ -112,11 +112,12 @@ pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Se
         ),
     };
 
+    let own_camera = default_camera.is_some();
     let base = match default_camera {
         Some(c) => c,
         None => camera_for_bounds(&flat, aspect)?,
     };
-    let Placed { camera, target } = apply_overrides(&base, camera_args, &flat)?;
+    let Placed { camera, target } = apply_overrides(&base, own_camera, camera_args, &flat)?;
     // `--up` was checked to be non-zero by `apply_overrides`.
     let vertical = camera_args.up.map_or(Vec3::Y, Vec3::normalize);
     Ok(Setup {
@@ -156,18 +157,15 @@ fn camera_for_bounds(flat: &FlatMesh, aspect: f32) -> Result<Camera, RenderError
     let half_fov = (0.5 * fov_y).min((aspect * (0.5 * fov_y).tan()).atan());
     let distance = 1.1 * radius / half_fov.sin();
     let eye = centre + FILE_CAMERA_DIRECTION.normalize() * distance;
-    // The sphere spans distance -/+ radius along the view axis; the clip planes leave room on
-    // both sides (near at half the gap, so nearly flat scenes keep a sane depth range).
-    let near = (0.5 * (distance - radius)).max(1e-3 * distance);
-    let far = 1.5 * (distance + radius);
+    // Placeholder planes: `apply_overrides` fits them to the eye finally used.
     Ok(Camera::look_at(
         eye,
         centre,
         Vec3::Y,
         Projection::Perspective {
             fov_y_rad: fov_y,
-            near,
-            far,
+            near: 1e-3 * distance,
+            far: distance + 2.0 * radius,
             depth: DepthMode::Standard,
         },
     ))
@@ -179,8 +177,16 @@ pub struct Placed {
     pub target: Vec3,
 }
 
-/// The base camera with every given override applied. Nothing given: the base camera exactly.
-pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Result<Placed, RenderError> {
+/// The base camera with every given override applied. Nothing given to a scene's own camera
+/// (`own_camera`): that camera exactly. Clip planes not given by `--near`/`--far` follow the
+/// camera actually used ([`ClipPlanes::fit`]) unless it is the scene's own camera with its own
+/// kind of projection, whose planes were chosen for that view.
+pub fn apply_overrides(
+    base: &Camera,
+    own_camera: bool,
+    args: &CameraArgs,
+    flat: &FlatMesh,
+) -> Result<Placed, RenderError> {
     let world_from_view = base.view_from_world.inverse();
     let eye0 = base.eye();
     let forward0 = (-world_from_view.z_axis.truncate()).normalize();
@@ -237,15 +243,37 @@ pub fn apply_overrides(base: &Camera, args: &CameraArgs, flat: &FlatMesh) -> Res
         ),
     };
     let fov_y_rad = args.fov_y_deg.map_or(fov0, f32::to_radians);
-    let near = args.near.unwrap_or(near0);
     let kind = args.projection.unwrap_or(kind0);
-    let far = args.far.unwrap_or(if far0.is_finite() {
-        far0
+    let moved = args.eye.is_some() || args.target.is_some() || args.up.is_some();
+    let is_ortho = |k: ProjectionKind| k == ProjectionKind::Ortho;
+    let keep_own_planes = own_camera && !moved && is_ortho(kind) == is_ortho(kind0);
+    let (near_default, far_default) = if keep_own_planes && far0.is_finite() {
+        (near0, far0)
     } else {
-        // A reversed-infinite base camera switched to a finite projection: far enough for the
-        // whole scene seen from the eye.
-        2.0 * ((centre - eye).length() + 0.5 * b.diagonal())
-    });
+        // Only the kind matters to the fit (ortho or not), not the rest of the projection.
+        let probe = Camera {
+            view_from_world,
+            projection: if is_ortho(kind) {
+                Projection::Orthographic {
+                    height: 1.0,
+                    near: near0,
+                    far: far0,
+                }
+            } else {
+                base.projection
+            },
+        };
+        // No geometry in front of the eye: an empty picture whatever the planes.
+        let fitted = ClipPlanes::fit(flat, &probe).unwrap_or(ClipPlanes {
+            near: near0,
+            far: 2.0 * ((centre - eye).length() + 0.5 * b.diagonal()),
+        });
+        let near = if keep_own_planes { near0 } else { fitted.near };
+        (near, fitted.far)
+    };
+    let near = args.near.unwrap_or(near_default);
+    // A --near beyond the fitted far (a user's choice) still gets a usable far default.
+    let far = args.far.unwrap_or(far_default.max(2.0 * near));
     if kind == ProjectionKind::Infinite && args.far.is_some() {
         crate::warn("--far is ignored by --projection infinite");
     }

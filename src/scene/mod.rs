@@ -7,8 +7,11 @@
 use glam::{DMat4, DVec3, Vec3};
 
 pub mod builtin;
+pub mod clip;
 #[cfg(feature = "gltf")]
 pub mod gltf_io;
+
+pub use clip::ClipPlanes;
 
 /// One triangle mesh in its own object space. `normals` is either empty (use face normals) or
 /// has one entry per position.
