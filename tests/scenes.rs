@@ -14,28 +14,10 @@ fn all_builtins() -> Vec<BuiltinScene> {
         .collect()
 }
 
-/// A scratch directory unique to this process and test, removed when dropped.
+/// A scratch directory, removed when dropped.
 #[cfg(any(feature = "gltf", feature = "images"))]
-struct TempDir(std::path::PathBuf);
-
-#[cfg(any(feature = "gltf", feature = "images"))]
-impl TempDir {
-    fn new(test: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("layered-ao-scenes-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create temp dir");
-        TempDir(dir)
-    }
-    fn join(&self, name: &str) -> std::path::PathBuf {
-        self.0.join(name)
-    }
-}
-
-#[cfg(any(feature = "gltf", feature = "images"))]
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+fn temp_dir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("create temp dir")
 }
 
 /// Odd size so pixel (32, 32) is exactly the image centre.
@@ -454,7 +436,8 @@ fn spheres_touch_the_floor_in_one_point() {
 mod gltf_tests {
     use super::*;
     use layered_ao::scene::gltf_io::{
-        export_glb, export_glb_bytes, load_glb_bytes, load_gltf, load_gltf_bytes, GltfError,
+        export_glb, export_glb_bytes, load_glb_bytes, load_gltf, load_gltf_bytes, load_gltf_bytes_with,
+        load_gltf_with, GltfError, LoadOptions, LoadedScene,
     };
 
     /// A triangle as 27 floats: three positions, three normals, three albedos.
@@ -534,8 +517,8 @@ mod gltf_tests {
 
     #[test]
     fn export_to_file_and_load_back() {
-        let dir = TempDir::new("export-file");
-        let path = dir.join("spheres.glb");
+        let dir = temp_dir();
+        let path = dir.path().join("spheres.glb");
         let flat = builtin("spheres").expect("spheres").scene.flatten();
         export_glb(&flat, &path).expect("export");
         let back = load_gltf(&path).expect("load").scene.flatten();
@@ -631,16 +614,44 @@ mod gltf_tests {
 
     impl Doc {
         fn view(&mut self, bytes: &[u8]) -> usize {
+            self.view_with(bytes, "")
+        }
+        /// A view whose elements are `stride` bytes apart.
+        fn view_strided(&mut self, bytes: &[u8], stride: usize) -> usize {
+            self.view_with(bytes, &format!(r#","byteStride":{stride}"#))
+        }
+        fn view_with(&mut self, bytes: &[u8], extra: &str) -> usize {
             while self.bin.len() % 4 != 0 {
                 self.bin.push(0);
             }
             self.views.push(format!(
-                r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#,
+                r#"{{"buffer":0,"byteOffset":{},"byteLength":{}{extra}}}"#,
                 self.bin.len(),
                 bytes.len()
             ));
             self.bin.extend_from_slice(bytes);
             self.views.len() - 1
+        }
+        /// A VEC3 accessor of integer components, each element padded to 4-byte alignment
+        /// as vertex attributes must be. `component_type` is the glTF code (5120 BYTE ...).
+        fn int_vec3(&mut self, v: &[[i32; 3]], component_type: u32, normalized: bool, name: &str) -> usize {
+            let size = match component_type {
+                5120 | 5121 => 1,
+                _ => 2,
+            };
+            let stride = 4 * size;
+            let mut bytes = Vec::new();
+            for e in v {
+                for &c in e {
+                    bytes.extend_from_slice(&c.to_le_bytes()[..size]);
+                }
+                bytes.resize(bytes.len() + stride - 3 * size, 0);
+            }
+            let view = self.view_strided(&bytes, stride);
+            self.accessor(format!(
+                r#"{{"bufferView":{view},"componentType":{component_type},"normalized":{normalized},"count":{},"type":"VEC3","name":"{name}"}}"#,
+                v.len()
+            ))
         }
         fn accessor(&mut self, json: String) -> usize {
             self.accessors.push(json);
@@ -698,8 +709,8 @@ mod gltf_tests {
 
     #[test]
     fn gltf_with_embedded_data_uri_loads() {
-        let dir = TempDir::new("embedded");
-        let path = dir.join("tri.gltf");
+        let dir = temp_dir();
+        let path = dir.path().join("tri.gltf");
         let doc = one_triangle(&[0, 1, 2]);
         std::fs::write(&path, doc.embedded(&single_node(MESH0))).expect("write");
         let loaded = load_gltf(&path).expect("load");
@@ -712,15 +723,15 @@ mod gltf_tests {
 
     #[test]
     fn gltf_with_external_bin_and_node_hierarchy_loads() {
-        let dir = TempDir::new("external");
+        let dir = temp_dir();
         let doc = one_triangle(&[0, 1, 2]);
-        std::fs::write(dir.join("tri data.bin"), &doc.bin).expect("write bin");
+        std::fs::write(dir.path().join("tri data.bin"), &doc.bin).expect("write bin");
         // Parent translates by (10, 0, 0); the child scales by 2 and holds the mesh, so the
         // world positions are 2 p + (10, 0, 0). The percent-encoded space tests URI decoding.
         let body = format!(
             r#"{MESH0},"nodes":[{{"translation":[10,0,0],"children":[1]}},{{"scale":[2,2,2],"mesh":0}}],"scenes":[{{"nodes":[0]}}]"#
         );
-        let path = dir.join("tri.gltf");
+        let path = dir.path().join("tri.gltf");
         std::fs::write(&path, doc.json(Some("tri%20data.bin"), &body)).expect("write");
         let flat = load_gltf(&path).expect("load").scene.flatten();
         let offset = Vec3::new(10.0, 0.0, 0.0);
@@ -861,9 +872,9 @@ mod gltf_tests {
 
     #[test]
     fn missing_buffer_file_and_bad_buffers() {
-        let dir = TempDir::new("missing");
+        let dir = temp_dir();
         let doc = one_triangle(&[0, 1, 2]);
-        let path = dir.join("tri.gltf");
+        let path = dir.path().join("tri.gltf");
         std::fs::write(&path, doc.json(Some("nowhere.bin"), &single_node(MESH0))).expect("write");
         let err = load_gltf(&path).expect_err("must fail");
         assert!(matches!(err, GltfError::MissingBuffer { buffer: 0, .. }), "{err}");
@@ -1122,9 +1133,270 @@ mod gltf_tests {
         assert_eq!(flat.albedo_at(0), Vec3::new(0.5, 0.25, 0.125));
     }
 
+    // ---- malformed or hostile files ----
+
+    const QUANTIZED: &str =
+        r#""extensionsUsed":["KHR_mesh_quantization"],"extensionsRequired":["KHR_mesh_quantization"]"#;
+
+    #[test]
+    fn quantized_positions_without_the_extension_are_refused_naming_the_accessor() {
+        let mut d = Doc::default();
+        d.int_vec3(&[[0, 0, 0], [2, 0, 0], [0, 2, 0]], 5121, false, "tiny positions");
+        d.indices(&[0, 1, 2]);
+        let e = load_err(&d.embedded(&single_node(MESH0)));
+        assert!(
+            matches!(
+                &e,
+                GltfError::QuantizedWithoutExtension {
+                    accessor: 0,
+                    name: Some(name),
+                    semantic: "POSITION",
+                    component_type: "UNSIGNED_BYTE",
+                    ..
+                } if name == "tiny positions"
+            ),
+            "{e}"
+        );
+        let text = e.to_string();
+        for part in [
+            "accessor 0",
+            "tiny positions",
+            "UNSIGNED_BYTE",
+            "KHR_mesh_quantization",
+        ] {
+            assert!(text.contains(part), "{text}");
+        }
+        // Normals likewise.
+        let mut d = one_triangle(&[0, 1, 2]);
+        d.int_vec3(&[[0, 0, 127]; 3], 5120, true, "n");
+        let body = single_node(
+            r#""meshes":[{"primitives":[{"attributes":{"POSITION":0,"NORMAL":2},"indices":1}]}]"#,
+        );
+        let e = load_err(&d.embedded(&body));
+        assert!(
+            matches!(
+                e,
+                GltfError::QuantizedWithoutExtension {
+                    accessor: 2,
+                    semantic: "NORMAL",
+                    component_type: "BYTE",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn quantized_positions_and_normals_load_with_the_extension() {
+        let normals_body = |n: usize| {
+            format!(
+                r#"{QUANTIZED},"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":{n}}},"indices":1}}]}}],"nodes":[{{"mesh":0,"scale":[0.5,0.5,0.5]}}],"scenes":[{{"nodes":[0]}}]"#
+            )
+        };
+        let expected = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        // Plain integers (scaled back by the node, as quantising tools do), normalised
+        // unsigned and signed shorts and bytes; normals as normalised signed bytes and shorts.
+        let cases: [(&[[i32; 3]], u32, bool, f32); 5] = [
+            (&[[0, 0, 0], [2, 0, 0], [0, 2, 0]], 5121, false, 1.0),
+            (&[[0, 0, 0], [2, 0, 0], [0, 2, 0]], 5122, false, 1.0),
+            (&[[0, 0, 0], [65535, 0, 0], [0, 65535, 0]], 5123, true, 2.0),
+            (&[[0, 0, 0], [255, 0, 0], [0, 255, 0]], 5121, true, 2.0),
+            (&[[0, 0, 0], [127, 0, 0], [0, 127, 0]], 5120, true, 2.0),
+        ];
+        for (k, (positions, component_type, normalized, scale)) in cases.into_iter().enumerate() {
+            for (normal_type, one) in [(5120u32, 127), (5122, 32767)] {
+                let mut d = Doc::default();
+                d.int_vec3(positions, component_type, normalized, "p");
+                d.indices(&[0, 1, 2]);
+                // -128 (or -32768) is -1 after clamping, like -127.
+                let n = d.int_vec3(
+                    &[[0, 0, one], [0, 0, one], [0, 0, -one - 1]],
+                    normal_type,
+                    true,
+                    "n",
+                );
+                let loaded = load_gltf_bytes(&d.embedded(&normals_body(n)), None)
+                    .unwrap_or_else(|e| panic!("case {k}: {e}"));
+                assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+                let flat = loaded.scene.flatten();
+                let tri = flat.triangle(0);
+                for (got, want) in tri.iter().zip(expected) {
+                    assert!((*got * scale - want).length() < 1e-6, "case {k}: {tri:?}");
+                }
+                assert_eq!(flat.normals, [Vec3::Z, Vec3::Z, Vec3::NEG_Z], "case {k}");
+            }
+        }
+        // Even with the extension, NORMAL must be normalised and positions not 32-bit.
+        let mut d = one_triangle(&[0, 1, 2]);
+        let n = d.int_vec3(&[[0, 0, 1]; 3], 5120, false, "n");
+        let e = load_err(&d.embedded(&normals_body(n)));
+        assert!(
+            matches!(
+                e,
+                GltfError::WrongAccessorType {
+                    semantic: "NORMAL",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let mut d = Doc::default();
+        let view = d.view(&[0u8; 36]);
+        d.accessor(format!(
+            r#"{{"bufferView":{view},"componentType":5125,"count":3,"type":"VEC3"}}"#
+        ));
+        d.indices(&[0, 1, 2]);
+        let body = format!("{QUANTIZED},{}", single_node(MESH0));
+        let e = load_err(&d.embedded(&body));
+        assert!(
+            matches!(
+                e,
+                GltfError::WrongAccessorType {
+                    semantic: "POSITION",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_major_versions_and_higher_min_versions_are_refused() {
+        let good = String::from_utf8(one_triangle(&[0, 1, 2]).embedded(&single_node(MESH0))).expect("utf8");
+        let with_asset = |asset: &str| good.replace(r#""asset":{"version":"2.0"}"#, asset);
+        for asset in [
+            r#""asset":{"version":"7.0"}"#,
+            r#""asset":{"version":"1.0"}"#,
+            r#""asset":{"version":"two"}"#,
+            r#""asset":{"version":"2.1","minVersion":"2.1"}"#,
+            r#""asset":{"version":"3.0","minVersion":"2.0"}"#,
+        ] {
+            let e = load_err(with_asset(asset).as_bytes());
+            assert!(matches!(e, GltfError::UnsupportedVersion { .. }), "{asset}: {e}");
+        }
+        let e = load_err(with_asset(r#""asset":{"version":"7.0"}"#).as_bytes());
+        assert!(
+            matches!(&e, GltfError::UnsupportedVersion { version, min_version: None, .. } if version == "7.0"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("\"7.0\""), "{e}");
+        // A later 2.x minor that does not say it needs more than 2.0 loads.
+        for asset in [
+            r#""asset":{"version":"2.1"}"#,
+            r#""asset":{"version":"2.0","minVersion":"2.0"}"#,
+        ] {
+            load_gltf_bytes(with_asset(asset).as_bytes(), None).unwrap_or_else(|e| panic!("{asset}: {e}"));
+        }
+    }
+
+    /// `root/asset/` holding a `.gltf` whose buffer URI is `uri`, `root/outside.bin` holding
+    /// the triangle's data, and `root/asset/inside/data.bin` the same data.
+    struct UriFixture {
+        root: tempfile::TempDir,
+        doc: Doc,
+    }
+
+    impl UriFixture {
+        fn new() -> Self {
+            let root = temp_dir();
+            let doc = one_triangle(&[0, 1, 2]);
+            std::fs::create_dir_all(root.path().join("asset/inside")).expect("dirs");
+            std::fs::write(root.path().join("outside.bin"), &doc.bin).expect("outside");
+            std::fs::write(root.path().join("asset/inside/data.bin"), &doc.bin).expect("inside");
+            UriFixture { root, doc }
+        }
+        fn asset_dir(&self) -> std::path::PathBuf {
+            self.root.path().join("asset")
+        }
+        /// Writes the `.gltf` naming `uri` and loads it with `options`.
+        fn load(&self, uri: &str, options: &LoadOptions) -> Result<LoadedScene, GltfError> {
+            let path = self.asset_dir().join("scene.gltf");
+            std::fs::write(&path, self.doc.json(Some(uri), &single_node(MESH0))).expect("write");
+            load_gltf_with(&path, options)
+        }
+    }
+
+    #[test]
+    fn buffer_uris_leaving_the_asset_folder_are_refused_unless_allowed() {
+        let f = UriFixture::new();
+        let strict = LoadOptions::default();
+        f.load("inside/data.bin", &strict)
+            .expect("a file inside the folder loads");
+        f.load("inside/../inside/data.bin", &strict)
+            .expect("dot-dot within the folder");
+
+        let outside = f.root.path().join("outside.bin");
+        let absolute = outside.to_str().expect("UTF-8 temp path").to_string();
+        for uri in [
+            "../outside.bin",
+            absolute.as_str(),
+            "../../../../etc/hostname",
+            "/etc/hostname",
+            "inside/../../outside.bin",
+        ] {
+            let e = f.load(uri, &strict).expect_err(uri);
+            assert!(
+                matches!(&e, GltfError::OutsideAssetDir { buffer: 0, uri: u, .. } if u == uri),
+                "{uri}: {e}"
+            );
+            assert!(e.to_string().contains(&format!("{uri:?}")), "{e}");
+        }
+
+        // Widened: anywhere, or one more allowed folder.
+        let anywhere = LoadOptions::default().allowing_paths_outside_asset_dir();
+        let parent = LoadOptions::default().with_allowed_root(f.root.path());
+        for options in [&anywhere, &parent] {
+            for uri in ["../outside.bin", absolute.as_str()] {
+                let flat = f
+                    .load(uri, options)
+                    .unwrap_or_else(|e| panic!("{uri}: {e}"))
+                    .scene
+                    .flatten();
+                assert_eq!(flat.triangle(0), [Vec3::ZERO, Vec3::X, Vec3::Y]);
+            }
+        }
+        // An allowed folder elsewhere does not open this one.
+        let elsewhere = LoadOptions::default().with_allowed_root(f.asset_dir().join("inside"));
+        assert!(matches!(
+            f.load("../outside.bin", &elsewhere),
+            Err(GltfError::OutsideAssetDir { .. })
+        ));
+        // From memory, the base folder is the asset folder.
+        let bytes = f
+            .doc
+            .json(Some("../outside.bin"), &single_node(MESH0))
+            .into_bytes();
+        assert!(matches!(
+            load_gltf_bytes(&bytes, Some(&f.asset_dir())),
+            Err(GltfError::OutsideAssetDir { .. })
+        ));
+        load_gltf_bytes_with(&bytes, Some(&f.asset_dir()), &anywhere).expect("widened");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symbolic_link_out_of_the_asset_folder_counts_as_outside() {
+        let f = UriFixture::new();
+        std::os::unix::fs::symlink(f.root.path().join("outside.bin"), f.asset_dir().join("link.bin"))
+            .expect("symlink");
+        let e = f.load("link.bin", &LoadOptions::default()).expect_err("link out");
+        assert!(matches!(e, GltfError::OutsideAssetDir { .. }), "{e}");
+        let parent = LoadOptions::default().with_allowed_root(f.root.path());
+        f.load("link.bin", &parent).expect("allowed root");
+        // A link that stays inside is fine.
+        std::os::unix::fs::symlink(
+            f.asset_dir().join("inside/data.bin"),
+            f.asset_dir().join("local.bin"),
+        )
+        .expect("symlink");
+        f.load("local.bin", &LoadOptions::default()).expect("link inside");
+    }
+
     #[test]
     fn io_error_names_the_file() {
-        let path = std::env::temp_dir().join("layered-ao-scenes-does-not-exist.glb");
+        let dir = temp_dir();
+        let path = dir.path().join("layered-ao-scenes-does-not-exist.glb");
         let e = load_gltf(&path).expect_err("must fail");
         assert!(matches!(e, GltfError::Io { .. }));
         assert!(e.to_string().contains("layered-ao-scenes-does-not-exist.glb"));
@@ -1146,8 +1418,8 @@ mod image_tests {
 
     #[test]
     fn exr_round_trip_is_bit_exact_with_row_zero_first() {
-        let dir = TempDir::new("exr");
-        let path = dir.join("ao.exr");
+        let dir = temp_dir();
+        let path = dir.path().join("ao.exr");
         let (w, h) = (7u32, 5u32);
         // Distinct per-pixel values plus awkward ones: denormal, negative zero, huge, NaN.
         let mut values: Vec<f32> = (0..w * h)
@@ -1175,7 +1447,7 @@ mod image_tests {
 
     #[test]
     fn pngs_decode_to_the_right_size_and_values() {
-        let dir = TempDir::new("png");
+        let dir = temp_dir();
         let (w, h) = (6u32, 4u32);
 
         let ao: Vec<f32> = (0..w * h).map(|i| i as f32 / 23.0).collect::<Vec<_>>();
@@ -1183,7 +1455,7 @@ mod image_tests {
         ao[0] = f32::NAN;
         ao[1] = -0.5;
         ao[2] = 1.5;
-        let gray = dir.join("ao.png");
+        let gray = dir.path().join("ao.png");
         write_png_gray8(&gray, w, h, &ao).expect("gray");
         let img = image::open(&gray).expect("decode").to_luma8();
         assert_eq!(img.dimensions(), (w, h));
@@ -1194,7 +1466,7 @@ mod image_tests {
         assert_eq!(img.get_pixel(0, 1).0, [(6.0f32 / 23.0 * 255.0).round() as u8]); // row 1
 
         let rgba: Vec<u8> = (0..w * h * 4).map(|i| (i * 3) as u8).collect();
-        let color = dir.join("rgba.png");
+        let color = dir.path().join("rgba.png");
         write_png_rgba8(&color, w, h, &rgba).expect("rgba");
         let img = image::open(&color).expect("decode").to_rgba8();
         assert_eq!(img.dimensions(), (w, h));
@@ -1203,7 +1475,7 @@ mod image_tests {
         let mut depth: Vec<f32> = (0..w * h).map(|i| 1.0 + i as f32).collect();
         depth[3] = f32::INFINITY;
         depth[4] = 0.0;
-        let preview = dir.join("depth.png");
+        let preview = dir.path().join("depth.png");
         write_png_depth_preview(&preview, w, h, &depth).expect("depth");
         let img = image::open(&preview).expect("decode").to_luma8();
         assert_eq!(img.dimensions(), (w, h));
@@ -1216,8 +1488,8 @@ mod image_tests {
 
     #[test]
     fn image_errors_are_typed_and_name_the_path() {
-        let dir = TempDir::new("img-err");
-        let path = dir.join("bad.png");
+        let dir = temp_dir();
+        let path = dir.path().join("bad.png");
         assert!(matches!(
             write_png_gray8(&path, 4, 4, &[0.0; 15]),
             Err(ImageIoError::Size { len: 15, .. })
@@ -1230,7 +1502,7 @@ mod image_tests {
             write_png_rgba8(&path, 2, 2, &[0; 15]),
             Err(ImageIoError::Size { .. })
         ));
-        let nowhere = dir.join("no/such/dir/ao.exr");
+        let nowhere = dir.path().join("no/such/dir/ao.exr");
         let e = write_exr_gray_f32(&nowhere, 1, 1, &[0.5]).expect_err("must fail");
         assert!(e.to_string().contains("ao.exr"), "{e}");
         let e = read_exr_gray_f32(&nowhere).expect_err("must fail");

@@ -6,6 +6,11 @@
 //! bound: the GLB container, buffer resolution (bounded reads, own base64 and percent
 //! decoding) and accessor decoding (bounds checked before anything is allocated).
 //!
+//! Untrusted files are also held to what they may ask for: only glTF 2.x (`asset.version`,
+//! `asset.minVersion`); integer positions and normals only where `KHR_mesh_quantization`
+//! is declared; external files only from inside the asset's folder unless [`LoadOptions`]
+//! widens it. Every refusal is a typed [`GltfError`] naming what was refused.
+//!
 //! What is loaded: every mesh instance of the default scene (else scene 0, else every root
 //! node; a file with meshes but no nodes gets each mesh once, untransformed), with node
 //! transforms composed down the hierarchy. Triangle lists, strips and fans are loaded
@@ -130,6 +135,30 @@ pub enum GltfError {
     NoTriangles { file: PathBuf },
     /// Geometry given to the exporter is inconsistent (e.g. normal count differs).
     InvalidGeometry { file: PathBuf, reason: String },
+    /// `asset.version` (or `asset.minVersion`) names a glTF version this loader does not read:
+    /// another major version than 2, a minimum above 2.0, or no `major.minor` number at all.
+    UnsupportedVersion {
+        file: PathBuf,
+        version: String,
+        min_version: Option<String>,
+    },
+    /// A POSITION or NORMAL accessor has an integer component type, which only
+    /// `KHR_mesh_quantization` allows, and the file does not declare that extension.
+    QuantizedWithoutExtension {
+        file: PathBuf,
+        accessor: usize,
+        name: Option<String>,
+        semantic: &'static str,
+        /// The glTF name of the component type, e.g. `UNSIGNED_BYTE`.
+        component_type: &'static str,
+    },
+    /// An external file's URI resolves outside the folders the loader may read (by default the
+    /// asset's own folder; see [`LoadOptions`]).
+    OutsideAssetDir {
+        file: PathBuf,
+        buffer: usize,
+        uri: String,
+    },
 }
 
 impl GltfError {
@@ -149,7 +178,10 @@ impl GltfError {
             | GltfError::HierarchyCycle { file, .. }
             | GltfError::TooLarge { file, .. }
             | GltfError::NoTriangles { file }
-            | GltfError::InvalidGeometry { file, .. } => file,
+            | GltfError::InvalidGeometry { file, .. }
+            | GltfError::UnsupportedVersion { file, .. }
+            | GltfError::QuantizedWithoutExtension { file, .. }
+            | GltfError::OutsideAssetDir { file, .. } => file,
         }
     }
 }
@@ -220,6 +252,38 @@ impl fmt::Display for GltfError {
             } => write!(f, "{file}: {what} is {count}, more than the limit of {limit}"),
             GltfError::NoTriangles { .. } => write!(f, "{file}: the scene has no triangles"),
             GltfError::InvalidGeometry { reason, .. } => write!(f, "{file}: {reason}"),
+            GltfError::UnsupportedVersion {
+                version, min_version, ..
+            } => {
+                let min = min_version
+                    .as_ref()
+                    .map(|m| format!(" (minVersion {m:?})"))
+                    .unwrap_or_default();
+                write!(
+                    f,
+                    "{file}: glTF version {version:?}{min} is not supported; this loader reads 2.x assets \
+                     that need at most 2.0"
+                )
+            }
+            GltfError::QuantizedWithoutExtension {
+                accessor,
+                name,
+                semantic,
+                component_type,
+                ..
+            } => {
+                let name = name.as_ref().map(|n| format!(" ({n:?})")).unwrap_or_default();
+                write!(
+                    f,
+                    "{file}: accessor {accessor}{name} used as {semantic} has component type \
+                     {component_type}, which needs KHR_mesh_quantization in extensionsUsed"
+                )
+            }
+            GltfError::OutsideAssetDir { buffer, uri, .. } => write!(
+                f,
+                "{file}: buffer {buffer}: URI {uri:?} resolves outside the asset's folder; refused \
+                 (LoadOptions can allow other folders)"
+            ),
         }
     }
 }
@@ -237,27 +301,73 @@ impl std::error::Error for GltfError {
 // Loading
 // ---------------------------------------------------------------------------------------------
 
-/// Loads a `.gltf` (external files are resolved next to it) or `.glb` file. The format is
-/// told by the content (the GLB magic), not by the extension.
+/// Where external files named by a document's URIs may be read from. The default reads only
+/// inside the asset's own folder (and its subfolders): a file from an untrusted source cannot
+/// pull other files of the machine into its geometry, through `..`, an absolute path or a
+/// symbolic link that points out. Image URIs are never read (textures are not sampled).
+#[derive(Clone, Debug, Default)]
+#[non_exhaustive]
+pub struct LoadOptions {
+    /// Further folders (and their subfolders) external files may come from.
+    pub allowed_roots: Vec<PathBuf>,
+    /// Read external files from wherever the URI points: for trusted input only.
+    pub allow_paths_outside_asset_dir: bool,
+}
+
+impl LoadOptions {
+    /// These options with `dir` added to [`LoadOptions::allowed_roots`].
+    pub fn with_allowed_root(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.allowed_roots.push(dir.into());
+        self
+    }
+
+    /// These options with [`LoadOptions::allow_paths_outside_asset_dir`] set.
+    pub fn allowing_paths_outside_asset_dir(mut self) -> Self {
+        self.allow_paths_outside_asset_dir = true;
+        self
+    }
+}
+
+/// Loads a `.gltf` (external files are resolved next to it, and only there) or `.glb` file.
+/// The format is told by the content (the GLB magic), not by the extension.
 pub fn load_gltf(path: &Path) -> Result<LoadedScene, GltfError> {
+    load_gltf_with(path, &LoadOptions::default())
+}
+
+/// [`load_gltf`] with the places external files may come from widened by `options`.
+pub fn load_gltf_with(path: &Path, options: &LoadOptions) -> Result<LoadedScene, GltfError> {
     let bytes = std::fs::read(path).map_err(|source| GltfError::Io {
         file: path.to_path_buf(),
         source,
     })?;
-    let base = path.parent().unwrap_or_else(|| Path::new("."));
-    load_impl(&bytes, Some(base), path)
+    // A bare file name has the empty path as its parent: the current folder.
+    let base = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or_else(|| Path::new("."));
+    load_impl(&bytes, Some(base), path, options)
 }
 
 /// Loads glTF JSON or GLB from memory. External buffer files are resolved against
-/// `base_dir`; with `None`, only embedded (`data:` or GLB BIN) buffers can be used.
+/// `base_dir`, and only inside it; with `None`, only embedded (`data:` or GLB BIN) buffers
+/// can be used.
 pub fn load_gltf_bytes(bytes: &[u8], base_dir: Option<&Path>) -> Result<LoadedScene, GltfError> {
-    load_impl(bytes, base_dir, Path::new(MEMORY_LABEL))
+    load_gltf_bytes_with(bytes, base_dir, &LoadOptions::default())
+}
+
+/// [`load_gltf_bytes`] with the places external files may come from widened by `options`.
+pub fn load_gltf_bytes_with(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    options: &LoadOptions,
+) -> Result<LoadedScene, GltfError> {
+    load_impl(bytes, base_dir, Path::new(MEMORY_LABEL), options)
 }
 
 /// Loads a GLB from memory (the same as [`load_gltf_bytes`], which also accepts GLB; this
 /// name documents the intent at call sites).
 pub fn load_glb_bytes(bytes: &[u8]) -> Result<LoadedScene, GltfError> {
-    load_impl(bytes, None, Path::new(MEMORY_LABEL))
+    load_impl(bytes, None, Path::new(MEMORY_LABEL), &LoadOptions::default())
 }
 
 /// Everything the loader needs while walking one document.
@@ -273,6 +383,8 @@ struct Ctx<'a> {
     ignored_vertex_colours: usize,
     /// Materials whose baseColorFactor had to be clamped into 0..=1.
     clamped_albedo: std::collections::BTreeSet<usize>,
+    /// `KHR_mesh_quantization` is declared: integer POSITION and NORMAL components are legal.
+    quantization: bool,
 }
 
 impl Ctx<'_> {
@@ -281,7 +393,12 @@ impl Ctx<'_> {
     }
 }
 
-fn load_impl(bytes: &[u8], base: Option<&Path>, file: &Path) -> Result<LoadedScene, GltfError> {
+fn load_impl(
+    bytes: &[u8],
+    base: Option<&Path>,
+    file: &Path,
+    options: &LoadOptions,
+) -> Result<LoadedScene, GltfError> {
     let parse_err = |reason: String| GltfError::Parse {
         file: file.to_path_buf(),
         reason,
@@ -292,6 +409,12 @@ fn load_impl(bytes: &[u8], base: Option<&Path>, file: &Path) -> Result<LoadedSce
         (bytes, None)
     };
     let mut root = gltf::json::Root::from_slice(json).map_err(|e| parse_err(format!("JSON: {e}")))?;
+    check_version(&root.asset, file)?;
+    let quantization = root
+        .extensions_used
+        .iter()
+        .chain(&root.extensions_required)
+        .any(|e| e == MESH_QUANTIZATION);
     prepare_for_validation(&mut root).map_err(parse_err)?;
     let doc = gltf::Document::from_json(root).map_err(|e| parse_err(describe_gltf_error(&e)))?;
 
@@ -304,8 +427,9 @@ fn load_impl(bytes: &[u8], base: Option<&Path>, file: &Path) -> Result<LoadedSce
         ignored_textures: Default::default(),
         ignored_vertex_colours: 0,
         clamped_albedo: Default::default(),
+        quantization,
     };
-    ctx.buffers = resolve_buffers(&doc, base, bin, file)?;
+    ctx.buffers = resolve_buffers(&doc, base, bin, file, options)?;
     let scene = build_scene(&doc, &mut ctx)?;
     if ctx.skipped_non_triangle > 0 {
         ctx.warnings.push(format!(
@@ -359,15 +483,53 @@ fn load_impl(bytes: &[u8], base: Option<&Path>, file: &Path) -> Result<LoadedSce
     })
 }
 
+/// The extension that allows integer vertex positions and normals; this loader decodes them.
+const MESH_QUANTIZATION: &str = "KHR_mesh_quantization";
+
+/// `major.minor` of a glTF version string, if it is one.
+fn parse_version(v: &str) -> Option<(u32, u32)> {
+    let (major, minor) = v.split_once('.')?;
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    if !digits(major) || !digits(minor) {
+        return None;
+    }
+    Some((major.parse().ok()?, minor.parse().ok()?))
+}
+
+/// Refuses assets of another major version than 2, and assets whose `minVersion` asks for
+/// more than 2.0 (minor versions add features a 2.0 reader may ignore, unless the asset says
+/// it needs them).
+fn check_version(asset: &gltf::json::Asset, file: &Path) -> Result<(), GltfError> {
+    let refuse = || GltfError::UnsupportedVersion {
+        file: file.to_path_buf(),
+        version: asset.version.clone(),
+        min_version: asset.min_version.clone(),
+    };
+    let (major, _) = parse_version(&asset.version).ok_or_else(refuse)?;
+    if major != 2 {
+        return Err(refuse());
+    }
+    if let Some(min) = &asset.min_version {
+        if parse_version(min).map_or(true, |needed| needed > (2, 0)) {
+            return Err(refuse());
+        }
+    }
+    Ok(())
+}
+
 /// Makes the document safe and lenient to validate. The gltf crate's validation indexes the
 /// accessor list with each primitive's POSITION index before checking it (a bad index would
 /// panic), so that is checked here first. It also requires POSITION `min`/`max`, which this
 /// loader never uses (bounds come from the data): they are replaced by placeholders so that
 /// files without them load, and so that a wrongly typed POSITION accessor is reported as
-/// such by the reader rather than as a `min`/`max` mismatch.
+/// such by the reader rather than as a `min`/`max` mismatch. It also drops
+/// `KHR_mesh_quantization` from `extensionsRequired`.
 fn prepare_for_validation(root: &mut gltf::json::Root) -> Result<(), String> {
     use gltf::json::mesh::Semantic as JsonSemantic;
     use gltf::json::validation::Checked;
+    // The gltf crate refuses every required extension it does not implement itself; this one
+    // is implemented here (integer attributes are decoded by `read_vec3`).
+    root.extensions_required.retain(|e| e != MESH_QUANTIZATION);
     let mut position_accessors = Vec::new();
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, prim) in mesh.primitives.iter().enumerate() {
@@ -480,6 +642,7 @@ fn resolve_buffers(
     base: Option<&Path>,
     bin: Option<&[u8]>,
     file: &Path,
+    options: &LoadOptions,
 ) -> Result<Vec<Vec<u8>>, GltfError> {
     let mut out = Vec::new();
     for buffer in doc.buffers() {
@@ -502,7 +665,17 @@ fn resolve_buffers(
             gltf::buffer::Source::Bin => bin
                 .map(<[u8]>::to_vec)
                 .ok_or_else(|| missing("refers to the GLB BIN chunk, which is absent".into()))?,
-            gltf::buffer::Source::Uri(uri) => read_uri(uri, base, declared).map_err(missing)?,
+            gltf::buffer::Source::Uri(uri) => match read_uri(uri, base, declared, options) {
+                Ok(data) => data,
+                Err(UriError::Outside) => {
+                    return Err(GltfError::OutsideAssetDir {
+                        file: file.to_path_buf(),
+                        buffer: index,
+                        uri: uri.to_string(),
+                    })
+                }
+                Err(UriError::Unreadable(reason)) => return Err(missing(reason)),
+            },
         };
         if (data.len() as u64) < declared {
             return Err(GltfError::BufferTooShort {
@@ -517,33 +690,87 @@ fn resolve_buffers(
     Ok(out)
 }
 
-/// Reads a buffer URI: an embedded base64 `data:` URI or a relative file path. At most
-/// `declared` bytes are read from a file.
-fn read_uri(uri: &str, base: Option<&Path>, declared: u64) -> Result<Vec<u8>, String> {
+/// Why a URI gave no data.
+enum UriError {
+    /// It resolves outside the folders [`LoadOptions`] allows.
+    Outside,
+    /// Anything else: a bad `data:` URI, an unsupported scheme, a missing file.
+    Unreadable(String),
+}
+
+impl From<String> for UriError {
+    fn from(reason: String) -> Self {
+        UriError::Unreadable(reason)
+    }
+}
+
+/// Reads a buffer URI: an embedded base64 `data:` URI or a relative file path inside the
+/// folders `options` allows. At most `declared` bytes are read from a file.
+fn read_uri(
+    uri: &str,
+    base: Option<&Path>,
+    declared: u64,
+    options: &LoadOptions,
+) -> Result<Vec<u8>, UriError> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (_, payload) = rest
             .split_once(";base64,")
             .ok_or_else(|| "data: URI is not base64-encoded".to_string())?;
-        return decode_base64(payload);
+        return Ok(decode_base64(payload)?);
     }
     // Anything else with a scheme ("http:", "file:", ...) is not fetched.
     let scheme_end = uri.find(':');
     let first_sep = uri.find('/');
     if let Some(colon) = scheme_end {
         if first_sep.map_or(true, |slash| colon < slash) {
-            return Err(format!("URI scheme of {uri:?} is not supported"));
+            return Err(format!("URI scheme of {uri:?} is not supported").into());
         }
     }
     let base =
         base.ok_or_else(|| format!("external file {uri:?} cannot be resolved: input has no base directory"))?;
     let relative = percent_decode(uri)?;
-    let path = base.join(relative);
+    let path = resolve_inside(base, Path::new(&relative), options)?;
     let file = std::fs::File::open(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut data = Vec::new();
     file.take(declared)
         .read_to_end(&mut data)
         .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(data)
+}
+
+/// `base/relative`, canonicalised (symbolic links followed), if it lies in `base` or one of
+/// the allowed roots. Without extra roots, a path that leaves `base` by its own components
+/// (absolute, or more `..` than folders) is refused before the file system is asked, so a
+/// refusal says nothing about which files exist.
+fn resolve_inside(base: &Path, relative: &Path, options: &LoadOptions) -> Result<PathBuf, UriError> {
+    use std::path::Component;
+    let joined = base.join(relative);
+    if options.allow_paths_outside_asset_dir {
+        return Ok(joined);
+    }
+    if options.allowed_roots.is_empty() {
+        let mut depth = 0usize;
+        for c in relative.components() {
+            match c {
+                Component::Normal(_) => depth += 1,
+                Component::CurDir => {}
+                Component::ParentDir => depth = depth.checked_sub(1).ok_or(UriError::Outside)?,
+                Component::RootDir | Component::Prefix(_) => return Err(UriError::Outside),
+            }
+        }
+    }
+    let canonical = |p: &Path| p.canonicalize().map_err(|e| format!("{}: {e}", p.display()));
+    let target = canonical(&joined)?;
+    let inside = std::iter::once(base)
+        .chain(options.allowed_roots.iter().map(PathBuf::as_path))
+        .filter_map(|root| root.canonicalize().ok())
+        .any(|root| target.starts_with(root));
+    // The canonical path is the one opened: a link checked above cannot lead elsewhere.
+    if inside {
+        Ok(target)
+    } else {
+        Err(UriError::Outside)
+    }
 }
 
 /// Decodes `%XX` escapes of a URI path into a UTF-8 string.
@@ -848,7 +1075,67 @@ fn decode_index(b: &[u8], t: DataType) -> u32 {
     }
 }
 
-/// Reads a VEC3 accessor used as `semantic`.
+/// The glTF name of a component type.
+fn component_type_name(t: DataType) -> &'static str {
+    match t {
+        DataType::I8 => "BYTE",
+        DataType::U8 => "UNSIGNED_BYTE",
+        DataType::I16 => "SHORT",
+        DataType::U16 => "UNSIGNED_SHORT",
+        DataType::U32 => "UNSIGNED_INT",
+        DataType::F32 => "FLOAT",
+    }
+}
+
+/// Checks a POSITION or NORMAL accessor's component type: FLOAT in core glTF; with
+/// `KHR_mesh_quantization` also (normalised or not) byte and short positions, and normalised
+/// byte and short normals.
+fn check_vertex_component_type(
+    ctx: &Ctx<'_>,
+    acc: &gltf::Accessor<'_>,
+    semantic: &'static str,
+) -> Result<(), GltfError> {
+    let t = acc.data_type();
+    if t == DataType::F32 {
+        return Ok(());
+    }
+    let small_int = matches!(t, DataType::I8 | DataType::U8 | DataType::I16 | DataType::U16);
+    let signed_normalized = matches!(t, DataType::I8 | DataType::I16) && acc.normalized();
+    let quantized = match semantic {
+        "NORMAL" => signed_normalized,
+        _ => small_int,
+    };
+    if !quantized {
+        return Err(GltfError::WrongAccessorType {
+            file: ctx.file(),
+            accessor: acc.index(),
+            semantic,
+            expected: if semantic == "NORMAL" {
+                "FLOAT, or normalized BYTE or SHORT with KHR_mesh_quantization"
+            } else {
+                "FLOAT, or BYTE, UNSIGNED_BYTE, SHORT or UNSIGNED_SHORT with KHR_mesh_quantization"
+            },
+            found: format!(
+                "{}{}",
+                if acc.normalized() { "normalized " } else { "" },
+                component_type_name(t)
+            ),
+        });
+    }
+    if !ctx.quantization {
+        return Err(GltfError::QuantizedWithoutExtension {
+            file: ctx.file(),
+            accessor: acc.index(),
+            name: acc.name().map(str::to_string),
+            semantic,
+            component_type: component_type_name(t),
+        });
+    }
+    Ok(())
+}
+
+/// Reads a VEC3 accessor used as `semantic` (POSITION or NORMAL), dequantising integer
+/// components as `KHR_mesh_quantization` defines.
 fn read_vec3(
     ctx: &Ctx<'_>,
     acc: &gltf::Accessor<'_>,
@@ -863,6 +1150,7 @@ fn read_vec3(
             found: format!("{:?} of {:?}", acc.dimensions(), acc.data_type()),
         });
     }
+    check_vertex_component_type(ctx, acc, semantic)?;
     let floats = read_floats(ctx, acc)?;
     Ok(floats
         .chunks_exact(3)
