@@ -111,7 +111,7 @@ fn push_quad(mesh: &mut Mesh, centre: Vec3, u: Vec3, v: Vec3) {
         .extend_from_slice(&[first, first + 1, first + 2, first, first + 2, first + 3]);
 }
 
-/// A single quad (see [`push_quad`] for the corner order and facing).
+/// A single quad: corners `centre -u -v`, `+u -v`, `+u +v`, `-u +v`, facing `u x v`.
 pub fn quad_mesh(centre: Vec3, u: Vec3, v: Vec3) -> Mesh {
     let mut mesh = Mesh::default();
     push_quad(&mut mesh, centre, u, v);
