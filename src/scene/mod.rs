@@ -8,6 +8,7 @@ use glam::{DMat4, DVec3, Vec3};
 
 pub mod builtin;
 pub mod clip;
+pub mod corpus;
 #[cfg(feature = "gltf")]
 pub mod gltf_io;
 
