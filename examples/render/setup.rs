@@ -250,18 +250,24 @@ pub fn apply_overrides(
     let (near_default, far_default) = if keep_own_planes && far0.is_finite() {
         (near0, far0)
     } else {
-        // Only the kind matters to the fit (ortho or not), not the rest of the projection.
+        // Only the view and the kind (ortho or not) matter to the fit; the rest is a stand-in.
+        let projection = if is_ortho(kind) {
+            Projection::Orthographic {
+                height: 1.0,
+                near: 0.0,
+                far: 1.0,
+            }
+        } else {
+            Projection::Perspective {
+                fov_y_rad,
+                near: 1.0,
+                far: 2.0,
+                depth: DepthMode::Standard,
+            }
+        };
         let probe = Camera {
             view_from_world,
-            projection: if is_ortho(kind) {
-                Projection::Orthographic {
-                    height: 1.0,
-                    near: near0,
-                    far: far0,
-                }
-            } else {
-                base.projection
-            },
+            projection,
         };
         // No geometry in front of the eye: an empty picture whatever the planes.
         let fitted = ClipPlanes::fit(flat, &probe).unwrap_or(ClipPlanes {
@@ -380,6 +386,42 @@ pub fn projection_info(camera: &Camera) -> ProjectionInfo {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn clip_planes_are_the_scenes_own_only_for_its_own_view() {
+        let aspect = 4.0 / 3.0;
+        let planes = |args: CameraArgs| {
+            let c = load("cornell", &args, aspect).unwrap().camera;
+            (c.near(), c.far())
+        };
+        // cornell's own camera keeps its chosen planes, also with another depth mapping.
+        assert_eq!(planes(CameraArgs::default()), (2.0, 10.0));
+        let reversed = CameraArgs {
+            projection: Some(ProjectionKind::Reversed),
+            ..CameraArgs::default()
+        };
+        assert_eq!(planes(reversed), (2.0, 10.0));
+        // An eye inside the room (1.2 from the back wall): fitted, nothing in front clipped.
+        let inside = CameraArgs {
+            eye: Some(Vec3::new(0.0, 2.0, -0.8)),
+            target: Some(Vec3::new(0.0, 2.0, -2.0)),
+            ..CameraArgs::default()
+        };
+        let (near, far) = planes(inside.clone());
+        assert!(near > 0.0 && near < 0.2 && far > 1.2, "{near} {far}");
+        // Orthographic from a perspective camera starts at the view plane; flags still win.
+        let ortho = CameraArgs {
+            projection: Some(ProjectionKind::Ortho),
+            ..CameraArgs::default()
+        };
+        assert_eq!(planes(ortho).0, 0.0);
+        let given = CameraArgs {
+            near: Some(0.5),
+            far: Some(7.0),
+            ..inside
+        };
+        assert_eq!(planes(given), (0.5, 7.0));
+    }
 
     #[test]
     fn radius_defaults_to_the_scene_or_the_bounds() {
