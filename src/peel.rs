@@ -76,6 +76,7 @@ impl Default for PeelSettings {
 }
 
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum PeelError {
     Vk(VkError),
     InvalidSettings(String),
@@ -645,25 +646,17 @@ impl DepthPeeler {
             };
             let previous = layers.last().map_or(&placeholder, |l| &l.depth);
             timer.reset();
-            let mut refused = None;
-            gpu.submit_once(|rec| {
+            gpu.submit_with(|rec| {
                 if k == 0 {
                     rec.clear_color(&placeholder, [0.0; 4]);
                 }
                 rec.fill_buffer(&counter, 0);
                 rec.begin_region(&timer, "peel")?;
-                match self.record_layer(rec, &pass, k, previous, layer.as_ref(), (&counter, 0)) {
-                    Err(PeelError::Vk(e)) => return Err(e),
-                    Err(other) => refused = Some(other),
-                    Ok(()) => {}
-                }
+                self.record_layer(rec, &pass, k, previous, layer.as_ref(), (&counter, 0))?;
                 rec.end_region(&timer, "peel")?;
                 rec.declare(&[Use::Buffer(&counter, Access::HOST_READ)]);
-                Ok(())
+                Ok::<(), PeelError>(())
             })?;
-            if let Some(e) = refused {
-                return Err(e);
-            }
             gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
             let covered = read_counts(&counter, 1)?[0];
             coverage_px.push(covered);

@@ -63,25 +63,16 @@ pub fn record_frames<E: From<VkError>>(
 ) -> Result<f64, E> {
     let total = warmup + frames.max(1);
     let timer = GpuTimer::new(gpu, total as u32)?;
-    // The closure of `submit_once` speaks VkError only; the caller's own error is carried out
-    // beside it, and recording stops at the first one (the partial command buffer is still
-    // submitted, harmlessly, since every pass checks its inputs before recording a command).
-    let mut refused = None;
-    gpu.submit_once(|rec| {
+    // Recording stops at the first refusal; what was recorded is still submitted (see
+    // `Gpu::submit_with`).
+    gpu.submit_with(|rec| {
         for frame in 0..total {
             rec.begin_region(&timer, "frame")?;
-            let recorded = record(rec, frame);
+            record(rec, frame)?;
             rec.end_region(&timer, "frame")?;
-            if let Err(e) = recorded {
-                refused = Some(e);
-                break;
-            }
         }
-        Ok(())
+        Ok::<(), E>(())
     })?;
-    if let Some(e) = refused {
-        return Err(e);
-    }
     let times_ms: Vec<f64> = timer.read()?.iter().skip(warmup).map(|t| t.ms).collect();
     Ok(median(&times_ms))
 }

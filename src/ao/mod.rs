@@ -244,6 +244,7 @@ impl AoSettings {
 }
 
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum AoError {
     Vk(VkError),
     InvalidSettings(String),

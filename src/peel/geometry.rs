@@ -261,6 +261,7 @@ fn is_similarity(m: &DMat3) -> bool {
 
 /// Engine input the peel refuses, found before anything is recorded.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum InputError {
     /// A buffer lacks the usage its role needs.
     BufferUsage {

@@ -540,14 +540,8 @@ impl AoPipeline {
     /// form for tools and tests that own the queue. Afterwards [`AoPipeline::coverage_px`]
     /// holds this frame's counts.
     pub fn render(&mut self, frame: &FrameInputs<'_>) -> Result<RecordedFrame, PipelineError> {
-        let mut result = None;
         let gpu = self.gpu.clone();
-        gpu.submit_once(|rec| {
-            result = Some(self.record_with(rec, frame));
-            Ok(())
-        })?;
-        let recorded =
-            result.unwrap_or_else(|| Err(PipelineError::InvalidInput("the frame was not recorded".into())))?;
+        let recorded = gpu.submit_with(|rec| self.record_with(rec, frame))?;
         record::read_finished_coverage(&self.desc, &self.graph, &self.resources, &mut self.state)?;
         Ok(recorded)
     }

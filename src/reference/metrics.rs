@@ -34,6 +34,7 @@ pub struct ErrorMetrics {
 
 /// Why metrics could not be computed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum MetricsError {
     /// The AO image has a different number of pixels than the reference.
     SizeMismatch {

@@ -102,6 +102,7 @@ pub struct ReferenceImage {
 
 /// Why a reference could not be computed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum ReferenceError {
     InvalidRadius {
         radius: f32,

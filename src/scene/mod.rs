@@ -284,6 +284,7 @@ impl Fnv1a {
 
 /// Why a scene's geometry is unusable (see [`Scene::validate`]).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum GeometryError {
     /// A node refers to a mesh that does not exist.
     MissingMesh { node: usize, mesh: usize },

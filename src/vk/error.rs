@@ -5,6 +5,7 @@ use ash::vk;
 use std::fmt;
 
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum VkError {
     /// The Vulkan loader (libvulkan) could not be found or loaded.
     Loader(String),

@@ -13,11 +13,25 @@ impl Gpu {
     /// Used by the crate's own front ends and tests; engines record into their own command
     /// buffers instead and submit nothing through the crate. A context made from an engine's
     /// device without a queue refuses with [`VkError::NoQueue`] before recording anything.
+    /// [`Gpu::submit_with`] is the same for a `record` with an error type of its own.
     pub fn submit_once<T>(&self, record: impl FnOnce(&mut Recorder<'_>) -> VkResult<T>) -> VkResult<T> {
+        self.submit_with(record)
+    }
+
+    /// As [`Gpu::submit_once`], for a `record` that fails with an error of its own (anything a
+    /// [`VkError`] converts into).
+    ///
+    /// When `record` fails, what it recorded up to then is still submitted and waited for
+    /// before its error is returned: every use it declared has moved the tracked state of its
+    /// resources, and only executing those commands makes the state true.
+    pub fn submit_with<T, E: From<VkError>>(
+        &self,
+        record: impl FnOnce(&mut Recorder<'_>) -> Result<T, E>,
+    ) -> Result<T, E> {
         let shared = &self.shared;
         if shared.queue().is_none() {
             // Checked before anything is recorded, so the refusal has no side effects.
-            return Err(VkError::NoQueue);
+            return Err(VkError::NoQueue.into());
         }
         let d = &shared.device;
         let pool = shared.one_shot_pool.lock().unwrap_or_else(|p| p.into_inner());
@@ -38,20 +52,17 @@ impl Gpu {
             return Err(VkError::Api {
                 call: "vkBeginCommandBuffer",
                 result,
-            });
+            }
+            .into());
         }
         let mut rec = Recorder::new(shared, cmd);
         let recorded = record(&mut rec);
         rec.flush();
         // SAFETY: the command buffer is recording; ending it is required even on error.
-        let ended = unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer");
-        let value = match recorded.and_then(|v| ended.map(|()| v)) {
-            Ok(v) => v,
-            Err(e) => {
-                free(cmd);
-                return Err(e);
-            }
-        };
+        if let Err(e) = unsafe { d.end_command_buffer(cmd) }.check("vkEndCommandBuffer") {
+            free(cmd);
+            return Err(e.into());
+        }
         // SAFETY: valid device; the fence is destroyed below on every path.
         let fence = match unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) } {
             Ok(f) => f,
@@ -60,7 +71,8 @@ impl Gpu {
                 return Err(VkError::Api {
                     call: "vkCreateFence",
                     result,
-                });
+                }
+                .into());
             }
         };
         let cmds = [cmd];
@@ -82,7 +94,8 @@ impl Gpu {
         // SAFETY: the fence has signalled (or the device is idle), so neither object is in use.
         unsafe { d.destroy_fence(fence, None) };
         free(cmd);
-        result.map(|()| value)
+        result?;
+        recorded
     }
 
     /// Reads one array layer of an image back to the host, tightly packed rows, row 0 first.
