@@ -41,6 +41,7 @@ pub use external::{
 };
 pub use fullscreen::{Blend, FullscreenPipeline};
 pub use gpu::{Gpu, GpuOptions};
+pub use gpu_allocator;
 pub use gpu_allocator::MemoryLocation;
 pub use graphics::{index_bytes, vertex_format_supported, Draw, DrawItem, GraphicsDesc, GraphicsPipeline};
 pub use instance::{validation_requested_by_env, VALIDATION_ENV};
