@@ -31,6 +31,8 @@ layout(push_constant, std430) uniform BlurParams {
     int perspective;
     float sharpness;
     float sigma_px;
+    // The image's place in the G-buffer (a guard band around it): layer-0 texel = pixel + this.
+    ivec2 gbuffer_origin_px;
 } blur;
 
 layout(set = 0, binding = 0) uniform sampler2D src_ao;
@@ -42,7 +44,7 @@ layout(set = 0, binding = 3) uniform sampler2D layer0_normal;
 // 90 degrees (the other face of a box edge, a crease) none.
 const float NORMAL_POWER = 8.0;
 
-float stored(ivec2 q) { return texelFetch(layer0_depth, q, 0).x; }
+float stored(ivec2 q) { return texelFetch(layer0_depth, q + blur.gbuffer_origin_px, 0).x; }
 
 // The screen-affine form of a depth (see the header) and its inverse.
 float affine(float d) { return blur.perspective != 0 ? 1.0 / d : d; }
@@ -62,7 +64,7 @@ float depth_at(ivec2 q) {
 // The normal at q, flipped for back faces so that both faces of an edge compare the way they
 // are seen (the stored normal is the mesh's, the depth's sign says which side is visible).
 vec3 normal_at(ivec2 q, float stored_depth) {
-    vec3 n = oct_decode(texelFetch(layer0_normal, q, 0).xy);
+    vec3 n = oct_decode(texelFetch(layer0_normal, q + blur.gbuffer_origin_px, 0).xy);
     return is_front_facing(stored_depth) ? n : -n;
 }
 

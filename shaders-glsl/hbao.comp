@@ -212,7 +212,7 @@ void main() {
             vec2 qc_raw = pc + dir_px * (START_PX + step_px * (float(j) + jitter));
             ivec2 q = ivec2(floor(qc_raw));
             if (q == p) continue;
-            if (!inside(q, ao.size_px)) break;
+            if (!in_gbuffer(q)) break;
             vec3 origin, axis;
             vec2 chord_depth;
             if (!view_ray_sphere(vec2(q) + 0.5, position, radius_world, origin, axis, chord_depth)) continue;

@@ -131,12 +131,14 @@ float sample_occlusion(vec3 s, vec2 f, float d, float radius, ReceiverPlane plan
     return 1.0 - smoothstep(2.0 * radius, 4.0 * radius, delta);
 }
 
-// Whether a view-space point s, projecting to fractional pixel f, lies inside the image (points
-// behind a perspective camera count as on screen: sample_occlusion treats them as unoccluded,
-// which they are). The caller projects once for this test and the lookup.
+// Whether a view-space point s, projecting to fractional pixel f, lies inside the G-buffer (the
+// image and its guard band; points behind a perspective camera count as on screen:
+// sample_occlusion treats them as unoccluded, which they are). The caller projects once for
+// this test and the lookup.
 bool on_screen(vec3 s, vec2 f) {
     if (-s.z <= 0.0) return true;
-    return all(greaterThanEqual(f, vec2(0.0))) && all(lessThan(f, vec2(ao.size_px)));
+    vec2 g = f + vec2(ao.gbuffer_origin_px);
+    return all(greaterThanEqual(g, vec2(0.0))) && all(lessThan(g, vec2(ao.gbuffer_size_px)));
 }
 
 void main() {

@@ -59,12 +59,17 @@ layout(push_constant) uniform TemporalParams {
     float depth_tolerance;
     // Minimum cosine between the normals for the history to be kept.
     float normal_min_cos;
-    // 0: no history yet (first frame, resize or camera cut); 1: history valid.
-    int history_valid;
-    int has_normals;
-    // Largest frame count a history records (the ramp is over long before).
-    float max_count;
+    // Bit 0: a history exists (not the first frame, a resize or a camera cut); bit 1: the
+    // G-buffer has normals. One word, so that the block stays within the 128 bytes of push
+    // constants every device offers.
+    int flags;
+    // The image's place in the G-buffer (a guard band around it): layer-0 texel = pixel + this.
+    ivec2 gbuffer_origin_px;
 } params;
+
+// Largest frame count a history records: far past the ramp's end (9 frames at weight 0.9, 99
+// at 0.99), and exact in R32F.
+const float MAX_COUNT = 1024.0;
 
 vec3 view_position(vec2 pixel, float d, vec4 projection) {
     vec2 uv = pixel / vec2(params.size_px);
@@ -82,11 +87,11 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p, params.size_px)) return;
     float current = texelFetch(current_ao, p, 0).x;
-    float s = texelFetch(current_depth, p, 0).x;
+    float s = texelFetch(current_depth, p + params.gbuffer_origin_px, 0).x;
     // Next frame's history of the surface: this frame's layer 0, as stored.
     imageStore(out_depth, p, vec4(s));
-    if (params.has_normals != 0) imageStore(out_normal, p, vec4(texelFetch(current_normal, p, 0).xy, 0.0, 0.0));
-    if (params.history_valid == 0 || is_empty_depth(s)) {
+    if ((params.flags & 2) != 0) imageStore(out_normal, p, vec4(texelFetch(current_normal, p + params.gbuffer_origin_px, 0).xy, 0.0, 0.0));
+    if ((params.flags & 1) == 0 || is_empty_depth(s)) {
         imageStore(out_ao, p, vec4(current));
         imageStore(out_count, p, vec4(1.0));
         return;
@@ -96,8 +101,8 @@ void main() {
     vec3 prev = (params.previous_from_current * vec4(v, 1.0)).xyz;
     float prev_depth = -prev.z;
     vec3 n_now = vec3(0.0);
-    if (params.has_normals != 0) {
-        n_now = mat3(params.previous_from_current) * oct_decode(texelFetch(current_normal, p, 0).xy);
+    if ((params.flags & 2) != 0) {
+        n_now = mat3(params.previous_from_current) * oct_decode(texelFetch(current_normal, p + params.gbuffer_origin_px, 0).xy);
     }
     vec2 f = project_px(prev, params.previous_projection) - 0.5;
     // A reprojection within 1e-3 px of a texel centre is that texel. The round trip
@@ -120,11 +125,11 @@ void main() {
         if (is_empty_depth(hs)) continue;
         // Distance of the tap's surface from this pixel's surface: along the normal (the
         // tangent plane) where normals exist, else along the view ray.
-        float apart = params.has_normals != 0
+        float apart = (params.flags & 2) != 0
                           ? abs(dot(n_now, view_position(vec2(q) + 0.5, linear_depth(hs), params.previous_projection) - prev))
                           : abs(linear_depth(hs) - prev_depth);
         if (apart > params.depth_tolerance * prev_depth) continue;
-        if (params.has_normals != 0 && dot(n_now, oct_decode(texelFetch(history_normal, q, 0).xy)) < params.normal_min_cos) {
+        if ((params.flags & 2) != 0 && dot(n_now, oct_decode(texelFetch(history_normal, q, 0).xy)) < params.normal_min_cos) {
             continue;
         }
         float tap_w = (o.x == 1 ? t.x : 1.0 - t.x) * (o.y == 1 ? t.y : 1.0 - t.y);
@@ -135,12 +140,12 @@ void main() {
     // A tap with a tiny weight alone is not a history worth trusting.
     bool keep = sum_w > 1e-3;
     float history = keep ? sum_h / sum_w : current;
-    float n = keep ? clamp(sum_n / sum_w, 1.0, params.max_count) : 0.0;
+    float n = keep ? clamp(sum_n / sum_w, 1.0, MAX_COUNT) : 0.0;
     float w = clamp(params.history_weight, 0.0, 1.0);
     if (w < 1.0) w = min(w, n / (n + 1.0));
     // Written out rather than mix() so that weights 0 and 1 give exactly current and history.
     float k = keep ? current * (1.0 - w) + history * w : current;
     k = (isnan(k) || isinf(k)) ? current : clamp(k, 0.0, 1.0);
     imageStore(out_ao, p, vec4(k));
-    imageStore(out_count, p, vec4(min(n + 1.0, params.max_count)));
+    imageStore(out_count, p, vec4(min(n + 1.0, MAX_COUNT)));
 }

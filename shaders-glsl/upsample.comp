@@ -32,18 +32,22 @@ layout(push_constant) uniform UpsampleParams {
     int combine_min;
     // 0 for a G-buffer without normals (Crytek SSAO): depth guidance only.
     int has_normals;
+    // The image's place in the full- and half-resolution G-buffers (a guard band around it):
+    // texel = pixel + origin. The AO images are the image's size.
+    ivec2 full_origin_px;
+    ivec2 half_origin_px;
 } params;
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p, params.full_size_px)) return;
-    float s = texelFetch(full_depth, p, 0).x;
+    float s = texelFetch(full_depth, p + params.full_origin_px, 0).x;
     if (is_empty_depth(s)) {
         imageStore(out_ao, p, vec4(1.0));
         return;
     }
     float d = linear_depth(s);
-    vec3 n = params.has_normals != 0 ? oct_decode(texelFetch(full_normal, p, 0).xy) : vec3(0.0, 0.0, 1.0);
+    vec3 n = params.has_normals != 0 ? oct_decode(texelFetch(full_normal, p + params.full_origin_px, 0).xy) : vec3(0.0, 0.0, 1.0);
     // Position of this pixel's centre in half-resolution texel units.
     vec2 hp = (vec2(p) + 0.5) * 0.5 - 0.5;
     ivec2 h0 = ivec2(floor(hp));
@@ -55,7 +59,7 @@ void main() {
     for (int i = 0; i < 4; ++i) {
         ivec2 o = ivec2(i & 1, i >> 1);
         ivec2 h = clamp(h0 + o, ivec2(0), params.half_size_px - 1);
-        float hs = texelFetch(half_depth, h, 0).x;
+        float hs = texelFetch(half_depth, h + params.half_origin_px, 0).x;
         if (is_empty_depth(hs)) continue;
         float rel = abs(linear_depth(hs) - d) / d;
         float value = texelFetch(half_ao, h, 0).x;
@@ -63,7 +67,7 @@ void main() {
             best_diff = rel;
             best_ao = value;
         }
-        vec3 hn = params.has_normals != 0 ? oct_decode(texelFetch(half_normal, h, 0).xy) : n;
+        vec3 hn = params.has_normals != 0 ? oct_decode(texelFetch(half_normal, h + params.half_origin_px, 0).xy) : n;
         float bilinear = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
         float wd = exp(-rel / max(params.depth_tolerance, 1e-6));
         float wn = pow(max(dot(n, hn), 0.0), params.normal_power);

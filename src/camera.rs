@@ -102,6 +102,38 @@ impl Camera {
     /// With view depth `d = -z_view`, perspective depth is `A z + B` over `w = d`:
     /// standard `A = f/(n-f)`, `B = n f/(n-f)` (n -> 0, f -> 1); reversed swaps n and f;
     /// reversed-infinite is the limit f -> inf of reversed: `A = 0`, `B = n`, so depth = n/d.
+    /// The camera of an image `height_px` high widened by `guard_px` pixels on every side, for
+    /// a G-buffer of `(width + 2 guard_px) x (height + 2 guard_px)`: its pixel `(x + guard_px,
+    /// y + guard_px)` has the ray of this camera's pixel `(x, y)` (the frustum's half extents
+    /// grow by the ratio of the sizes, the aspect follows the G-buffer's; up to rounding, the
+    /// same rays).
+    pub fn with_guard_band(&self, guard_px: u32, height_px: u32) -> Camera {
+        let height = height_px;
+        if guard_px == 0 || height == 0 {
+            return *self;
+        }
+        let scale = (height + 2 * guard_px) as f64 / height as f64;
+        let projection = match self.projection {
+            Projection::Perspective {
+                fov_y_rad,
+                near,
+                far,
+                depth,
+            } => Projection::Perspective {
+                fov_y_rad: (2.0 * ((0.5 * fov_y_rad as f64).tan() * scale).atan()) as f32,
+                near,
+                far,
+                depth,
+            },
+            Projection::Orthographic { height: h, near, far } => Projection::Orthographic {
+                height: (h as f64 * scale) as f32,
+                near,
+                far,
+            },
+        };
+        Camera { projection, ..*self }
+    }
+
     pub fn clip_from_view(&self, aspect: f32) -> Mat4 {
         match self.projection {
             Projection::Perspective {

@@ -171,6 +171,9 @@ crate::vk::gpu_block! {
         normal_power: f32,
         combine_min: i32,
         has_normals: i32,
+        /// The image's place in the full- and half-resolution G-buffers (their guard band).
+        full_origin_px: [i32; 2],
+        half_origin_px: [i32; 2],
     }
 }
 
@@ -267,24 +270,28 @@ impl DualPass {
     }
 
     /// Records the joint bilateral upsample of `half_ao` (guided by layer 0 at both
-    /// resolutions) combined with `small_ao` into `out`.
+    /// resolutions) combined with `small_ao` into `out`. The G-buffers extend `guard_px` (an
+    /// even count) beyond the image at full resolution, half of it at half resolution.
     #[allow(clippy::too_many_arguments)]
     pub fn record_upsample(
         &self,
         rec: &mut Recorder<'_>,
         first: LayerRef<'_>,
         half: LayerRef<'_>,
+        guard_px: u32,
         half_ao: &Image,
         small_ao: &Image,
         out: &Image,
         dual: &DualSettings,
     ) -> Result<(), AoError> {
-        let (fw, fh) = (first.depth.width, first.depth.height);
-        let (hw, hh) = (half.depth.width, half.depth.height);
-        if (hw, hh) != (half_size(fw), half_size(fh))
+        let (fw, fh) = (out.width, out.height);
+        let (hw, hh) = (half_size(fw), half_size(fh));
+        let g = guard_px;
+        if g % 2 != 0
+            || (first.depth.width, first.depth.height) != (fw + 2 * g, fh + 2 * g)
+            || (half.depth.width, half.depth.height) != (half_size(fw + 2 * g), half_size(fh + 2 * g))
             || (half_ao.width, half_ao.height) != (hw, hh)
             || (small_ao.width, small_ao.height) != (fw, fh)
-            || (out.width, out.height) != (fw, fh)
         {
             return Err(AoError::InvalidSettings(
                 "upsample: inconsistent image sizes".into(),
@@ -309,6 +316,8 @@ impl DualPass {
             normal_power: dual.normal_power,
             combine_min: (dual.combine == Combine::Min) as i32,
             has_normals: has_normals as i32,
+            full_origin_px: [g as i32; 2],
+            half_origin_px: [(g / 2) as i32; 2],
         };
         rec.dispatch(&self.upsample, &set, &push, [fw, fh])?;
         Ok(())

@@ -293,12 +293,23 @@ impl Layer {
 /// crate's own layers of a frame, or a caller's.
 #[derive(Clone)]
 pub struct GBufferView<'a> {
+    /// Size of the layers in texels: the image and its guard band on every side.
     pub width: u32,
     pub height: u32,
+    /// Texels beyond the image on each side (0: the layers are the image).
+    pub guard_px: u32,
     pub layers: Vec<LayerRef<'a>>,
 }
 
 impl GBufferView<'_> {
+    /// The image's size in pixels: the layers without their guard band.
+    pub fn image_size(&self) -> (u32, u32) {
+        (
+            self.width.saturating_sub(2 * self.guard_px),
+            self.height.saturating_sub(2 * self.guard_px),
+        )
+    }
+
     /// Whether layer 0 carries normals (an empty G-buffer counts as having them: nothing reads
     /// them).
     pub fn has_normals(&self) -> bool {
@@ -334,6 +345,7 @@ impl LayeredGBuffer {
         GBufferView {
             width: self.width,
             height: self.height,
+            guard_px: 0,
             layers: self.layers.iter().map(Layer::as_ref).collect(),
         }
     }

@@ -127,9 +127,10 @@ crate::vk::gpu_block! {
         history_weight: f32,
         depth_tolerance: f32,
         normal_min_cos: f32,
-        history_valid: i32,
-        has_normals: i32,
-        max_count: f32,
+        /// Bit 0: a history exists; bit 1: the G-buffer has normals.
+        flags: i32,
+        /// The image's place in the G-buffer (its guard band).
+        gbuffer_origin_px: [i32; 2],
     }
 }
 
@@ -137,10 +138,6 @@ crate::vk::gpu_block! {
 pub struct TemporalPass {
     pipeline: ComputePipeline<TemporalPush>,
 }
-
-/// Largest frame count a history records: far past the ramp's end (9 frames at weight 0.9,
-/// 99 at 0.99), and exact in R32F.
-const MAX_COUNT: f32 = 1024.0;
 
 impl TemporalPass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
@@ -150,15 +147,17 @@ impl TemporalPass {
     }
 
     /// Records the filter of `current` (this frame's R32F AO of `layer0`, the visible
-    /// surface) against the history in `read` (written by the last frame, seen through
-    /// `history_camera`; `None` after a reset: no history) into `write`. With no layer (a sky
-    /// frame) the output is this frame's AO. Submits nothing.
+    /// surface, whose G-buffer extends `guard_px` beyond the image on each side) against the
+    /// history in `read` (written by the last frame, seen through `history_camera`; `None`
+    /// after a reset: no history) into `write`. With no layer (a sky frame) the output is
+    /// this frame's AO. Submits nothing.
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         rec: &mut Recorder<'_>,
         current: &Image,
         layer0: Option<LayerRef<'_>>,
+        guard_px: u32,
         read: &HistorySlot<'_>,
         write: &HistorySlot<'_>,
         camera: &Camera,
@@ -190,7 +189,8 @@ impl TemporalPass {
             Bound::StorageImage(write.normal),
             Bound::StorageImage(write.count),
         ])?;
-        let push = push_constants(camera, history_camera, w, h, has_normals, settings);
+        let mut push = push_constants(camera, history_camera, w, h, has_normals, settings);
+        push.gbuffer_origin_px = [guard_px as i32; 2];
         rec.dispatch(&self.pipeline, &set, &push, [w, h])?;
         Ok(())
     }
@@ -218,9 +218,8 @@ fn push_constants(
         history_weight: settings.history_weight,
         depth_tolerance: settings.depth_tolerance,
         normal_min_cos: settings.normal_min_cos,
-        history_valid: history_camera.is_some() as i32,
-        has_normals: has_normals as i32,
-        max_count: MAX_COUNT,
+        flags: history_camera.is_some() as i32 | (has_normals as i32) << 1,
+        gbuffer_origin_px: [0, 0],
     }
 }
 

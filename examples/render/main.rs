@@ -38,7 +38,9 @@ use error::RenderError;
 use layered_ao::ao::AoSettings;
 use layered_ao::camera::Camera;
 use layered_ao::peel::{GBufferView, GpuMesh, LayerData, PeelSettings, VertexLayout};
-use layered_ao::pipeline::{AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Resolution, Source};
+use layered_ao::pipeline::{
+    AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Resolution, Source,
+};
 use layered_ao::plan::FramePlan;
 use layered_ao::timing::{median, TIMED_FRAMES, WARMUP_FRAMES};
 use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
@@ -156,6 +158,7 @@ fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
         temporal: options.ao.temporal.filter(|_| options.ao.frames > 1),
         output: OutputDesc::Own,
         frames_in_flight: 1,
+        guard_band: layered_ao::pipeline::GuardBand::Off,
     }
 }
 
@@ -232,7 +235,11 @@ pub fn mesh_frame<'a>(
 pub fn stage_times(timer: &GpuTimer) -> Result<(f64, f64, Option<f64>), RenderError> {
     let times = timer.read()?;
     let get = |name: &str| times.iter().find(|t| t.name == name).map(|t| t.ms);
-    Ok((get("gbuffer").unwrap_or(0.0), get("ao").unwrap_or(0.0), get("temporal")))
+    Ok((
+        get("gbuffer").unwrap_or(0.0),
+        get("ao").unwrap_or(0.0),
+        get("temporal"),
+    ))
 }
 
 /// What the GPU part of a run produced, single frame or sequence.

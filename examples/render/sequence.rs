@@ -60,7 +60,12 @@ pub struct Sequence {
     pub check: BytesCheck,
 }
 
-pub fn render(gpu: &Gpu, setup: &Setup, options: &Options, desc: &PipelineDesc) -> Result<Sequence, RenderError> {
+pub fn render(
+    gpu: &Gpu,
+    setup: &Setup,
+    options: &Options,
+    desc: &PipelineDesc,
+) -> Result<Sequence, RenderError> {
     let count = options.ao.frames;
     let track = CameraTrack {
         base: setup.camera,

@@ -50,6 +50,12 @@ layout(set = 0, binding = 0, std140) uniform AoParams {
     // Where this dispatch's tile list starts in the tile buffer; < 0: the dispatch covers the
     // whole image (no tile list).
     int tile_list_offset;
+    // The image's place in the G-buffer, which may extend beyond it by a guard band: G-buffer
+    // texel = image pixel + gbuffer_origin_px. Every computation stays in image pixels; only
+    // fetches reach the border, so occluders just off screen are seen (origin 0 and size
+    // size_px without a guard band).
+    ivec2 gbuffer_origin_px;
+    ivec2 gbuffer_size_px;
 } ao;
 
 layout(set = 0, binding = 1, r32f) uniform writeonly image2D out_ao;
@@ -58,11 +64,17 @@ layout(set = 0, binding = 2) uniform sampler2D layer_depth[MAX_LAYERS];
 layout(set = 0, binding = 3) uniform sampler2D layer0_normal;
 #endif
 
-// Stored depth of layer k at pixel q (EMPTY outside the image: off-screen never occludes).
-// The switch keeps every array index a constant: indexing a sampler array with a variable needs
-// shaderSampledImageArrayDynamicIndexing, which lavapipe does not have.
+// Whether image pixel q (which may lie off screen) has a texel in the G-buffer.
+bool in_gbuffer(ivec2 q) {
+    return inside(q + ao.gbuffer_origin_px, ao.gbuffer_size_px);
+}
+
+// Stored depth of layer k at image pixel q (EMPTY beyond the G-buffer: what it does not hold
+// never occludes). The switch keeps every array index a constant: indexing a sampler array with
+// a variable needs shaderSampledImageArrayDynamicIndexing, which lavapipe does not have.
 float stored_depth(int k, ivec2 q) {
-    if (!inside(q, ao.size_px)) return 1.0 / 0.0;
+    if (!in_gbuffer(q)) return 1.0 / 0.0;
+    q += ao.gbuffer_origin_px;
     switch (k) {
     case 0: return texelFetch(layer_depth[0], q, 0).x;
     case 1: return texelFetch(layer_depth[1], q, 0).x;
@@ -197,7 +209,7 @@ bool load_receiver(ivec2 p, out vec3 position, out float depth) {
 #ifdef AO_USES_NORMALS
 // The receiver's view-space normal, flipped to face the camera like the reference's.
 vec3 load_normal(ivec2 p, vec3 position) {
-    vec3 n = oct_decode(texelFetch(layer0_normal, p, 0).xy);
+    vec3 n = oct_decode(texelFetch(layer0_normal, p + ao.gbuffer_origin_px, 0).xy);
     // Perspective: towards the eye is -position; orthographic: +Z.
     vec3 to_eye = ao.half_extent_const.y > 0.0 ? vec3(0.0, 0.0, 1.0) : -position;
     return dot(n, to_eye) < 0.0 ? -n : n;

@@ -83,6 +83,9 @@ crate::vk::gpu_block! {
         pub perspective: i32,
         pub sharpness: f32,
         pub sigma_px: f32,
+        pub _pad: i32,
+        /// The image's place in the G-buffer (its guard band): layer-0 texel = pixel + origin.
+        pub gbuffer_origin_px: [i32; 2],
     }
 }
 
@@ -97,6 +100,8 @@ pub struct BlurTargets<'r> {
     pub ao: &'r Image,
     /// Same size and format as `ao`; its contents are undefined afterwards.
     pub scratch: &'r Image,
+    /// The G-buffer's texels beyond the image on each side.
+    pub guard_px: u32,
     /// Layer 0's depth (signed linear view depth, gbuffer.glsl).
     pub depth: &'r Image,
     /// Layer 0's normals when the G-buffer has them.
@@ -130,6 +135,8 @@ impl BlurPass {
             perspective: matches!(camera.projection, Projection::Perspective { .. }) as i32,
             sharpness: settings.sharpness,
             sigma_px: settings.sigma_px(),
+            _pad: 0,
+            gbuffer_origin_px: [targets.guard_px as i32; 2],
         };
         // (source, destination, step): ao -> scratch along x, scratch -> ao along y.
         for (src, dst, step) in [

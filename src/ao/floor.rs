@@ -67,7 +67,7 @@ impl FetchFloor {
         targets: &FloorTargets,
     ) -> Result<(), AoError> {
         settings.validate()?;
-        let (width, height) = (gbuffer.width, gbuffer.height);
+        let (width, height) = gbuffer.image_size();
         if (targets.image.width, targets.image.height) != (width, height) {
             return Err(AoError::InvalidSettings(format!(
                 "floor targets are {}x{}, the G-buffer {width}x{height}",
@@ -78,7 +78,8 @@ impl FetchFloor {
             rec.clear_color(&targets.image, [1.0; 4]);
             return Ok(());
         };
-        let mut params = AoParams::for_frame(camera, width, height, gbuffer.layers.len() as u32, settings);
+        let mut params = AoParams::for_frame(camera, width, height, gbuffer.layers.len() as u32, settings)
+            .in_gbuffer(gbuffer);
         params.directions = samples_per_pixel(settings) as i32;
         params.steps = 1;
         rec.update_buffer(&targets.params, params.to_bytes())?;
@@ -100,7 +101,8 @@ impl FetchFloor {
         camera: &Camera,
         settings: &AoSettings,
     ) -> Result<f64, AoError> {
-        let targets = FloorTargets::new(gpu, gbuffer.width, gbuffer.height)?;
+        let (width, height) = gbuffer.image_size();
+        let targets = FloorTargets::new(gpu, width, height)?;
         crate::timing::record_frames(gpu, 0, 1, |rec, _| {
             self.record(rec, gbuffer, camera, settings, &targets)
         })

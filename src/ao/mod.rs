@@ -354,10 +354,10 @@ impl AoPass {
         targets: &TermTargets<'_>,
     ) -> Result<(), AoError> {
         settings.validate()?;
-        let (width, height) = (gbuffer.width, gbuffer.height);
+        let (width, height) = gbuffer.image_size();
         if (targets.image.width, targets.image.height) != (width, height) {
             return Err(AoError::InvalidSettings(format!(
-                "AO target is {}x{}, the G-buffer {width}x{height}",
+                "AO target is {}x{}, the G-buffer's image {width}x{height}",
                 targets.image.width, targets.image.height
             )));
         }
@@ -392,7 +392,8 @@ impl AoPass {
             None
         };
         let layer_count = (gbuffer.layers.len() as u32).min(max_layers.max(1));
-        let mut params = AoParams::for_frame(camera, width, height, layer_count, settings);
+        let mut params =
+            AoParams::for_frame(camera, width, height, layer_count, settings).in_gbuffer(gbuffer);
         let depths = layer_depth_slots(gbuffer).unwrap_or_default();
         // Tile lists only pay where there are deeper layers to leave out.
         let tiles = targets
@@ -431,6 +432,7 @@ impl AoPass {
             let blur_targets = blur::BlurTargets {
                 ao: targets.image,
                 scratch,
+                guard_px: gbuffer.guard_px,
                 depth: first.depth,
                 // The blur uses normals whenever the G-buffer has them, also for a method that
                 // does not: they separate the faces of a crease that depth alone cannot.

@@ -28,13 +28,17 @@ crate::vk::gpu_block! {
         pub deeper_layers_empty: i32,
         /// Start of this dispatch's tile list in the tile buffer; -1 for a whole-image dispatch.
         pub tile_list_offset: i32,
+        /// The image's place in the G-buffer (its guard band): texel = pixel + origin.
+        pub gbuffer_origin_px: [i32; 2],
+        pub gbuffer_size_px: [i32; 2],
     }
 }
 
 impl AoParams {
     pub const SIZE_BYTES: usize = std::mem::size_of::<AoParams>();
 
-    /// The parameters of one frame: projection from the camera and size, the rest from the
+    /// The parameters of one frame of a `width` x `height` image (a G-buffer without guard band;
+    /// see [`AoParams::in_gbuffer`]): projection from the camera and size, the rest from the
     /// settings; `layer_count` is the number of peeled layers.
     pub fn for_frame(
         camera: &Camera,
@@ -61,6 +65,18 @@ impl AoParams {
             falloff_fraction: settings.falloff_fraction,
             deeper_layers_empty: 0,
             tile_list_offset: -1,
+            gbuffer_origin_px: [0, 0],
+            gbuffer_size_px: [width as i32, height as i32],
+        }
+    }
+
+    /// The same parameters for an image that sits in `gbuffer` with its guard band.
+    pub fn in_gbuffer(self, gbuffer: &crate::peel::GBufferView<'_>) -> Self {
+        let g = gbuffer.guard_px as i32;
+        Self {
+            gbuffer_origin_px: [g, g],
+            gbuffer_size_px: [gbuffer.width as i32, gbuffer.height as i32],
+            ..self
         }
     }
 

@@ -124,7 +124,8 @@ impl TileTargets<'_> {
 /// many tiles each list got). Each is (x, y, z) workgroups.
 pub fn read_dispatch(gpu: &Gpu, dispatch: &Buffer) -> Result<[[u32; 3]; 2], AoError> {
     let bytes = gpu.read_buffer(dispatch)?;
-    let word = |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+    let word =
+        |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
     Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
 }
 

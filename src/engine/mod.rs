@@ -40,9 +40,9 @@
 pub mod ao_output;
 pub mod depth_import;
 
+pub use crate::pipeline::EngineImage;
 pub use ao_output::{AoOutputPass, OutputMode};
 pub use depth_import::{DepthImport, NormalEncoding, NormalSpace, NormalsDesc};
-pub use crate::pipeline::EngineImage;
 
 #[allow(unused_imports)] // rustdoc links
 use crate::vk::{Gpu, Image};

@@ -44,7 +44,13 @@ fn check_sampled(gpu: &Gpu, name: &str, format: vk::Format) -> Result<(), Pipeli
 pub fn check_frame(desc: &PipelineDesc, frame: &FrameInputs<'_>) -> Result<(), PipelineError> {
     let size = (desc.width, desc.height);
     match (&desc.input, &frame.source) {
-        (InputDesc::Depth { format, normals: desc_normals }, Source::Depth { depth, normals }) => {
+        (
+            InputDesc::Depth {
+                format,
+                normals: desc_normals,
+            },
+            Source::Depth { depth, normals },
+        ) => {
             check_engine_image("depth", depth, *format, vk::ImageUsageFlags::SAMPLED, size)?;
             if depth.before.layout == vk::ImageLayout::UNDEFINED {
                 return Err(PipelineError::InvalidInput(
@@ -82,6 +88,14 @@ pub fn check_frame(desc: &PipelineDesc, frame: &FrameInputs<'_>) -> Result<(), P
             }
         }
         (InputDesc::Layers { max_layers, normals }, Source::Layers(view)) => {
+            let guard = desc.guard_px();
+            if view.guard_px != guard {
+                return Err(PipelineError::InvalidInput(format!(
+                    "the G-buffer has a guard band of {} px, the pipeline was made for {guard}",
+                    view.guard_px
+                )));
+            }
+            let size = desc.gbuffer_size();
             check_size("G-buffer", (view.width, view.height), size)?;
             if view.layers.len() as u32 > *max_layers {
                 return Err(PipelineError::InvalidInput(format!(
@@ -89,6 +103,7 @@ pub fn check_frame(desc: &PipelineDesc, frame: &FrameInputs<'_>) -> Result<(), P
                     view.layers.len()
                 )));
             }
+            let size = desc.gbuffer_size();
             for (k, layer) in view.layers.iter().enumerate() {
                 check_layer_image("G-buffer depth", layer.depth, DEPTH_FORMAT, size)?;
                 match (k, layer.normal, normals) {
@@ -166,7 +181,13 @@ fn check_output(
     mode: OutputMode,
     output: &EngineImage<'_>,
 ) -> Result<(), PipelineError> {
-    check_engine_image("output", output, format, vk::ImageUsageFlags::COLOR_ATTACHMENT, size)?;
+    check_engine_image(
+        "output",
+        output,
+        format,
+        vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        size,
+    )?;
     if mode == OutputMode::Multiply && output.before.layout == vk::ImageLayout::UNDEFINED {
         return Err(PipelineError::InvalidInput(
             "output: Multiply reads the target, its before-layout cannot be UNDEFINED".into(),

@@ -194,6 +194,7 @@ pub fn build(desc: &PipelineDesc, layers: u32) -> FrameGraph {
     let normals = has_normals(desc);
     let mut g = Builder::default();
     input(&mut g, desc, layers, normals);
+    guard_band(&mut g, desc);
     let ao = &desc.ao;
     let ao_image = match desc.resolution {
         Resolution::Full => {
@@ -268,6 +269,8 @@ struct Builder {
 
 fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
     let (w, h) = (desc.width, desc.height);
+    // The layers cover the frame and its guard band.
+    let (gw, gh) = desc.gbuffer_size();
     match desc.input {
         InputDesc::Depth { .. } => {
             let depth = g.decls.image(
@@ -303,7 +306,12 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
         InputDesc::Peel { peel, .. } => {
             let zbuffer = g.decls.image(
                 "peel z-buffer",
-                image2d(ZBUFFER_FORMAT, w, h, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
+                image2d(
+                    ZBUFFER_FORMAT,
+                    gw,
+                    gh,
+                    vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                ),
                 "peel",
                 Lifetime::Frame,
             );
@@ -317,14 +325,14 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
             for k in 0..layers {
                 let depth = g.decls.image(
                     format!("depth layer {k}"),
-                    image2d(DEPTH_FORMAT, w, h, LAYER_USAGE),
+                    image2d(DEPTH_FORMAT, gw, gh, LAYER_USAGE),
                     "peel",
                     Lifetime::Frame,
                 );
                 let normal = normals.then(|| {
                     g.decls.image(
                         format!("normal layer {k}"),
-                        image2d(NORMAL_FORMAT, w, h, LAYER_USAGE),
+                        image2d(NORMAL_FORMAT, gw, gh, LAYER_USAGE),
                         "peel",
                         Lifetime::Frame,
                     )
@@ -351,7 +359,7 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
             g.passes.push(Pass {
                 name: "peel",
                 shaders: "peel.vert/peel.frag + peel_count.comp",
-                extent: (w, h),
+                extent: (gw, gh),
                 repeats: layers,
                 stage: Stage::GBuffer,
                 kind: PassKind::Peel,
@@ -377,6 +385,23 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
     }
 }
 
+/// Why a frame has no guard band, where it has none.
+fn guard_band(g: &mut Builder, desc: &PipelineDesc) {
+    if desc.guard_px() > 0 {
+        return;
+    }
+    let why = match (&desc.input, desc.guard_band) {
+        (InputDesc::Depth { .. }, super::GuardBand::Px(_) | super::GuardBand::Auto) => {
+            "an engine depth buffer holds no pixels beyond the frame"
+        }
+        _ => "it is off: occluders beyond the frame are not seen",
+    };
+    g.left_out.push(LeftOut {
+        what: "guard band".into(),
+        why: why.into(),
+    });
+}
+
 /// The pass of an AO term, with its tile classification and blur as sub-passes.
 fn term_pass(name: &'static str, ao: &AoSettings, extent: (u32, u32), stage: Stage, kind: PassKind) -> Pass {
     let PassKind::Term(_, ids) = kind else {
@@ -384,7 +409,12 @@ fn term_pass(name: &'static str, ao: &AoSettings, extent: (u32, u32), stage: Sta
     };
     let mut also = Vec::new();
     if ids.tiles.is_some() {
-        also.push(("tile classify", "tile_classify.comp", tile_grid(extent.0, extent.1), 2));
+        also.push((
+            "tile classify",
+            "tile_classify.comp",
+            tile_grid(extent.0, extent.1),
+            2,
+        ));
     }
     if ids.blur_scratch.is_some() {
         also.push(("blur", "blur.comp", extent, 2));
@@ -468,11 +498,27 @@ fn tiles(g: &mut Builder, label: &str, (w, h): (u32, u32), rule: TileLists, laye
         return None;
     }
     let buffer = |g: &mut Builder, name: String, bytes, usage| {
-        g.decls
-            .buffer(name, bytes, usage, MemoryLocation::GpuOnly, "tile classify", Lifetime::Frame)
+        g.decls.buffer(
+            name,
+            bytes,
+            usage,
+            MemoryLocation::GpuOnly,
+            "tile classify",
+            Lifetime::Frame,
+        )
     };
-    let tiles = buffer(g, format!("ao tile lists{label}"), tile_buffer_bytes(w, h), TILES_USAGE);
-    let dispatch = buffer(g, format!("ao tile dispatch{label}"), DISPATCH_BUFFER_BYTES, DISPATCH_USAGE);
+    let tiles = buffer(
+        g,
+        format!("ao tile lists{label}"),
+        tile_buffer_bytes(w, h),
+        TILES_USAGE,
+    );
+    let dispatch = buffer(
+        g,
+        format!("ao tile dispatch{label}"),
+        DISPATCH_BUFFER_BYTES,
+        DISPATCH_USAGE,
+    );
     let single_params = buffer(
         g,
         format!("ao params (single-layer tiles){label}"),
@@ -486,7 +532,8 @@ fn tiles(g: &mut Builder, label: &str, (w, h): (u32, u32), rule: TileLists, laye
     });
     g.left_out.push(LeftOut {
         what: format!("AO work on sky-only tiles{label}"),
-        why: "8x8 tiles without a surface are in no tile list; the classification writes their AO of 1".into(),
+        why: "8x8 tiles without a surface are in no tile list; the classification writes their AO of 1"
+            .into(),
     });
     Some(TileIds {
         tiles,
@@ -499,11 +546,14 @@ fn tiles(g: &mut Builder, label: &str, (w, h): (u32, u32), rule: TileLists, laye
 fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, normals: bool) -> ImageId {
     let (w, h) = (desc.width, desc.height);
     let (hw, hh) = (half_size(w), half_size(h));
+    // The half-resolution layers keep half the guard band (an even count of pixels).
+    let (gw, gh) = desc.gbuffer_size();
+    let (ghw, ghh) = (half_size(gw), half_size(gh));
     let half: Vec<LayerIds> = (0..layers)
         .map(|k| LayerIds {
             depth: g.decls.image(
                 format!("half depth layer {k}"),
-                image2d(DEPTH_FORMAT, hw, hh, HALF_USAGE),
+                image2d(DEPTH_FORMAT, ghw, ghh, HALF_USAGE),
                 "downsample",
                 Lifetime::Frame,
             ),
@@ -515,7 +565,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
     let half_normal = match normals {
         true => g.decls.image(
             "half normal layer 0",
-            image2d(NORMAL_FORMAT, hw, hh, HALF_USAGE),
+            image2d(NORMAL_FORMAT, ghw, ghh, HALF_USAGE),
             "downsample",
             Lifetime::Frame,
         ),
@@ -529,7 +579,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
     g.passes.push(Pass {
         name: "downsample",
         shaders: "downsample.comp",
-        extent: (hw, hh),
+        extent: (ghw, ghh),
         repeats: 1,
         stage: Stage::Ao,
         kind: PassKind::Downsample,

@@ -28,7 +28,9 @@ use crate::ao::{AoError, AoPass, AoSettings, BlurSettings};
 use crate::camera::Camera;
 use crate::dual::{DualPass, DualSettings};
 use crate::engine::{AoOutputPass, DepthImport, NormalsDesc, OutputMode};
-use crate::peel::{DepthPeeler, GBufferView, PeelError, PeelGeometry, PeelSettings, VertexLayout, MAX_LAYERS};
+use crate::peel::{
+    DepthPeeler, GBufferView, PeelError, PeelGeometry, PeelSettings, VertexLayout, MAX_LAYERS,
+};
 use crate::plan::FramePlan;
 use crate::temporal::{TemporalPass, TemporalSettings};
 use crate::vk::ash::vk;
@@ -64,6 +66,43 @@ impl Resolution {
     }
 }
 
+/// A border of the G-buffer beyond the visible frame, so that occluders within the radius but
+/// just off screen are seen. Every layer is rendered into it with the projection widened so
+/// that each visible pixel keeps its ray; AO is computed for the visible pixels only, and
+/// every output keeps the visible size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum GuardBand {
+    /// No border: what the frame does not show never occludes.
+    #[default]
+    Off,
+    /// This many pixels on every side (rounded up to an even count, so that the
+    /// half-resolution G-buffer of dual resolution has a whole border too).
+    Px(u32),
+    /// [`GUARD_BAND_AUTO_FRACTION`] of the image's smaller side, at most the kernels' radius
+    /// clamp in pixels (no sample reaches farther).
+    Auto,
+}
+
+/// The share of the image's smaller side an automatic guard band takes.
+pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.1;
+
+impl GuardBand {
+    /// Pixels on each side for a `width` x `height` image and these AO settings.
+    pub fn px(&self, width: u32, height: u32, ao: &AoSettings) -> u32 {
+        let px = match *self {
+            GuardBand::Off => 0,
+            GuardBand::Px(n) => n,
+            GuardBand::Auto => {
+                let side = width.min(height) as f32;
+                (GUARD_BAND_AUTO_FRACTION * side).min(ao.radius_px_max).ceil() as u32
+            }
+        };
+        px.div_ceil(2) * 2
+    }
+}
+
 /// What the frames read.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InputDesc {
@@ -77,7 +116,10 @@ pub enum InputDesc {
     /// Vertex and index buffers (an engine's, or a crate mesh's in [`VertexLayout::CRATE`])
     /// depth-peeled into up to `peel.max_layers` layers. The layer count follows the scene:
     /// all layers in the first frame, then those that had coverage plus one probe layer.
-    Peel { peel: PeelSettings, layout: VertexLayout },
+    Peel {
+        peel: PeelSettings,
+        layout: VertexLayout,
+    },
     /// A layered G-buffer the caller made in the crate's layer format (R32F signed linear
     /// depth, RG16F octahedral normals on layer 0 when `normals`), up to `max_layers` layers.
     Layers { max_layers: u32, normals: bool },
@@ -107,6 +149,9 @@ pub struct PipelineDesc {
     pub output: OutputDesc,
     /// Frames the caller records ahead of the GPU, 1..=[`MAX_FRAMES_IN_FLIGHT`].
     pub frames_in_flight: u32,
+    /// The G-buffer's border beyond the frame (none for an engine depth buffer, which has no
+    /// pixels beyond it).
+    pub guard_band: GuardBand,
 }
 
 /// The most frames in flight: beyond this an engine has a queue far deeper than the usual 2-3
@@ -136,7 +181,22 @@ impl PipelineDesc {
             temporal: None,
             output: OutputDesc::Own,
             frames_in_flight: 1,
+            guard_band: GuardBand::Off,
         }
+    }
+
+    /// Pixels of G-buffer beyond the frame on each side.
+    pub fn guard_px(&self) -> u32 {
+        match self.input {
+            InputDesc::Depth { .. } => 0,
+            _ => self.guard_band.px(self.width, self.height, &self.ao),
+        }
+    }
+
+    /// Size of the G-buffer's layers: the frame and its guard band.
+    pub fn gbuffer_size(&self) -> (u32, u32) {
+        let g = 2 * self.guard_px();
+        (self.width + g, self.height + g)
     }
 
     /// The most layers a frame can have.
@@ -153,7 +213,10 @@ impl PipelineDesc {
     pub fn validate(&self) -> Result<(), PipelineError> {
         let bad = |m: String| Err(PipelineError::InvalidDesc(m));
         if self.width == 0 || self.height == 0 {
-            return bad(format!("size {}x{} px has a zero dimension", self.width, self.height));
+            return bad(format!(
+                "size {}x{} px has a zero dimension",
+                self.width, self.height
+            ));
         }
         self.ao.validate()?;
         if let Resolution::Dual(d) = &self.resolution {
@@ -180,7 +243,8 @@ impl PipelineDesc {
             ));
         }
         if let InputDesc::Peel { peel, .. } = &self.input {
-            crate::peel::validate(peel, self.width, self.height)?;
+            let (w, h) = self.gbuffer_size();
+            crate::peel::validate(peel, w, h)?;
         }
         Ok(())
     }
@@ -405,7 +469,8 @@ impl AoPipeline {
         desc.validate()?;
         checks::check_desc_formats(gpu, desc)?;
         if let InputDesc::Peel { peel, .. } = &desc.input {
-            crate::peel::check_size(gpu, peel, desc.width, desc.height)?;
+            let (w, h) = desc.gbuffer_size();
+            crate::peel::check_size(gpu, peel, w, h)?;
         }
         let mut passes = Passes {
             import: None,
@@ -451,7 +516,10 @@ impl AoPipeline {
     /// scene: every layer the description allows).
     pub fn plan_for(desc: &PipelineDesc) -> Result<FramePlan, PipelineError> {
         desc.validate()?;
-        Ok(FramePlan::from_graph(desc, &graph::build(desc, desc.max_layers())))
+        Ok(FramePlan::from_graph(
+            desc,
+            &graph::build(desc, desc.max_layers()),
+        ))
     }
 
     /// The crate's R32F k_A image of the last recorded frame (row 0 at the top): the filtered
@@ -549,7 +617,11 @@ impl AoPipeline {
     /// A new size: every resource is replaced and the layer count and history start again.
     /// The GPU must be done with the frames recorded so far. A refused size keeps the old one.
     pub fn resize(&mut self, width: u32, height: u32) -> Result<(), PipelineError> {
-        let desc = PipelineDesc { width, height, ..self.desc };
+        let desc = PipelineDesc {
+            width,
+            height,
+            ..self.desc
+        };
         self.replace(desc)
     }
 
@@ -576,11 +648,14 @@ impl AoPipeline {
         desc.validate()?;
         checks::check_desc_formats(&self.gpu, &desc)?;
         if let InputDesc::Peel { peel, .. } = &desc.input {
-            crate::peel::check_size(&self.gpu, peel, desc.width, desc.height)?;
+            let (w, h) = desc.gbuffer_size();
+            crate::peel::check_size(&self.gpu, peel, w, h)?;
         }
         prepare(&self.gpu, &desc, &mut self.passes)?;
-        let resized = (desc.width, desc.height) != (self.desc.width, self.desc.height);
-        let input_changed = desc.input != self.desc.input || desc.frames_in_flight != self.desc.frames_in_flight;
+        let resized = (desc.width, desc.height, desc.guard_px())
+            != (self.desc.width, self.desc.height, self.desc.guard_px());
+        let input_changed =
+            desc.input != self.desc.input || desc.frames_in_flight != self.desc.frames_in_flight;
         let mut state = FrameState {
             layers_next: self.state.layers_next.min(desc.max_layers()),
             ..self.state.clone()
@@ -600,7 +675,8 @@ impl AoPipeline {
         }
         if let Err(e) = self.resources.sync(&self.gpu, &graph.decls, state.frames, 1) {
             // Put the old frame back (a no-op unless it was freed above); it fitted before.
-            self.resources.sync(&self.gpu, &self.graph.decls, self.state.frames, 1)?;
+            self.resources
+                .sync(&self.gpu, &self.graph.decls, self.state.frames, 1)?;
             return Err(e.into());
         }
         if desc.temporal.is_none() || self.graph.history.is_none() {
@@ -625,11 +701,22 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
     }
     // Tile lists are prepared for every layer count the frames may reach.
     let tiles = |ao: &AoSettings, w: u32, h: u32| ao.tiles.used(w, h, desc.max_layers());
-    passes.ao.prepare(gpu, &desc.ao, tiles(&desc.ao, desc.width, desc.height))?;
+    passes
+        .ao
+        .prepare(gpu, &desc.ao, tiles(&desc.ao, desc.width, desc.height))?;
     if let Resolution::Dual(d) = &desc.resolution {
-        let (hw, hh) = (crate::dual::half_size(desc.width), crate::dual::half_size(desc.height));
-        passes.ao.prepare(gpu, &d.large_settings(&desc.ao), tiles(&desc.ao, hw, hh))?;
-        passes.ao.prepare(gpu, &d.small_settings(&desc.ao), tiles(&desc.ao, desc.width, desc.height))?;
+        let (hw, hh) = (
+            crate::dual::half_size(desc.width),
+            crate::dual::half_size(desc.height),
+        );
+        passes
+            .ao
+            .prepare(gpu, &d.large_settings(&desc.ao), tiles(&desc.ao, hw, hh))?;
+        passes.ao.prepare(
+            gpu,
+            &d.small_settings(&desc.ao),
+            tiles(&desc.ao, desc.width, desc.height),
+        )?;
         if passes.dual.is_none() {
             passes.dual = Some(DualPass::new(gpu)?);
         }
@@ -638,7 +725,11 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
         passes.temporal = Some(TemporalPass::new(gpu)?);
     }
     if let OutputDesc::Engine { format, mode } = desc.output {
-        if passes.output.as_ref().is_none_or(|o| o.format() != format || o.mode() != mode) {
+        if passes
+            .output
+            .as_ref()
+            .is_none_or(|o| o.format() != format || o.mode() != mode)
+        {
             passes.output = Some(AoOutputPass::new(gpu, format, mode)?);
         }
     }

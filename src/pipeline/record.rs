@@ -2,7 +2,10 @@
 
 use super::graph::{self, FrameGraph, LayerIds, PassKind, Stage, TermIds, TermKind};
 use super::resources::{ImageId, Resources};
-use super::{FrameInputs, FrameState, InputDesc, Passes, PipelineDesc, PipelineError, RecordedFrame, Resolution, Source, Timing};
+use super::{
+    FrameInputs, FrameState, InputDesc, Passes, PipelineDesc, PipelineError, RecordedFrame, Resolution,
+    Source, Timing,
+};
 use crate::ao::{AoSettings, TermTargets, TileTargets};
 use crate::peel::{next_layer_count, read_counts, GBufferView, LayerRef, MAX_LAYERS};
 use crate::temporal::{accumulating_settings, HistorySlot};
@@ -24,10 +27,16 @@ fn layer_view<'a>(res: &'a Resources, ids: &LayerIds) -> LayerRef<'a> {
 }
 
 /// The crate's own layers of the current graph.
-pub(super) fn gbuffer_view<'a>(desc: &PipelineDesc, graph: &FrameGraph, res: &'a Resources) -> GBufferView<'a> {
+pub(super) fn gbuffer_view<'a>(
+    desc: &PipelineDesc,
+    graph: &FrameGraph,
+    res: &'a Resources,
+) -> GBufferView<'a> {
+    let (width, height) = desc.gbuffer_size();
     GBufferView {
-        width: desc.width,
-        height: desc.height,
+        width,
+        height,
+        guard_px: desc.guard_px(),
         layers: graph.gbuffer.iter().map(|ids| layer_view(res, ids)).collect(),
     }
 }
@@ -57,7 +66,9 @@ fn layers_this_frame(
 ) -> Result<u32, PipelineError> {
     match (&desc.input, &frame.source) {
         (InputDesc::Depth { .. }, _) => Ok(1),
-        (InputDesc::Layers { .. }, Source::Layers(view)) => Ok((view.layers.len() as u32).clamp(1, MAX_LAYERS)),
+        (InputDesc::Layers { .. }, Source::Layers(view)) => {
+            Ok((view.layers.len() as u32).clamp(1, MAX_LAYERS))
+        }
         (InputDesc::Peel { peel, .. }, _) => {
             let index = (state.frames % desc.frames_in_flight as u64) as usize;
             if let (Some(recorded), Some(peel_ids)) = (state.coverage_slots[index].recorded, &graph.peel) {
@@ -67,7 +78,9 @@ fn layers_this_frame(
             }
             Ok(state.layers_next)
         }
-        _ => Err(PipelineError::InvalidInput("the frame's source does not fit the input".into())),
+        _ => Err(PipelineError::InvalidInput(
+            "the frame's source does not fit the input".into(),
+        )),
     }
 }
 
@@ -79,7 +92,8 @@ pub(super) fn read_finished_coverage(
     res: &Resources,
     state: &mut FrameState,
 ) -> Result<(), PipelineError> {
-    let (InputDesc::Peel { peel, .. }, Some(ids), Some(last)) = (&desc.input, &graph.peel, state.frames.checked_sub(1))
+    let (InputDesc::Peel { peel, .. }, Some(ids), Some(last)) =
+        (&desc.input, &graph.peel, state.frames.checked_sub(1))
     else {
         return Ok(());
     };
@@ -129,8 +143,17 @@ pub(super) fn record_frame(
     if let (Some(peeler), Source::Geometry(geometry), InputDesc::Peel { peel, .. }) =
         (&passes.peeler, &frame.source, &desc.input)
     {
-        let ids = graph.peel.as_ref().ok_or_else(|| PipelineError::InvalidInput("peel resources missing".into()))?;
-        peeler.pass(gpu, geometry, frame.camera, peel, res.image(ids.zbuffer))?;
+        let ids = graph
+            .peel
+            .as_ref()
+            .ok_or_else(|| PipelineError::InvalidInput("peel resources missing".into()))?;
+        peeler.pass(
+            gpu,
+            geometry,
+            &peel_camera(desc, frame.camera),
+            peel,
+            res.image(ids.zbuffer),
+        )?;
     }
     let engine_images = [
         match &frame.source {
@@ -166,7 +189,9 @@ pub(super) fn record_frame(
         if let Some((timer, Timing::Passes)) = frame.timer {
             rec.begin_region(timer, pass.name)?;
         }
-        record_pass(gpu, rec, desc, passes, res, graph, &next, frame, &full, &settings, &pass.kind)?;
+        record_pass(
+            gpu, rec, desc, passes, res, graph, &next, frame, &full, &settings, &pass.kind,
+        )?;
         if let Some((timer, Timing::Passes)) = frame.timer {
             rec.end_region(timer, pass.name)?;
         }
@@ -218,23 +243,43 @@ fn record_pass(
     let missing = |what: &str| PipelineError::InvalidInput(format!("{what} was not prepared"));
     match kind {
         PassKind::Import => {
-            let (Source::Depth { depth, normals }, InputDesc::Depth { normals: normals_desc, .. }) =
-                (&frame.source, &desc.input)
+            let (
+                Source::Depth { depth, normals },
+                InputDesc::Depth {
+                    normals: normals_desc,
+                    ..
+                },
+            ) = (&frame.source, &desc.input)
             else {
-                return Err(PipelineError::InvalidInput("a depth import needs a depth source".into()));
+                return Err(PipelineError::InvalidInput(
+                    "a depth import needs a depth source".into(),
+                ));
             };
-            let import = passes.import.as_ref().ok_or_else(|| missing("the depth import"))?;
+            let import = passes
+                .import
+                .as_ref()
+                .ok_or_else(|| missing("the depth import"))?;
             let layer0 = full.layers.first().copied().ok_or_else(|| missing("layer 0"))?;
             let normals = normals.as_ref().map(|n| n.image).zip(normals_desc.as_ref());
             import.record(rec, frame.camera, depth.image, normals, layer0)?;
         }
         PassKind::Peel => {
-            let (Source::Geometry(geometry), InputDesc::Peel { peel, .. }) = (&frame.source, &desc.input) else {
+            let (Source::Geometry(geometry), InputDesc::Peel { peel, .. }) = (&frame.source, &desc.input)
+            else {
                 return Err(PipelineError::InvalidInput("a peel needs geometry".into()));
             };
             let peeler = passes.peeler.as_ref().ok_or_else(|| missing("the peel"))?;
-            let ids = graph.peel.as_ref().ok_or_else(|| missing("the peel's resources"))?;
-            let pass = peeler.pass(gpu, geometry, frame.camera, peel, res.image(ids.zbuffer))?;
+            let ids = graph
+                .peel
+                .as_ref()
+                .ok_or_else(|| missing("the peel's resources"))?;
+            let pass = peeler.pass(
+                gpu,
+                geometry,
+                &peel_camera(desc, frame.camera),
+                peel,
+                res.image(ids.zbuffer),
+            )?;
             let index = (state.frames % desc.frames_in_flight as u64) as usize;
             let coverage = res.buffer(ids.coverage[index]);
             let placeholder = res.image(ids.placeholder);
@@ -250,7 +295,10 @@ fn record_pass(
         }
         PassKind::Downsample => {
             let dual = passes.dual.as_ref().ok_or_else(|| missing("dual resolution"))?;
-            let ids = graph.dual.as_ref().ok_or_else(|| missing("the half-resolution layers"))?;
+            let ids = graph
+                .dual
+                .as_ref()
+                .ok_or_else(|| missing("the half-resolution layers"))?;
             if full.layers.is_empty() {
                 return Ok(());
             }
@@ -260,9 +308,16 @@ fn record_pass(
         PassKind::Term(term, ids) => {
             let targets = term_targets(res, ids);
             match (term, &desc.resolution) {
-                (TermKind::Full, _) => passes.ao.record(rec, full, frame.camera, settings, MAX_LAYERS, &targets)?,
+                (TermKind::Full, _) => {
+                    passes
+                        .ao
+                        .record(rec, full, frame.camera, settings, MAX_LAYERS, &targets)?
+                }
                 (TermKind::Large, Resolution::Dual(d)) => {
-                    let dual_ids = graph.dual.as_ref().ok_or_else(|| missing("the half-resolution layers"))?;
+                    let dual_ids = graph
+                        .dual
+                        .as_ref()
+                        .ok_or_else(|| missing("the half-resolution layers"))?;
                     let half = match full.layers.is_empty() {
                         true => GBufferView {
                             layers: Vec::new(),
@@ -271,36 +326,61 @@ fn record_pass(
                         false => half_view(desc, res, dual_ids, true),
                     };
                     let layers = half.layers.len() as u32;
-                    passes
-                        .ao
-                        .record(rec, &half, frame.camera, &d.large_settings(settings), layers, &targets)?
+                    passes.ao.record(
+                        rec,
+                        &half,
+                        frame.camera,
+                        &d.large_settings(settings),
+                        layers,
+                        &targets,
+                    )?
                 }
-                (TermKind::Small, Resolution::Dual(d)) => {
-                    passes
-                        .ao
-                        .record(rec, full, frame.camera, &d.small_settings(settings), d.small_layers, &targets)?
-                }
+                (TermKind::Small, Resolution::Dual(d)) => passes.ao.record(
+                    rec,
+                    full,
+                    frame.camera,
+                    &d.small_settings(settings),
+                    d.small_layers,
+                    &targets,
+                )?,
                 _ => return Err(missing("a dual-resolution term outside dual resolution")),
             }
         }
         PassKind::Upsample => {
-            let (dual, Resolution::Dual(d)) = (passes.dual.as_ref().ok_or_else(|| missing("dual resolution"))?, &desc.resolution)
-            else {
+            let (dual, Resolution::Dual(d)) = (
+                passes.dual.as_ref().ok_or_else(|| missing("dual resolution"))?,
+                &desc.resolution,
+            ) else {
                 return Err(missing("dual resolution"));
             };
-            let ids = graph.dual.as_ref().ok_or_else(|| missing("the half-resolution layers"))?;
+            let ids = graph
+                .dual
+                .as_ref()
+                .ok_or_else(|| missing("the half-resolution layers"))?;
             let out = res.image(ids.out);
-            let (Some(first), Some(half0)) = (full.layers.first(), half_view(desc, res, ids, true).layers.first().copied())
-            else {
+            let (Some(first), Some(half0)) = (
+                full.layers.first(),
+                half_view(desc, res, ids, true).layers.first().copied(),
+            ) else {
                 // All sky: AO 1 everywhere, and no kernel ran.
                 rec.clear_color(out, [1.0; 4]);
                 return Ok(());
             };
             let (large, small) = dual_terms(graph).ok_or_else(|| missing("the dual terms"))?;
-            dual.record_upsample(rec, *first, half0, res.image(large.image), res.image(small.image), out, d)?;
+            dual.record_upsample(
+                rec,
+                *first,
+                half0,
+                full.guard_px,
+                res.image(large.image),
+                res.image(small.image),
+                out,
+                d,
+            )?;
         }
         PassKind::Temporal => {
-            let (Some(filter), Some(slots), Some(t)) = (&passes.temporal, &graph.history, &desc.temporal) else {
+            let (Some(filter), Some(slots), Some(t)) = (&passes.temporal, &graph.history, &desc.temporal)
+            else {
                 return Err(missing("the temporal filter"));
             };
             let slot = |s: &graph::SlotIds| HistorySlot {
@@ -315,6 +395,7 @@ fn record_pass(
                 rec,
                 res.image(graph.ao),
                 full.layers.first().copied(),
+                full.guard_px,
                 &read,
                 &write,
                 frame.camera,
@@ -324,7 +405,10 @@ fn record_pass(
         }
         PassKind::Output => {
             let output = passes.output.as_ref().ok_or_else(|| missing("the output pass"))?;
-            let target = frame.output.as_ref().ok_or_else(|| missing("the engine's output image"))?;
+            let target = frame
+                .output
+                .as_ref()
+                .ok_or_else(|| missing("the engine's output image"))?;
             // The image this frame's filter writes, or the AO itself.
             let result = match &graph.history {
                 Some(slots) => slots[1 - state.latest_slot].ao,
@@ -338,11 +422,18 @@ fn record_pass(
 
 /// The half-resolution layers, with layer 0's normal where the G-buffer has normals and
 /// `with_normal` asks for it (the downsample writes the normal through its own binding).
-fn half_view<'a>(desc: &PipelineDesc, res: &'a Resources, ids: &graph::DualIds, with_normal: bool) -> GBufferView<'a> {
+fn half_view<'a>(
+    desc: &PipelineDesc,
+    res: &'a Resources,
+    ids: &graph::DualIds,
+    with_normal: bool,
+) -> GBufferView<'a> {
     let normals = graph::has_normals(desc);
+    let (gw, gh) = desc.gbuffer_size();
     GBufferView {
-        width: crate::dual::half_size(desc.width),
-        height: crate::dual::half_size(desc.height),
+        width: crate::dual::half_size(gw),
+        height: crate::dual::half_size(gh),
+        guard_px: desc.guard_px() / 2,
         layers: ids
             .half
             .iter()
@@ -353,6 +444,11 @@ fn half_view<'a>(desc: &PipelineDesc, res: &'a Resources, ids: &graph::DualIds, 
             })
             .collect(),
     }
+}
+
+/// The camera the peel renders with: the frame's, widened over the guard band.
+fn peel_camera(desc: &PipelineDesc, camera: &crate::camera::Camera) -> crate::camera::Camera {
+    camera.with_guard_band(desc.guard_px(), desc.height)
 }
 
 /// The two terms of dual resolution.

@@ -158,7 +158,13 @@ impl Resources {
     /// and description) is kept with its contents and synchronisation state, the rest is made
     /// anew, and what is no longer declared is retired. Retired resources older than the
     /// frames in flight are freed. On failure nothing changes.
-    pub fn sync(&mut self, gpu: &Gpu, decls: &Declarations, frame: u64, frames_in_flight: u32) -> VkResult<()> {
+    pub fn sync(
+        &mut self,
+        gpu: &Gpu,
+        decls: &Declarations,
+        frame: u64,
+        frames_in_flight: u32,
+    ) -> VkResult<()> {
         // The frame after the retiring one's predecessor finished is `at_frame - 1 +
         // frames_in_flight`: frame n is recorded only once frame n - frames_in_flight is done.
         self.retired
@@ -170,9 +176,12 @@ impl Resources {
         let mut image_claims = vec![None; decls.images.len()];
         let mut old_taken = vec![false; self.images.len()];
         for (i, d) in decls.images.iter().enumerate() {
-            let found = self.decls.images.iter().enumerate().find(|(j, o)| {
-                !old_taken[*j] && o.name == d.name && same_image(&o.desc, &d.desc)
-            });
+            let found = self
+                .decls
+                .images
+                .iter()
+                .enumerate()
+                .find(|(j, o)| !old_taken[*j] && o.name == d.name && same_image(&o.desc, &d.desc));
             if let Some((j, _)) = found {
                 old_taken[j] = true;
                 image_claims[i] = Some(j);
@@ -207,8 +216,10 @@ impl Resources {
                 None => Some(Buffer::new(gpu, d.size_bytes, d.usage, d.location, &d.name)?),
             });
         }
-        let mut old_images: Vec<Option<Image>> = std::mem::take(&mut self.images).into_iter().map(Some).collect();
-        let mut old_buffers: Vec<Option<Buffer>> = std::mem::take(&mut self.buffers).into_iter().map(Some).collect();
+        let mut old_images: Vec<Option<Image>> =
+            std::mem::take(&mut self.images).into_iter().map(Some).collect();
+        let mut old_buffers: Vec<Option<Buffer>> =
+            std::mem::take(&mut self.buffers).into_iter().map(Some).collect();
         for (made, claim) in made_images.into_iter().zip(&image_claims) {
             let image = made.or_else(|| claim.and_then(|j| old_images[j].take()));
             self.images.extend(image);
