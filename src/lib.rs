@@ -23,7 +23,8 @@ pub mod temporal;
 pub mod timing;
 pub mod vk;
 
-/// The SPIR-V of every shader in `shaders-glsl/`, compiled by build.rs.
+/// The SPIR-V of every shader in `shaders-glsl/`: the committed `shaders-spirv/`, or with the
+/// feature `compile-shaders` a fresh compile that build.rs checks against it.
 pub mod shaders {
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 
