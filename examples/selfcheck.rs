@@ -75,7 +75,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 Use::Image(&b, Access::COMPUTE_STORAGE_WRITE),
                 Use::Image(&c, Access::COMPUTE_STORAGE_WRITE),
             ]);
-            rec.dispatch(&pipeline, &set, &push, [w.div_ceil(8), h.div_ceil(8), 1])?;
+            let wg = layered_ao::limits::WORKGROUP_SIZE_PX;
+            rec.dispatch(&pipeline, &set, &push, [w.div_ceil(wg), h.div_ceil(wg), 1])?;
             rec.end_region(&timer, "roundtrip")
         })?;
         if frame >= WARMUP_FRAMES {

@@ -15,8 +15,9 @@
 // has weight 1, so the sum of weights is never 0.
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 // Mirrored by `BlurParams` in src/ao/blur.rs (checked by a test against this module).
 layout(push_constant, std430) uniform BlurParams {

@@ -4,8 +4,9 @@
 // octahedral view-space normals (gbuffer.glsl). src/engine/depth_import.rs documents the inputs.
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0) uniform sampler2D engine_depth;
 // The engine's normals; bound to the depth image (and never read) when normals are reconstructed.

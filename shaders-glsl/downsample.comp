@@ -15,14 +15,15 @@
 // sizes is comparable with the work of a half-resolution pass.
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
-// The most layers (src/peel.rs MAX_LAYERS).
-#define MAX_LAYERS 8
-
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0) uniform sampler2D full_depth[MAX_LAYERS];
 layout(set = 0, binding = 1) uniform sampler2D full_normal;
+#if MAX_LAYERS != 8
+#error "downsample names each of 8 layers (bindings, switches): extend them to MAX_LAYERS"
+#endif
 // One binding per layer: the recorder has no storage-image arrays. Slots at or past
 // `out_layer_count` are bound to layer 0's image and never written through.
 layout(set = 0, binding = 2, r32f) uniform writeonly image2D half_depth0;

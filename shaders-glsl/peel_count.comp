@@ -4,8 +4,9 @@
 // coverage buffer. Peeling stops at the first layer with a count of zero.
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0) uniform sampler2D layer_depth;
 layout(set = 0, binding = 1, std430) buffer Coverage {

@@ -3,8 +3,9 @@
 // of three formats, so that a readback can be compared exactly against the same formula on the
 // host (tests/foundation.rs, `roundtrip_formula`).
 #include "common.glsl"
+#include "limits.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0, r32f) uniform writeonly image2D out_r32f;
 layout(set = 0, binding = 1, rg16f) uniform writeonly image2D out_rg16f;

@@ -30,8 +30,9 @@
 // the slots that are next frame's history, so no copy commands follow it.
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0) uniform sampler2D current_ao;
 layout(set = 0, binding = 1) uniform sampler2D current_depth;

@@ -48,10 +48,11 @@ uint reach_px_at(float d) {
     float ppw = px_per_world(d);
     float r = min(ao.radius_world, ao.radius_px_max / max(ppw, 1e-30));
     bool ortho = ao.half_extent_const.y > 0.0;
-    if (!ortho && !(d > 1.0001 * r)) return WHOLE_IMAGE_TILES * 8u;
+    if (!ortho && !(d > 1.0001 * r)) return WHOLE_IMAGE_TILES * TILE_PX_U;
     float scale = ortho ? 1.0 : d / (d - r);
     float reach = r * ppw * scale + 2.0;
-    return reach >= float(WHOLE_IMAGE_TILES * 8u) ? WHOLE_IMAGE_TILES * 8u : uint(ceil(reach));
+    return reach >= float(WHOLE_IMAGE_TILES * TILE_PX_U) ? WHOLE_IMAGE_TILES * TILE_PX_U
+                                                         : uint(ceil(reach));
 }
 
 // One invocation per tile walking its 64 pixels: on lavapipe a pass costs mostly per
@@ -62,9 +63,9 @@ void classify() {
     if (!inside(tile, pc.tiles)) return;
     uint flags = 0u;
     float nearest = 1.0 / 0.0;
-    for (int y = 0; y < 8; ++y) {
-        for (int x = 0; x < 8; ++x) {
-            ivec2 p = tile * 8 + ivec2(x, y);
+    for (int y = 0; y < TILE_PX; ++y) {
+        for (int x = 0; x < TILE_PX; ++x) {
+            ivec2 p = tile * TILE_PX + ivec2(x, y);
             float s = stored_depth(0, p);  // EMPTY outside the image
             if (is_empty_depth(s)) continue;  // sky: the kernel writes 1 and fetches nothing else
             flags |= COVERED_BIT;
@@ -75,14 +76,15 @@ void classify() {
             }
         }
     }
-    // Pixels of the tile span 0..7 from its corner: reach_px from any of them stays within
-    // ceil(reach_px / 8) tiles of this one in every direction.
-    uint reach_tiles = (flags & COVERED_BIT) != 0u ? (reach_px_at(nearest) + 7u) / 8u : 0u;
+    // Pixels of the tile span 0..TILE_PX-1 from its corner: reach_px from any of them stays
+    // within ceil(reach_px / TILE_PX) tiles of this one in every direction.
+    uint reach_tiles =
+        (flags & COVERED_BIT) != 0u ? (reach_px_at(nearest) + (TILE_PX_U - 1u)) / TILE_PX_U : 0u;
     // A sky-only tile is in no list: its AO is written here, the 1 the kernels write for sky.
     if ((flags & COVERED_BIT) == 0u) {
-        for (int y = 0; y < 8; ++y) {
-            for (int x = 0; x < 8; ++x) {
-                ivec2 p = tile * 8 + ivec2(x, y);
+        for (int y = 0; y < TILE_PX; ++y) {
+            for (int x = 0; x < TILE_PX; ++x) {
+                ivec2 p = tile * TILE_PX + ivec2(x, y);
                 if (inside(p, ao.size_px)) imageStore(out_ao, p, vec4(1.0));
             }
         }

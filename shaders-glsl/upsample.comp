@@ -10,8 +10,9 @@
 // (src/dual.rs `Combine` has the measurement that chose it); the product is selectable.
 #include "common.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0) uniform sampler2D full_depth;
 layout(set = 0, binding = 1) uniform sampler2D full_normal;

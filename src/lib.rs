@@ -1,7 +1,7 @@
 //! layered-ao: screen-space ambient occlusion from depth-peeled multi-layer G-buffers.
 //!
-//! See the README for the two commands that run the benchmark and the tests, and DESIGN.md
-//! (in the project's shared folder) for the definitions and conventions everything follows.
+//! See the README for the two commands that run the benchmark and the tests, and for the
+//! definitions and conventions everything follows.
 
 pub mod ao;
 pub mod camera;
@@ -10,6 +10,8 @@ pub mod engine;
 #[cfg(feature = "images")]
 pub mod image_io;
 pub mod json;
+/// Limits and sizes the host code and the shaders share (build.rs hands them to GLSL).
+pub mod limits;
 pub mod peel;
 pub mod plan;
 #[cfg(feature = "reference")]

@@ -40,9 +40,8 @@ pub const EMPTY_DEPTH: f32 = f32::INFINITY;
 /// their depth would count as one layer here and two there.
 pub const RELATIVE_EPSILON: f32 = 1e-4;
 
-/// Upper bound on the layers one peel may produce; beyond this the cost of a peel pass per
-/// layer outweighs any AO benefit, and kernels bind at most this many layers.
-pub const MAX_LAYERS: u32 = 8;
+/// Upper bound on the layers one peel may produce (kernels bind at most this many layers).
+pub use crate::limits::MAX_LAYERS;
 
 /// Formats of one layer: 4 bytes of signed linear depth + 4 bytes of octahedral normal.
 pub const DEPTH_FORMAT: vk::Format = vk::Format::R32_SFLOAT;
@@ -555,7 +554,8 @@ impl DepthPeeler {
             Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ),
             Use::Buffer(coverage, Access::COMPUTE_STORAGE_READ_WRITE),
         ]);
-        let groups = [pass.width.div_ceil(8), pass.height.div_ceil(8), 1];
+        let wg = crate::limits::WORKGROUP_SIZE_PX;
+        let groups = [pass.width.div_ceil(wg), pass.height.div_ceil(wg), 1];
         rec.dispatch(
             &self.count,
             &count_set,

@@ -180,11 +180,12 @@ fn layers_grow_and_shrink_with_the_scene_without_leaks() {
 /// Big enough that tile counts mean something (16 x 12 tiles).
 const TILE_TEST_SIZE: (u32, u32) = (128, 96);
 
-/// Counted on the CPU from the read-back G-buffer: 8x8 tiles with a surface on layer 0, and
-/// tiles with a surface on layer 1.
+/// Counted on the CPU from the read-back G-buffer: tiles with a surface on layer 0, and tiles
+/// with a surface on layer 1.
 fn cpu_tile_counts(v: &Validated, g: &layered_ao::peel::LayeredGBuffer) -> (u32, u32) {
     let (w, h) = (g.width as usize, g.height as usize);
-    let (tx, ty) = (w.div_ceil(8), h.div_ceil(8));
+    let tile = layered_ao::limits::TILE_PX as usize;
+    let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
     let tiles_with_surface = |layer: usize| {
         let Some(l) = g.layers.get(layer) else {
             return 0;
@@ -193,7 +194,7 @@ fn cpu_tile_counts(v: &Validated, g: &layered_ao::peel::LayeredGBuffer) -> (u32,
         let mut hit = vec![false; tx * ty];
         for (i, d) in depth.iter().enumerate() {
             if d.is_finite() {
-                hit[(i / w / 8) * tx + (i % w) / 8] = true;
+                hit[(i / w / tile) * tx + (i % w) / tile] = true;
             }
         }
         hit.iter().filter(|&&b| b).count() as u32

@@ -7,12 +7,11 @@
 #include "common.glsl"
 #include "gbuffer.glsl"
 #include "noise.glsl"
+#include "limits.glsl"
 
-// The most layers a kernel reads (src/peel.rs MAX_LAYERS).
-#define MAX_LAYERS 8
 #define PI 3.14159265358979
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
 layout(set = 0, binding = 0, std140) uniform AoParams {
     ivec2 size_px;
@@ -61,6 +60,9 @@ layout(set = 0, binding = 3) uniform sampler2D layer0_normal;
 // Stored depth of layer k at pixel q (EMPTY outside the image: off-screen never occludes).
 // The switch keeps every array index a constant: indexing a sampler array with a variable needs
 // shaderSampledImageArrayDynamicIndexing, which lavapipe does not have.
+#if MAX_LAYERS != 8
+#error "stored_depth names each of 8 layers: extend its switch to MAX_LAYERS"
+#endif
 float stored_depth(int k, ivec2 q) {
     if (!inside(q, ao.size_px)) return 1.0 / 0.0;
     switch (k) {

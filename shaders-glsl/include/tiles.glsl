@@ -7,6 +7,8 @@
 #ifndef LAYERED_AO_TILES_GLSL
 #define LAYERED_AO_TILES_GLSL
 
+#include "limits.glsl"
+
 // After the kernel's own bindings: binding 3 is layer 0's normal for the kernels that read it.
 #ifdef AO_USES_NORMALS
 #define TILE_LIST_BINDING 4
@@ -25,7 +27,7 @@ layout(set = 0, binding = TILE_LIST_BINDING, std430) readonly buffer TileLists {
 ivec2 ao_pixel() {
     if (ao.tile_list_offset < 0) return ivec2(gl_GlobalInvocationID.xy);
     uint tile = tile_lists.tile_words[uint(ao.tile_list_offset) + gl_WorkGroupID.x];
-    return ivec2(int(tile & 0xffffu), int(tile >> 16)) * 8 + ivec2(gl_LocalInvocationID.xy);
+    return ivec2(int(tile & 0xffffu), int(tile >> 16)) * TILE_PX + ivec2(gl_LocalInvocationID.xy);
 }
 
 #endif

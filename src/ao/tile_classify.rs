@@ -22,8 +22,8 @@ use crate::vk::{
     Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, Image, MemoryLocation, Recorder, Use,
 };
 
-/// Tile edge in pixels: the kernels' workgroup is 8x8, one workgroup per tile.
-pub const TILE_PX: u32 = 8;
+/// Tile edge in pixels: one kernel workgroup per tile.
+pub use crate::limits::TILE_PX;
 /// The dispatch buffer: the single-layer list's command at byte 0, the multi-layer list's at
 /// byte 16 (commands are 12 bytes; 16 keeps each on its own 16-byte boundary).
 pub const DISPATCH_OFFSETS_BYTES: [u64; 2] = [0, 16];
