@@ -6,7 +6,12 @@ use std::process::Command;
 
 #[test]
 fn bench_quick_produces_every_output() {
-    let out = std::env::temp_dir().join(format!("layered-ao-bench-{}", std::process::id()));
+    // Removed when the test ends, also when it fails.
+    let tmp = tempfile::Builder::new()
+        .prefix("layered-ao-bench-")
+        .tempdir()
+        .expect("temporary folder");
+    let out = tmp.path().to_path_buf();
     let cache = out.join("cache");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     // The same profile as the tests, so the library build is reused.
@@ -83,5 +88,4 @@ fn bench_quick_produces_every_output() {
     // The summary states both targets from the run's own numbers.
     assert!(md.contains("## Means over the") && md.contains("Pareto front of the means, fastest first"));
     assert!(md.contains("of the fetch floor") && md.contains("from the cheapest multi-layer configuration"));
-    let _ = std::fs::remove_dir_all(&out);
 }

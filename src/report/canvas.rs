@@ -563,13 +563,11 @@ mod tests {
 
     #[test]
     fn saves_a_png() {
-        let dir = std::env::temp_dir().join(format!("layered-ao-canvas-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("c.png");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.png");
         let mut c = Canvas::new(5, 4, WHITE);
         c.line(0, 0, 4, 3, BLACK, 1);
         c.save_png(&path).unwrap();
         assert!(std::fs::metadata(&path).unwrap().len() > 0);
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

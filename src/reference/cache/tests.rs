@@ -1,18 +1,17 @@
 use super::*;
 use crate::camera::{Camera, DepthMode, Projection};
 use glam::Vec3;
-use std::sync::atomic::{AtomicU32, Ordering};
+use tempfile::TempDir;
 
-/// A fresh, empty folder per test (tests run in parallel).
-fn temp_dir() -> PathBuf {
-    static N: AtomicU32 = AtomicU32::new(0);
-    let dir = std::env::temp_dir().join(format!(
-        "layered-ao-cache-test-{}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+/// A fresh folder per test (tests run in parallel), removed when the guard drops, on a failed
+/// assertion too; the cache itself is a not yet existing folder inside, as on first use.
+fn temp_dir() -> (TempDir, PathBuf) {
+    let guard = tempfile::Builder::new()
+        .prefix("layered-ao-cache-test-")
+        .tempdir()
+        .expect("temporary folder");
+    let dir = guard.path().join("cache");
+    (guard, dir)
 }
 
 fn camera() -> Camera {
@@ -61,7 +60,8 @@ fn never() -> Result<ReferenceImage, String> {
 
 #[test]
 fn miss_then_hit_round_trips_bit_exactly() {
-    let cache = ReferenceCache::new(temp_dir());
+    let (_guard, dir) = temp_dir();
+    let cache = ReferenceCache::new(dir);
     let (img, outcome) = cache
         .get_or_compute(&key(0), || Ok::<_, String>(image(4, 3)))
         .unwrap();
@@ -119,7 +119,8 @@ fn every_key_part_changes_the_key() {
 /// Damages a stored entry with `damage` and checks that it is reported with `reason` and
 /// replaced by a fresh computation.
 fn check_damage(damage: impl FnOnce(&mut Vec<u8>), reason: InvalidReason) {
-    let cache = ReferenceCache::new(temp_dir());
+    let (_guard, dir) = temp_dir();
+    let cache = ReferenceCache::new(dir);
     let k = key(0);
     let path = cache.store(&k, &image(4, 3)).unwrap();
     let mut bytes = std::fs::read(&path).unwrap();
@@ -182,7 +183,7 @@ fn stale_files_are_recomputed() {
 #[test]
 fn a_failed_store_still_returns_the_image() {
     // A regular file where the cache folder should be makes every write fail.
-    let blocker = temp_dir();
+    let (_guard, blocker) = temp_dir();
     std::fs::write(&blocker, b"not a folder").unwrap();
     let cache = ReferenceCache::new(&blocker);
     let (img, outcome) = cache
