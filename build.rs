@@ -373,7 +373,7 @@ fn committed_files(spirv_dir: &Path) -> Vec<String> {
 /// Little-endian SPIR-V bytes as words (the committed files and glslc's output on the hosts
 /// this builds on); the magic number rejects anything else.
 fn words(bytes: &[u8]) -> Result<Vec<u32>, String> {
-    if bytes.len() % 4 != 0 || bytes.len() < 20 {
+    if !bytes.len().is_multiple_of(4) || bytes.len() < 20 {
         return Err(format!("{} bytes is not a SPIR-V module", bytes.len()));
     }
     let words: Vec<u32> = bytes

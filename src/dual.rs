@@ -269,7 +269,7 @@ impl DualTargets {
 
     /// Whether a G-buffer and settings fit these targets (size, layer count, normals, blur).
     fn check(&self, gbuffer: &LayeredGBuffer, settings: &AoSettings) -> Result<(), AoError> {
-        let g_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
+        let g_normals = gbuffer.layers.first().is_none_or(|l| l.normal.is_some());
         let fits = (self.width(), self.height()) == (gbuffer.width, gbuffer.height)
             && gbuffer.layers.len() as u32 <= self.layers()
             && (gbuffer.layers.is_empty() || g_normals == self.has_normals())
@@ -391,7 +391,7 @@ impl DualPass {
     ) -> Result<(Image, Vec<f64>), AoError> {
         settings.validate()?;
         dual.validate()?;
-        let has_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
+        let has_normals = gbuffer.layers.first().is_none_or(|l| l.normal.is_some());
         let layers = (gbuffer.layers.len() as u32).clamp(1, MAX_LAYERS);
         let (w, h) = (gbuffer.width, gbuffer.height);
         let targets = DualTargets::new(gpu, w, h, layers, has_normals, settings.blur.is_some())?;
@@ -629,7 +629,7 @@ impl DualPass {
                 gbuffer.width, gbuffer.height
             )));
         }
-        let g_normals = gbuffer.layers.first().map_or(true, |l| l.normal.is_some());
+        let g_normals = gbuffer.layers.first().is_none_or(|l| l.normal.is_some());
         if has_normals != g_normals {
             return Err(AoError::InvalidSettings(format!(
                 "downsample: has_normals {has_normals}, the G-buffer's normals {g_normals}"

@@ -192,7 +192,7 @@ pub fn write_png_gray8(path: &Path, width: u32, height: u32, values: &[f32]) -> 
 
 /// Writes an 8-bit RGBA PNG; `rgba` holds 4 bytes per pixel, row 0 at the top.
 pub fn write_png_rgba8(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), ImageIoError> {
-    if rgba.len() % 4 != 0 {
+    if !rgba.len().is_multiple_of(4) {
         return Err(ImageIoError::Size {
             path: path.to_path_buf(),
             width,

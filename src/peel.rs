@@ -151,7 +151,7 @@ impl GpuMesh {
                 "vertex {i} has a non-finite position"
             )));
         }
-        if mesh.indices.len() % 3 != 0 {
+        if !mesh.indices.len().is_multiple_of(3) {
             return Err(PeelError::InvalidMesh(format!(
                 "{} indices is not a triangle list",
                 mesh.indices.len()

@@ -504,7 +504,7 @@ mod gltf_tests {
 
     impl Doc {
         fn view(&mut self, bytes: &[u8]) -> usize {
-            while self.bin.len() % 4 != 0 {
+            while !self.bin.len().is_multiple_of(4) {
                 self.bin.push(0);
             }
             self.views.push(format!(

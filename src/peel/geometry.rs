@@ -90,7 +90,7 @@ impl VertexLayout {
             }
             let (size, component) = format_bytes(format);
             let fits = offset as u64 + size as u64 <= self.stride_bytes as u64;
-            if !fits || offset % component != 0 || self.stride_bytes % component != 0 {
+            if !fits || offset % component != 0 || !self.stride_bytes.is_multiple_of(component) {
                 return Err(InputError::Layout(format!(
                     "{attribute} ({format:?}, {size} bytes) at offset {offset} in a \
                      {}-byte vertex: it must lie inside the vertex, offset and stride \

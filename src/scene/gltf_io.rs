@@ -494,7 +494,7 @@ fn read_uri(uri: &str, base: Option<&Path>, declared: u64) -> Result<Vec<u8>, St
     let scheme_end = uri.find(':');
     let first_sep = uri.find('/');
     if let Some(colon) = scheme_end {
-        if first_sep.map_or(true, |slash| colon < slash) {
+        if first_sep.is_none_or(|slash| colon < slash) {
             return Err(format!("URI scheme of {uri:?} is not supported"));
         }
     }
@@ -1217,7 +1217,7 @@ fn check_exportable(flat: &FlatMesh, file: &Path) -> Result<(), GltfError> {
             file: file.to_path_buf(),
         });
     }
-    if flat.indices.len() % 3 != 0 {
+    if !flat.indices.len().is_multiple_of(3) {
         return Err(invalid(format!(
             "{} indices is not a multiple of 3",
             flat.indices.len()
@@ -1330,10 +1330,10 @@ fn glb_bytes(flat: &FlatMesh, file: &Path) -> Result<Vec<u8>, GltfError> {
 /// GLB container: 12-byte header, JSON chunk padded with spaces and BIN chunk padded with
 /// zeros, each to a multiple of 4 bytes (the spec's alignment rule).
 fn assemble_glb(mut json: Vec<u8>, mut bin: Vec<u8>) -> Vec<u8> {
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();

@@ -310,7 +310,7 @@ impl Mesh {
     /// [`Scene::validate`] for one mesh; `index` only labels the error.
     fn validate(&self, index: usize) -> Result<(), GeometryError> {
         let mesh = index;
-        if self.indices.len() % 3 != 0 {
+        if !self.indices.len().is_multiple_of(3) {
             return Err(GeometryError::IndexCount {
                 mesh,
                 len: self.indices.len(),

@@ -116,7 +116,7 @@ impl ShaderInterface {
         push_constant_bytes: u32,
     ) -> VkResult<Self> {
         if push_constant_bytes > gpu.shared.properties.limits.max_push_constants_size
-            || push_constant_bytes % 4 != 0
+            || !push_constant_bytes.is_multiple_of(4)
         {
             return Err(VkError::InvalidArgument(format!(
                 "{name}: push constants of {push_constant_bytes} bytes"

@@ -187,7 +187,10 @@ impl<'g> Recorder<'g> {
         let inside = offset_bytes
             .checked_add(command_bytes)
             .is_some_and(|end| end <= args.size_bytes());
-        if !args.usage.contains(vk::BufferUsageFlags::INDIRECT_BUFFER) || offset_bytes % 4 != 0 || !inside {
+        if !args.usage.contains(vk::BufferUsageFlags::INDIRECT_BUFFER)
+            || !offset_bytes.is_multiple_of(4)
+            || !inside
+        {
             return Err(crate::vk::VkError::InvalidArgument(format!(
                 "{}: indirect arguments at byte {offset_bytes} of a buffer of {} with usage {:?}",
                 pipeline.name,
@@ -360,7 +363,7 @@ impl<'g> Recorder<'g> {
         // The command's limits: at most 65536 bytes, a multiple of 4, inside the buffer.
         let fits = !data.is_empty()
             && data.len() <= 65536
-            && data.len() % 4 == 0
+            && data.len().is_multiple_of(4)
             && data.len() as u64 <= buffer.size_bytes();
         if !fits || !buffer.usage.contains(vk::BufferUsageFlags::TRANSFER_DST) {
             return Err(crate::vk::VkError::InvalidArgument(format!(
