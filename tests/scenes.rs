@@ -14,28 +14,10 @@ fn all_builtins() -> Vec<BuiltinScene> {
         .collect()
 }
 
-/// A scratch directory unique to this process and test, removed when dropped.
+/// A scratch directory, removed when dropped.
 #[cfg(any(feature = "gltf", feature = "images"))]
-struct TempDir(std::path::PathBuf);
-
-#[cfg(any(feature = "gltf", feature = "images"))]
-impl TempDir {
-    fn new(test: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("layered-ao-scenes-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("create temp dir");
-        TempDir(dir)
-    }
-    fn join(&self, name: &str) -> std::path::PathBuf {
-        self.0.join(name)
-    }
-}
-
-#[cfg(any(feature = "gltf", feature = "images"))]
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+fn temp_dir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("create temp dir")
 }
 
 /// Odd size so pixel (32, 32) is exactly the image centre.
@@ -352,6 +334,91 @@ fn other_closed_objects_are_watertight() {
 }
 
 #[test]
+fn builtin_albedos_are_valid_and_cornell_has_red_and_green_walls() {
+    for s in all_builtins() {
+        for m in &s.scene.meshes {
+            assert!(
+                m.albedo.to_array().iter().all(|c| (0.0..=1.0).contains(c)),
+                "{}",
+                s.name
+            );
+        }
+    }
+    // Seen from the default camera, the left wall (x = -2) is red and the right one green.
+    let cornell = builtin("cornell").expect("cornell");
+    let wall_at = |x: f32| {
+        cornell
+            .scene
+            .meshes
+            .iter()
+            .find(|m| m.positions.iter().all(|p| p.x == x))
+            .map(|m| m.albedo)
+            .expect("side wall")
+    };
+    let (left, right) = (wall_at(-2.0), wall_at(2.0));
+    assert!(left.x > 3.0 * left.y && left.x > 3.0 * left.z, "left {left}");
+    assert!(
+        right.y > 2.0 * right.x && right.y > 2.0 * right.z,
+        "right {right}"
+    );
+}
+
+#[test]
+fn flatten_repeats_each_mesh_albedo_and_only_the_albedo_hash_sees_it() {
+    let s = builtin("spheres").expect("spheres");
+    let flat = s.scene.flatten();
+    assert_eq!(flat.albedo.len(), flat.positions.len());
+    let mut at = 0;
+    for m in &s.scene.meshes {
+        assert!(flat.albedo[at..at + m.positions.len()]
+            .iter()
+            .all(|&a| a == m.albedo));
+        at += m.positions.len();
+    }
+    // Meshes without normals get unshared vertices; each still carries its mesh's albedo.
+    let mut recoloured = s.scene.clone();
+    recoloured.meshes[0].normals.clear();
+    recoloured.meshes[0].albedo = Vec3::new(0.1, 0.2, 0.3);
+    let faceted = recoloured.flatten();
+    assert_eq!(faceted.albedo.len(), faceted.positions.len());
+    assert_eq!(faceted.albedo[0], Vec3::new(0.1, 0.2, 0.3));
+
+    // AO does not depend on colour: the AO cache key ignores it, the albedo hash does not.
+    let mut repainted = s.scene.clone();
+    repainted.meshes[1].albedo = Vec3::splat(0.5);
+    let repainted = repainted.flatten();
+    assert_eq!(repainted.content_hash(), flat.content_hash());
+    assert_ne!(repainted.albedo_hash(), flat.albedo_hash());
+    // An empty list means the default everywhere, and hashes as such.
+    let mut implicit = flat.clone();
+    implicit.albedo.clear();
+    let mut explicit = flat.clone();
+    explicit.albedo = vec![Mesh::DEFAULT_ALBEDO; flat.positions.len()];
+    assert_eq!(implicit.albedo_hash(), explicit.albedo_hash());
+    assert_eq!(implicit.albedo_at(3), Mesh::DEFAULT_ALBEDO);
+}
+
+#[test]
+fn validate_refuses_an_albedo_outside_the_unit_range() {
+    use layered_ao::scene::GeometryError;
+    let mut scene = builtin("plane").expect("plane").scene;
+    for bad in [
+        Vec3::new(1.5, 0.5, 0.5),
+        Vec3::new(0.5, -0.1, 0.5),
+        Vec3::splat(f32::NAN),
+    ] {
+        scene.meshes[0].albedo = bad;
+        assert!(
+            matches!(
+                scene.validate(),
+                Err(GeometryError::AlbedoOutOfRange { mesh: 0, .. })
+            ),
+            "{bad}"
+        );
+    }
+}
+
+#[test]
 fn spheres_touch_the_floor_in_one_point() {
     let s = builtin("spheres").expect("spheres");
     for mesh in &s.scene.meshes[1..] {
@@ -369,20 +436,23 @@ fn spheres_touch_the_floor_in_one_point() {
 mod gltf_tests {
     use super::*;
     use layered_ao::scene::gltf_io::{
-        export_glb, export_glb_bytes, load_glb_bytes, load_gltf, load_gltf_bytes, GltfError,
+        export_glb, export_glb_bytes, load_glb_bytes, load_gltf, load_gltf_bytes, load_gltf_bytes_with,
+        load_gltf_with, GltfError, LoadOptions, LoadedScene,
     };
 
-    /// A triangle as 18 floats: three positions then three normals.
-    fn sorted_triangles(flat: &FlatMesh) -> Vec<[f32; 18]> {
-        let mut out: Vec<[f32; 18]> = flat
+    /// A triangle as 27 floats: three positions, three normals, three albedos.
+    fn sorted_triangles(flat: &FlatMesh) -> Vec<[f32; 27]> {
+        let mut out: Vec<[f32; 27]> = flat
             .indices
             .chunks_exact(3)
             .map(|t| {
-                let mut a = [0.0; 18];
+                let mut a = [0.0; 27];
                 for k in 0..3 {
-                    let (p, n) = (flat.positions[t[k] as usize], flat.normals[t[k] as usize]);
+                    let v = t[k] as usize;
+                    let (p, n) = (flat.positions[v], flat.normals[v]);
                     a[3 * k..3 * k + 3].copy_from_slice(&p.to_array());
                     a[9 + 3 * k..9 + 3 * k + 3].copy_from_slice(&n.to_array());
+                    a[18 + 3 * k..18 + 3 * k + 3].copy_from_slice(&flat.albedo_at(v).to_array());
                 }
                 a
             })
@@ -407,8 +477,9 @@ mod gltf_tests {
             let back = loaded.scene.flatten();
             let (a, b) = (sorted_triangles(&flat), sorted_triangles(&back));
             assert_eq!(a.len(), b.len(), "{}", s.name);
-            // Positions go through f32 bits unchanged and the node is the identity; normals
-            // are renormalised on load, which moves a unit vector by at most a few ulps.
+            // Positions and albedos go through f32 bits unchanged and the node is the
+            // identity; normals are renormalised on load, which moves a unit vector by at
+            // most a few ulps.
             for (x, y) in a.iter().zip(&b) {
                 for (u, v) in x.iter().zip(y) {
                     assert!((u - v).abs() <= 1e-6, "{}: {u} vs {v}", s.name);
@@ -446,13 +517,52 @@ mod gltf_tests {
 
     #[test]
     fn export_to_file_and_load_back() {
-        let dir = TempDir::new("export-file");
-        let path = dir.join("spheres.glb");
+        let dir = temp_dir();
+        let path = dir.path().join("spheres.glb");
         let flat = builtin("spheres").expect("spheres").scene.flatten();
         export_glb(&flat, &path).expect("export");
         let back = load_gltf(&path).expect("load").scene.flatten();
         assert_eq!(back.positions, flat.positions);
         assert_eq!(back.indices, flat.indices);
+        assert_eq!(back.albedo, flat.albedo);
+    }
+
+    #[test]
+    fn export_writes_one_diffuse_material_per_albedo() {
+        let b = builtin("cornell").expect("cornell");
+        let flat = b.scene.flatten();
+        let glb = export_glb_bytes(&flat).expect("export");
+        let doc = gltf::Gltf::from_slice(&glb).expect("valid glTF");
+        let mut colours: Vec<[f32; 4]> = doc
+            .materials()
+            .map(|m| {
+                assert_eq!(m.pbr_metallic_roughness().metallic_factor(), 0.0);
+                m.pbr_metallic_roughness().base_color_factor()
+            })
+            .collect();
+        // White, red and green: the blocks share the white walls' material.
+        assert_eq!(colours.len(), 3, "{colours:?}");
+        colours.dedup();
+        assert_eq!(colours.len(), 3);
+        for m in &b.scene.meshes {
+            assert!(colours.iter().any(|c| Vec3::new(c[0], c[1], c[2]) == m.albedo));
+        }
+        // Every primitive names a material; loading gives back one mesh per albedo.
+        let mesh = doc.meshes().next().expect("mesh 0");
+        assert!(mesh.primitives().all(|p| p.material().index().is_some()));
+        let loaded = load_glb_bytes(&glb).expect("load");
+        assert_eq!(loaded.scene.meshes.len(), 3);
+        // Hand-built geometry without albedo exports the default.
+        let mut plain = flat.clone();
+        plain.albedo.clear();
+        let back = load_glb_bytes(&export_glb_bytes(&plain).expect("export")).expect("load");
+        assert!(back.scene.meshes.iter().all(|m| m.albedo == Mesh::DEFAULT_ALBEDO));
+        // An albedo glTF cannot hold is refused.
+        plain.albedo = vec![Vec3::splat(1.5); plain.positions.len()];
+        assert!(matches!(
+            export_glb_bytes(&plain),
+            Err(GltfError::InvalidGeometry { .. })
+        ));
     }
 
     #[test]
@@ -504,16 +614,44 @@ mod gltf_tests {
 
     impl Doc {
         fn view(&mut self, bytes: &[u8]) -> usize {
+            self.view_with(bytes, "")
+        }
+        /// A view whose elements are `stride` bytes apart.
+        fn view_strided(&mut self, bytes: &[u8], stride: usize) -> usize {
+            self.view_with(bytes, &format!(r#","byteStride":{stride}"#))
+        }
+        fn view_with(&mut self, bytes: &[u8], extra: &str) -> usize {
             while !self.bin.len().is_multiple_of(4) {
                 self.bin.push(0);
             }
             self.views.push(format!(
-                r#"{{"buffer":0,"byteOffset":{},"byteLength":{}}}"#,
+                r#"{{"buffer":0,"byteOffset":{},"byteLength":{}{extra}}}"#,
                 self.bin.len(),
                 bytes.len()
             ));
             self.bin.extend_from_slice(bytes);
             self.views.len() - 1
+        }
+        /// A VEC3 accessor of integer components, each element padded to 4-byte alignment
+        /// as vertex attributes must be. `component_type` is the glTF code (5120 BYTE ...).
+        fn int_vec3(&mut self, v: &[[i32; 3]], component_type: u32, normalized: bool, name: &str) -> usize {
+            let size = match component_type {
+                5120 | 5121 => 1,
+                _ => 2,
+            };
+            let stride = 4 * size;
+            let mut bytes = Vec::new();
+            for e in v {
+                for &c in e {
+                    bytes.extend_from_slice(&c.to_le_bytes()[..size]);
+                }
+                bytes.resize(bytes.len() + stride - 3 * size, 0);
+            }
+            let view = self.view_strided(&bytes, stride);
+            self.accessor(format!(
+                r#"{{"bufferView":{view},"componentType":{component_type},"normalized":{normalized},"count":{},"type":"VEC3","name":"{name}"}}"#,
+                v.len()
+            ))
         }
         fn accessor(&mut self, json: String) -> usize {
             self.accessors.push(json);
@@ -571,8 +709,8 @@ mod gltf_tests {
 
     #[test]
     fn gltf_with_embedded_data_uri_loads() {
-        let dir = TempDir::new("embedded");
-        let path = dir.join("tri.gltf");
+        let dir = temp_dir();
+        let path = dir.path().join("tri.gltf");
         let doc = one_triangle(&[0, 1, 2]);
         std::fs::write(&path, doc.embedded(&single_node(MESH0))).expect("write");
         let loaded = load_gltf(&path).expect("load");
@@ -585,15 +723,15 @@ mod gltf_tests {
 
     #[test]
     fn gltf_with_external_bin_and_node_hierarchy_loads() {
-        let dir = TempDir::new("external");
+        let dir = temp_dir();
         let doc = one_triangle(&[0, 1, 2]);
-        std::fs::write(dir.join("tri data.bin"), &doc.bin).expect("write bin");
+        std::fs::write(dir.path().join("tri data.bin"), &doc.bin).expect("write bin");
         // Parent translates by (10, 0, 0); the child scales by 2 and holds the mesh, so the
         // world positions are 2 p + (10, 0, 0). The percent-encoded space tests URI decoding.
         let body = format!(
             r#"{MESH0},"nodes":[{{"translation":[10,0,0],"children":[1]}},{{"scale":[2,2,2],"mesh":0}}],"scenes":[{{"nodes":[0]}}]"#
         );
-        let path = dir.join("tri.gltf");
+        let path = dir.path().join("tri.gltf");
         std::fs::write(&path, doc.json(Some("tri%20data.bin"), &body)).expect("write");
         let flat = load_gltf(&path).expect("load").scene.flatten();
         let offset = Vec3::new(10.0, 0.0, 0.0);
@@ -734,9 +872,9 @@ mod gltf_tests {
 
     #[test]
     fn missing_buffer_file_and_bad_buffers() {
-        let dir = TempDir::new("missing");
+        let dir = temp_dir();
         let doc = one_triangle(&[0, 1, 2]);
-        let path = dir.join("tri.gltf");
+        let path = dir.path().join("tri.gltf");
         std::fs::write(&path, doc.json(Some("nowhere.bin"), &single_node(MESH0))).expect("write");
         let err = load_gltf(&path).expect_err("must fail");
         assert!(matches!(err, GltfError::MissingBuffer { buffer: 0, .. }), "{err}");
@@ -963,8 +1101,302 @@ mod gltf_tests {
     }
 
     #[test]
+    fn base_colour_factor_becomes_albedo_per_material() {
+        // One mesh, three primitives: red, no material (glTF's default: white), red again.
+        // The two red ones merge; a textured material's texture is ignored with a warning.
+        let d = one_triangle(&[0, 1, 2]);
+        let body = single_node(
+            r#""meshes":[{"primitives":[
+                {"attributes":{"POSITION":0},"indices":1,"material":0},
+                {"attributes":{"POSITION":0},"indices":1},
+                {"attributes":{"POSITION":0},"indices":1,"material":1}]}],
+              "materials":[
+                {"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.25,0.125,1.0]}},
+                {"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.25,0.125,0.5],
+                                         "baseColorTexture":{"index":0}}}],
+              "textures":[{"source":0}],
+              "images":[{"uri":"never-read.png"}]"#,
+        );
+        let loaded = load_gltf_bytes(&d.embedded(&body), None).expect("load");
+        let albedos: Vec<Vec3> = loaded.scene.meshes.iter().map(|m| m.albedo).collect();
+        assert_eq!(albedos, [Vec3::new(0.5, 0.25, 0.125), Vec3::ONE]);
+        assert_eq!(loaded.scene.meshes[0].indices.len(), 6);
+        assert_eq!(loaded.scene.nodes.len(), 2);
+        assert_eq!(loaded.warnings.len(), 1, "{:?}", loaded.warnings);
+        assert!(
+            loaded.warnings[0].contains("base colour texture ignored: albedo is baseColorFactor"),
+            "{:?}",
+            loaded.warnings
+        );
+        let flat = loaded.scene.flatten();
+        assert_eq!(flat.albedo.len(), flat.positions.len());
+        assert_eq!(flat.albedo_at(0), Vec3::new(0.5, 0.25, 0.125));
+    }
+
+    // ---- malformed or hostile files ----
+
+    const QUANTIZED: &str =
+        r#""extensionsUsed":["KHR_mesh_quantization"],"extensionsRequired":["KHR_mesh_quantization"]"#;
+
+    #[test]
+    fn quantized_positions_without_the_extension_are_refused_naming_the_accessor() {
+        let mut d = Doc::default();
+        d.int_vec3(&[[0, 0, 0], [2, 0, 0], [0, 2, 0]], 5121, false, "tiny positions");
+        d.indices(&[0, 1, 2]);
+        let e = load_err(&d.embedded(&single_node(MESH0)));
+        assert!(
+            matches!(
+                &e,
+                GltfError::QuantizedWithoutExtension {
+                    accessor: 0,
+                    name: Some(name),
+                    semantic: "POSITION",
+                    component_type: "UNSIGNED_BYTE",
+                    ..
+                } if name == "tiny positions"
+            ),
+            "{e}"
+        );
+        let text = e.to_string();
+        for part in [
+            "accessor 0",
+            "tiny positions",
+            "UNSIGNED_BYTE",
+            "KHR_mesh_quantization",
+        ] {
+            assert!(text.contains(part), "{text}");
+        }
+        // Normals likewise.
+        let mut d = one_triangle(&[0, 1, 2]);
+        d.int_vec3(&[[0, 0, 127]; 3], 5120, true, "n");
+        let body = single_node(
+            r#""meshes":[{"primitives":[{"attributes":{"POSITION":0,"NORMAL":2},"indices":1}]}]"#,
+        );
+        let e = load_err(&d.embedded(&body));
+        assert!(
+            matches!(
+                e,
+                GltfError::QuantizedWithoutExtension {
+                    accessor: 2,
+                    semantic: "NORMAL",
+                    component_type: "BYTE",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn quantized_positions_and_normals_load_with_the_extension() {
+        let normals_body = |n: usize| {
+            format!(
+                r#"{QUANTIZED},"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"NORMAL":{n}}},"indices":1}}]}}],"nodes":[{{"mesh":0,"scale":[0.5,0.5,0.5]}}],"scenes":[{{"nodes":[0]}}]"#
+            )
+        };
+        let expected = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        // Plain integers (scaled back by the node, as quantising tools do), normalised
+        // unsigned and signed shorts and bytes; normals as normalised signed bytes and shorts.
+        let cases: [(&[[i32; 3]], u32, bool, f32); 5] = [
+            (&[[0, 0, 0], [2, 0, 0], [0, 2, 0]], 5121, false, 1.0),
+            (&[[0, 0, 0], [2, 0, 0], [0, 2, 0]], 5122, false, 1.0),
+            (&[[0, 0, 0], [65535, 0, 0], [0, 65535, 0]], 5123, true, 2.0),
+            (&[[0, 0, 0], [255, 0, 0], [0, 255, 0]], 5121, true, 2.0),
+            (&[[0, 0, 0], [127, 0, 0], [0, 127, 0]], 5120, true, 2.0),
+        ];
+        for (k, (positions, component_type, normalized, scale)) in cases.into_iter().enumerate() {
+            for (normal_type, one) in [(5120u32, 127), (5122, 32767)] {
+                let mut d = Doc::default();
+                d.int_vec3(positions, component_type, normalized, "p");
+                d.indices(&[0, 1, 2]);
+                // -128 (or -32768) is -1 after clamping, like -127.
+                let n = d.int_vec3(
+                    &[[0, 0, one], [0, 0, one], [0, 0, -one - 1]],
+                    normal_type,
+                    true,
+                    "n",
+                );
+                let loaded = load_gltf_bytes(&d.embedded(&normals_body(n)), None)
+                    .unwrap_or_else(|e| panic!("case {k}: {e}"));
+                assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+                let flat = loaded.scene.flatten();
+                let tri = flat.triangle(0);
+                for (got, want) in tri.iter().zip(expected) {
+                    assert!((*got * scale - want).length() < 1e-6, "case {k}: {tri:?}");
+                }
+                assert_eq!(flat.normals, [Vec3::Z, Vec3::Z, Vec3::NEG_Z], "case {k}");
+            }
+        }
+        // Even with the extension, NORMAL must be normalised and positions not 32-bit.
+        let mut d = one_triangle(&[0, 1, 2]);
+        let n = d.int_vec3(&[[0, 0, 1]; 3], 5120, false, "n");
+        let e = load_err(&d.embedded(&normals_body(n)));
+        assert!(
+            matches!(
+                e,
+                GltfError::WrongAccessorType {
+                    semantic: "NORMAL",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let mut d = Doc::default();
+        let view = d.view(&[0u8; 36]);
+        d.accessor(format!(
+            r#"{{"bufferView":{view},"componentType":5125,"count":3,"type":"VEC3"}}"#
+        ));
+        d.indices(&[0, 1, 2]);
+        let body = format!("{QUANTIZED},{}", single_node(MESH0));
+        let e = load_err(&d.embedded(&body));
+        assert!(
+            matches!(
+                e,
+                GltfError::WrongAccessorType {
+                    semantic: "POSITION",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_major_versions_and_higher_min_versions_are_refused() {
+        let good = String::from_utf8(one_triangle(&[0, 1, 2]).embedded(&single_node(MESH0))).expect("utf8");
+        let with_asset = |asset: &str| good.replace(r#""asset":{"version":"2.0"}"#, asset);
+        for asset in [
+            r#""asset":{"version":"7.0"}"#,
+            r#""asset":{"version":"1.0"}"#,
+            r#""asset":{"version":"two"}"#,
+            r#""asset":{"version":"2.1","minVersion":"2.1"}"#,
+            r#""asset":{"version":"3.0","minVersion":"2.0"}"#,
+        ] {
+            let e = load_err(with_asset(asset).as_bytes());
+            assert!(matches!(e, GltfError::UnsupportedVersion { .. }), "{asset}: {e}");
+        }
+        let e = load_err(with_asset(r#""asset":{"version":"7.0"}"#).as_bytes());
+        assert!(
+            matches!(&e, GltfError::UnsupportedVersion { version, min_version: None, .. } if version == "7.0"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("\"7.0\""), "{e}");
+        // A later 2.x minor that does not say it needs more than 2.0 loads.
+        for asset in [
+            r#""asset":{"version":"2.1"}"#,
+            r#""asset":{"version":"2.0","minVersion":"2.0"}"#,
+        ] {
+            load_gltf_bytes(with_asset(asset).as_bytes(), None).unwrap_or_else(|e| panic!("{asset}: {e}"));
+        }
+    }
+
+    /// `root/asset/` holding a `.gltf` whose buffer URI is `uri`, `root/outside.bin` holding
+    /// the triangle's data, and `root/asset/inside/data.bin` the same data.
+    struct UriFixture {
+        root: tempfile::TempDir,
+        doc: Doc,
+    }
+
+    impl UriFixture {
+        fn new() -> Self {
+            let root = temp_dir();
+            let doc = one_triangle(&[0, 1, 2]);
+            std::fs::create_dir_all(root.path().join("asset/inside")).expect("dirs");
+            std::fs::write(root.path().join("outside.bin"), &doc.bin).expect("outside");
+            std::fs::write(root.path().join("asset/inside/data.bin"), &doc.bin).expect("inside");
+            UriFixture { root, doc }
+        }
+        fn asset_dir(&self) -> std::path::PathBuf {
+            self.root.path().join("asset")
+        }
+        /// Writes the `.gltf` naming `uri` and loads it with `options`.
+        fn load(&self, uri: &str, options: &LoadOptions) -> Result<LoadedScene, GltfError> {
+            let path = self.asset_dir().join("scene.gltf");
+            std::fs::write(&path, self.doc.json(Some(uri), &single_node(MESH0))).expect("write");
+            load_gltf_with(&path, options)
+        }
+    }
+
+    #[test]
+    fn buffer_uris_leaving_the_asset_folder_are_refused_unless_allowed() {
+        let f = UriFixture::new();
+        let strict = LoadOptions::default();
+        f.load("inside/data.bin", &strict)
+            .expect("a file inside the folder loads");
+        f.load("inside/../inside/data.bin", &strict)
+            .expect("dot-dot within the folder");
+
+        let outside = f.root.path().join("outside.bin");
+        let absolute = outside.to_str().expect("UTF-8 temp path").to_string();
+        for uri in [
+            "../outside.bin",
+            absolute.as_str(),
+            "../../../../etc/hostname",
+            "/etc/hostname",
+            "inside/../../outside.bin",
+        ] {
+            let e = f.load(uri, &strict).expect_err(uri);
+            assert!(
+                matches!(&e, GltfError::OutsideAssetDir { buffer: 0, uri: u, .. } if u == uri),
+                "{uri}: {e}"
+            );
+            assert!(e.to_string().contains(&format!("{uri:?}")), "{e}");
+        }
+
+        // Widened: anywhere, or one more allowed folder.
+        let anywhere = LoadOptions::default().allowing_paths_outside_asset_dir();
+        let parent = LoadOptions::default().with_allowed_root(f.root.path());
+        for options in [&anywhere, &parent] {
+            for uri in ["../outside.bin", absolute.as_str()] {
+                let flat = f
+                    .load(uri, options)
+                    .unwrap_or_else(|e| panic!("{uri}: {e}"))
+                    .scene
+                    .flatten();
+                assert_eq!(flat.triangle(0), [Vec3::ZERO, Vec3::X, Vec3::Y]);
+            }
+        }
+        // An allowed folder elsewhere does not open this one.
+        let elsewhere = LoadOptions::default().with_allowed_root(f.asset_dir().join("inside"));
+        assert!(matches!(
+            f.load("../outside.bin", &elsewhere),
+            Err(GltfError::OutsideAssetDir { .. })
+        ));
+        // From memory, the base folder is the asset folder.
+        let bytes = f
+            .doc
+            .json(Some("../outside.bin"), &single_node(MESH0))
+            .into_bytes();
+        assert!(matches!(
+            load_gltf_bytes(&bytes, Some(&f.asset_dir())),
+            Err(GltfError::OutsideAssetDir { .. })
+        ));
+        load_gltf_bytes_with(&bytes, Some(&f.asset_dir()), &anywhere).expect("widened");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symbolic_link_out_of_the_asset_folder_counts_as_outside() {
+        let f = UriFixture::new();
+        std::os::unix::fs::symlink(f.root.path().join("outside.bin"), f.asset_dir().join("link.bin"))
+            .expect("symlink");
+        let e = f.load("link.bin", &LoadOptions::default()).expect_err("link out");
+        assert!(matches!(e, GltfError::OutsideAssetDir { .. }), "{e}");
+        let parent = LoadOptions::default().with_allowed_root(f.root.path());
+        f.load("link.bin", &parent).expect("allowed root");
+        // A link that stays inside is fine.
+        std::os::unix::fs::symlink(
+            f.asset_dir().join("inside/data.bin"),
+            f.asset_dir().join("local.bin"),
+        )
+        .expect("symlink");
+        f.load("local.bin", &LoadOptions::default()).expect("link inside");
+    }
+
+    #[test]
     fn io_error_names_the_file() {
-        let path = std::env::temp_dir().join("layered-ao-scenes-does-not-exist.glb");
+        let dir = temp_dir();
+        let path = dir.path().join("layered-ao-scenes-does-not-exist.glb");
         let e = load_gltf(&path).expect_err("must fail");
         assert!(matches!(e, GltfError::Io { .. }));
         assert!(e.to_string().contains("layered-ao-scenes-does-not-exist.glb"));
@@ -986,8 +1418,8 @@ mod image_tests {
 
     #[test]
     fn exr_round_trip_is_bit_exact_with_row_zero_first() {
-        let dir = TempDir::new("exr");
-        let path = dir.join("ao.exr");
+        let dir = temp_dir();
+        let path = dir.path().join("ao.exr");
         let (w, h) = (7u32, 5u32);
         // Distinct per-pixel values plus awkward ones: denormal, negative zero, huge, NaN.
         let mut values: Vec<f32> = (0..w * h)
@@ -1015,7 +1447,7 @@ mod image_tests {
 
     #[test]
     fn pngs_decode_to_the_right_size_and_values() {
-        let dir = TempDir::new("png");
+        let dir = temp_dir();
         let (w, h) = (6u32, 4u32);
 
         let ao: Vec<f32> = (0..w * h).map(|i| i as f32 / 23.0).collect::<Vec<_>>();
@@ -1023,7 +1455,7 @@ mod image_tests {
         ao[0] = f32::NAN;
         ao[1] = -0.5;
         ao[2] = 1.5;
-        let gray = dir.join("ao.png");
+        let gray = dir.path().join("ao.png");
         write_png_gray8(&gray, w, h, &ao).expect("gray");
         let img = image::open(&gray).expect("decode").to_luma8();
         assert_eq!(img.dimensions(), (w, h));
@@ -1034,7 +1466,7 @@ mod image_tests {
         assert_eq!(img.get_pixel(0, 1).0, [(6.0f32 / 23.0 * 255.0).round() as u8]); // row 1
 
         let rgba: Vec<u8> = (0..w * h * 4).map(|i| (i * 3) as u8).collect();
-        let color = dir.join("rgba.png");
+        let color = dir.path().join("rgba.png");
         write_png_rgba8(&color, w, h, &rgba).expect("rgba");
         let img = image::open(&color).expect("decode").to_rgba8();
         assert_eq!(img.dimensions(), (w, h));
@@ -1043,7 +1475,7 @@ mod image_tests {
         let mut depth: Vec<f32> = (0..w * h).map(|i| 1.0 + i as f32).collect();
         depth[3] = f32::INFINITY;
         depth[4] = 0.0;
-        let preview = dir.join("depth.png");
+        let preview = dir.path().join("depth.png");
         write_png_depth_preview(&preview, w, h, &depth).expect("depth");
         let img = image::open(&preview).expect("decode").to_luma8();
         assert_eq!(img.dimensions(), (w, h));
@@ -1056,8 +1488,8 @@ mod image_tests {
 
     #[test]
     fn image_errors_are_typed_and_name_the_path() {
-        let dir = TempDir::new("img-err");
-        let path = dir.join("bad.png");
+        let dir = temp_dir();
+        let path = dir.path().join("bad.png");
         assert!(matches!(
             write_png_gray8(&path, 4, 4, &[0.0; 15]),
             Err(ImageIoError::Size { len: 15, .. })
@@ -1070,7 +1502,7 @@ mod image_tests {
             write_png_rgba8(&path, 2, 2, &[0; 15]),
             Err(ImageIoError::Size { .. })
         ));
-        let nowhere = dir.join("no/such/dir/ao.exr");
+        let nowhere = dir.path().join("no/such/dir/ao.exr");
         let e = write_exr_gray_f32(&nowhere, 1, 1, &[0.5]).expect_err("must fail");
         assert!(e.to_string().contains("ao.exr"), "{e}");
         let e = read_exr_gray_f32(&nowhere).expect_err("must fail");
