@@ -40,9 +40,8 @@ pub const EMPTY_DEPTH: f32 = f32::INFINITY;
 /// their depth would count as one layer here and two there.
 pub const RELATIVE_EPSILON: f32 = 1e-4;
 
-/// Upper bound on the layers one peel may produce; beyond this the cost of a peel pass per
-/// layer outweighs any AO benefit, and kernels bind at most this many layers.
-pub const MAX_LAYERS: u32 = 8;
+/// Upper bound on the layers one peel may produce (kernels bind at most this many layers).
+pub use crate::limits::MAX_LAYERS;
 
 /// Formats of one layer: 4 bytes of signed linear depth + 4 bytes of octahedral normal.
 pub const DEPTH_FORMAT: vk::Format = vk::Format::R32_SFLOAT;
@@ -154,7 +153,7 @@ impl GpuMesh {
                 "vertex {i} has a non-finite position"
             )));
         }
-        if mesh.indices.len() % 3 != 0 {
+        if !mesh.indices.len().is_multiple_of(3) {
             return Err(PeelError::InvalidMesh(format!(
                 "{} indices is not a triangle list",
                 mesh.indices.len()

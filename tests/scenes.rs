@@ -621,7 +621,7 @@ mod gltf_tests {
             self.view_with(bytes, &format!(r#","byteStride":{stride}"#))
         }
         fn view_with(&mut self, bytes: &[u8], extra: &str) -> usize {
-            while self.bin.len() % 4 != 0 {
+            while !self.bin.len().is_multiple_of(4) {
                 self.bin.push(0);
             }
             self.views.push(format!(

@@ -231,7 +231,7 @@ impl Scene {
                 );
                 out.indices.extend(mesh.indices.iter().map(|&i| base + i));
                 out.albedo
-                    .extend(std::iter::repeat(mesh.albedo).take(mesh.positions.len()));
+                    .extend(std::iter::repeat_n(mesh.albedo, mesh.positions.len()));
             } else {
                 for tri in mesh.indices.chunks_exact(3) {
                     let p = [tri[0], tri[1], tri[2]].map(|i| place(&m, mesh.positions[i as usize]));
@@ -378,7 +378,7 @@ impl Mesh {
     /// [`Scene::validate`] for one mesh; `index` only labels the error.
     fn validate(&self, index: usize) -> Result<(), GeometryError> {
         let mesh = index;
-        if self.indices.len() % 3 != 0 {
+        if !self.indices.len().is_multiple_of(3) {
             return Err(GeometryError::IndexCount {
                 mesh,
                 len: self.indices.len(),

@@ -40,7 +40,7 @@ fn check_exportable(flat: &FlatMesh, file: &Path) -> Result<(), GltfError> {
             file: file.to_path_buf(),
         });
     }
-    if flat.indices.len() % 3 != 0 {
+    if !flat.indices.len().is_multiple_of(3) {
         return Err(invalid(format!(
             "{} indices is not a multiple of 3",
             flat.indices.len()
