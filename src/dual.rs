@@ -287,7 +287,7 @@ impl DualPass {
         let (fw, fh) = (out.width, out.height);
         let (hw, hh) = (half_size(fw), half_size(fh));
         let g = guard_px;
-        if g % 2 != 0
+        if !g.is_multiple_of(2)
             || (first.depth.width, first.depth.height) != (fw + 2 * g, fh + 2 * g)
             || (half.depth.width, half.depth.height) != (half_size(fw + 2 * g), half_size(fh + 2 * g))
             || (half_ao.width, half_ao.height) != (hw, hh)
