@@ -32,7 +32,7 @@ use crate::peel::{DepthPeeler, GBufferView, PeelError, PeelGeometry, PeelSetting
 use crate::plan::FramePlan;
 use crate::temporal::{TemporalPass, TemporalSettings};
 use crate::vk::ash::vk;
-use crate::vk::{ExternalState, Gpu, GpuTimer, Image, Recorder, VkError};
+use crate::vk::{Buffer, ExternalState, Gpu, GpuTimer, Image, Recorder, VkError};
 use std::fmt;
 
 /// Full resolution, or dual (the large radius at half resolution, a small radius at full).
@@ -488,6 +488,19 @@ impl AoPipeline {
     /// a resize).
     pub fn has_history(&self) -> bool {
         self.state.history_camera.is_some()
+    }
+
+    /// The image the plan of the last recorded frame lists under `name` (a
+    /// [`PlannedImage`](crate::plan::PlannedImage)'s name, e.g. `half depth layer 0`), to read
+    /// an intermediate result back; `None` where that frame holds no such image.
+    pub fn planned_image(&self, name: &str) -> Option<&Image> {
+        self.resources.image_named(name)
+    }
+
+    /// The buffer the plan of the last recorded frame lists under `name` (e.g. `ao tile
+    /// dispatch`); `None` where that frame holds no such buffer.
+    pub fn planned_buffer(&self, name: &str) -> Option<&Buffer> {
+        self.resources.buffer_named(name)
     }
 
     /// Device memory of the resources the current frame holds.

@@ -147,6 +147,18 @@ impl Resources {
         &self.buffers[id.0]
     }
 
+    /// The image declared under `name`, if any.
+    pub fn image_named(&self, name: &str) -> Option<&Image> {
+        let i = self.decls.images.iter().position(|d| d.name == name)?;
+        self.images.get(i)
+    }
+
+    /// The buffer declared under `name`, if any.
+    pub fn buffer_named(&self, name: &str) -> Option<&Buffer> {
+        let i = self.decls.buffers.iter().position(|d| d.name == name)?;
+        self.buffers.get(i)
+    }
+
     /// Bytes of the live (declared) resources, as the allocator sized them.
     pub fn bytes(&self) -> u64 {
         self.images.iter().map(Image::size_bytes).sum::<u64>()
