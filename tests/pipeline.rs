@@ -7,6 +7,7 @@
 mod common;
 
 use common::engine::Engine;
+use common::frames::assert_planned_is_allocated;
 use common::Validated;
 use glam::DMat4;
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
@@ -14,7 +15,8 @@ use layered_ao::camera::Camera;
 use layered_ao::engine::OutputMode;
 use layered_ao::peel::{GpuMesh, MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
 use layered_ao::pipeline::{
-    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution, Source,
+    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution,
+    Source,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::scene::FlatMesh;
@@ -73,7 +75,13 @@ fn orbit(base: &Camera, frame: u32) -> Camera {
     }
 }
 
-fn desc_with_everything(width: u32, height: u32, radius: f32, layout: VertexLayout, fif: u32) -> PipelineDesc {
+fn desc_with_everything(
+    width: u32,
+    height: u32,
+    radius: f32,
+    layout: VertexLayout,
+    fif: u32,
+) -> PipelineDesc {
     PipelineDesc {
         width,
         height,
@@ -180,7 +188,10 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
             let recorded = unsafe { engine_pipeline.record(cmd, &inputs) }.expect("engine frame");
             engine.submit(slot);
             let crate_frame = crate_pipeline
-                .render(&FrameInputs::new(&camera, Source::Geometry(crate_mesh.geometry(&crate_draws))))
+                .render(&FrameInputs::new(
+                    &camera,
+                    Source::Geometry(crate_mesh.geometry(&crate_draws)),
+                ))
                 .expect("crate frame");
             // Cornell has three layers; with the probe every frame records the four allowed,
             // so the two paths, whatever their frames in flight, record the same frames.
@@ -193,24 +204,16 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
         assert!(crate_ao.iter().any(|&k| k < 0.9), "cornell is occluded somewhere");
         assert!(crate_pipeline.has_history() && engine_pipeline.has_history());
         let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
-        assert!(same(&engine_ao, &crate_ao), "the engine path's filtered AO is the crate path's");
+        assert!(
+            same(&engine_ao, &crate_ao),
+            "the engine path's filtered AO is the crate path's"
+        );
         assert!(same(&stored, &engine_ao), "the engine image got the filtered AO");
         drop((engine_pipeline, crate_pipeline, crate_mesh, mesh, output));
         assert_eq!(gpu.live_allocations(), 0, "{:?}", gpu.live_allocation_list());
     }
     drop(engine);
     monitor.assert_clean();
-}
-
-/// The plan's bytes (texel size x extent of each resource) against what the allocator handed
-/// out: the same, but for each allocation's rounding up to its alignment (on lavapipe a 1x1
-/// placeholder image takes 256 bytes), so at most a page.
-fn assert_planned_is_allocated(plan: &layered_ao::plan::FramePlan, allocated: u64) {
-    let planned = plan.total_bytes();
-    assert!(
-        planned <= allocated && allocated - planned < 4096,
-        "planned {planned} bytes, allocated {allocated}"
-    );
 }
 
 /// A floating slab over a floor: deeper layers only under the slab.
@@ -227,16 +230,24 @@ fn tile_lists_run_where_the_plan_says_and_change_nothing() {
     let draws = [mesh.draw()];
     let mut outputs = Vec::new();
     for tiles in [TileLists::Auto, TileLists::Off] {
-        let mut desc = PipelineDesc::for_mesh(320, 240, AoSettings::new(AoMethod::Hbao, Preset::Low, radius), 4);
+        let mut desc =
+            PipelineDesc::for_mesh(320, 240, AoSettings::new(AoMethod::Hbao, Preset::Low, radius), 4);
         desc.ao.tiles = tiles;
         let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
         for _ in 0..2 {
-            p.render(&FrameInputs::new(&camera, Source::Geometry(mesh.geometry(&draws))))
-                .expect("frame");
+            p.render(&FrameInputs::new(
+                &camera,
+                Source::Geometry(mesh.geometry(&draws)),
+            ))
+            .expect("frame");
         }
         let plan = p.plan();
         let tiled = plan.passes.iter().any(|pass| pass.name == "tile classify");
-        assert_eq!(tiled, tiles == TileLists::Auto, "{tiles:?}: 320x240 has 1200 tiles");
+        assert_eq!(
+            tiled,
+            tiles == TileLists::Auto,
+            "{tiles:?}: 320x240 has 1200 tiles"
+        );
         assert_eq!(tiled, plan.tile_bytes() > 0);
         assert_planned_is_allocated(&plan, p.bytes());
         outputs.push(v.gpu.read_image_f32(p.ao_image(), 0).expect("read"));
@@ -264,7 +275,11 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
         let (w, h) = sizes[cycle as usize % sizes.len()];
         let engine_output = cycle % 3 == 1;
         let mut desc = PipelineDesc {
-            resolution: if cycle % 2 == 0 { Resolution::Full } else { Resolution::dual() },
+            resolution: if cycle % 2 == 0 {
+                Resolution::Full
+            } else {
+                Resolution::dual()
+            },
             temporal: (cycle % 3 != 0).then(TemporalSettings::default),
             output: match engine_output {
                 true => OutputDesc::Engine {
@@ -276,7 +291,11 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
             ..PipelineDesc::for_mesh(w, h, AoSettings::new(method, Preset::Low, radius), 1 + cycle % 4)
         };
         desc.ao.blur = (cycle % 2 == 1).then(BlurSettings::default);
-        desc.ao.tiles = if cycle % 4 == 3 { TileLists::On } else { TileLists::Auto };
+        desc.ao.tiles = if cycle % 4 == 3 {
+            TileLists::On
+        } else {
+            TileLists::Auto
+        };
         if cycle % 5 == 4 {
             pipeline.resize(w, h).expect("resize");
         }
@@ -314,10 +333,15 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
                     Ok(())
                 })
                 .expect("clear");
-            pipeline.render(&inputs).unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));
+            pipeline
+                .render(&inputs)
+                .unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));
         }
         let ao = v.gpu.read_image_f32(pipeline.ao_image(), 0).expect("read");
-        assert!(ao.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)), "cycle {cycle}");
+        assert!(
+            ao.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)),
+            "cycle {cycle}"
+        );
         let plan = pipeline.plan();
         // The plan lists what the frame holds, and nothing else is alive but the mesh.
         assert_eq!(
@@ -329,7 +353,11 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
         drop(target);
     }
     drop(pipeline);
-    assert_eq!(v.gpu.live_allocations(), base_allocations, "only the mesh is left");
+    assert_eq!(
+        v.gpu.live_allocations(),
+        base_allocations,
+        "only the mesh is left"
+    );
     drop(mesh);
     v.finish();
 }
@@ -404,10 +432,18 @@ fn inputs_that_do_not_fit_are_typed_errors_and_record_nothing() {
         );
     }
     // A refused reconfiguration keeps the old description.
-    assert!(p.set_ao(&AoSettings { radius: -1.0, ..desc.ao }).is_err());
+    assert!(p
+        .set_ao(&AoSettings {
+            radius: -1.0,
+            ..desc.ao
+        })
+        .is_err());
     assert_eq!(p.desc(), &desc);
-    p.render(&FrameInputs::new(&camera, Source::Geometry(mesh.geometry(&draws))))
-        .expect("still works");
+    p.render(&FrameInputs::new(
+        &camera,
+        Source::Geometry(mesh.geometry(&draws)),
+    ))
+    .expect("still works");
     drop((p, depth, mesh));
     v.finish();
 }
@@ -418,18 +454,35 @@ fn a_plane_is_open_and_its_plan_leaves_out_what_it_does_not_need() {
     let plane = builtin("plane").expect("plane");
     let mesh = GpuMesh::upload(&v.gpu, &plane.scene.flatten()).expect("mesh");
     let draws = [mesh.draw()];
-    let desc = PipelineDesc::for_mesh(64, 48, AoSettings::new(AoMethod::Ssao, Preset::Low, plane.radius), 8);
+    let desc = PipelineDesc::for_mesh(
+        64,
+        48,
+        AoSettings::new(AoMethod::Ssao, Preset::Low, plane.radius),
+        8,
+    );
     let first = AoPipeline::plan_for(&desc).expect("plan");
     assert_eq!(first.layers_planned, 8, "nothing known: every layer");
     let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
     for _ in 0..2 {
-        p.render(&FrameInputs::new(&plane.camera, Source::Geometry(mesh.geometry(&draws))))
-            .expect("frame");
+        p.render(&FrameInputs::new(
+            &plane.camera,
+            Source::Geometry(mesh.geometry(&draws)),
+        ))
+        .expect("frame");
     }
     let plan = p.plan();
     assert_eq!(plan.layers_planned, 2, "one plane and the probe");
-    assert!(plan.images.iter().all(|i| !i.name.contains("normal")), "ssao peels no normals");
-    for what in ["normal buffers", "history", "half-resolution targets", "blur targets", "layers 2..7"] {
+    assert!(
+        plan.images.iter().all(|i| !i.name.contains("normal")),
+        "ssao peels no normals"
+    );
+    for what in [
+        "normal buffers",
+        "history",
+        "half-resolution targets",
+        "blur targets",
+        "layers 2..7",
+    ] {
         assert!(plan.left_out.iter().any(|l| l.what == what), "{what}: {plan}");
     }
     assert_planned_is_allocated(&plan, p.bytes());
