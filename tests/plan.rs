@@ -1,113 +1,381 @@
-//! The frame plan against what the passes really allocate (read from the allocator), sky-only
-//! frames, and layers growing and shrinking as the scene changes, validated on lavapipe.
+//! The frame plan, read off the pipeline's own frame graph, against what the pipeline really
+//! allocates (its resources by name, their bytes, the allocator's own figures); what it leaves
+//! out and why; sky frames; layers growing and shrinking with the scene; tile lists, which
+//! change no pixel. Validated on lavapipe (synchronization validation on).
 
 mod common;
 
+use common::frames::{assert_planned_is_allocated, layers_desc, Mesh};
 use common::Validated;
 use glam::Vec3;
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset, TileLists};
+use layered_ao::ao::tile_classify::{read_dispatch, tile_grid, AUTO_MIN_TILES};
+use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
 use layered_ao::camera::Camera;
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
-use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
+use layered_ao::json::Json;
+use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, VertexLayout};
+use layered_ao::pipeline::{
+    AoPipeline, FrameInputs, InputDesc, PipelineDesc, PipelineError, Resolution, Source,
+};
+use layered_ao::plan::FramePlan;
 use layered_ao::scene::builtin::{builtin, plane_with_floating_box, BUILTIN_NAMES};
-use layered_ao::vk::VkError;
+use layered_ao::temporal::TemporalSettings;
+use layered_ao::vk::Gpu;
 
 const SIZE: (u32, u32) = (64, 48);
 
-fn request(method: AoMethod, max_layers: u32) -> FrameRequest {
-    FrameRequest {
-        width: SIZE.0,
-        height: SIZE.1,
-        peel: PeelSettings {
-            max_layers,
-            min_separation: 0.0,
-            normals: method.uses_normals(),
-        },
-        ao: AoSettings::new(method, Preset::Low, 0.5),
-        resolution: Resolution::Full,
-        temporal: None,
+/// A peel of the crate's mesh into up to `max_layers` layers, normals where the method reads
+/// them, preset low.
+fn desc(method: AoMethod, max_layers: u32) -> PipelineDesc {
+    PipelineDesc::for_mesh(
+        SIZE.0,
+        SIZE.1,
+        AoSettings::new(method, Preset::Low, 0.5),
+        max_layers,
+    )
+}
+
+/// Every image and buffer the plan lists exists in the pipeline under its name, with the
+/// planned format, extent and size, the pipeline holds nothing else, and (at sizes whose
+/// images lavapipe does not pad, see [`dual_plans_half_resolution_targets_rounded_up_and_allocates_them`])
+/// the planned bytes are the allocated ones.
+#[track_caller]
+fn assert_plan_is_what_exists(
+    gpu: &Gpu,
+    plan: &FramePlan,
+    p: &AoPipeline,
+    allocations_before: usize,
+    what: &str,
+) {
+    for i in &plan.images {
+        let image = p
+            .planned_image(&i.name)
+            .unwrap_or_else(|| panic!("{what}: planned image {} does not exist", i.name));
+        assert_eq!(
+            (image.format, image.width, image.height, image.layers),
+            (i.format, i.width, i.height, i.layers),
+            "{what}: {}",
+            i.name
+        );
+    }
+    for b in &plan.buffers {
+        let buffer = p
+            .planned_buffer(&b.name)
+            .unwrap_or_else(|| panic!("{what}: planned buffer {} does not exist", b.name));
+        assert_eq!(buffer.size_bytes(), b.bytes, "{what}: {}", b.name);
+    }
+    assert_eq!(
+        gpu.live_allocations() - allocations_before,
+        plan.images.len() + plan.buffers.len(),
+        "{what}: allocations beside the plan: {:?}",
+        gpu.live_allocation_list()
+    );
+    if plan
+        .images
+        .iter()
+        .all(|i| i.width % 16 == 0 && i.height % 16 == 0 || i.width * i.height == 1)
+    {
+        assert_planned_is_allocated(plan, p.bytes());
+    } else {
+        assert!(
+            p.bytes() >= plan.total_bytes(),
+            "{what}: allocated less than planned"
+        );
     }
 }
 
 #[test]
-fn planned_bytes_equal_allocated_bytes_on_every_scene() {
+fn planned_resources_are_what_is_allocated_on_every_scene() {
     let v = Validated::new();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
     for name in BUILTIN_NAMES {
         let scene = builtin(name).expect("scene");
-        let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+        let mesh = Mesh::upload(&v.gpu, &scene.scene.flatten());
         for method in [AoMethod::Ssao, AoMethod::Gtao] {
-            // Frame 1 knows nothing; frame 2 plans from frame 1's count.
-            let first = FramePlan::new(&request(method, 8), &SceneFacts::default()).expect("plan");
-            let g = peeler
-                .peel(&v.gpu, &mesh, &scene.camera, SIZE.0, SIZE.1, &first.request.peel)
-                .expect("peel");
-            let facts = SceneFacts {
-                layers_present: Some(g.layers_used()),
-            };
-            drop(g);
-            let plan = FramePlan::new(&request(method, 8), &facts).expect("plan");
-            let before = v.gpu.live_allocation_bytes();
-            let g = peeler
-                .peel(
-                    &v.gpu,
-                    &mesh,
-                    &scene.camera,
-                    SIZE.0,
-                    SIZE.1,
-                    &PeelSettings {
-                        max_layers: plan.layers_planned,
-                        ..plan.request.peel
-                    },
-                )
-                .expect("peel");
-            let allocated = v.gpu.live_allocation_bytes() - before;
-            assert_eq!(plan.layers_kept(), g.layers_used(), "{name} {}", method.name());
-            // `bytes()` sums each image's `Allocation::size()`, the allocator's own figure.
-            assert_eq!(plan.gbuffer_bytes(), g.bytes(), "{name} {}", method.name());
-            // The allocator's report also counts the padding it put in front of an allocation
-            // to align it inside its memory block (seen: 60 bytes on one image); anything
-            // beyond that would be an allocation the plan does not know about.
-            let images = g
-                .layers
-                .iter()
-                .map(|l| 1 + l.normal.is_some() as u64)
-                .sum::<u64>();
-            assert!(
-                allocated >= g.bytes() && allocated - g.bytes() < 256 * images,
-                "{name} {}: allocator reports {allocated} bytes for {} planned",
-                method.name(),
-                g.bytes()
+            let what = format!("{name} {}", method.name());
+            let d = desc(method, 8);
+            let first = AoPipeline::plan_for(&d).expect("plan");
+            assert_eq!(first.layers_planned, 8, "{what}: nothing known: every layer");
+            let allocations_before = v.gpu.live_allocations();
+            let bytes_before = v.gpu.live_allocation_bytes();
+            let mut p = AoPipeline::new(&v.gpu, &d).expect("pipeline");
+            assert_plan_is_what_exists(&v.gpu, &first, &p, allocations_before, &what);
+            // Frame 0 records all 8 layers; frame 1 the layers with coverage plus the probe
+            // (the plan after frame 0 says so); frame 2 again, and the layers frame 0 had
+            // beyond them, retired by frame 1, are freed by then.
+            let mut recorded = Vec::new();
+            for _ in 0..3 {
+                recorded.push(p.render(&mesh.frame(&scene.camera)).expect("frame").layers);
+            }
+            let coverage = p.coverage_px().expect("counts read back").to_vec();
+            let present = coverage.iter().take_while(|&&c| c > 0).count() as u32;
+            let plan = p.plan();
+            println!(
+                "{what}: recorded {recorded:?}, coverage {coverage:?}, {} bytes planned, {} allocated",
+                plan.total_bytes(),
+                p.bytes()
             );
-            // At most 8 bytes per pixel per layer actually used.
-            assert!(plan.bytes_per_pixel_per_layer() <= 8.0);
+            assert_eq!(
+                recorded,
+                vec![8, plan.layers_planned, plan.layers_planned],
+                "{what}"
+            );
+            assert_eq!(
+                plan.layers_planned,
+                (present + 1).min(8),
+                "{what}: layers with coverage + probe"
+            );
+            assert_plan_is_what_exists(&v.gpu, &plan, &p, allocations_before, &what);
+            // The allocator's own report also counts what it put around an allocation to
+            // align it inside its memory block: at most a page over the whole frame.
+            let allocated = v.gpu.live_allocation_bytes() - bytes_before;
+            assert!(
+                allocated >= plan.total_bytes() && allocated - plan.total_bytes() < 4096,
+                "{what}: allocator reports {allocated} bytes for {} planned",
+                plan.total_bytes()
+            );
+            // At most 8 bytes per pixel per layer.
+            assert!(plan.bytes_per_pixel_per_layer() <= 8.0, "{what}");
             if !method.uses_normals() {
                 assert!(
-                    g.layers.iter().all(|l| l.normal.is_none()),
-                    "{name}: Crytek SSAO got normals"
+                    plan.images.iter().all(|i| !i.name.contains("normal")),
+                    "{what}: normals planned"
+                );
+                assert!(
+                    p.gbuffer().layers.iter().all(|l| l.normal.is_none()),
+                    "{what}: Crytek SSAO got normals"
                 );
             }
-            let out = pass.run(&v.gpu, &g, &scene.camera, &plan.request.ao).expect("ao");
-            let ao_image = plan.images.iter().find(|i| i.name == "ao").expect("ao planned");
-            assert_eq!(ao_image.bytes, out.image.size_bytes(), "{name}: ao image");
+            let ao = plan.images.iter().find(|i| i.name == "ao").expect("ao planned");
+            assert_eq!(ao.bytes, p.ao_image().size_bytes(), "{what}: ao image");
             if *name == "plane" {
-                assert_eq!(g.layers_used(), 1, "plane has one layer");
+                assert_eq!(present, 1, "plane has one layer");
                 assert_eq!(plan.layers_planned, 2, "one layer plus the probe");
             }
+            drop(p);
+            assert_eq!(v.gpu.live_allocations(), allocations_before, "{what}: leaked");
         }
     }
-    drop((peeler, pass));
     v.finish();
 }
 
+/// 160 x 120, preset high: the size of the plan checks that allocate nothing.
+fn plain_desc(method: AoMethod, max_layers: u32, resolution: Resolution) -> PipelineDesc {
+    PipelineDesc {
+        resolution,
+        ..PipelineDesc::for_mesh(160, 120, AoSettings::new(method, Preset::High, 0.5), max_layers)
+    }
+}
+
 #[test]
-fn sky_only_frames_dispatch_no_ao_work() {
+fn crytek_ssao_plans_no_normals_and_full_resolution_no_half_targets() {
+    let plan = AoPipeline::plan_for(&plain_desc(AoMethod::Ssao, 4, Resolution::Full)).expect("plan");
+    assert!(plan.images.iter().all(|i| !i.name.contains("normal")), "{plan}");
+    assert!(plan.images.iter().all(|i| !i.name.contains("half")), "{plan}");
+    for what in ["normal buffers", "history", "half-resolution targets"] {
+        assert!(plan.left_out.iter().any(|l| l.what == what), "{what}: {plan}");
+    }
+    // 4 bytes of depth per pixel per layer without normals, 8 with.
+    assert_eq!(plan.bytes_per_pixel_per_layer(), 4.0);
+    let gtao = AoPipeline::plan_for(&plain_desc(AoMethod::Gtao, 4, Resolution::Full)).expect("plan");
+    assert_eq!(gtao.bytes_per_pixel_per_layer(), 8.0);
+}
+
+/// Lavapipe lays optimally tiled images out in 16 x 16 texel tiles, so an image whose extent
+/// is not a multiple of 16 takes more than its texels: the plan's bytes (texels x extent) are
+/// then a lower bound. Measured here: 641 x 479 R32F is planned at 1228156 bytes and
+/// allocated at 1259520 = 4 x 656 x 480; the whole frame 9903232 planned, 10180632 allocated
+/// (+2.8%).
+#[test]
+fn dual_plans_half_resolution_targets_rounded_up_and_allocates_them() {
+    let v = Validated::new();
+    let desc = PipelineDesc {
+        width: 641,
+        height: 479,
+        ..plain_desc(AoMethod::Gtao, 2, Resolution::dual())
+    };
+    let plan = AoPipeline::plan_for(&desc).expect("plan");
+    for name in ["half depth layer 1", "half normal layer 0", "half ao"] {
+        let half = plan.images.iter().find(|i| i.name == name).expect(name);
+        assert_eq!((half.width, half.height), (321, 240), "{name}");
+    }
+    assert!(!plan.left_out.iter().any(|l| l.what == "half-resolution targets"));
+    let allocations_before = v.gpu.live_allocations();
+    let p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    assert_plan_is_what_exists(&v.gpu, &plan, &p, allocations_before, "dual 641x479");
+    // The padding to whole tiles, and nothing more.
+    let tiles = |n: u32| n.div_ceil(16) as u64 * 16;
+    let padded: u64 = plan
+        .images
+        .iter()
+        .map(|i| match i.width * i.height {
+            1 => 256,
+            _ => i.bytes / (i.width as u64 * i.height as u64) * tiles(i.width) * tiles(i.height),
+        })
+        .sum::<u64>()
+        + plan.buffers.iter().map(|b| b.bytes).sum::<u64>();
+    println!(
+        "641x479 dual: planned {} bytes, allocated {}, padded to tiles {padded}",
+        plan.total_bytes(),
+        p.bytes()
+    );
+    assert!(
+        p.bytes() >= padded && p.bytes() - padded < 4096,
+        "allocated {} bytes",
+        p.bytes()
+    );
+    drop(p);
+    v.finish();
+}
+
+/// The value under `key` of a JSON object.
+fn field<'a>(j: &'a Json, key: &str) -> Option<&'a Json> {
+    match j {
+        Json::Object(fields) => fields.iter().find(|(k, _)| k == key).map(|(_, v)| v),
+        _ => None,
+    }
+}
+
+fn items(j: Option<&Json>) -> &[Json] {
+    match j {
+        Some(Json::Array(items)) => items,
+        _ => &[],
+    }
+}
+
+fn named<'a>(list: &'a [Json], name: &str) -> Option<&'a Json> {
+    list.iter().find(|i| field(i, "name") == Some(&Json::str(name)))
+}
+
+#[test]
+fn json_lists_every_image_and_every_left_out_item() {
+    let desc = PipelineDesc {
+        temporal: Some(TemporalSettings::default()),
+        ..plain_desc(AoMethod::Ssao, 3, Resolution::dual())
+    };
+    let plan = AoPipeline::plan_for(&desc).expect("plan");
+    let j = plan.to_json();
+    let images = items(field(&j, "images"));
+    assert_eq!(images.len(), plan.images.len());
+    for (json, image) in images.iter().zip(&plan.images) {
+        assert_eq!(field(json, "name"), Some(&Json::str(&image.name)));
+        assert_eq!(field(json, "bytes"), Some(&Json::uint(image.bytes)));
+        assert_eq!(field(json, "width"), Some(&Json::uint(image.width)));
+        assert_eq!(field(json, "written_by"), Some(&Json::str(image.written_by)));
+        assert!(field(json, "lifetime").is_some(), "{}", image.name);
+    }
+    let placeholder = named(images, "half normal placeholder").expect("the dual placeholder is listed");
+    assert_eq!(field(placeholder, "format"), Some(&Json::str("R16G16_SFLOAT")));
+    for slot in ["history ao 0", "history ao 1"] {
+        let history = named(images, slot).expect(slot);
+        assert_eq!(
+            field(history, "lifetime"),
+            Some(&Json::str("persistent")),
+            "{slot}"
+        );
+    }
+    let buffers = items(field(&j, "buffers"));
+    assert_eq!(buffers.len(), plan.buffers.len());
+    for (json, b) in buffers.iter().zip(&plan.buffers) {
+        assert_eq!(field(json, "name"), Some(&Json::str(&b.name)));
+        assert_eq!(field(json, "bytes"), Some(&Json::uint(b.bytes)));
+    }
+    let left_out = items(field(&j, "left_out"));
+    assert_eq!(left_out.len(), plan.left_out.len());
+    for (json, l) in left_out.iter().zip(&plan.left_out) {
+        assert_eq!(field(json, "what"), Some(&Json::str(&l.what)));
+        assert_eq!(field(json, "why"), Some(&Json::str(&l.why)));
+    }
+    assert!(left_out
+        .iter()
+        .any(|l| field(l, "what") == Some(&Json::str("normal buffers"))));
+    assert_eq!(field(&j, "total_bytes"), Some(&Json::uint(plan.total_bytes())));
+    assert_eq!(
+        field(&j, "gbuffer_bytes"),
+        Some(&Json::uint(plan.gbuffer_bytes()))
+    );
+    assert_eq!(field(&j, "layers_planned"), Some(&Json::uint(3u32)));
+    assert_eq!(items(field(&j, "passes")).len(), plan.passes.len());
+    let asked = field(&j, "request").expect("request");
+    let resolution = field(asked, "resolution").expect("resolution");
+    assert_eq!(field(resolution, "mode"), Some(&Json::str("dual")));
+    assert!(field(asked, "temporal").is_some_and(|t| *t != Json::Null));
+    // Without temporal filtering the request says so, and the history is left out.
+    let plain = AoPipeline::plan_for(&plain_desc(AoMethod::Gtao, 4, Resolution::Full))
+        .expect("plan")
+        .to_json();
+    assert_eq!(
+        field(field(&plain, "request").expect("request"), "temporal"),
+        Some(&Json::Null)
+    );
+    assert!(items(field(&plain, "left_out"))
+        .iter()
+        .any(|l| field(l, "what") == Some(&Json::str("history"))));
+}
+
+#[test]
+fn bad_descriptions_are_errors_for_the_plan_too() {
+    let good = plain_desc(AoMethod::Gtao, 2, Resolution::Full);
+    assert!(AoPipeline::plan_for(&good).is_ok());
+    let peel = |max_layers, normals| InputDesc::Peel {
+        peel: PeelSettings {
+            max_layers,
+            normals,
+            ..PeelSettings::default()
+        },
+        layout: VertexLayout::CRATE,
+    };
+    let bad = [
+        (
+            "gtao without normals",
+            PipelineDesc {
+                input: peel(2, false),
+                ..good
+            },
+        ),
+        (
+            "no layers",
+            PipelineDesc {
+                input: peel(0, true),
+                ..good
+            },
+        ),
+        (
+            "9 layers",
+            PipelineDesc {
+                input: peel(9, true),
+                ..good
+            },
+        ),
+        ("zero width", PipelineDesc { width: 0, ..good }),
+        (
+            "no frames in flight",
+            PipelineDesc {
+                frames_in_flight: 0,
+                ..good
+            },
+        ),
+    ];
+    for (what, d) in bad {
+        let r = AoPipeline::plan_for(&d);
+        assert!(
+            matches!(r, Err(PipelineError::InvalidDesc(_))),
+            "{what}: {:?}",
+            r.err()
+        );
+    }
+    let r = AoPipeline::plan_for(&PipelineDesc {
+        temporal: Some(TemporalSettings {
+            history_weight: 1.5,
+            ..TemporalSettings::default()
+        }),
+        ..good
+    });
+    assert!(matches!(r, Err(PipelineError::Ao(_))), "{:?}", r.err());
+}
+
+#[test]
+fn sky_frames_run_no_ao_work_on_a_callers_empty_gbuffer_and_probe_one_layer() {
     let v = Validated::new();
     let scene = builtin("cornell").expect("scene");
-    let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
     // Looking away from the room: nothing in view.
     let away = Camera::look_at(
         Vec3::new(0.0, 0.0, 50.0),
@@ -115,65 +383,104 @@ fn sky_only_frames_dispatch_no_ao_work() {
         Vec3::Y,
         scene.camera.projection,
     );
-    let g = peeler
-        .peel(&v.gpu, &mesh, &away, SIZE.0, SIZE.1, &PeelSettings::default())
+    let flat = scene.scene.flatten();
+    // A caller's G-buffer of the host-driven peel: no layer at all, so no kernel or blur runs.
+    let gpu_mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+    let g = DepthPeeler::new(&v.gpu)
+        .expect("peeler")
+        .peel(&v.gpu, &gpu_mesh, &away, SIZE.0, SIZE.1, &PeelSettings::default())
         .expect("peel");
     assert_eq!(g.layers_used(), 0);
     assert_eq!(g.coverage_px, vec![0], "only the probe layer was peeled");
+    let view = g.view();
     for method in AoMethod::ALL {
         let mut settings = AoSettings::new(method, Preset::Ultra, scene.radius);
-        settings.blur = Some(Default::default());
-        let targets = AoTargets::new(&v.gpu, SIZE.0, SIZE.1, true).expect("targets");
+        settings.blur = Some(BlurSettings::default());
+        let mut p = AoPipeline::new(&v.gpu, &layers_desc(&view, &settings)).expect("pipeline");
         let dispatches = v
             .gpu
-            .submit_once(|rec| {
-                pass.record(rec, &g, &away, &settings, 8, &targets)
-                    .map_err(|e| VkError::InvalidArgument(e.to_string()))?;
-                Ok(rec.dispatches_recorded())
+            .submit_with(|rec| {
+                p.record_with(rec, &FrameInputs::new(&away, Source::Layers(&view)))?;
+                Ok::<_, PipelineError>(rec.dispatches_recorded())
             })
-            .expect("ao");
+            .expect("frame");
         assert_eq!(dispatches, 0, "{}: no kernel or blur dispatch", method.name());
-        let values = v.gpu.read_image_f32(&targets.image, 0).expect("read");
+        let values = v.gpu.read_image_f32(p.ao_image(), 0).expect("read");
         assert!(values.iter().all(|k| *k == 1.0), "sky is fully visible");
     }
-    drop((g, mesh, peeler, pass));
+    // The crate's own peel records every layer of the first frame (nothing is known), finds
+    // none covered and plans one probe layer from then on; the AO is 1 everywhere.
+    let mesh = Mesh::upload(&v.gpu, &flat);
+    let mut p = AoPipeline::new(&v.gpu, &desc(AoMethod::Gtao, 4)).expect("pipeline");
+    let layers: Vec<u32> = (0..2)
+        .map(|_| p.render(&mesh.frame(&away)).expect("frame").layers)
+        .collect();
+    assert_eq!(layers, vec![4, 1]);
+    assert_eq!(p.coverage_px(), Some(&[0u64][..]));
+    let plan = p.plan();
+    assert_eq!(plan.layers_planned, 1);
+    let why = |what: &str| {
+        plan.left_out
+            .iter()
+            .find(|l| l.what == what)
+            .map(|l| l.why.clone())
+    };
+    assert!(
+        why("layers 1..3").is_some_and(|w| w.starts_with("the scene had 0 layer(s)")),
+        "{plan}"
+    );
+    assert!(why("AO work on sky pixels").is_some(), "{plan}");
+    let values = v.gpu.read_image_f32(p.ao_image(), 0).expect("read");
+    assert!(values.iter().all(|k| *k == 1.0), "sky is fully visible");
+    drop((p, mesh, g, gpu_mesh));
     v.finish();
 }
 
 #[test]
 fn layers_grow_and_shrink_with_the_scene_without_leaks() {
     let v = Validated::new();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
+    let plane = builtin("plane").expect("plane");
+    let nested = builtin("nested").expect("nested");
+    let meshes = [
+        Mesh::upload(&v.gpu, &plane.scene.flatten()),
+        Mesh::upload(&v.gpu, &nested.scene.flatten()),
+    ];
+    let views = [(&meshes[0], &plane.camera), (&meshes[1], &nested.camera)];
     let baseline = v.gpu.live_allocations();
-    let mut facts = SceneFacts::default();
-    let mut planned = Vec::new();
-    for name in [
-        "plane", "nested", "nested", "nested", "nested", "nested", "plane", "plane",
-    ] {
-        let scene = builtin(name).expect("scene");
-        let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
-        let plan = FramePlan::new(&request(AoMethod::Gtao, 8), &facts).expect("plan");
-        let peel = PeelSettings {
-            max_layers: plan.layers_planned,
-            ..plan.request.peel
-        };
-        let g = peeler
-            .peel(&v.gpu, &mesh, &scene.camera, SIZE.0, SIZE.1, &peel)
-            .expect("peel");
+    let mut p = AoPipeline::new(&v.gpu, &desc(AoMethod::Gtao, 8)).expect("pipeline");
+    let (mut planned, mut recorded) = (Vec::new(), Vec::new());
+    for s in [0, 1, 1, 1, 1, 1, 0, 0] {
+        let (mesh, camera) = views[s];
+        let plan = p.plan();
         planned.push(plan.layers_planned);
-        facts = SceneFacts {
-            layers_present: Some(g.layers_used()),
-        };
+        recorded.push(p.render(&mesh.frame(camera)).expect("frame").layers);
+        // What the frame retired (the layers it no longer records) is freed when the next
+        // frame is recorded.
+        assert!(
+            v.gpu.live_allocations() >= baseline + plan.images.len() + plan.buffers.len(),
+            "the frame holds its plan's resources"
+        );
     }
+    // Another frame of the same layers frees what the last change of plan retired.
+    p.render(&views[0].0.frame(views[0].1)).expect("frame");
+    let plan = p.plan();
+    assert_eq!(
+        v.gpu.live_allocations(),
+        baseline + plan.images.len() + plan.buffers.len(),
+        "the retired layers were freed: {:?}",
+        v.gpu.live_allocation_list()
+    );
     // plane: 8 (unknown) -> 2; nested grows one probe layer per frame until its 6 layers fit,
     // then plans 6 + probe; back to plane it shrinks to 1 + probe at once.
     assert_eq!(planned, vec![8, 2, 3, 4, 5, 6, 7, 2]);
+    assert_eq!(recorded, planned, "each frame records what its plan said");
+    drop(p);
     assert_eq!(
         v.gpu.live_allocations(),
         baseline,
-        "every frame's images were freed"
+        "every frame's resources were freed"
     );
-    drop(peeler);
+    drop(meshes);
     v.finish();
 }
 
@@ -182,14 +489,15 @@ const TILE_TEST_SIZE: (u32, u32) = (128, 96);
 
 /// Counted on the CPU from the read-back G-buffer: 8x8 tiles with a surface on layer 0, and
 /// tiles with a surface on layer 1.
-fn cpu_tile_counts(v: &Validated, g: &layered_ao::peel::LayeredGBuffer) -> (u32, u32) {
+fn cpu_tile_counts(gpu: &Gpu, p: &AoPipeline) -> (u32, u32) {
+    let g = p.gbuffer();
     let (w, h) = (g.width as usize, g.height as usize);
     let (tx, ty) = (w.div_ceil(8), h.div_ceil(8));
     let tiles_with_surface = |layer: usize| {
         let Some(l) = g.layers.get(layer) else {
             return 0;
         };
-        let depth = v.gpu.read_image_f32(&l.depth, 0).expect("read depth");
+        let depth = gpu.read_image_f32(l.depth, 0).expect("read depth");
         let mut hit = vec![false; tx * ty];
         for (i, d) in depth.iter().enumerate() {
             if d.is_finite() {
@@ -205,171 +513,161 @@ fn cpu_tile_counts(v: &Validated, g: &layered_ao::peel::LayeredGBuffer) -> (u32,
 fn tiled_and_untiled_ao_are_bit_identical() {
     let (w, h) = TILE_TEST_SIZE;
     let v = Validated::new();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
     let scenes = [
         ("plane + box", plane_with_floating_box()),
         ("halo", builtin("halo").expect("halo")),
         ("cornell", builtin("cornell").expect("cornell")),
     ];
     for (name, scene) in &scenes {
-        let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+        let mesh = Mesh::upload(&v.gpu, &scene.scene.flatten());
         for method in AoMethod::ALL {
-            let peel = PeelSettings {
-                max_layers: 4,
-                min_separation: 0.0,
-                normals: method.uses_normals(),
-            };
-            let g = peeler
-                .peel(&v.gpu, &mesh, &scene.camera, w, h, &peel)
-                .expect("peel");
-            assert!(g.layers_used() >= 2, "{name}: the test needs deeper layers");
-            let mut settings = AoSettings::new(method, Preset::Medium, scene.radius);
-            settings.tiles = TileLists::Off;
-            let whole = pass.run(&v.gpu, &g, &scene.camera, &settings).expect("untiled");
-            let whole = v.gpu.read_image_f32(&whole.image, 0).expect("read");
-            settings.tiles = TileLists::On;
-            let targets = AoTargets::for_settings(&v.gpu, w, h, &settings, g.layers_used()).expect("targets");
-            let tiles = targets.tiles().expect("tile lists for 2+ layers");
-            v.gpu
-                .submit_once(|rec| {
-                    pass.record(rec, &g, &scene.camera, &settings, 8, &targets)
-                        .map_err(|e| VkError::InvalidArgument(e.to_string()))
-                })
-                .expect("tiled");
-            let tiled = v.gpu.read_image_f32(&targets.image, 0).expect("read");
+            let what = format!("{name} {}", method.name());
+            let mut images = Vec::new();
+            for tiles in [TileLists::Off, TileLists::On] {
+                let mut settings = AoSettings::new(method, Preset::Medium, scene.radius);
+                settings.tiles = tiles;
+                let mut p =
+                    AoPipeline::new(&v.gpu, &PipelineDesc::for_mesh(w, h, settings, 4)).expect("pipeline");
+                p.render(&mesh.frame(&scene.camera)).expect("frame");
+                let coverage = p.coverage_px().expect("counts").to_vec();
+                assert!(coverage[1] > 0, "{what}: the test needs deeper layers");
+                images.push(v.gpu.read_image_f32(p.ao_image(), 0).expect("read"));
+                let tiled = p.plan().passes.iter().any(|pass| pass.name == "tile classify");
+                assert_eq!(tiled, tiles == TileLists::On, "{what} {tiles:?}");
+                if tiles == TileLists::Off {
+                    continue;
+                }
+                let dispatch = p
+                    .planned_buffer("ao tile dispatch")
+                    .expect("tile lists for 2+ layers");
+                let [single, multi] = read_dispatch(&v.gpu, dispatch).expect("dispatch");
+                let (tx, ty) = tile_grid(w, h);
+                let count = tx * ty;
+                let (covered, deeper) = cpu_tile_counts(&v.gpu, &p);
+                assert_eq!(
+                    single[0] + multi[0],
+                    covered,
+                    "{what}: exactly the tiles with a surface are dispatched"
+                );
+                // The multi-layer list holds every tile with a second layer, and more: the
+                // tiles whose kernel reach holds one.
+                assert!(
+                    multi[0] >= deeper && multi[0] <= covered,
+                    "{what}: {} multi-layer tiles",
+                    multi[0]
+                );
+                assert_eq!((single[1], single[2], multi[1], multi[2]), (1, 1, 1, 1));
+                if *name == "plane + box" {
+                    // Sky above the plane's far edge: those tiles must not be dispatched.
+                    assert!(covered < count, "{name}: the test needs sky tiles");
+                    // The box and the tiles within the radius of it: a minority of the screen.
+                    assert!(
+                        multi[0] > 0 && multi[0] * 2 < count,
+                        "{name}: {} of {count} tiles multi-layer",
+                        multi[0]
+                    );
+                }
+            }
             // Same fetches, same arithmetic, same order: the single-layer tiles' parameter
             // block makes the kernels read the missing deeper layers as the empty layers they
             // are, so nothing may differ, not even in the last bit.
-            let differing = whole
+            let differing = images[0]
                 .iter()
-                .zip(&tiled)
+                .zip(&images[1])
                 .filter(|(a, b)| a.to_bits() != b.to_bits())
                 .count();
-            assert_eq!(differing, 0, "{name} {}: pixels differ", method.name());
-            let [single, multi] = tiles.read_dispatch(&v.gpu).expect("dispatch");
-            let count = tiles.tile_count();
-            let (covered, deeper) = cpu_tile_counts(&v, &g);
-            assert_eq!(
-                single[0] + multi[0],
-                covered,
-                "{name} {}: exactly the tiles with a surface are dispatched",
-                method.name()
-            );
-            // The multi-layer list holds every tile with a second layer, and more: the tiles
-            // whose kernel reach holds one.
-            assert!(
-                multi[0] >= deeper && multi[0] <= covered,
-                "{name}: {} multi-layer tiles",
-                multi[0]
-            );
-            assert_eq!((single[1], single[2], multi[1], multi[2]), (1, 1, 1, 1));
-            if *name == "plane + box" {
-                // Sky above the plane's far edge: those tiles must not be dispatched.
-                assert!(covered < count, "{name}: the test needs sky tiles");
-                // The box and the tiles within the radius of it: a minority of the screen.
-                assert!(
-                    multi[0] > 0 && multi[0] * 2 < count,
-                    "{name}: {} of {count} tiles multi-layer",
-                    multi[0]
-                );
-            }
+            assert_eq!(differing, 0, "{what}: pixels differ");
         }
     }
-    drop((peeler, pass));
     v.finish();
 }
 
 #[test]
 fn plans_list_the_tile_pass_only_where_deeper_layers_are_read() {
     let v = Validated::new();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
     let boxed = plane_with_floating_box();
     let plane = builtin("plane").expect("plane");
-    for (scene, method, expect_layers, expect_tiles) in [
-        (&plane, AoMethod::Gtao, 1, false),
-        (&plane, AoMethod::Ssao, 1, false),
-        (&boxed, AoMethod::Gtao, 3, true),
-        (&boxed, AoMethod::Ssao, 3, true),
+    // (scene, method, layers allowed, layers the second frame records, tile lists). The plane
+    // with 8 layers allowed records its layer and the probe, which the kernels read: the tile
+    // lists leave the probe out where it is empty.
+    for (scene, method, max_layers, expect_layers, expect_tiles) in [
+        (&plane, AoMethod::Gtao, 1, 1, false),
+        (&plane, AoMethod::Ssao, 1, 1, false),
+        (&plane, AoMethod::Gtao, 8, 2, true),
+        (&boxed, AoMethod::Gtao, 8, 4, true),
+        (&boxed, AoMethod::Ssao, 8, 4, true),
     ] {
-        let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
-        let g = peeler
-            .peel(
-                &v.gpu,
-                &mesh,
-                &scene.camera,
-                SIZE.0,
-                SIZE.1,
-                &request(method, 8).peel,
-            )
-            .expect("peel");
-        assert_eq!(g.layers_used(), expect_layers, "{}", scene.name);
-        let facts = SceneFacts {
-            layers_present: Some(g.layers_used()),
-        };
+        let what = format!("{} {} K={max_layers}", scene.name, method.name());
+        let mesh = Mesh::upload(&v.gpu, &scene.scene.flatten());
         // Forced on: at this test's size `Auto` leaves them out (checked below).
-        let mut req = request(method, 8);
-        req.ao.tiles = TileLists::On;
-        let plan = FramePlan::new(&req, &facts).expect("plan");
+        let mut d = desc(method, max_layers);
+        d.ao.tiles = TileLists::On;
+        let allocations_before = v.gpu.live_allocations();
+        let mut p = AoPipeline::new(&v.gpu, &d).expect("pipeline");
+        // The third frame: what the second retired of the first is freed by then.
+        let mut recorded = 0;
+        for _ in 0..3 {
+            recorded = p.render(&mesh.frame(&scene.camera)).expect("frame").layers;
+        }
+        assert_eq!(recorded, expect_layers, "{what}");
+        let plan = p.plan();
         let names: Vec<&str> = plan.passes.iter().map(|p| p.name).collect();
         let expected: &[&str] = if expect_tiles {
             &["peel", "tile classify", "ao"]
         } else {
             &["peel", "ao"]
         };
-        assert_eq!(names, expected, "{} {}", scene.name, method.name());
+        assert_eq!(names, expected, "{what}");
         let ao = plan.passes.iter().find(|p| p.name == "ao").expect("ao pass");
         assert_eq!(
             ao.repeats,
             1 + expect_tiles as u32,
             "one kernel dispatch per tile list"
         );
-        let before = v.gpu.live_allocation_bytes();
-        let targets = AoTargets::for_settings(&v.gpu, SIZE.0, SIZE.1, &plan.request.ao, g.layers_used())
-            .expect("targets");
-        let allocated = v.gpu.live_allocation_bytes() - before;
-        assert_eq!(targets.tiles().is_some(), expect_tiles);
-        let tile_bytes = targets.tiles().map_or(0, |t| t.bytes());
         assert_eq!(
-            plan.tile_bytes(),
-            tile_bytes,
-            "{}: planned tile bytes",
-            scene.name
+            p.planned_buffer("ao tile dispatch").is_some(),
+            expect_tiles,
+            "{what}"
         );
-        // The allocator's own figure: the output image, the parameter block and the tile
-        // buffers, with at most the alignment padding seen in front of an allocation.
-        let planned = plan.images.iter().find(|i| i.name == "ao").expect("ao").bytes
-            + targets.tiles().map_or(0, |t| t.bytes())
-            + layered_ao::ao::AoParams::SIZE_BYTES as u64;
-        let allocations = 2 + 3 * expect_tiles as u64;
-        assert!(
-            allocated >= planned && allocated - planned < 256 * allocations,
-            "{}: allocator {allocated} for {planned} planned",
-            scene.name
-        );
+        let tile_bytes: u64 = plan
+            .buffers
+            .iter()
+            .filter(|b| b.written_by == "tile classify")
+            .map(|b| p.planned_buffer(&b.name).expect("allocated").size_bytes())
+            .sum();
+        assert_eq!(plan.tile_bytes(), tile_bytes, "{what}: planned tile bytes");
+        assert_eq!(tile_bytes > 0, expect_tiles, "{what}");
+        assert_plan_is_what_exists(&v.gpu, &plan, &p, allocations_before, &what);
         let left_out_tiles = plan
             .left_out
             .iter()
             .any(|l| l.what.starts_with("deeper-layer AO work"));
-        assert_eq!(left_out_tiles, expect_tiles);
+        assert_eq!(left_out_tiles, expect_tiles, "{what}");
+        if !expect_tiles {
+            let why = plan
+                .left_out
+                .iter()
+                .find(|l| l.what == "tile lists")
+                .map(|l| l.why.clone());
+            assert!(
+                why.is_some_and(|w| w.starts_with("the kernel reads 1 layer(s)")),
+                "{plan}"
+            );
+        }
     }
-    drop(peeler);
     v.finish();
 }
 
 #[test]
 fn auto_tile_lists_follow_the_image_size() {
-    let facts = SceneFacts {
-        layers_present: Some(3),
-    };
     let tile_passes = |width: u32, height: u32| {
-        let req = FrameRequest {
+        let d = PipelineDesc {
             width,
             height,
-            ..request(AoMethod::Gtao, 8)
+            ..desc(AoMethod::Gtao, 8)
         };
-        assert_eq!(req.ao.tiles, TileLists::Auto, "the default");
-        let plan = FramePlan::new(&req, &facts).expect("plan");
+        assert_eq!(d.ao.tiles, TileLists::Auto, "the default");
+        let plan = AoPipeline::plan_for(&d).expect("plan");
         let why = plan
             .left_out
             .iter()
@@ -379,11 +677,27 @@ fn auto_tile_lists_follow_the_image_size() {
     };
     // 40 x 30 = 1200 tiles: the threshold itself uses them; one tile row fewer does not, and
     // the plan says why.
-    assert_eq!(layered_ao::ao::tile_classify::AUTO_MIN_TILES, 1200);
+    assert_eq!(AUTO_MIN_TILES, 1200);
     assert_eq!(tile_passes(320, 240), (true, None));
     let (used, why) = tile_passes(320, 232);
     assert!(!used);
     assert!(why.is_some_and(|w| w.starts_with("1160 tiles, below the 1200")));
     assert!(TileLists::On.used(8, 8, 2) && !TileLists::On.used(4096, 4096, 1));
     assert!(!TileLists::Off.used(4096, 4096, 8));
+    // A description that allows one layer never plans them.
+    let (used, why) = {
+        let d = PipelineDesc {
+            width: 320,
+            height: 240,
+            ..desc(AoMethod::Gtao, 1)
+        };
+        let plan = AoPipeline::plan_for(&d).expect("plan");
+        let why = plan
+            .left_out
+            .iter()
+            .find(|l| l.what == "tile lists")
+            .map(|l| l.why.clone());
+        (plan.passes.iter().any(|p| p.name == "tile classify"), why)
+    };
+    assert!(!used && why.is_some(), "{why:?}");
 }
