@@ -1,24 +1,41 @@
-//! Reliability on lavapipe, validated: invalid settings are typed errors, a long run with
-//! periodic reconfiguration keeps host and device memory flat, and two contexts work on two
-//! threads.
+//! Reliability on lavapipe, validated: invalid settings are typed errors, a long run of one
+//! pipeline with periodic reconfiguration keeps host and device memory flat, two contexts
+//! work on two threads, and running out of device memory is typed and recoverable.
 
 mod common;
 
+use common::frames::{layers_desc, read_ao, Mesh};
 use common::Validated;
-use layered_ao::ao::{AoError, AoMethod, AoPass, AoSettings, Preset};
-use layered_ao::dual::{DualPass, DualSettings};
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelError, PeelSettings};
+use layered_ao::ao::{AoError, AoMethod, AoSettings, Preset};
+use layered_ao::peel::{DepthPeeler, GpuMesh, PeelError, PeelSettings, VertexLayout};
+use layered_ao::pipeline::{
+    AoPipeline, FrameInputs, InputDesc, PipelineDesc, PipelineError, Resolution, Source,
+};
 use layered_ao::scene::builtin::builtin;
-use layered_ao::temporal::{TemporalFilter, TemporalSettings};
+use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::{Gpu, GpuOptions};
+
+fn peel_input(max_layers: u32, min_separation: f32) -> InputDesc {
+    InputDesc::Peel {
+        peel: PeelSettings {
+            max_layers,
+            min_separation,
+            normals: true,
+        },
+        layout: VertexLayout::CRATE,
+    }
+}
 
 #[test]
 fn invalid_settings_are_typed_errors() {
     let v = Validated::new();
     let scene = builtin("cornell").expect("scene");
-    let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+    let flat = scene.scene.flatten();
     let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
+    let gpu_mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+    let base = AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius);
+    let good = PipelineDesc::for_mesh(16, 12, base, 4);
+    // Peel settings, for the host-driven peel and for the pipeline alike.
     for (k, w, h, sep) in [
         (0, 8, 8, 0.0),
         (9, 8, 8, 0.0),
@@ -27,27 +44,31 @@ fn invalid_settings_are_typed_errors() {
         (2, 8, 8, -1.0),
         (2, 8, 8, f32::NAN),
     ] {
-        let r = peeler.peel(
-            &v.gpu,
-            &mesh,
-            &scene.camera,
-            w,
-            h,
-            &PeelSettings {
-                max_layers: k,
-                min_separation: sep,
-                normals: true,
-            },
-        );
+        let peel = PeelSettings {
+            max_layers: k,
+            min_separation: sep,
+            normals: true,
+        };
+        let r = peeler.peel(&v.gpu, &gpu_mesh, &scene.camera, w, h, &peel);
         assert!(
             matches!(r, Err(PeelError::InvalidSettings(_))),
             "K={k} {w}x{h} sep={sep}"
         );
+        let desc = PipelineDesc {
+            width: w,
+            height: h,
+            input: peel_input(k, sep),
+            ..good
+        };
+        let r = AoPipeline::new(&v.gpu, &desc).err();
+        assert!(
+            matches!(
+                r,
+                Some(PipelineError::InvalidDesc(_) | PipelineError::Peel(PeelError::InvalidSettings(_)))
+            ),
+            "pipeline K={k} {w}x{h} sep={sep}: {r:?}"
+        );
     }
-    let g = peeler
-        .peel(&v.gpu, &mesh, &scene.camera, 16, 12, &PeelSettings::default())
-        .expect("peel");
-    let base = AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius);
     let bad = [
         AoSettings { radius: 0.0, ..base },
         AoSettings { radius: -1.0, ..base },
@@ -82,29 +103,41 @@ fn invalid_settings_are_typed_errors() {
             ..base
         },
     ];
+    let mesh = Mesh::upload(&v.gpu, &flat);
+    let mut p = AoPipeline::new(&v.gpu, &good).expect("pipeline");
     for s in bad {
+        let made = AoPipeline::new(&v.gpu, &PipelineDesc { ao: s, ..good }).err();
         assert!(
-            matches!(
-                pass.run(&v.gpu, &g, &scene.camera, &s),
-                Err(AoError::InvalidSettings(_))
-            ),
-            "{s:?}"
+            matches!(made, Some(PipelineError::Ao(AoError::InvalidSettings(_)))),
+            "{s:?}: {made:?}"
         );
+        // A running pipeline refuses them too and keeps its settings.
+        let set = p.set_ao(&s).err();
+        assert!(
+            matches!(set, Some(PipelineError::Ao(AoError::InvalidSettings(_)))),
+            "{s:?}: {set:?}"
+        );
+        assert_eq!(p.desc(), &good);
     }
     assert!(AoMethod::parse("vxao").is_err() && Preset::parse("extreme").is_err());
-    assert!(TemporalFilter::new(
-        &v.gpu,
-        TemporalSettings {
+    let bad_temporal = PipelineDesc {
+        temporal: Some(TemporalSettings {
             history_weight: 1.5,
             ..Default::default()
-        }
-    )
-    .is_err());
-    // Crytek-style G-buffer (no normals) given to a method that needs normals.
+        }),
+        ..good
+    };
+    let r = AoPipeline::new(&v.gpu, &bad_temporal).err();
+    assert!(
+        matches!(r, Some(PipelineError::Ao(AoError::InvalidSettings(_)))),
+        "{r:?}"
+    );
+    // A Crytek-style G-buffer (no normals) for a method that needs normals: refused when the
+    // pipeline is made for one, and a frame of one given to a pipeline made for normals.
     let depth_only = peeler
         .peel(
             &v.gpu,
-            &mesh,
+            &gpu_mesh,
             &scene.camera,
             16,
             12,
@@ -114,13 +147,27 @@ fn invalid_settings_are_typed_errors() {
             },
         )
         .expect("peel");
-    assert!(matches!(
-        pass.run(&v.gpu, &depth_only, &scene.camera, &base),
-        Err(AoError::MissingInput(_))
-    ));
-    // After all of that the context still works.
-    let ok = pass.run(&v.gpu, &g, &scene.camera, &base).expect("still usable");
-    drop((ok, g, depth_only, mesh, peeler, pass));
+    let view = depth_only.view();
+    let without_normals = layers_desc(&view, &base);
+    let r = AoPipeline::new(&v.gpu, &without_normals).err();
+    assert!(matches!(r, Some(PipelineError::InvalidDesc(_))), "{r:?}");
+    let with_normals = PipelineDesc {
+        input: InputDesc::Layers {
+            max_layers: 4,
+            normals: true,
+        },
+        ..without_normals
+    };
+    let mut layers = AoPipeline::new(&v.gpu, &with_normals).expect("pipeline");
+    let r = layers
+        .render(&FrameInputs::new(&scene.camera, Source::Layers(&view)))
+        .err();
+    assert!(matches!(r, Some(PipelineError::InvalidInput(_))), "{r:?}");
+    // After all of that the context and the pipeline still work.
+    p.render(&mesh.frame(&scene.camera)).expect("still usable");
+    assert!(read_ao(&v.gpu, &p).iter().any(|&k| k < 1.0));
+    drop((p, layers, mesh, gpu_mesh, peeler));
+    drop(depth_only);
     v.finish();
 }
 
@@ -134,67 +181,68 @@ fn resident_bytes() -> Option<u64> {
 #[test]
 fn soak_1000_frames_with_reconfiguration_stays_flat() {
     let v = Validated::new();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
-    let dual = DualPass::new(&v.gpu).expect("dual");
-    let mut temporal = TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal");
     let scenes: Vec<_> = ["cornell", "nested", "halo"]
         .iter()
         .map(|n| {
             let s = builtin(n).expect("scene");
-            let mesh = GpuMesh::upload(&v.gpu, &s.scene.flatten()).expect("mesh");
+            let mesh = Mesh::upload(&v.gpu, &s.scene.flatten());
             (s, mesh)
         })
         .collect();
     let baseline_allocations = v.gpu.live_allocations();
     let sizes = [(24u32, 16u32), (17, 13), (32, 24)];
+    let mut pipeline: Option<AoPipeline> = None;
     let mut rss_after_warmup = None;
     let mut rss_max = 0;
     for frame in 0..1000u32 {
-        // Reconfigure every 10 frames: method, layer count, resolution, size and scene.
+        // Reconfigure every 10 frames: method, layer count, resolution, size and scene, with
+        // the temporal filter on throughout; a new scene is a camera cut.
         let era = frame / 10;
         let method = AoMethod::ALL[(era % 4) as usize];
         let layers = [1, 2, 4][(era % 3) as usize];
         let (w, h) = sizes[(era % 3) as usize];
         let (scene, mesh) = &scenes[(era % 3) as usize];
-        let peel = PeelSettings {
-            max_layers: layers,
-            min_separation: 0.0,
-            normals: method.uses_normals(),
+        let desc = PipelineDesc {
+            resolution: if era % 2 == 0 {
+                Resolution::Full
+            } else {
+                Resolution::dual()
+            },
+            temporal: Some(TemporalSettings::default()),
+            ..PipelineDesc::for_mesh(w, h, AoSettings::new(method, Preset::Low, scene.radius), layers)
         };
-        let g = peeler
-            .peel(&v.gpu, mesh, &scene.camera, w, h, &peel)
-            .expect("peel");
-        let mut settings = AoSettings::new(method, Preset::Low, scene.radius);
-        settings.frame_index = frame;
-        let out = if era % 2 == 0 {
-            pass.run(&v.gpu, &g, &scene.camera, &settings).expect("ao")
-        } else {
-            dual.run(
-                &v.gpu,
-                &pass,
-                &g,
-                &scene.camera,
-                &settings,
-                &DualSettings::default(),
-            )
-            .expect("dual")
+        let p = match &mut pipeline {
+            Some(p) => {
+                if frame % 10 == 0 {
+                    p.reconfigure(&desc).expect("reconfigure");
+                }
+                p
+            }
+            none => none.insert(AoPipeline::new(&v.gpu, &desc).expect("pipeline")),
         };
-        let filtered = temporal.apply(&v.gpu, &out, &g, &scene.camera).expect("temporal");
+        let inputs = FrameInputs {
+            camera_cut: frame % 10 == 0,
+            ..mesh.frame(&scene.camera)
+        };
+        p.render(&inputs).expect("frame");
         if frame % 97 == 0 {
-            let values = v.gpu.read_image_f32(&filtered.image, 0).expect("read");
+            let values = read_ao(&v.gpu, p);
             assert!(
                 values.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)),
                 "frame {frame}"
             );
         }
-        drop((filtered, out, g));
-        // Everything of the frame is freed; only the temporal history remains: two alternating
-        // slots of four images each (AO, depth, normal, frame count).
-        let live = v.gpu.live_allocations();
+        // Device memory: the frame's resources, and for one frame after a change of plan what
+        // it retired; once an era's layer count has settled, exactly what the plan lists.
+        let live = v.gpu.live_allocations() - baseline_allocations;
+        let plan = p.plan();
+        let planned = plan.images.len() + plan.buffers.len();
+        if frame % 10 == 9 {
+            assert_eq!(live, planned, "frame {frame}: {:?}", v.gpu.live_allocation_list());
+        }
         assert!(
-            live <= baseline_allocations + 2 * 4,
-            "frame {frame}: {live} allocations live"
+            live <= 2 * planned,
+            "frame {frame}: {live} allocations live, {planned} planned"
         );
         if let Some(rss) = resident_bytes() {
             if frame == 100 {
@@ -214,7 +262,13 @@ fn soak_1000_frames_with_reconfiguration_stays_flat() {
             "resident memory grew by {growth} bytes after warm-up"
         );
     }
-    drop((temporal, dual, pass, peeler, scenes));
+    drop(pipeline);
+    assert_eq!(
+        v.gpu.live_allocations(),
+        baseline_allocations,
+        "the pipeline left allocations"
+    );
+    drop(scenes);
     v.finish();
 }
 
@@ -223,7 +277,7 @@ fn two_contexts_on_two_threads() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<Gpu>();
     assert_send_sync::<DepthPeeler>();
-    assert_send_sync::<AoPass>();
+    assert_send_sync::<AoPipeline>();
     assert_send_sync::<layered_ao::vk::Image>();
     let run = |name: &'static str| {
         std::thread::spawn(move || {
@@ -234,26 +288,17 @@ fn two_contexts_on_two_threads() {
             .expect("gpu");
             let monitor = gpu.validation().expect("monitor");
             let scene = builtin(name).expect("scene");
-            let mesh = GpuMesh::upload(&gpu, &scene.scene.flatten()).expect("mesh");
-            let peeler = DepthPeeler::new(&gpu).expect("peeler");
-            let pass = AoPass::new(&gpu).expect("ao");
+            let mesh = Mesh::upload(&gpu, &scene.scene.flatten());
+            let settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius);
+            let mut p =
+                AoPipeline::new(&gpu, &PipelineDesc::for_mesh(32, 24, settings, 4)).expect("pipeline");
             let mut mean = 0.0;
             for _ in 0..10 {
-                let g = peeler
-                    .peel(&gpu, &mesh, &scene.camera, 32, 24, &PeelSettings::default())
-                    .expect("peel");
-                let out = pass
-                    .run(
-                        &gpu,
-                        &g,
-                        &scene.camera,
-                        &AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius),
-                    )
-                    .expect("ao");
-                let values = gpu.read_image_f32(&out.image, 0).expect("read");
+                p.render(&mesh.frame(&scene.camera)).expect("frame");
+                let values = read_ao(&gpu, &p);
                 mean = values.iter().sum::<f32>() / values.len() as f32;
             }
-            drop((mesh, peeler, pass, gpu));
+            drop((mesh, p, gpu));
             (mean, monitor.counts().total())
         })
     };
@@ -271,15 +316,23 @@ fn two_contexts_on_two_threads() {
 /// backed by host memory); a discrete GPU's driver may refuse first, with `Allocation`.
 #[test]
 fn device_memory_exhaustion_is_typed_and_recoverable() {
-    use layered_ao::ao::AoTargets;
     use layered_ao::vk::{ash::vk, Buffer, Image, ImageDesc, MemoryLocation, VkError};
     let v = Validated::new();
     let heap = v.gpu.device_heap_bytes();
     assert!(heap > 0, "the device reports a heap");
     let scene = builtin("cornell").expect("scene");
-    let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+    let flat = scene.scene.flatten();
+    let gpu_mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+    let mesh = Mesh::upload(&v.gpu, &flat);
     let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
+    let desc = PipelineDesc::for_mesh(
+        32,
+        24,
+        AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius),
+        4,
+    );
+    // A pipeline made while memory is plentiful, to resize once it is not.
+    let mut running = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
     let held_at_start = v.gpu.device_bytes_held();
     let allocations_at_start = v.gpu.live_allocations();
     let out_of_memory = |e: &VkError| matches!(e, VkError::OutOfDeviceMemory { .. } | VkError::Allocation(_));
@@ -322,44 +375,67 @@ fn device_memory_exhaustion_is_typed_and_recoverable() {
         held.len()
     );
 
-    // With the heap full, the crate's passes refuse with typed errors and leave nothing behind.
+    // With the heap full, the crate refuses with typed errors and leaves nothing behind: the
+    // host-driven peel, a new pipeline, and a running pipeline's resize (which keeps its size).
     let live_full = v.gpu.live_allocations();
-    let peel = peeler.peel(&v.gpu, &mesh, &scene.camera, 8192, 8192, &PeelSettings::default());
+    let peel = peeler.peel(
+        &v.gpu,
+        &gpu_mesh,
+        &scene.camera,
+        8192,
+        8192,
+        &PeelSettings::default(),
+    );
     assert!(
         matches!(&peel, Err(PeelError::Vk(e)) if out_of_memory(e)),
         "peel with a full heap: {:?}",
         peel.as_ref().err()
     );
-    let targets = AoTargets::new(&v.gpu, 8192, 8192, true);
+    let big = PipelineDesc {
+        width: 8192,
+        height: 8192,
+        ..desc
+    };
+    let made = AoPipeline::new(&v.gpu, &big);
     assert!(
-        matches!(&targets, Err(AoError::Vk(e)) if out_of_memory(e)),
-        "AO targets with a full heap: {:?}",
-        targets.as_ref().err()
+        matches!(&made, Err(PipelineError::Vk(e)) if out_of_memory(e)),
+        "pipeline with a full heap: {:?}",
+        made.as_ref().err()
+    );
+    let resized = running.resize(8192, 8192);
+    assert!(
+        matches!(&resized, Err(PipelineError::Vk(e)) if out_of_memory(e)),
+        "resize with a full heap: {resized:?}"
+    );
+    assert_eq!(
+        (running.desc().width, running.desc().height),
+        (32, 24),
+        "a refused size keeps the old one"
     );
     assert_eq!(
         v.gpu.live_allocations(),
         live_full,
         "a refused request left an allocation"
     );
+    running
+        .render(&mesh.frame(&scene.camera))
+        .expect("the old size still renders");
 
-    // Freed, the same context peels and computes AO as usual.
+    // Freed, the same context and pipeline go on as usual.
     drop(held);
     assert_eq!(v.gpu.device_bytes_held(), held_at_start);
     assert_eq!(v.gpu.live_allocations(), allocations_at_start);
     let g = peeler
-        .peel(&v.gpu, &mesh, &scene.camera, 32, 24, &PeelSettings::default())
+        .peel(&v.gpu, &gpu_mesh, &scene.camera, 32, 24, &PeelSettings::default())
         .expect("peel after recovery");
-    let ao = pass
-        .run(
-            &v.gpu,
-            &g,
-            &scene.camera,
-            &AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius),
-        )
+    running.resize(48, 36).expect("resize after recovery");
+    running
+        .render(&mesh.frame(&scene.camera))
         .expect("AO after recovery");
-    let values = v.gpu.read_image_f32(&ao.image, 0).expect("read");
+    let values = read_ao(&v.gpu, &running);
+    assert_eq!(values.len(), 48 * 36);
     assert!(values.iter().all(|k| (0.0..=1.0).contains(k)));
     assert!(values.iter().any(|k| *k < 1.0), "the room occludes somewhere");
-    drop((ao, g, mesh, peeler, pass));
+    drop((running, g, mesh, gpu_mesh, peeler));
     v.finish();
 }
