@@ -1,20 +1,22 @@
-//! Dual resolution on lavapipe, validated: close to full resolution against the reference,
-//! no bleeding across a depth step in the upsample, and odd or one-pixel-wide sizes.
+//! Dual resolution through the pipeline on lavapipe, validated: close to full resolution
+//! against the reference, a downsample that copies one real texel's stack per 2x2 block, no
+//! bleeding across a depth step in the upsample, and odd or one-pixel-wide sizes.
 #![cfg(feature = "reference")]
 
 mod common;
 
+use common::frames::{read_ao, Mesh};
 use common::Validated;
 use glam::{DMat4, Vec3};
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
+use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
-use layered_ao::dual::{half_size, DualPass, DualSettings};
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
+use layered_ao::dual::{half_size, DualSettings};
+use layered_ao::pipeline::{AoPipeline, PipelineDesc, Resolution};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, ReferenceSettings};
 use layered_ao::scene::builtin::{builtin, quad_mesh};
 use layered_ao::scene::{Node, Scene};
-use layered_ao::vk::ash::vk;
+use layered_ao::vk::{Gpu, Image};
 
 fn persp() -> Projection {
     Projection::Perspective {
@@ -25,12 +27,49 @@ fn persp() -> Projection {
     }
 }
 
+fn read(gpu: &Gpu, image: Option<&Image>, what: &str) -> Vec<f32> {
+    let image = image.unwrap_or_else(|| panic!("{what} is planned"));
+    gpu.read_image_f32(image, 0).expect("readback")
+}
+
+/// The downsample's rule, on the host: of each 2x2 block (clamped at odd edges) the texel
+/// whose layer-0 linear depth is the second smallest (the smallest when the second is empty),
+/// sorted as the shader sorts; every half-resolution layer is that texel's layer.
+fn chosen_texels(depth0: &[f32], (w, h): (u32, u32)) -> Vec<usize> {
+    let (hw, hh) = (half_size(w), half_size(h));
+    let mut chosen = Vec::new();
+    for hy in 0..hh {
+        for hx in 0..hw {
+            let mut block: Vec<(f32, usize)> = (0..4u32)
+                .map(|i| {
+                    let (x, y) = ((2 * hx + (i & 1)).min(w - 1), (2 * hy + (i >> 1)).min(h - 1));
+                    let j = (y * w + x) as usize;
+                    let s = depth0[j];
+                    (
+                        if s.is_infinite() || s.is_nan() {
+                            f32::INFINITY
+                        } else {
+                            s.abs()
+                        },
+                        j,
+                    )
+                })
+                .collect();
+            // A stable sort: equal keys keep their order, as in the shader's bubble sort.
+            block.sort_by(|a, b| a.0.total_cmp(&b.0));
+            chosen.push(if block[1].0.is_infinite() {
+                block[0].1
+            } else {
+                block[1].1
+            });
+        }
+    }
+    chosen
+}
+
 #[test]
-fn dual_stays_close_to_full_resolution_on_cornell_and_halo() {
+fn dual_stays_close_to_full_resolution_and_downsamples_real_texels() {
     let v = Validated::new();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
-    let dual = DualPass::new(&v.gpu).expect("dual");
     // Odd size on purpose: the last half-resolution row and column cover one full-res pixel.
     // 161 x 121 rather than smaller: at 97 x 73 a crease is two or three pixels wide and the
     // half-resolution term's own darkening there (cornell bias -0.016) is most of the error.
@@ -47,24 +86,25 @@ fn dual_stays_close_to_full_resolution_on_cornell_and_halo() {
             &ReferenceSettings::new(scene.radius, 256),
         )
         .expect("reference");
-        let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
-        let g = peeler
-            .peel(&v.gpu, &mesh, &scene.camera, w, h, &PeelSettings::default())
-            .expect("peel");
+        let mesh = Mesh::upload(&v.gpu, &flat);
         let settings = AoSettings::new(AoMethod::SsaoNormal, Preset::High, scene.radius);
-        let full = pass.run(&v.gpu, &g, &scene.camera, &settings).expect("full");
-        let half = dual
-            .run(
-                &v.gpu,
-                &pass,
-                &g,
-                &scene.camera,
-                &settings,
-                &DualSettings::default(),
-            )
-            .expect("dual");
-        let full_ao = v.gpu.read_image_f32(&full.image, 0).expect("read");
-        let dual_ao = v.gpu.read_image_f32(&half.image, 0).expect("read");
+        let full_desc = PipelineDesc::for_mesh(w, h, settings, 4);
+        let mut full = AoPipeline::new(&v.gpu, &full_desc).expect("full");
+        full.render(&mesh.frame(&scene.camera)).expect("full frame");
+        let mut dual = AoPipeline::new(
+            &v.gpu,
+            &PipelineDesc {
+                resolution: Resolution::dual(),
+                ..full_desc
+            },
+        )
+        .expect("dual");
+        let recorded = dual
+            .render(&mesh.frame(&scene.camera))
+            .expect("dual frame")
+            .layers;
+        let full_ao = read_ao(&v.gpu, &full);
+        let dual_ao = read_ao(&v.gpu, &dual);
         assert!(dual_ao.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)));
         let full_rmse = error_metrics(&full_ao, &reference).expect("metrics").rmse;
         let dual_rmse = error_metrics(&dual_ao, &reference).expect("metrics").rmse;
@@ -82,9 +122,34 @@ fn dual_stays_close_to_full_resolution_on_cornell_and_halo() {
             dual_rmse <= 1.5 * full_rmse,
             "{name}: dual {dual_rmse} vs full {full_rmse}"
         );
-        drop((g, mesh, full, half));
+        // The downsample copies each block's chosen texel, every layer of it, bit for bit:
+        // never an average, never layers of two different view rays.
+        let g = dual.gbuffer();
+        assert_eq!(g.layers.len() as u32, recorded);
+        let layers: Vec<Vec<f32>> = g
+            .layers
+            .iter()
+            .map(|l| v.gpu.read_image_f32(l.depth, 0).expect("read"))
+            .collect();
+        let chosen = chosen_texels(&layers[0], (w, h));
+        for (k, layer) in layers.iter().enumerate() {
+            let half = read(
+                &v.gpu,
+                dual.planned_image(&format!("half depth layer {k}")),
+                "half depth",
+            );
+            let differ = chosen
+                .iter()
+                .zip(&half)
+                .filter(|(&j, d)| layer[j].to_bits() != d.to_bits())
+                .count();
+            assert_eq!(
+                differ, 0,
+                "{name}: half depth layer {k} differs from the chosen texels"
+            );
+        }
+        drop((full, dual, mesh));
     }
-    drop((peeler, pass, dual));
     v.finish();
 }
 
@@ -120,74 +185,92 @@ fn step_scene() -> (Scene, Camera) {
 fn upsample_keeps_each_side_of_a_depth_step() {
     let v = Validated::new();
     let (scene, camera) = step_scene();
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let dual = DualPass::new(&v.gpu).expect("dual");
-    let mesh = GpuMesh::upload(&v.gpu, &scene.flatten()).expect("mesh");
-    // Odd width: the step falls inside a 2x2 block, the case where averaging would bleed.
+    let mesh = Mesh::upload(&v.gpu, &scene.flatten());
+    // Odd width: the step falls inside a 2x2 block, the case where averaging would bleed. A
+    // radius that reaches from the far quad to the near quad's edge, 2 in front of it: the far
+    // side is occluded along the step, the near side is not.
     let (w, h) = (63, 40);
-    let g = peeler
-        .peel(
-            &v.gpu,
-            &mesh,
-            &camera,
-            w,
-            h,
-            &PeelSettings {
-                max_layers: 1,
-                ..Default::default()
-            },
-        )
-        .expect("peel");
-    let mut ms = 0.0;
+    let desc = PipelineDesc {
+        resolution: Resolution::dual(),
+        ..PipelineDesc::for_mesh(w, h, AoSettings::new(AoMethod::Gtao, Preset::Medium, 3.0), 1)
+    };
+    let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    p.render(&mesh.frame(&camera)).expect("frame");
     let (hw, hh) = (half_size(w), half_size(h));
-    let half = dual
-        .downsample_layers(&v.gpu, &g, hw, hh, true, &mut ms)
-        .expect("downsample");
-    let half_depth = half.read_layer(&v.gpu, 0).expect("half depth").depth;
-    // Half-res AO: 0.2 on the near side, 0.9 on the far side, decided by the kept depth.
-    let (near_ao, far_ao) = (0.2f32, 0.9f32);
-    let half_values: Vec<f32> = half_depth
-        .iter()
-        .map(|d| if *d < 3.0 { near_ao } else { far_ao })
-        .collect();
-    let usage = vk::ImageUsageFlags::SAMPLED;
-    let half_ao = v
+    let depth = v
         .gpu
-        .upload_image_f32(&half_values, hw, hh, usage, "half ao")
-        .expect("upload");
-    let small_ao = v
-        .gpu
-        .upload_image_f32(&vec![1.0; (w * h) as usize], w, h, usage, "small ao")
-        .expect("upload");
-    let (out, _) = dual
-        .upsample(
-            &v.gpu,
-            &g.layers[0],
-            &half.layers[0],
-            &half_ao,
-            &small_ao,
-            &DualSettings::default(),
-        )
-        .expect("upsample");
-    let values = v.gpu.read_image_f32(&out, 0).expect("read");
-    let depth = g.read_layer(&v.gpu, 0).expect("depth").depth;
-    let (mut near_px, mut far_px) = (0, 0);
-    for (i, (k, d)) in values.iter().zip(&depth).enumerate() {
-        let expected = if *d < 3.0 { near_ao } else { far_ao };
-        // The depth weight across the step is exp(-(relative gap 0.5..1) / 0.02) < 1e-10, so
-        // each side keeps its own value to float precision.
-        assert!(
-            (k - expected).abs() < 1e-4,
-            "pixel {i}: {k} at depth {d}, expected {expected}"
-        );
-        if *d < 3.0 {
-            near_px += 1
-        } else {
-            far_px += 1
+        .read_image_f32(p.gbuffer().layers[0].depth, 0)
+        .expect("read");
+    let half_depth = read(&v.gpu, p.planned_image("half depth layer 0"), "half depth");
+    let half_ao = read(&v.gpu, p.planned_image("half ao"), "half ao");
+    let small = read(&v.gpu, p.planned_image("small-radius ao"), "small-radius ao");
+    let out = read_ao(&v.gpu, &p);
+    // Each full-resolution pixel blends its 2x2 nearest half-resolution texels (upsample.comp).
+    // Across the step the depth weight is exp(-(relative gap 0.5..1) / 0.02) < 1e-10, so the
+    // large-radius term of a pixel lies between the values of the texels on its own side, and
+    // the output, min(large, small), accordingly: a blend across the step would leave that
+    // range wherever the two sides differ.
+    let (mut near_px, mut far_px, mut telling) = (0, 0, 0);
+    let mut worst = 0.0f32;
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            let d = depth[i].abs();
+            if !d.is_finite() {
+                continue;
+            }
+            let (hx, hy) = ((x as f32 + 0.5) * 0.5 - 0.5, (y as f32 + 0.5) * 0.5 - 0.5);
+            let (h0x, h0y) = (hx.floor() as i64, hy.floor() as i64);
+            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            let (mut other_lo, mut other_hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            for (ox, oy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let tx = (h0x + ox).clamp(0, hw as i64 - 1) as u32;
+                let ty = (h0y + oy).clamp(0, hh as i64 - 1) as u32;
+                let j = (ty * hw + tx) as usize;
+                let value = half_ao[j];
+                if (half_depth[j].abs() - d).abs() / d < 0.1 {
+                    (lo, hi) = (lo.min(value), hi.max(value));
+                } else {
+                    (other_lo, other_hi) = (other_lo.min(value), other_hi.max(value));
+                }
+            }
+            if d < 3.0 {
+                near_px += 1;
+            } else {
+                far_px += 1;
+            }
+            if !lo.is_finite() {
+                // No texel kept this pixel's surface: the closest depth decides (not checked).
+                continue;
+            }
+            let (expect_lo, expect_hi) = (lo.min(small[i]), hi.min(small[i]));
+            let off = (expect_lo - out[i]).max(out[i] - expect_hi).max(0.0);
+            worst = worst.max(off);
+            assert!(
+                off < 1e-5,
+                "pixel {x},{y} at depth {d}: {} outside its side's [{expect_lo}, {expect_hi}]",
+                out[i]
+            );
+            // A pixel where a blend across the step would show.
+            let other = [other_lo, other_hi].map(|o| o.min(small[i]));
+            if other_lo.is_finite()
+                && other
+                    .iter()
+                    .any(|o| (o - expect_lo).abs().min((o - expect_hi).abs()) > 0.05)
+            {
+                telling += 1;
+            }
         }
     }
+    println!(
+        "step: {near_px} near px, {far_px} far px, {telling} px where a blend would show, worst {worst:e}"
+    );
     assert!(near_px > 0 && far_px > 0, "both sides are on screen");
-    drop((g, half, half_ao, small_ao, out, mesh, peeler, dual));
+    assert!(
+        telling >= h as usize,
+        "the sides differ along the whole step: {telling} px"
+    );
+    drop((p, mesh));
     v.finish();
 }
 
@@ -195,33 +278,27 @@ fn upsample_keeps_each_side_of_a_depth_step() {
 fn odd_and_one_pixel_wide_sizes_give_finite_output() {
     let v = Validated::new();
     let scene = builtin("spheres").expect("scene");
-    let peeler = DepthPeeler::new(&v.gpu).expect("peeler");
-    let pass = AoPass::new(&v.gpu).expect("ao");
-    let dual = DualPass::new(&v.gpu).expect("dual");
-    let mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+    let mesh = Mesh::upload(&v.gpu, &scene.scene.flatten());
+    let settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius);
+    let mut p = AoPipeline::new(
+        &v.gpu,
+        &PipelineDesc {
+            resolution: Resolution::Dual(DualSettings::default()),
+            ..PipelineDesc::for_mesh(8, 8, settings, 4)
+        },
+    )
+    .expect("pipeline");
     for (w, h) in [(641, 479), (1, 37), (37, 1), (1, 1), (3, 2)] {
-        let g = peeler
-            .peel(&v.gpu, &mesh, &scene.camera, w, h, &PeelSettings::default())
-            .expect("peel");
-        let settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius);
-        let out = dual
-            .run(
-                &v.gpu,
-                &pass,
-                &g,
-                &scene.camera,
-                &settings,
-                &DualSettings::default(),
-            )
-            .expect("dual");
-        assert_eq!((out.image.width, out.image.height), (w, h));
-        let values = v.gpu.read_image_f32(&out.image, 0).expect("read");
+        p.resize(w, h).expect("resize");
+        p.render(&mesh.frame(&scene.camera)).expect("dual");
+        let image = p.ao_image();
+        assert_eq!((image.width, image.height), (w, h));
+        let values = read_ao(&v.gpu, &p);
         assert!(
             values.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)),
             "{w}x{h}"
         );
-        drop((g, out));
     }
-    drop((mesh, peeler, pass, dual));
+    drop((p, mesh));
     v.finish();
 }
