@@ -1,5 +1,6 @@
 //! The AO kernels and the bilateral blur on the GPU, validated (synchronization validation on;
 //! any message fails a test), against exact expectations and the CPU ray-traced reference.
+//! Every frame is the pipeline's own ([`AoPipeline`] over the crate's peel of the scene).
 //!
 //! - `plane`: one plane must come out unoccluded (k_A >= 0.99) for every method and preset.
 //! - Every method on every built-in scene writes finite values in [0, 1], and exactly 1 on sky.
@@ -8,7 +9,7 @@
 //!   kernels are deterministic, so the margin only absorbs driver rounding and small tuning,
 //!   and a kernel that loses a quarter of its accuracy fails.
 //! - `halo` and `thin`: with four layers the RMSE and the edge-band RMSE are at least 30% below
-//!   the single-layer ones for every method (issue 5's multi-layer target).
+//!   the single-layer ones for every method (the multi-layer target).
 //! - The blur does not cross a depth edge and does reduce noise: on a rendered step edge (two
 //!   parallel quads at different depths side by side) and on a synthetic noisy image whose two
 //!   halves lie at different depths.
@@ -18,12 +19,14 @@
 
 mod common;
 
+use common::frames::{mesh_desc, Frames, Mesh};
 use common::Validated;
 use glam::{DMat4, Vec3};
 use layered_ao::ao::blur::{BlurPass, BlurTargets, SCRATCH_USAGE};
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, BlurSettings, Preset};
+use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
-use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
+use layered_ao::peel::LayerData;
+use layered_ao::pipeline::AoPipeline;
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, ReferenceImage, ReferenceSettings};
 use layered_ao::scene::builtin::{builtin, quad_mesh, BuiltinScene, BUILTIN_NAMES};
@@ -40,61 +43,57 @@ const MEASURE: (u32, u32) = (64, 48);
 /// below every RMSE bound, so the bounds measure the kernels and not the reference's noise.
 const REFERENCE_RAYS: u32 = 256;
 
-/// A GPU with the peeling and AO pipelines.
-struct Rig {
-    v: Validated,
-    peeler: DepthPeeler,
-    pass: AoPass,
+/// One view of a scene through one pipeline: the crate's own peel of `layers` layers (with or
+/// without normals) at `size`, re-rendered with whatever AO settings a check asks for.
+struct View<'a> {
+    mesh: Mesh,
+    camera: &'a Camera,
+    size: (u32, u32),
+    layers: u32,
+    normals: bool,
+    frames: Frames,
 }
 
-impl Rig {
-    fn new() -> Self {
-        let v = Validated::new();
-        let peeler = DepthPeeler::new(&v.gpu).expect("peeling pipelines");
-        let pass = AoPass::new(&v.gpu).expect("AO pipelines");
-        Self { v, peeler, pass }
-    }
-
-    fn gpu(&self) -> &Gpu {
-        &self.v.gpu
-    }
-
-    fn peel(
-        &self,
+impl<'a> View<'a> {
+    fn new(
+        gpu: &Gpu,
         scene: &Scene,
-        camera: &Camera,
+        camera: &'a Camera,
         size: (u32, u32),
         layers: u32,
         normals: bool,
-    ) -> LayeredGBuffer {
-        let mesh = GpuMesh::upload(self.gpu(), &scene.flatten()).expect("mesh upload");
-        self.peeler
-            .peel(
-                self.gpu(),
-                &mesh,
-                camera,
-                size.0,
-                size.1,
-                &PeelSettings {
-                    max_layers: layers,
-                    normals,
-                    ..Default::default()
-                },
-            )
-            .expect("peel")
+    ) -> Self {
+        Self {
+            mesh: Mesh::upload(gpu, &scene.flatten()),
+            camera,
+            size,
+            layers,
+            normals,
+            frames: Frames::new(),
+        }
     }
 
-    fn ao(&self, gbuffer: &LayeredGBuffer, camera: &Camera, settings: &AoSettings) -> Vec<f32> {
-        let out = self
-            .pass
-            .run(self.gpu(), gbuffer, camera, settings)
-            .expect("AO run");
-        self.gpu().read_image_f32(&out.image, 0).expect("AO readback")
+    fn ao(&mut self, gpu: &Gpu, settings: &AoSettings) -> Vec<f32> {
+        let desc = mesh_desc(self.size.0, self.size.1, settings, self.layers, self.normals);
+        self.frames.ao(gpu, &desc, &self.mesh.frame(self.camera))
     }
 
-    fn finish(self) {
-        drop((self.peeler, self.pass));
-        self.v.finish();
+    fn pipeline(&self) -> &AoPipeline {
+        self.frames.pipeline().expect("a frame was rendered")
+    }
+
+    /// Layer 0 of the last frame's G-buffer.
+    fn layer0(&self, gpu: &Gpu) -> LayerData {
+        self.pipeline()
+            .gbuffer()
+            .read_layer(gpu, 0)
+            .expect("layer 0 readback")
+    }
+
+    /// Layers with coverage in the last frame whose counts were read back.
+    fn layers_covered(&self) -> usize {
+        let coverage = self.pipeline().coverage_px().expect("counts read back");
+        coverage.iter().take_while(|&&c| c > 0).count()
     }
 }
 
@@ -125,21 +124,22 @@ fn rmse(ao: &[f32], r: &ReferenceImage) -> f64 {
 
 #[test]
 fn plane_is_unoccluded_for_every_method_and_preset() {
-    let rig = Rig::new();
+    let v = Validated::new();
     let b = scene("plane");
     let mut failures = Vec::new();
     {
-        let g = rig.peel(&b.scene, &b.camera, SMALL, 1, true);
-        let sky = sky_mask(&rig, &g);
+        let mut view = View::new(&v.gpu, &b.scene, &b.camera, SMALL, 1, true);
+        let mut sky = None;
         for method in AoMethod::ALL {
             for preset in Preset::ALL {
                 for blur in [None, Some(BlurSettings::default())] {
                     let mut s = AoSettings::new(method, preset, b.radius);
                     s.blur = blur;
-                    let ao = rig.ao(&g, &b.camera, &s);
+                    let ao = view.ao(&v.gpu, &s);
+                    let sky = sky.get_or_insert_with(|| sky_mask(&v.gpu, &view));
                     let (low, min) = ao
                         .iter()
-                        .zip(&sky)
+                        .zip(sky.iter())
                         .filter(|(_, sky)| !**sky)
                         .fold((0, f32::INFINITY), |(n, m), (a, _)| {
                             (n + (*a < 0.99) as usize, m.min(*a))
@@ -158,50 +158,58 @@ fn plane_is_unoccluded_for_every_method_and_preset() {
             }
         }
     }
-    rig.finish();
+    v.finish();
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// True where layer 0 has no surface.
-fn sky_mask(rig: &Rig, g: &LayeredGBuffer) -> Vec<bool> {
-    let layer = g.read_layer(rig.gpu(), 0).expect("layer 0 readback");
-    layer.depth.iter().map(|d| d.is_infinite()).collect()
+/// True where layer 0 of the view's last frame has no surface.
+fn sky_mask(gpu: &Gpu, view: &View<'_>) -> Vec<bool> {
+    view.layer0(gpu).depth.iter().map(|d| d.is_infinite()).collect()
 }
 
 #[test]
 fn every_method_writes_finite_values_in_range_and_one_on_sky() {
-    let rig = Rig::new();
+    let v = Validated::new();
     let mut failures = Vec::new();
     for &name in BUILTIN_NAMES {
         let b = scene(name);
-        let with_normals = rig.peel(&b.scene, &b.camera, SMALL, 4, true);
+        let mut with_normals = View::new(&v.gpu, &b.scene, &b.camera, SMALL, 4, true);
         // Crytek SSAO needs no normals and its G-buffer may have none: the blur must cope.
-        let depth_only = rig.peel(&b.scene, &b.camera, SMALL, 4, false);
-        let sky = sky_mask(&rig, &with_normals);
+        let mut depth_only = View::new(&v.gpu, &b.scene, &b.camera, SMALL, 4, false);
+        let mut sky = None;
         let mut runs = Vec::new();
         for method in AoMethod::ALL {
             for blur in [None, Some(BlurSettings::default())] {
-                runs.push((method, blur, &with_normals));
+                runs.push((method, blur, true));
             }
         }
         for blur in [None, Some(BlurSettings::default())] {
-            runs.push((AoMethod::Ssao, blur, &depth_only));
+            runs.push((AoMethod::Ssao, blur, false));
         }
-        for (method, blur, g) in runs {
+        for (method, blur, normals) in runs {
             let mut s = AoSettings::new(method, Preset::Medium, b.radius);
             s.blur = blur;
-            let ao = rig.ao(g, &b.camera, &s);
+            let view = if normals {
+                &mut with_normals
+            } else {
+                &mut depth_only
+            };
+            let ao = view.ao(&v.gpu, &s);
+            let sky = sky.get_or_insert_with(|| sky_mask(&v.gpu, view));
             let label = format!(
-                "{name} {} blur={} normals={}",
+                "{name} {} blur={} normals={normals}",
                 method.name(),
-                blur.is_some(),
-                g.layers[0].normal.is_some()
+                blur.is_some()
             );
             let bad = ao
                 .iter()
                 .filter(|a| !(a.is_finite() && (0.0..=1.0).contains(*a)))
                 .count();
-            let bad_sky = ao.iter().zip(&sky).filter(|(a, sky)| **sky && **a != 1.0).count();
+            let bad_sky = ao
+                .iter()
+                .zip(sky.iter())
+                .filter(|(a, sky)| **sky && **a != 1.0)
+                .count();
             if bad + bad_sky > 0 {
                 failures.push(format!(
                     "{label}: {bad} values not finite in [0, 1], {bad_sky} sky pixels not 1"
@@ -209,7 +217,7 @@ fn every_method_writes_finite_values_in_range_and_one_on_sky() {
             }
         }
     }
-    rig.finish();
+    v.finish();
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
@@ -219,37 +227,41 @@ fn every_method_writes_finite_values_in_range_and_one_on_sky() {
 /// RMSE bounds against the reference at [`MEASURE`] size, four layers, preset medium, no blur:
 /// the RMSE measured on lavapipe (in the comment) plus 25%, rounded up. The reference's mean
 /// standard error is 0.006 on `spheres` and 0.013 on `cornell`, so even the tightest bound is
-/// several times the reference's own noise.
+/// several times the reference's own noise. Both scenes have three layers, so the fourth
+/// recorded layer is the empty probe, which tells hbao and gtao that a last surface has
+/// nothing behind it (the host-driven peel, which stops before it, measured cornell hbao
+/// 0.0535 and gtao 0.0519). ssao-normal on `spheres` keeps the bound set when it measured
+/// 0.0289, 22% above today's figure.
 fn rmse_bound(scene: &str, method: AoMethod) -> f64 {
     match (scene, method) {
         // Crytek SSAO estimates the fraction of a ball inside matter, not the visibility of
         // rays: the least accurate method by construction.
         ("spheres", AoMethod::Ssao) => 0.11,        // measured 0.0871
-        ("spheres", AoMethod::SsaoNormal) => 0.037, // measured 0.0289
+        ("spheres", AoMethod::SsaoNormal) => 0.037, // measured 0.0304
         ("spheres", AoMethod::Hbao) => 0.044,       // measured 0.0352
         ("spheres", AoMethod::Gtao) => 0.042,       // measured 0.0331
         ("cornell", AoMethod::Ssao) => 0.155,       // measured 0.1224
-        ("cornell", AoMethod::SsaoNormal) => 0.062, // measured 0.0488
-        ("cornell", AoMethod::Hbao) => 0.067,       // measured 0.0535
-        ("cornell", AoMethod::Gtao) => 0.065,       // measured 0.0519
+        ("cornell", AoMethod::SsaoNormal) => 0.061, // measured 0.0483
+        ("cornell", AoMethod::Hbao) => 0.067,       // measured 0.0532
+        ("cornell", AoMethod::Gtao) => 0.065,       // measured 0.0515
         _ => unreachable!("no bound for {scene} {}", method.name()),
     }
 }
 
 #[test]
 fn error_against_the_reference_is_bounded() {
-    let rig = Rig::new();
+    let v = Validated::new();
     let mut failures = Vec::new();
     for name in ["spheres", "cornell"] {
         let b = scene(name);
         let r = reference(&b, MEASURE);
-        let g = rig.peel(&b.scene, &b.camera, MEASURE, 4, true);
+        let mut view = View::new(&v.gpu, &b.scene, &b.camera, MEASURE, 4, true);
         // The RMSE of an image of 1s (no occlusion at all, what a placeholder kernel writes):
         // every bound must be well below it, or it would not tell a kernel from no kernel.
         let unoccluded = rmse(&vec![1.0; r.ao.len()], &r);
         println!("{name}: RMSE of AO = 1 everywhere {unoccluded:.4}");
         for method in AoMethod::ALL {
-            let ao = rig.ao(&g, &b.camera, &AoSettings::new(method, Preset::Medium, b.radius));
+            let ao = view.ao(&v.gpu, &AoSettings::new(method, Preset::Medium, b.radius));
             let e = rmse(&ao, &r);
             let bound = rmse_bound(name, method);
             println!(
@@ -268,28 +280,23 @@ fn error_against_the_reference_is_bounded() {
             }
         }
     }
-    rig.finish();
+    v.finish();
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
-/// The multi-layer target of issue 5: on `halo` and `thin`, K = 4 cuts the RMSE of the same
+/// The multi-layer target: on `halo` and `thin`, K = 4 cuts the RMSE of the same
 /// method with K = 1 by at least 30%, and the edge-band RMSE by at least as much.
 const LAYER_GAIN: f64 = 0.30;
 
 #[test]
 fn layers_remove_the_halo_and_thin_occluder_errors() {
-    let rig = Rig::new();
+    let v = Validated::new();
     let mut failures = Vec::new();
     for (name, layers_at_centre) in [("halo", 3), ("thin", 7)] {
         let b = scene(name);
         let r = reference(&b, MEASURE);
-        let one = rig.peel(&b.scene, &b.camera, MEASURE, 1, true);
-        let four = rig.peel(&b.scene, &b.camera, MEASURE, 4, true);
-        assert_eq!(
-            four.layers.len(),
-            4.min(layers_at_centre),
-            "{name}: layers peeled"
-        );
+        let mut one = View::new(&v.gpu, &b.scene, &b.camera, MEASURE, 1, true);
+        let mut four = View::new(&v.gpu, &b.scene, &b.camera, MEASURE, 4, true);
         let e_ones = error_metrics(&vec![1.0; r.ao.len()], &r).expect("metrics");
         println!(
             "{name}: RMSE of AO = 1 everywhere {:.4}, reference mean stderr {:.4}",
@@ -297,8 +304,13 @@ fn layers_remove_the_halo_and_thin_occluder_errors() {
         );
         for method in AoMethod::ALL {
             let s = AoSettings::new(method, Preset::Medium, b.radius);
-            let m1 = error_metrics(&rig.ao(&one, &b.camera, &s), &r).expect("metrics");
-            let m4 = error_metrics(&rig.ao(&four, &b.camera, &s), &r).expect("metrics");
+            let m1 = error_metrics(&one.ao(&v.gpu, &s), &r).expect("metrics");
+            let m4 = error_metrics(&four.ao(&v.gpu, &s), &r).expect("metrics");
+            assert_eq!(
+                four.layers_covered(),
+                4.min(layers_at_centre),
+                "{name}: layers with coverage"
+            );
             let (edge1, edge4) = (m1.edge_rmse.unwrap_or(f64::NAN), m4.edge_rmse.unwrap_or(f64::NAN));
             println!(
                 "{name} {}: RMSE K=1 {:.4}, K=4 {:.4} ({:+.0}%); edge band {edge1:.4} -> {edge4:.4} ({:+.0}%)",
@@ -309,7 +321,7 @@ fn layers_remove_the_halo_and_thin_occluder_errors() {
                 100.0 * (edge4 / edge1 - 1.0)
             );
             // The margin must stand out of the reference's noise: an RMSE is only meaningful
-            // above about twice the reference's mean standard error (DESIGN.md section 2), so
+            // above about twice the reference's mean standard error (`reference::rmse_below_noise_floor`), so
             // that noise must be well below the margin itself.
             let margin = LAYER_GAIN * m1.rmse;
             // Written so that NaN counts as failing.
@@ -335,7 +347,7 @@ fn layers_remove_the_halo_and_thin_occluder_errors() {
             }
         }
     }
-    rig.finish();
+    v.finish();
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
@@ -450,7 +462,7 @@ const IDEAL_BLUR_TOLERANCE: f32 = 2e-3;
 
 #[test]
 fn blur_keeps_a_rendered_depth_edge_and_reduces_noise() {
-    let rig = Rig::new();
+    let v = Validated::new();
     let (scene, camera) = step_edge_scene();
     let size = (64, 48);
     let edge = size.0 / 2;
@@ -461,17 +473,17 @@ fn blur_keeps_a_rendered_depth_edge_and_reduces_noise() {
     // kernel with normals. With one open quad in front of the other (infinite assumed
     // thickness), the far quad is occluded in a noisy band next to the edge; the near quad is 1.
     for (method, normals) in [(AoMethod::Ssao, false), (AoMethod::SsaoNormal, true)] {
-        let g = rig.peel(&scene, &camera, size, 4, normals);
-        let layer = g.read_layer(rig.gpu(), 0).expect("layer 0 readback");
+        let mut view = View::new(&v.gpu, &scene, &camera, size, 4, normals);
+        let mut s = AoSettings::new(method, Preset::Low, 0.5);
+        let raw = view.ao(&v.gpu, &s);
+        let layer = view.layer0(&v.gpu);
         let on_near_quad = |i: usize| layer.depth[i] < 5.5;
         assert!(
             (0..layer.depth.len()).all(|i| on_near_quad(i) == near_side(i)),
             "the step lies at column {edge}"
         );
-        let mut s = AoSettings::new(method, Preset::Low, 0.5);
-        let raw = rig.ao(&g, &camera, &s);
         s.blur = Some(settings);
-        let blurred = rig.ao(&g, &camera, &s);
+        let blurred = view.ao(&v.gpu, &s);
         let ideal = ideal_blur(&raw, size, &settings, |a, b| on_near_quad(a) == on_near_quad(b));
         // What a blur that ignored depth would give: the test must be able to tell.
         let crossing = ideal_blur(&raw, size, &settings, |_, _| true);
@@ -514,7 +526,7 @@ fn blur_keeps_a_rendered_depth_edge_and_reduces_noise() {
             ));
         }
     }
-    rig.finish();
+    v.finish();
     assert!(failures.is_empty(), "{failures:#?}");
 }
 
