@@ -1,68 +1,62 @@
-//! Temporal filtering on lavapipe, validated: a static camera converges towards the
-//! full-quality result, a camera cut leaves no trace of the previous view, disoccluded
+//! Temporal filtering through the pipeline on lavapipe, validated: a static camera converges
+//! towards the full-quality result, a camera cut leaves no trace of the previous view, disoccluded
 //! pixels take the fresh value, and a slow orbit keeps the history of grazing surfaces.
 #![cfg(feature = "reference")]
 
 mod common;
 
+use common::frames::{read_ao, Mesh};
 use common::Validated;
 use glam::Vec3;
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
+use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::camera::Camera;
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, PipelineDesc};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, ReferenceSettings};
 use layered_ao::scene::builtin::{builtin, BuiltinScene};
-use layered_ao::scene::FlatMesh;
-use layered_ao::temporal::{TemporalFilter, TemporalSettings};
+use layered_ao::temporal::TemporalSettings;
+use layered_ao::vk::Gpu;
 
 const SIZE: (u32, u32) = (64, 48);
 
-/// What both tests start from: cornell on the GPU, four-layer peel settings, the peeler, the
-/// AO pass and a fresh filter.
+/// What both tests start from: cornell on the GPU and frames of its four-layer peel, with or
+/// without the temporal filter.
 struct Cornell {
     scene: BuiltinScene,
-    peel: PeelSettings,
-    flat: FlatMesh,
-    mesh: GpuMesh,
-    peeler: DepthPeeler,
-    pass: AoPass,
-    filter: TemporalFilter,
+    mesh: Mesh,
 }
 
 impl Cornell {
     fn new(v: &Validated) -> Self {
         let scene = builtin("cornell").expect("cornell");
-        let flat = scene.scene.flatten();
-        let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
-        Self {
-            scene,
-            peel: PeelSettings {
-                max_layers: 4,
-                ..Default::default()
-            },
-            flat,
-            mesh,
-            peeler: DepthPeeler::new(&v.gpu).expect("peeler"),
-            pass: AoPass::new(&v.gpu).expect("ao"),
-            filter: TemporalFilter::new(&v.gpu, TemporalSettings::default()).expect("temporal"),
-        }
+        let mesh = Mesh::upload(&v.gpu, &scene.scene.flatten());
+        Self { scene, mesh }
     }
+
+    fn pipeline(&self, gpu: &Gpu, ao: AoSettings, temporal: bool) -> AoPipeline {
+        let desc = PipelineDesc {
+            temporal: temporal.then(TemporalSettings::default),
+            ..PipelineDesc::for_mesh(SIZE.0, SIZE.1, ao, 4)
+        };
+        AoPipeline::new(gpu, &desc).expect("pipeline")
+    }
+}
+
+/// The unfiltered and the filtered AO of the pipeline's last frame.
+fn both(gpu: &Gpu, p: &AoPipeline) -> (Vec<f32>, Vec<f32>) {
+    (
+        gpu.read_image_f32(p.unfiltered_ao_image(), 0).expect("read"),
+        read_ao(gpu, p),
+    )
 }
 
 #[test]
 fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
     let v = Validated::new();
-    let Cornell {
-        scene,
-        peel,
-        flat,
-        mesh,
-        peeler,
-        pass,
-        mut filter,
-    } = Cornell::new(&v);
+    let cornell = Cornell::new(&v);
+    let (scene, mesh) = (&cornell.scene, &cornell.mesh);
     let (w, h) = SIZE;
+    let flat = scene.scene.flatten();
     let reference = compute_reference(
         &flat,
         &RayCaster::new(&flat),
@@ -72,39 +66,31 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
         &ReferenceSettings::new(scene.radius, 512),
     )
     .expect("reference");
-    let g = peeler
-        .peel(&v.gpu, &mesh, &scene.camera, w, h, &peel)
-        .expect("peel");
+    let rmse = |ao: &[f32]| error_metrics(ao, &reference).expect("m").rmse;
 
-    // 1. Static camera: 24 frames of the low preset, noise rotated every frame.
-    let mut low = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius);
-    let single = pass.run(&v.gpu, &g, &scene.camera, &low).expect("ao");
-    let single_rmse = error_metrics(&v.gpu.read_image_f32(&single.image, 0).expect("read"), &reference)
-        .expect("m")
-        .rmse;
-    let mut filtered = None;
-    for frame in 0..24 {
-        low.frame_index = frame;
-        let ao = pass.run(&v.gpu, &g, &scene.camera, &low).expect("ao");
-        filtered = Some(filter.apply(&v.gpu, &ao, &g, &scene.camera).expect("temporal"));
+    // 1. Static camera: 24 frames of the low preset, noise rotated every frame (and, from the
+    // fourth, the accumulating frames' directions traded for steps).
+    let low = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, scene.radius);
+    let mut single = cornell.pipeline(&v.gpu, low, false);
+    single.render(&mesh.frame(&scene.camera)).expect("frame");
+    let single_rmse = rmse(&read_ao(&v.gpu, &single));
+    let mut filter = cornell.pipeline(&v.gpu, low, true);
+    for _ in 0..24 {
+        filter.render(&mesh.frame(&scene.camera)).expect("frame");
     }
-    let filtered = filtered.expect("frames ran");
-    let filtered_ao = v.gpu.read_image_f32(&filtered.image, 0).expect("read");
-    let filtered_rmse = error_metrics(&filtered_ao, &reference).expect("m").rmse;
+    let filtered_ao = read_ao(&v.gpu, &filter);
+    let filtered_rmse = rmse(&filtered_ao);
     let ultra = AoSettings::new(AoMethod::SsaoNormal, Preset::Ultra, scene.radius);
-    let ultra_out = pass.run(&v.gpu, &g, &scene.camera, &ultra).expect("ao");
-    let ultra_rmse = error_metrics(
-        &v.gpu.read_image_f32(&ultra_out.image, 0).expect("read"),
-        &reference,
-    )
-    .expect("m")
-    .rmse;
+    let mut ultra_frame = cornell.pipeline(&v.gpu, ultra, false);
+    ultra_frame.render(&mesh.frame(&scene.camera)).expect("frame");
+    let ultra_rmse = rmse(&read_ao(&v.gpu, &ultra_frame));
     // The filter removes the noise of the low preset; what remains is the method's bias, which
     // the ultra preset shares. Measured (64x48, 512 rays, lavapipe): single 0.0604, filtered
-    // 0.0314, ultra 0.0306 (before the last point of each ray sat at the radius: 0.0621,
-    // 0.0372, 0.0307). Bounds: filtering gains at least 25% over one frame (measured 48%) and
-    // ends within 35% of ultra (measured 3%; the margin covers the low preset's 4 steps per
-    // ray, which can step over a thin occluder on every frame).
+    // 0.0304, ultra 0.0306 (with the low preset's directions and steps on every frame, before
+    // the pipeline traded them in accumulating frames: filtered 0.0314; before the last point
+    // of each ray sat at the radius: 0.0621, 0.0372, 0.0307). Bounds: filtering gains at least
+    // 25% over one frame (measured 50%) and ends within 35% of ultra (measured 1% below it;
+    // the margin covers a march that steps over a thin occluder on every frame).
     eprintln!("temporal: single {single_rmse:.4} filtered {filtered_rmse:.4} ultra {ultra_rmse:.4}");
     assert!(
         filtered_rmse < 0.75 * single_rmse,
@@ -119,21 +105,20 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
         .all(|k| k.is_finite() && (0.0..=1.0).contains(k)));
 
     // 2. A camera cut to another scene view: the output is exactly that frame's AO.
-    filter.reset();
     let other = Camera::look_at(
         Vec3::new(0.5, 1.5, 1.0),
         Vec3::new(-1.0, 0.5, -2.0),
         Vec3::Y,
         scene.camera.projection,
     );
-    let g2 = peeler.peel(&v.gpu, &mesh, &other, w, h, &peel).expect("peel");
-    let fresh = pass.run(&v.gpu, &g2, &other, &low).expect("ao");
-    let after_cut = filter.apply(&v.gpu, &fresh, &g2, &other).expect("temporal");
-    assert_eq!(
-        v.gpu.read_image_f32(&after_cut.image, 0).expect("read"),
-        v.gpu.read_image_f32(&fresh.image, 0).expect("read"),
-        "no trace of the previous view after a cut"
-    );
+    let cut = FrameInputs {
+        camera_cut: true,
+        ..mesh.frame(&other)
+    };
+    filter.render(&cut).expect("frame");
+    let (fresh, hist_values) = both(&v.gpu, &filter);
+    assert_eq!(hist_values, fresh, "no trace of the previous view after a cut");
+    let then = filter.gbuffer().read_layer(&v.gpu, 0).expect("layer");
 
     // 3. Disocclusion: with history of a view, move sideways; pixels whose reprojection finds
     // a different surface must equal the fresh value, all others are blends.
@@ -143,15 +128,9 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
         Vec3::Y,
         scene.camera.projection,
     );
-    let g3 = peeler.peel(&v.gpu, &mesh, &moved, w, h, &peel).expect("peel");
-    low.frame_index = 99;
-    let fresh3 = pass.run(&v.gpu, &g3, &moved, &low).expect("ao");
-    let out3 = filter.apply(&v.gpu, &fresh3, &g3, &moved).expect("temporal");
-    let fresh_values = v.gpu.read_image_f32(&fresh3.image, 0).expect("read");
-    let out_values = v.gpu.read_image_f32(&out3.image, 0).expect("read");
-    let hist_values = v.gpu.read_image_f32(&after_cut.image, 0).expect("read");
-    let now = g3.read_layer(&v.gpu, 0).expect("layer");
-    let then = g2.read_layer(&v.gpu, 0).expect("layer");
+    filter.render(&mesh.frame(&moved)).expect("frame");
+    let (fresh_values, out_values) = both(&v.gpu, &filter);
+    let now = filter.gbuffer().read_layer(&v.gpu, 0).expect("layer");
     let (depth_now, depth_then) = (&now.depth, &then.depth);
     let (prev_from_cur, aspect) = (
         other.view_from_world * moved.view_from_world.inverse(),
@@ -234,9 +213,7 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
         disoccluded > 0 && blended > disoccluded,
         "disoccluded {disoccluded}, blended {blended}"
     );
-    drop((
-        g, g2, g3, single, filtered, ultra_out, fresh, after_cut, fresh3, out3, filter, pass, peeler, mesh,
-    ));
+    drop((single, filter, ultra_frame, cornell));
     v.finish();
 }
 
@@ -246,27 +223,17 @@ fn static_camera_converges_cut_resets_disocclusion_is_fresh() {
 #[test]
 fn slow_orbit_keeps_the_history_of_grazing_surfaces() {
     let v = Validated::new();
-    let Cornell {
-        scene,
-        peel,
-        flat: _,
-        mesh,
-        peeler,
-        pass,
-        mut filter,
-    } = Cornell::new(&v);
+    let cornell = Cornell::new(&v);
+    let (scene, mesh) = (&cornell.scene, &cornell.mesh);
     let (w, h) = SIZE;
     // The history: a radius that reaches across the room, so that nearly every pixel's AO is
     // below 1. The new frame: a radius under a pixel, which every kernel answers with exactly
     // 1. A kept history then blends to (1 + history) / 2 < 1, a dropped one gives exactly 1.
     let wide = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, 4.0 * scene.radius);
     let tiny = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, 1e-5);
-    let g0 = peeler
-        .peel(&v.gpu, &mesh, &scene.camera, w, h, &peel)
-        .expect("peel");
-    let ao0 = pass.run(&v.gpu, &g0, &scene.camera, &wide).expect("ao");
-    let history = filter.apply(&v.gpu, &ao0, &g0, &scene.camera).expect("temporal");
-    let history_values = v.gpu.read_image_f32(&history.image, 0).expect("read");
+    let mut filter = cornell.pipeline(&v.gpu, wide, true);
+    filter.render(&mesh.frame(&scene.camera)).expect("frame");
+    let history_values = read_ao(&v.gpu, &filter);
     // The scene's camera looks at (0, 2, 0), the orbit's pivot; 10/15 degrees is one frame.
     let pivot = Vec3::new(0.0, 2.0, 0.0);
     let turn = glam::Mat4::from_translation(pivot)
@@ -276,13 +243,13 @@ fn slow_orbit_keeps_the_history_of_grazing_surfaces() {
         view_from_world: scene.camera.view_from_world * turn,
         projection: scene.camera.projection,
     };
-    let g1 = peeler.peel(&v.gpu, &mesh, &moved, w, h, &peel).expect("peel");
-    let ao1 = pass.run(&v.gpu, &g1, &moved, &tiny).expect("ao");
-    let fresh = v.gpu.read_image_f32(&ao1.image, 0).expect("read");
+    // New settings keep the history: its images stay.
+    filter.set_ao(&tiny).expect("settings");
+    assert!(filter.has_history());
+    filter.render(&mesh.frame(&moved)).expect("frame");
+    let (fresh, out_values) = both(&v.gpu, &filter);
     assert!(fresh.iter().all(|&k| k == 1.0), "a sub-pixel radius gives 1");
-    let out = filter.apply(&v.gpu, &ao1, &g1, &moved).expect("temporal");
-    let out_values = v.gpu.read_image_f32(&out.image, 0).expect("read");
-    let depth = g1.read_layer(&v.gpu, 0).expect("layer").depth;
+    let depth = filter.gbuffer().read_layer(&v.gpu, 0).expect("layer").depth;
     // The move is under half a pixel at this size, so a pixel's history taps lie among its
     // own 3x3 neighbours of last frame: where all of those are below 1, an output of exactly
     // 1 means the history was dropped.
@@ -315,6 +282,6 @@ fn slow_orbit_keeps_the_history_of_grazing_surfaces() {
         (dropped as f64) < 0.01 * candidates as f64,
         "dropped {dropped} of {candidates}"
     );
-    drop((g0, g1, ao0, ao1, history, out, filter, pass, peeler, mesh));
+    drop((filter, cornell));
     v.finish();
 }
