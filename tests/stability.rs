@@ -24,18 +24,20 @@
 
 mod common;
 
+use common::frames::{layers_desc, read_ao, Frames};
 use common::Validated;
 use glam::{DMat4, DVec3, Vec3};
-use layered_ao::ao::{AoError, AoMethod, AoPass, AoSettings, Preset, MAX_SAMPLES_PER_PIXEL};
+use layered_ao::ao::{AoError, AoMethod, AoSettings, Preset, MAX_SAMPLES_PER_PIXEL};
 use layered_ao::camera::{Camera, DepthMode, Projection, WorldCamera};
-use layered_ao::dual::{DualPass, DualSettings};
 use layered_ao::peel::{max_size_px, DepthPeeler, GpuMesh, LayeredGBuffer, PeelError, PeelSettings};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, PipelineDesc, PipelineError, Resolution, Source};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, ReferenceImage, ReferenceSettings};
 use layered_ao::scene::builtin::{builtin, quad_mesh, BuiltinScene};
 use layered_ao::scene::{FlatMesh, GeometryError, Mesh, Node, Scene};
-use layered_ao::temporal::{TemporalFilter, TemporalSettings};
+use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::VkError;
+use std::cell::RefCell;
 
 /// The size of most cases: enough pixels for creases and contact to span several of them, few
 /// enough that a reference of [`RAYS`] rays takes a fraction of a second.
@@ -47,25 +49,23 @@ const RAYS: u32 = 256;
 /// Layers peeled everywhere (cornell has at most 3).
 const LAYERS: u32 = 4;
 
-/// A validated GPU with the peeling, AO and dual-resolution pipelines.
+/// A validated GPU with the host-driven peel, whose G-buffers every case hands to one
+/// [`AoPipeline`] as a caller's layers (`InputDesc::Layers`): the kernels see exactly the
+/// layers the peel found.
 struct Rig {
     v: Validated,
     peeler: DepthPeeler,
-    pass: AoPass,
-    dual: DualPass,
+    frames: RefCell<Frames>,
 }
 
 impl Rig {
     fn new() -> Self {
         let v = Validated::new();
         let peeler = DepthPeeler::new(&v.gpu).expect("peeling pipelines");
-        let pass = AoPass::new(&v.gpu).expect("AO pipelines");
-        let dual = DualPass::new(&v.gpu).expect("dual-resolution pipelines");
         Self {
             v,
             peeler,
-            pass,
-            dual,
+            frames: RefCell::new(Frames::new()),
         }
     }
 
@@ -93,24 +93,35 @@ impl Rig {
         )
     }
 
+    /// The AO of a frame of `g` in `resolution`, or the pipeline's refusal.
+    fn try_ao(
+        &self,
+        g: &LayeredGBuffer,
+        camera: &Camera,
+        settings: &AoSettings,
+        resolution: Resolution,
+    ) -> Result<Vec<f32>, PipelineError> {
+        let view = g.view();
+        let desc = PipelineDesc {
+            resolution,
+            ..layers_desc(&view, settings)
+        };
+        let mut frames = self.frames.borrow_mut();
+        let p = frames.render(
+            &self.v.gpu,
+            &desc,
+            &FrameInputs::new(camera, Source::Layers(&view)),
+        )?;
+        Ok(read_ao(&self.v.gpu, p))
+    }
+
     fn ao(&self, g: &LayeredGBuffer, camera: &Camera, settings: &AoSettings) -> Vec<f32> {
-        let out = self.pass.run(&self.v.gpu, g, camera, settings).expect("AO");
-        self.v.gpu.read_image_f32(&out.image, 0).expect("AO readback")
+        self.try_ao(g, camera, settings, Resolution::Full).expect("AO")
     }
 
     fn dual_ao(&self, g: &LayeredGBuffer, camera: &Camera, settings: &AoSettings) -> Vec<f32> {
-        let out = self
-            .dual
-            .run(
-                &self.v.gpu,
-                &self.pass,
-                g,
-                camera,
-                settings,
-                &DualSettings::default(),
-            )
-            .expect("dual AO");
-        self.v.gpu.read_image_f32(&out.image, 0).expect("dual readback")
+        self.try_ao(g, camera, settings, Resolution::dual())
+            .expect("dual AO")
     }
 
     /// Layer-0 linear view depth (+inf for sky).
@@ -119,7 +130,7 @@ impl Rig {
     }
 
     fn finish(self) {
-        drop((self.peeler, self.pass, self.dual));
+        drop((self.peeler, self.frames));
         self.v.finish();
     }
 }
@@ -1186,13 +1197,14 @@ fn gbuffer_at_the_device_limit_fits_or_fails_typed() {
     match rig.try_peel(&flat, &b.camera, (mw, mh)) {
         Ok(g) => {
             let s = AoSettings::new(AoMethod::Gtao, Preset::Low, b.radius);
-            match rig.pass.run(&rig.v.gpu, &g, &b.camera, &s) {
-                Ok(out) => println!(
-                    "{mw}x{mh}: peeled {} layers, AO ran in {:.1} ms",
-                    g.layers_used(),
-                    out.ao_ms
-                ),
-                Err(AoError::Vk(e)) => println!("{mw}x{mh}: peeled, AO refused: {e}"),
+            let view = g.view();
+            let frame = AoPipeline::new(&rig.v.gpu, &layers_desc(&view, &s)).and_then(|mut p| {
+                p.render(&FrameInputs::new(&b.camera, Source::Layers(&view)))
+                    .map(|_| p)
+            });
+            match frame {
+                Ok(_) => println!("{mw}x{mh}: peeled {} layers, AO ran", g.layers_used()),
+                Err(PipelineError::Vk(e)) => println!("{mw}x{mh}: peeled, AO refused: {e}"),
                 Err(e) => panic!("{mw}x{mh}: unexpected AO error {e}"),
             }
         }
@@ -1263,8 +1275,8 @@ fn sample_counts_at_their_extremes() {
             ..base
         };
         let refused = matches!(
-            rig.pass.run(&rig.v.gpu, &g, &b.camera, &over),
-            Err(AoError::InvalidSettings(_))
+            rig.try_ao(&g, &b.camera, &over, Resolution::Full),
+            Err(PipelineError::Ao(AoError::InvalidSettings(_)))
         );
         f.check(refused, || format!("{name}: {} samples accepted", max + 1));
     }
@@ -1283,50 +1295,46 @@ fn temporal_weights_zero_and_one() {
     let mut f = Failures::default();
     // ssao-normal low: noisy, so each frame's rotated noise gives a different image and the
     // equalities below say something.
-    let mut s = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, b.radius);
+    let s = AoSettings::new(AoMethod::SsaoNormal, Preset::Low, b.radius);
     {
-        let mut none = TemporalFilter::new(
-            gpu,
-            TemporalSettings {
-                history_weight: 0.0,
-                ..Default::default()
-            },
-        )
-        .expect("temporal");
-        let mut frozen = TemporalFilter::new(
-            gpu,
-            TemporalSettings {
-                history_weight: 1.0,
-                ..Default::default()
-            },
-        )
-        .expect("temporal");
+        let view = g.view();
+        let filtered = |history_weight| {
+            let desc = PipelineDesc {
+                temporal: Some(TemporalSettings {
+                    history_weight,
+                    ..Default::default()
+                }),
+                ..layers_desc(&view, &s)
+            };
+            AoPipeline::new(gpu, &desc).expect("pipeline")
+        };
+        let (mut none, mut frozen) = (filtered(0.0), filtered(1.0));
+        let frame = FrameInputs::new(&b.camera, Source::Layers(&view));
         let mut first: Option<Vec<f32>> = None;
         let mut frames_differ = 0;
-        for frame in 0..5 {
-            s.frame_index = frame;
-            let current = rig.pass.run(gpu, &g, &b.camera, &s).expect("AO");
-            let current_ao = gpu.read_image_f32(&current.image, 0).expect("read");
+        for frame_index in 0..5 {
+            none.render(&frame).expect("frame");
+            let current_ao = gpu.read_image_f32(none.unfiltered_ao_image(), 0).expect("read");
             // Weight 0: the output is this frame's AO, exactly.
-            let out0 = none.apply(gpu, &current, &g, &b.camera).expect("temporal");
-            let out0 = gpu.read_image_f32(&out0.image, 0).expect("read");
+            let out0 = read_ao(gpu, &none);
             let d0 = max_abs_diff(&out0, &current_ao);
             f.check(d0 == 0.0, || {
-                format!("weight 0, frame {frame}: differs from the frame by {d0}")
+                format!("weight 0, frame {frame_index}: differs from the frame by {d0}")
             });
             // Weight 1 on a static camera: every pixel reprojects onto itself and keeps its
-            // history, so every frame's output is the first frame's, exactly.
-            let out1 = frozen.apply(gpu, &current, &g, &b.camera).expect("temporal");
-            let out1 = gpu.read_image_f32(&out1.image, 0).expect("read");
-            f.in_range(&format!("weight 1 frame {frame}"), &out1);
+            // history, so every frame's output is the first frame's, exactly. (Both pipelines
+            // render the same frames: the same noise in each.)
+            frozen.render(&frame).expect("frame");
+            let out1 = read_ao(gpu, &frozen);
+            f.in_range(&format!("weight 1 frame {frame_index}"), &out1);
             match &first {
                 None => first = Some(out1),
                 Some(first) => {
                     let d1 = max_abs_diff(&out1, first);
                     let changed = out1.iter().zip(first).filter(|(a, b)| a != b).count();
-                    println!("temporal weight 1, frame {frame}: {changed} px differ from the first frame (max {d1:e})");
+                    println!("temporal weight 1, frame {frame_index}: {changed} px differ from the first frame (max {d1:e})");
                     f.check(d1 == 0.0, || {
-                        format!("weight 1, frame {frame}: differs by {d1} at {changed} px")
+                        format!("weight 1, frame {frame_index}: differs by {d1} at {changed} px")
                     });
                     frames_differ += (max_abs_diff(&current_ao, first) > 0.0) as usize;
                 }
