@@ -1,8 +1,9 @@
-//! Engine integration (issue #10): the test is an engine. It creates its own instance (with the
+//! Engine integration: the test is an engine. It creates its own instance (with the
 //! validation layer and synchronization validation), device, allocator and depth pre-pass
 //! (examples/integrate/engine.rs), renders a built-in scene with a reversed-infinite
-//! projection, hands the crate its depth, normals and output image, and compares the AO with
-//! the crate's own path (depth peeling K = 1 + AoPass) on the same scene and camera. Every
+//! projection, hands an [`AoPipeline`] made for its depth (`InputDesc::Depth`) its depth,
+//! normals and output image (`OutputDesc::Engine`), and compares the AO with the crate's own
+//! path (the same pipeline over the crate's peel, K = 1) on the same scene and camera. Every
 //! test ends with zero validation messages, object tracking at the engine's device
 //! destruction included, and no live allocation.
 
@@ -10,13 +11,14 @@
 mod engine;
 
 use engine::{Engine, EngineImage as RawImage, NORMAL_FORMAT};
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, BlurSettings, Preset};
+use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
-use layered_ao::engine::{
-    AoRenderer, EngineError, EngineImage, FrameInputs, NormalEncoding, NormalSpace, NormalsDesc, OutputMode,
-    RendererDesc,
+use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
+use layered_ao::peel::{GpuMesh, MeshDraw};
+use layered_ao::pipeline::{
+    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution,
+    Source,
 };
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
 use layered_ao::scene::builtin::builtin;
 use layered_ao::vk::ash::vk;
 use layered_ao::vk::{ExternalState, Gpu, Image, ImageDesc, VkError};
@@ -150,7 +152,7 @@ fn engine_frame(
     mesh: &engine::Mesh,
     targets: &Targets,
     wrapped: &Wrapped,
-    renderer: &mut AoRenderer,
+    renderer: &mut AoPipeline,
     camera: &Camera,
     fov_y_rad: f32,
     near: f32,
@@ -179,7 +181,7 @@ fn record_engine_frame(
     mesh: &engine::Mesh,
     targets: &Targets,
     wrapped: &Wrapped,
-    renderer: &mut AoRenderer,
+    renderer: &mut AoPipeline,
     camera: &Camera,
     fov_y_rad: f32,
     near: f32,
@@ -199,24 +201,24 @@ fn record_engine_frame(
                 clip_from_world,
                 camera.view_from_world,
             );
-            let frame = FrameInputs {
+            let frame = engine_inputs(
                 camera,
-                depth: EngineImage {
+                EngineImage {
                     image: &wrapped.depth,
                     before: depth_written(depth_format),
                     after: depth_next(depth_format),
                 },
-                normals: use_normals.then_some(EngineImage {
+                use_normals.then_some(EngineImage {
                     image: &wrapped.normals,
                     before: NORMALS_WRITTEN,
                     after: NORMALS_WRITTEN,
                 }),
-                output: EngineImage {
+                EngineImage {
                     image: &wrapped.output,
                     before: ExternalState::UNDEFINED,
                     after: SAMPLED_BY_ENGINE,
                 },
-            };
+            );
             // SAFETY: `cmd` is the engine's, recording, outside rendering; everything lives
             // until run_frame's fence wait returns.
             unsafe { renderer.record(cmd, &frame) }?;
@@ -225,25 +227,62 @@ fn record_engine_frame(
         .expect("engine frame");
 }
 
+/// An engine's frame: its depth (`InputDesc::Depth`), with its normals or normals
+/// reconstructed from depth, k_A stored into its R32F image.
 fn desc(
     settings: AoSettings,
     depth_format: vk::Format,
     normals: bool,
     width: u32,
     height: u32,
-) -> RendererDesc {
-    RendererDesc {
+) -> PipelineDesc {
+    PipelineDesc {
         width,
         height,
-        settings,
-        depth_format,
-        normals: normals.then_some(NormalsDesc {
-            format: NORMAL_FORMAT,
-            encoding: NormalEncoding::SignedXyz,
-            space: NormalSpace::View,
-        }),
-        output_format: vk::Format::R32_SFLOAT,
-        output_mode: OutputMode::Store,
+        input: InputDesc::Depth {
+            format: depth_format,
+            normals: normals.then_some(NormalsDesc {
+                format: NORMAL_FORMAT,
+                encoding: NormalEncoding::SignedXyz,
+                space: NormalSpace::View,
+            }),
+        },
+        ao: settings,
+        resolution: Resolution::Full,
+        temporal: None,
+        output: output_desc(vk::Format::R32_SFLOAT, OutputMode::Store),
+        frames_in_flight: 1,
+    }
+}
+
+fn output_desc(format: vk::Format, mode: OutputMode) -> OutputDesc {
+    OutputDesc::Engine { format, mode }
+}
+
+/// One engine frame's inputs: its depth and normals, and the image the AO goes into.
+fn engine_inputs<'a>(
+    camera: &'a Camera,
+    depth: EngineImage<'a>,
+    normals: Option<EngineImage<'a>>,
+    output: EngineImage<'a>,
+) -> FrameInputs<'a> {
+    FrameInputs {
+        output: Some(output),
+        ..FrameInputs::new(camera, Source::Depth { depth, normals })
+    }
+}
+
+/// `frame` with the engine's normals as well.
+fn with_normals<'a>(frame: FrameInputs<'a>, normals: EngineImage<'a>) -> FrameInputs<'a> {
+    let Source::Depth { depth, .. } = frame.source else {
+        unreachable!("an engine frame has a depth source")
+    };
+    FrameInputs {
+        source: Source::Depth {
+            depth,
+            normals: Some(normals),
+        },
+        ..frame
     }
 }
 
@@ -279,23 +318,19 @@ fn compare_with_crate_path(scene: &str, share_allocator: bool, depth_format: vk:
     let (camera, fov_y_rad, near) = reversed_infinite_camera(scene);
     let settings = AoSettings::new(AoMethod::Gtao, Preset::Medium, b.radius);
 
-    // The crate's own path, on the engine's device.
-    let peeler = DepthPeeler::new(&gpu).expect("peeler");
+    // The crate's own path, on the engine's device: the pipeline over the crate's peel of
+    // one layer with normals.
     let gpu_mesh = GpuMesh::upload(&gpu, &flat).expect("mesh");
-    let peel = PeelSettings {
-        max_layers: 1,
-        min_separation: 0.0,
-        normals: true,
-    };
-    let gbuffer = peeler
-        .peel(&gpu, &gpu_mesh, &camera, WIDTH, HEIGHT, &peel)
-        .expect("peel");
-    let own = AoPass::new(&gpu)
-        .expect("AO pass")
-        .run_layers(&gpu, &gbuffer, &camera, &settings, 1)
-        .expect("AO");
-    let own_ao = gpu.read_image_f32(&own.image, 0).expect("readback");
-    let own_layer = gbuffer.read_layer(&gpu, 0).expect("layer");
+    let draws: [MeshDraw; 1] = [gpu_mesh.draw()];
+    let mut own =
+        AoPipeline::new(&gpu, &PipelineDesc::for_mesh(WIDTH, HEIGHT, settings, 1)).expect("pipeline");
+    own.render(&FrameInputs::new(
+        &camera,
+        Source::Geometry(gpu_mesh.geometry(&draws)),
+    ))
+    .expect("AO");
+    let own_ao = gpu.read_image_f32(own.ao_image(), 0).expect("readback");
+    let own_layer = own.gbuffer().read_layer(&gpu, 0).expect("layer");
 
     // The engine path.
     let pass = engine.create_depth_pass(depth_format).expect("depth pass");
@@ -304,8 +339,8 @@ fn compare_with_crate_path(scene: &str, share_allocator: bool, depth_format: vk:
     let wrapped = targets.wrap(&gpu).expect("wrapped");
     let mut results = Vec::new();
     for use_normals in [true, false] {
-        let mut renderer = AoRenderer::new(&gpu, &desc(settings, depth_format, use_normals, WIDTH, HEIGHT))
-            .expect("renderer");
+        let mut renderer = AoPipeline::new(&gpu, &desc(settings, depth_format, use_normals, WIDTH, HEIGHT))
+            .expect("pipeline");
         let ao = engine_frame(
             &engine,
             &gpu,
@@ -379,7 +414,7 @@ fn compare_with_crate_path(scene: &str, share_allocator: bool, depth_format: vk:
     targets.destroy(&engine);
     engine.destroy_mesh(mesh).expect("mesh freed");
     engine.destroy_depth_pass(pass);
-    drop((own, gbuffer, gpu_mesh, peeler));
+    drop((own, gpu_mesh));
     assert_eq!(gpu.live_allocations(), 0, "crate allocations left");
     drop(gpu);
     finish(engine);
@@ -467,25 +502,25 @@ impl Rig {
 
 /// A D32 depth and a stored output for `camera`, without normals.
 fn frame_for<'a>(camera: &'a Camera, depth: &'a Image, output: &'a Image) -> FrameInputs<'a> {
-    FrameInputs {
+    engine_inputs(
         camera,
-        depth: EngineImage {
+        EngineImage {
             image: depth,
             before: depth_written(vk::Format::D32_SFLOAT),
             after: depth_next(vk::Format::D32_SFLOAT),
         },
-        normals: None,
-        output: EngineImage {
+        None,
+        EngineImage {
             image: output,
             before: ExternalState::UNDEFINED,
             after: SAMPLED_BY_ENGINE,
         },
-    }
+    )
 }
 
-type ErrorCheck = fn(&EngineError) -> bool;
+type ErrorCheck = fn(&PipelineError) -> bool;
 
-fn expect_err<T>(result: Result<T, EngineError>, what: &str, matches: impl Fn(&EngineError) -> bool) {
+fn expect_err<T>(result: Result<T, PipelineError>, what: &str, matches: impl Fn(&PipelineError) -> bool) {
     match result {
         Ok(_) => panic!("{what}: accepted"),
         Err(e) => assert!(matches(&e), "{what}: wrong error {e:?}"),
@@ -500,51 +535,57 @@ fn misuse_gets_typed_errors_and_records_nothing() {
     let good = desc(settings, vk::Format::D32_SFLOAT, false, WIDTH, HEIGHT);
 
     // Formats the renderer does not take.
-    let unsupported = |e: &EngineError| matches!(e, EngineError::Vk(VkError::UnsupportedFormat { .. }));
-    let bad_depth = RendererDesc {
-        depth_format: vk::Format::R32_SFLOAT,
+    let unsupported = |e: &PipelineError| matches!(e, PipelineError::Vk(VkError::UnsupportedFormat { .. }));
+    let bad_depth = PipelineDesc {
+        input: InputDesc::Depth {
+            format: vk::Format::R32_SFLOAT,
+            normals: None,
+        },
         ..good
     };
     expect_err(
-        AoRenderer::new(gpu, &bad_depth),
+        AoPipeline::new(gpu, &bad_depth),
         "colour format as depth",
         unsupported,
     );
-    let bad_output = RendererDesc {
-        output_format: vk::Format::R8G8B8A8_UNORM,
+    let bad_output = PipelineDesc {
+        output: output_desc(vk::Format::R8G8B8A8_UNORM, OutputMode::Store),
         ..good
     };
     expect_err(
-        AoRenderer::new(gpu, &bad_output),
+        AoPipeline::new(gpu, &bad_output),
         "RGBA8 stored output",
         unsupported,
     );
-    let bad_normals = RendererDesc {
-        normals: Some(NormalsDesc {
-            format: vk::Format::R8_UNORM,
-            encoding: NormalEncoding::UnsignedXyz,
-            space: NormalSpace::World,
-        }),
+    let bad_normals = PipelineDesc {
+        input: InputDesc::Depth {
+            format: vk::Format::D32_SFLOAT,
+            normals: Some(NormalsDesc {
+                format: vk::Format::R8_UNORM,
+                encoding: NormalEncoding::UnsignedXyz,
+                space: NormalSpace::World,
+            }),
+        },
         ..good
     };
     expect_err(
-        AoRenderer::new(gpu, &bad_normals),
+        AoPipeline::new(gpu, &bad_normals),
         "one-channel normals",
         unsupported,
     );
-    let bad_settings = RendererDesc {
-        settings: AoSettings {
+    let bad_settings = PipelineDesc {
+        ao: AoSettings {
             radius: -1.0,
             ..settings
         },
         ..good
     };
-    expect_err(AoRenderer::new(gpu, &bad_settings), "negative radius", |e| {
-        matches!(e, EngineError::Ao(_))
+    expect_err(AoPipeline::new(gpu, &bad_settings), "negative radius", |e| {
+        matches!(e, PipelineError::Ao(_))
     });
 
     // Frames that do not fit the renderer.
-    let mut renderer = AoRenderer::new(gpu, &good).expect("renderer");
+    let mut renderer = AoPipeline::new(gpu, &good).expect("pipeline");
     let camera = reversed_infinite_camera("cornell").0;
     let w = rig.wrapped();
     let engine = &rig.engine;
@@ -607,32 +648,32 @@ fn misuse_gets_typed_errors_and_records_nothing() {
         .submit_once(|rec| {
             let cases: [(&str, FrameInputs<'_>, ErrorCheck); 5] = [
                 ("half-width depth", frame_for(&camera, &small_w, &w.output), |e| {
-                    matches!(e, EngineError::SizeMismatch { image: "depth", .. })
+                    matches!(e, PipelineError::SizeMismatch { image: "depth", .. })
                 }),
                 (
                     "depth without SAMPLED",
                     frame_for(&camera, &unsampled_w, &w.output),
-                    |e| matches!(e, EngineError::Vk(VkError::MissingUsage { .. })),
+                    |e| matches!(e, PipelineError::Vk(VkError::MissingUsage { .. })),
                 ),
                 (
                     "D16 depth for a D32 renderer",
                     frame_for(&camera, &d16_w, &w.output),
-                    |e| matches!(e, EngineError::FormatMismatch { .. }),
+                    |e| matches!(e, PipelineError::FormatMismatch { .. }),
                 ),
                 ("depth as output", frame_for(&camera, &w.depth, &w.depth), |e| {
-                    matches!(e, EngineError::FormatMismatch { image: "output", .. })
+                    matches!(e, PipelineError::FormatMismatch { image: "output", .. })
                 }),
                 (
                     "normals the renderer was not made for",
-                    FrameInputs {
-                        normals: Some(EngineImage {
+                    with_normals(
+                        frame_for(&camera, &w.depth, &w.output),
+                        EngineImage {
                             image: &w.normals,
                             before: NORMALS_WRITTEN,
                             after: NORMALS_WRITTEN,
-                        }),
-                        ..frame_for(&camera, &w.depth, &w.output)
-                    },
-                    |e| matches!(e, EngineError::InvalidInput(_)),
+                        },
+                    ),
+                    |e| matches!(e, PipelineError::InvalidInput(_)),
                 ),
             ];
             for (what, inputs, check) in cases {
@@ -640,30 +681,32 @@ fn misuse_gets_typed_errors_and_records_nothing() {
             }
             // The output cannot be left for sampling without SAMPLED usage.
             let unsampled_output = FrameInputs {
-                output: EngineImage {
+                output: Some(EngineImage {
                     image: &unsampled_w,
                     before: ExternalState::UNDEFINED,
                     after: SAMPLED_BY_ENGINE,
-                },
+                }),
                 ..frame_for(&camera, &w.depth, &w.output)
             };
             expect_err(
                 renderer.record_with(rec, &unsampled_output),
                 "after-layout without usage",
-                |e| matches!(e, EngineError::Vk(VkError::MissingUsage { .. })),
+                |e| matches!(e, PipelineError::Vk(VkError::MissingUsage { .. })),
             );
-            let undefined_depth = FrameInputs {
-                depth: EngineImage {
+            let undefined_depth = engine_inputs(
+                &camera,
+                EngineImage {
                     image: &w.depth,
                     before: ExternalState::UNDEFINED,
                     after: depth_next(vk::Format::D32_SFLOAT),
                 },
-                ..frame_for(&camera, &w.depth, &w.output)
-            };
+                None,
+                frame_for(&camera, &w.depth, &w.output).output.expect("output"),
+            );
             expect_err(
                 renderer.record_with(rec, &undefined_depth),
                 "UNDEFINED depth",
-                |e| matches!(e, EngineError::InvalidInput(_)),
+                |e| matches!(e, PipelineError::InvalidInput(_)),
             );
             Ok(rec.dispatches_recorded())
         })
@@ -694,7 +737,7 @@ fn ten_resize_and_reconfigure_cycles_leak_nothing() {
         .expect("pass");
     let mesh = rig.engine.upload_mesh(&b.scene.flatten()).expect("mesh");
     let mut settings = AoSettings::new(AoMethod::Gtao, Preset::Low, b.radius);
-    let mut renderer = AoRenderer::new(
+    let mut renderer = AoPipeline::new(
         &rig.gpu,
         &desc(settings, vk::Format::D32_SFLOAT, false, WIDTH, HEIGHT),
     )
@@ -710,7 +753,7 @@ fn ten_resize_and_reconfigure_cycles_leak_nothing() {
         } else {
             settings.method = AoMethod::ALL[(cycle as usize / 2) % AoMethod::ALL.len()];
             settings.blur = (cycle % 4 == 3).then(BlurSettings::default);
-            renderer.reconfigure(&settings).expect("reconfigure");
+            renderer.set_ao(&settings).expect("reconfigure");
         }
         let targets = rig.targets.as_ref().expect("images");
         let ao = engine_frame(
@@ -736,7 +779,7 @@ fn ten_resize_and_reconfigure_cycles_leak_nothing() {
     }
     // Same count of resources after the cycles as before: the replaced ones were freed (the
     // blur scratch exists only with a blur, which the last reconfiguration switched off).
-    assert_eq!(renderer.desc().settings.blur, None);
+    assert_eq!(renderer.desc().ao.blur, None);
     assert_eq!(
         rig.gpu.live_allocations(),
         allocations_at_start,
@@ -758,7 +801,7 @@ fn multiply_mode_darkens_an_engine_colour_target_by_the_ao() {
     let mesh = engine.upload_mesh(&b.scene.flatten()).expect("mesh");
     let settings = AoSettings::new(AoMethod::Gtao, Preset::Low, b.radius);
     let targets = rig.targets.as_ref().expect("images");
-    let mut store = AoRenderer::new(
+    let mut store = AoPipeline::new(
         &rig.gpu,
         &desc(settings, vk::Format::D32_SFLOAT, false, WIDTH, HEIGHT),
     )
@@ -798,11 +841,10 @@ fn multiply_mode_darkens_an_engine_colour_target_by_the_ao() {
     let lit_w =
         unsafe { Image::from_external(&rig.gpu, lit.raw, &lit_desc, ExternalState::UNDEFINED, "lit") }
             .expect("wrap");
-    let mut multiply = AoRenderer::new(
+    let mut multiply = AoPipeline::new(
         &rig.gpu,
-        &RendererDesc {
-            output_format: color_format,
-            output_mode: OutputMode::Multiply,
+        &PipelineDesc {
+            output: output_desc(color_format, OutputMode::Multiply),
             ..desc(settings, vk::Format::D32_SFLOAT, false, WIDTH, HEIGHT)
         },
     )
@@ -827,15 +869,15 @@ fn multiply_mode_darkens_an_engine_colour_target_by_the_ao() {
                 camera.view_from_world,
             );
             engine.record_clear(cmd, &lit, base);
-            let frame = FrameInputs {
-                camera: &camera,
-                depth: EngineImage {
+            let frame = engine_inputs(
+                &camera,
+                EngineImage {
                     image: &w.depth,
                     before: depth_written(vk::Format::D32_SFLOAT),
                     after: depth_next(vk::Format::D32_SFLOAT),
                 },
-                normals: None,
-                output: EngineImage {
+                None,
+                EngineImage {
                     image: &lit_w,
                     before: cleared,
                     after: ExternalState::new(
@@ -844,7 +886,7 @@ fn multiply_mode_darkens_an_engine_colour_target_by_the_ao() {
                         vk::AccessFlags2::TRANSFER_READ,
                     ),
                 },
-            };
+            );
             // SAFETY: as in engine_frame.
             unsafe { multiply.record(cmd, &frame) }?;
             Ok(())
@@ -869,7 +911,7 @@ fn multiply_mode_darkens_an_engine_colour_target_by_the_ao() {
     rig.finish();
 }
 
-/// One projection's hardware depth z for view depth d, in f64 (DESIGN.md §3 / camera.rs), and
+/// One projection's hardware depth z for view depth d, in f64 (camera.rs), and
 /// the linear depth of a stored z: the decode the import must reproduce.
 fn hardware_depth(projection: &Projection, d: f64) -> f64 {
     match *projection {
@@ -910,7 +952,7 @@ fn every_projection_decodes_hardware_depth_to_linear_depth_without_losing_precis
         far,
         depth,
     };
-    // The extreme near/far of the issue, and D16 (reversed-infinite, where a 16-bit z keeps a
+    // An extreme near/far, and D16 (reversed-infinite, where a 16-bit z keeps a
     // constant relative precision).
     let cases = [
         (
@@ -1018,34 +1060,34 @@ fn every_projection_decodes_hardware_depth_to_linear_depth_without_losing_precis
         staging.write_bytes(&bytes).expect("write");
         let settings = AoSettings::new(AoMethod::Ssao, Preset::Low, 1.0);
         let mut renderer =
-            AoRenderer::new(gpu, &desc(settings, format, false, width, height)).expect("renderer");
+            AoPipeline::new(gpu, &desc(settings, format, false, width, height)).expect("pipeline");
         let copied = ExternalState::new(
             vk::ImageLayout::TRANSFER_DST_OPTIMAL,
             vk::PipelineStageFlags2::COPY,
             vk::AccessFlags2::TRANSFER_WRITE,
         );
-        let mut recorded = Ok(());
+        let mut recorded = None;
         gpu.submit_once(|rec| {
             rec.copy_buffer_to_image(&staging, &depth);
-            let frame = FrameInputs {
-                camera: &camera,
-                depth: EngineImage {
+            let frame = engine_inputs(
+                &camera,
+                EngineImage {
                     image: &depth,
                     before: copied,
                     after: copied,
                 },
-                normals: None,
-                output: EngineImage {
+                None,
+                EngineImage {
                     image: &output,
                     before: ExternalState::UNDEFINED,
                     after: ExternalState::UNDEFINED,
                 },
-            };
-            recorded = renderer.record_with(rec, &frame);
+            );
+            recorded = Some(renderer.record_with(rec, &frame));
             Ok(())
         })
         .expect("submission");
-        recorded.expect("recorded");
+        recorded.expect("ran").expect("recorded");
         let linear = renderer.gbuffer().read_layer(gpu, 0).expect("imported").depth;
         let mut worst = 0.0f64;
         for (z, got) in stored.iter().zip(&linear) {
@@ -1090,7 +1132,7 @@ fn a_record_only_context_records_the_same_frame_and_submits_nothing() {
 
     let targets = rig.targets.take().expect("images");
     let by_recorder = targets.wrap(&recorder).expect("wrapped for the recorder");
-    let mut renderer = AoRenderer::new(&recorder, &renderer_desc).expect("renderer");
+    let mut renderer = AoPipeline::new(&recorder, &renderer_desc).expect("pipeline");
     record_engine_frame(
         &rig.engine,
         &pass,
@@ -1125,7 +1167,7 @@ fn a_record_only_context_records_the_same_frame_and_submits_nothing() {
     drop((for_reading, renderer, by_recorder));
     rig.targets = Some(targets);
 
-    let mut reference = AoRenderer::new(&rig.gpu, &renderer_desc).expect("renderer");
+    let mut reference = AoPipeline::new(&rig.gpu, &renderer_desc).expect("pipeline");
     let targets = rig.targets.as_ref().expect("images");
     let expected = engine_frame(
         &rig.engine,
