@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::engine::Engine;
+use common::engine::{Engine, ENGINE_LAYOUT};
 use common::frames::assert_planned_is_allocated;
 use common::Validated;
 use glam::DMat4;
@@ -23,15 +23,6 @@ use layered_ao::scene::FlatMesh;
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::ash::vk;
 use layered_ao::vk::{Buffer, ExternalState, Gpu, Image, ImageDesc};
-
-/// An engine's interleaved vertex: padding, position, padding, normal (a layout unlike the
-/// crate's own, so the engine path really reads other buffers).
-const ENGINE_LAYOUT: VertexLayout = VertexLayout {
-    position_format: vk::Format::R32G32B32_SFLOAT,
-    stride_bytes: 32,
-    position_offset_bytes: 8,
-    normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
-};
 
 /// `flat` in [`ENGINE_LAYOUT`] with u32 indices: the same f32 values as the crate's mesh.
 fn engine_bytes(flat: &FlatMesh) -> (Vec<u8>, Vec<u8>) {
@@ -110,21 +101,9 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
     let mut engine = Engine::new(FRAMES_IN_FLIGHT);
     let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
     {
-        // SAFETY: the engine's objects belong together, were made with the crate's required
-        // extensions and features, and outlive the context (dropped at the end of this block,
-        // after the idle wait); the queue is used from this thread only.
-        let gpu = unsafe {
-            Gpu::from_external(layered_ao::vk::ExternalDevice {
-                instance: engine.instance.clone(),
-                instance_api_version: vk::API_VERSION_1_3,
-                physical: engine.physical,
-                device: engine.device.clone(),
-                queue_family: engine.family,
-                queue: Some(engine.queue),
-                allocator: None,
-            })
-        }
-        .expect("context over the engine's device");
+        // SAFETY: the context and everything made with it are dropped at the end of this block,
+        // before the engine; the queue is used from this thread only.
+        let gpu = unsafe { engine.context() };
         let (v, i) = engine_bytes(&flat);
         let wrap = |raw, size: usize, usage| {
             // SAFETY: the engine made `raw` on the device the context wraps, with this size and

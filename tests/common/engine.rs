@@ -2,9 +2,20 @@
 //! validation on, with the crate's message counter attached), device, queue, command buffers
 //! with fences for frames in flight, and host-visible buffers, all in plain `ash`.
 #![allow(dead_code)] // each test binary uses a different subset
+use layered_ao::peel::VertexLayout;
 use layered_ao::vk::ash::{self, vk};
 use layered_ao::vk::{
-    attach_validation_monitor, enable_required_features, required_device_extensions, ValidationAttachment,
+    attach_validation_monitor, enable_required_features, required_device_extensions, ExternalDevice, Gpu,
+    ValidationAttachment,
+};
+
+/// An engine's interleaved vertex, unlike the crate's own: 8 bytes of something else (a
+/// texture coordinate, say), the position, the normal; 32 bytes in all.
+pub const ENGINE_LAYOUT: VertexLayout = VertexLayout {
+    position_format: vk::Format::R32G32B32_SFLOAT,
+    stride_bytes: 32,
+    position_offset_bytes: 8,
+    normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
 };
 
 pub struct Engine {
@@ -116,6 +127,29 @@ impl Engine {
                 validation,
             }
         }
+    }
+
+    /// The crate's context over this engine's instance, device and queue, with the crate's own
+    /// allocator.
+    ///
+    /// # Safety
+    /// The context and everything made with it are dropped before the engine, and the queue is
+    /// used from one thread at a time.
+    pub unsafe fn context(&self) -> Gpu {
+        // SAFETY: the engine's objects belong together and were made with the crate's required
+        // extensions and features; the caller keeps them alive longer than the context.
+        unsafe {
+            Gpu::from_external(ExternalDevice {
+                instance: self.instance.clone(),
+                instance_api_version: vk::API_VERSION_1_3,
+                physical: self.physical,
+                device: self.device.clone(),
+                queue_family: self.family,
+                queue: Some(self.queue),
+                allocator: None,
+            })
+        }
+        .expect("context over the engine's device")
     }
 
     /// A host-visible buffer holding `data`, as an engine's upload heap would give it.
