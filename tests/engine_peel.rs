@@ -1,14 +1,15 @@
-//! The depth peel over an engine's own vertex and index buffers (issue 10, second input path),
-//! recorded with no host round trip into persistent targets. Validated on lavapipe
-//! (synchronization validation on); any message or a live allocation at the end fails a test.
+//! The depth peel over an engine's own vertex and index buffers (`InputDesc::Peel`), recorded
+//! by an [`AoPipeline`] with no host round trip. Validated on lavapipe (synchronization
+//! validation on); any message or a live allocation at the end fails a test.
 //!
 //! The engine's buffers are laid out unlike the crate's (32-byte vertices, position at byte 8,
 //! normal at byte 20, 8 bytes of unrelated data first, UINT16 indices), a built-in scene is
 //! split into two meshes drawn with two different transforms, and the result must equal the
-//! crate's own peel of the same scene. Most tests wrap buffers of the crate's own context; the
-//! last one is an engine written with plain ash (its own instance, device, memory, command
-//! buffers and fences) that records the peel and AO into its command buffers with two frames
-//! in flight.
+//! crate's own peel of the same scene (the host-driven `DepthPeeler::peel`, the layer
+//! generator's reference). Most tests wrap buffers of the crate's own context; two use an
+//! engine written with plain ash (tests/common/engine.rs: its own instance, device, memory,
+//! command buffers and fences) that records the frames into its command buffers with two
+//! frames in flight.
 //!
 //! Why equality can be exact: each mesh is stored in model space as the world-space vertices
 //! mapped by a half-turn (about X for one mesh, about Y for the other), and drawn with that
@@ -24,31 +25,29 @@
 
 mod common;
 
+use common::engine::{Engine, ENGINE_LAYOUT};
+use common::frames::{read_ao, Frames, Mesh};
 use common::Validated;
 use glam::{DMat4, DVec3, Vec3};
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
+use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::Camera;
+use layered_ao::engine::OutputMode;
 use layered_ao::peel::{
-    DepthPeeler, GpuMesh, InputError, LayerData, LayeredGBuffer, MeshDraw, PeelError, PeelGeometry,
-    PeelSettings, PeelTargets, Placement, RecordedPeel, VertexLayout,
+    half_to_f32, DepthPeeler, GBufferView, GpuMesh, InputError, LayerData, LayeredGBuffer, MeshDraw,
+    PeelError, PeelGeometry, PeelSettings, Placement, VertexLayout,
+};
+use layered_ao::pipeline::{
+    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, RecordedFrame,
+    Source,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::scene::FlatMesh;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{Buffer, Gpu, VkError};
+use layered_ao::vk::{Buffer, ExternalState, Gpu, Image, ImageDesc, VkError};
 
 /// Big enough that every face of the scenes covers many pixels, small enough for lavapipe.
 const W: u32 = 96;
 const H: u32 = 72;
-
-/// The engine's vertex layout: 8 bytes of something else (a texture coordinate, say), the
-/// position, the normal.
-const ENGINE_LAYOUT: VertexLayout = VertexLayout {
-    position_format: vk::Format::R32G32B32_SFLOAT,
-    stride_bytes: 32,
-    position_offset_bytes: 8,
-    normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
-};
 
 /// Half-turns: the model-to-world transforms of the two meshes (each its own inverse).
 fn half_turn(axis: usize) -> DMat4 {
@@ -226,34 +225,46 @@ fn validated(body: impl FnOnce(&Gpu)) {
     v.finish();
 }
 
-/// Records one frame of the engine path in a submission of its own and waits.
-fn record_frame(
-    gpu: &Gpu,
-    peeler: &DepthPeeler,
-    geometry: &PeelGeometry<'_>,
-    camera: &Camera,
-    targets: &mut PeelTargets,
-    ao: Option<(&AoPass, &AoSettings, &AoTargets, u32)>,
-) -> Result<RecordedPeel, PeelError> {
-    let mut result = None;
-    gpu.submit_once(|rec| {
-        let recorded = match peeler.record(rec, gpu, geometry, camera, targets) {
-            Err(PeelError::Vk(e)) => return Err(e),
-            other => other,
-        };
-        // The kernels read at most `max_layers` of the layers this frame recorded.
-        if let (Ok(r), Some((pass, settings, ao_targets, max_layers))) = (&recorded, ao) {
-            let layers = r.layers_recorded.min(max_layers);
-            pass.record(rec, targets.gbuffer(), camera, settings, layers, ao_targets)
-                .expect("AO records");
-        }
-        result = Some(recorded);
-        Ok(())
-    })?;
-    result.expect("the closure ran")
+/// A pipeline over geometry in `layout`, the default peel (up to four layers, normals), the
+/// crate's own output.
+fn peel_desc(layout: VertexLayout, ao: AoSettings, frames_in_flight: u32) -> PipelineDesc {
+    PipelineDesc {
+        input: InputDesc::Peel {
+            peel: PeelSettings::default(),
+            layout,
+        },
+        frames_in_flight,
+        ..PipelineDesc::for_mesh(W, H, ao, PeelSettings::default().max_layers)
+    }
 }
 
-fn layers(gpu: &Gpu, g: &LayeredGBuffer, n: u32) -> Vec<LayerData> {
+/// ssao-normal medium: reads normals, so every peel here stores them.
+fn ssao_normal(radius: f32) -> AoSettings {
+    AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, radius)
+}
+
+/// Records one frame of `p` over `geometry` in a submission of its own and waits, without
+/// reading anything back in between (as an engine's frame).
+fn record_frame(
+    gpu: &Gpu,
+    p: &mut AoPipeline,
+    geometry: &PeelGeometry<'_>,
+    camera: &Camera,
+) -> Result<RecordedFrame, PipelineError> {
+    gpu.submit_with(|rec| p.record_with(rec, &FrameInputs::new(camera, Source::Geometry(*geometry))))
+}
+
+/// As [`record_frame`], for a frame that must be refused: its error, and that it recorded no
+/// command.
+fn refused(gpu: &Gpu, p: &mut AoPipeline, inputs: &FrameInputs<'_>) -> PipelineError {
+    let (result, dispatches) = gpu
+        .submit_once(|rec| Ok((p.record_with(rec, inputs), rec.dispatches_recorded())))
+        .expect("submission");
+    assert_eq!(dispatches, 0, "a refused frame recorded work");
+    result.err().unwrap_or_else(|| panic!("accepted"))
+}
+
+fn layers(gpu: &Gpu, g: &GBufferView<'_>, n: u32) -> Vec<LayerData> {
     (0..n)
         .map(|k| g.read_layer(gpu, k).expect("read layer"))
         .collect()
@@ -272,13 +283,47 @@ fn assert_same_layer(a: &LayerData, b: &LayerData, what: &str) {
     assert_eq!(a.normal, b.normal, "{what}: normals");
 }
 
-/// The crate's own peel of the same scene: the ground truth of the engine path.
+/// The same depth and facing, normals within `tolerance` (the peel's own face normals or
+/// cofactor matrix against the crate's vertex normals).
+fn assert_close_layer(a: &LayerData, b: &LayerData, tolerance: f32, what: &str) {
+    assert_eq!(a.depth, b.depth, "{what}: depth");
+    assert_eq!(a.front_facing, b.front_facing, "{what}: facing");
+    let worst = a
+        .normal
+        .iter()
+        .zip(&b.normal)
+        .map(|(x, y)| (*x - *y).length())
+        .fold(0.0f32, f32::max);
+    println!("{what}: max |dn| {worst:.2e}");
+    assert!(worst < tolerance, "{what}: normal off by {worst}");
+}
+
+/// The crate's own host-driven peel of the same scene: the ground truth of the engine path.
 fn crate_peel(gpu: &Gpu, flat: &FlatMesh, camera: &Camera, settings: &PeelSettings) -> LayeredGBuffer {
     let mesh = GpuMesh::upload(gpu, flat).expect("upload");
     let peeler = DepthPeeler::new(gpu).expect("peeler");
     peeler
         .peel(gpu, &mesh, camera, W, H, settings)
         .expect("crate peel")
+}
+
+/// The first frame of an engine pipeline over `engine`'s buffers (all layers recorded), its
+/// layers against the crate's peel of `flat`.
+fn assert_engine_layers(
+    gpu: &Gpu,
+    engine: &EngineMesh,
+    flat: &FlatMesh,
+    camera: &Camera,
+    compare: impl Fn(&LayerData, &LayerData, &str),
+) {
+    let expected = crate_peel(gpu, flat, camera, &PeelSettings::default());
+    let mut p = AoPipeline::new(gpu, &peel_desc(engine.layout, ssao_normal(0.5), 1)).expect("pipeline");
+    record_frame(gpu, &mut p, &engine.geometry(), camera).expect("frame");
+    let used = expected.layers_used();
+    let got = layers(gpu, &p.gbuffer(), used);
+    for (k, (a, b)) in got.iter().zip(layers(gpu, &expected.view(), used)).enumerate() {
+        compare(a, &b, &format!("{:?} layer {k}", engine.layout.position_format));
+    }
 }
 
 #[test]
@@ -290,40 +335,24 @@ fn engine_buffers_peel_exactly_like_the_crate_mesh() {
             let flat = scene.scene.flatten();
             let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
             let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
-            let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
-            let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
-            let frame0 = record_frame(
-                gpu,
-                &peeler,
-                &engine.geometry(),
-                &scene.camera,
-                &mut targets,
-                None,
-            )
-            .expect("frame 0");
+            let mut p = AoPipeline::new(gpu, &peel_desc(ENGINE_LAYOUT, ssao_normal(scene.radius), 1))
+                .expect("pipeline");
+            let frame0 = record_frame(gpu, &mut p, &engine.geometry(), &scene.camera).expect("frame 0");
             assert_eq!(
-                frame0.layers_recorded, settings.max_layers,
+                frame0.layers, settings.max_layers,
                 "{name}: nothing known: all layers"
             );
-            for (k, (a, b)) in layers(gpu, targets.gbuffer(), expected.layers_used())
+            for (k, (a, b)) in layers(gpu, &p.gbuffer(), expected.layers_used())
                 .iter()
-                .zip(layers(gpu, &expected, expected.layers_used()))
+                .zip(layers(gpu, &expected.view(), expected.layers_used()))
                 .enumerate()
             {
                 assert_same_layer(a, &b, &format!("{name} layer {k}"));
             }
             // Frame 1 reads frame 0's coverage: it must be the crate's, layer for layer (the crate
             // stops after its first empty layer; the record form recorded all four).
-            record_frame(
-                gpu,
-                &peeler,
-                &engine.geometry(),
-                &scene.camera,
-                &mut targets,
-                None,
-            )
-            .expect("frame 1");
-            let coverage = targets.coverage_px().expect("frame 0 read back").to_vec();
+            record_frame(gpu, &mut p, &engine.geometry(), &scene.camera).expect("frame 1");
+            let coverage = p.coverage_px().expect("frame 0 read back").to_vec();
             assert_eq!(
                 &coverage[..expected.coverage_px.len()],
                 &expected.coverage_px[..],
@@ -343,63 +372,74 @@ fn multi_layer_ao_from_engine_buffers_equals_the_crate_path() {
         let settings = PeelSettings::default();
         assert_eq!(settings.max_layers, 4);
         let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
-        let ao = AoPass::new(gpu).expect("AO pipelines");
         let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
-        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
-        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+        let crate_mesh = Mesh::upload(gpu, &flat);
         let used = expected.layers_used();
         assert!(
             used > 1 && used < settings.max_layers,
             "cornell: a multi-layer scene with a probe"
         );
-        for method in [
-            AoMethod::Ssao,
-            AoMethod::SsaoNormal,
-            AoMethod::Hbao,
-            AoMethod::Gtao,
-        ] {
+        let mut host = Frames::new();
+        for method in AoMethod::ALL {
             let ao_settings = AoSettings::new(method, Preset::Medium, scene.radius);
-            let ao_targets = AoTargets::new(gpu, W, H, ao_settings.blur.is_some()).expect("AO targets");
-            let crate_ao = ao
-                .run(gpu, &expected, &scene.camera, &ao_settings)
-                .expect("crate AO");
-            let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
-            let mean = a.iter().sum::<f32>() / a.len() as f32;
-            let occluded = a.iter().filter(|&&x| x < 0.9).count();
+            // The engine's buffers and the crate's mesh through the same pipeline: the same
+            // layers (the test above), the same parameters and noise, the probe recorded by
+            // both: the same f32 operations on the same inputs, so tolerance 0.
+            let mut engine_path =
+                AoPipeline::new(gpu, &peel_desc(ENGINE_LAYOUT, ao_settings, 1)).expect("pipeline");
+            let mut crate_path =
+                AoPipeline::new(gpu, &peel_desc(VertexLayout::CRATE, ao_settings, 1)).expect("pipeline");
+            let mut frames = Vec::new();
+            for _ in 0..2 {
+                let recorded =
+                    record_frame(gpu, &mut engine_path, &engine.geometry(), &scene.camera).expect("frame");
+                assert!(recorded.layers > used, "the probe layer is recorded");
+                crate_path
+                    .render(&crate_mesh.frame(&scene.camera))
+                    .expect("frame");
+                frames.push(recorded.layers);
+            }
+            let b = read_ao(gpu, &engine_path);
+            assert_eq!(
+                b,
+                read_ao(gpu, &crate_path),
+                "{method:?}: engine buffers vs crate mesh"
+            );
+            let occluded = b.iter().filter(|&&x| x < 0.9).count();
             assert!(
                 occluded > 0,
                 "{method:?}: the scene is occluded somewhere (non-trivial test)"
             );
-            // Limited to the crate's layers, the kernel reads bit-identical layers (the test
-            // above), with the same parameters and noise: the same f32 operations on the same
-            // inputs, so tolerance 0. With the recorded (empty) probe layer as well, the kernels
-            // learn that a last surface has nothing behind it (an open surface, not one of unknown
-            // thickness): that may change HBAO and GTAO, and is reported, not compared.
-            for (max_layers, exact) in [(used, true), (settings.max_layers, false)] {
-                let recorded = record_frame(
-                    gpu,
-                    &peeler,
-                    &engine.geometry(),
-                    &scene.camera,
-                    &mut targets,
-                    Some((&ao, &ao_settings, &ao_targets, max_layers)),
-                )
-                .expect("engine frame");
-                assert!(recorded.layers_recorded > used, "the probe layer is recorded");
-                let b = gpu.read_image_f32(&ao_targets.image, 0).expect("read");
-                let max = a
-                    .iter()
-                    .zip(&b)
-                    .map(|(x, y)| (x - y).abs())
-                    .fold(0.0f32, f32::max);
-                let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
-                println!(
-                "{method:?}: kernel reads {} layers: max |dAO| {max}, {differ} px differ, mean AO {mean:.4}",
-                recorded.layers_recorded.min(max_layers)
+            // The engine's layers limited to those the crate's peel found, as a caller's
+            // G-buffer: bit-identical layers, so the host peel's AO to the bit.
+            let g = engine_path.gbuffer();
+            let limited = GBufferView {
+                layers: g.layers[..used as usize].to_vec(),
+                ..g.clone()
+            };
+            let a = host.layers_ao(gpu, &expected.view(), &scene.camera, &ao_settings);
+            let limited_ao = Frames::new().layers_ao(gpu, &limited, &scene.camera, &ao_settings);
+            assert_eq!(
+                a, limited_ao,
+                "{method:?}: the engine's layers limited to the crate's"
             );
-                if exact {
-                    assert_eq!(max, 0.0, "{method:?}");
-                }
+            // With the recorded (empty) probe layer the kernels learn that a last surface has
+            // nothing behind it (an open surface, not one of unknown thickness): that changes
+            // hbao and gtao (measured: 29 px, max 0.12), and is reported; ssao and ssao-normal
+            // treat an empty next layer exactly as no next layer.
+            let max = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max);
+            let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+            let mean = a.iter().sum::<f32>() / a.len() as f32;
+            println!(
+                "{method:?}: layers recorded {frames:?}; with the probe vs the crate's {used} layers: \
+                 max |dAO| {max}, {differ} px differ, mean AO {mean:.4}"
+            );
+            if matches!(method, AoMethod::Ssao | AoMethod::SsaoNormal) {
+                assert_eq!(max, 0.0, "{method:?}");
             }
         }
     });
@@ -410,10 +450,6 @@ fn half_float_positions_and_face_normals() {
     validated(|gpu| {
         let scene = builtin("nested").expect("builtin");
         let flat = scene.scene.flatten();
-        let settings = PeelSettings::default();
-        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
-        let want = layers(gpu, &expected, expected.layers_used());
-
         // nested's corners are multiples of 0.5 below 2: exact in f16, so the G-buffer is too.
         let half = VertexLayout {
             position_format: vk::Format::R16G16B16A16_SFLOAT,
@@ -421,6 +457,8 @@ fn half_float_positions_and_face_normals() {
             position_offset_bytes: 0,
             normal: Some((vk::Format::R32G32B32_SFLOAT, 8)),
         };
+        let engine = engine_mesh(gpu, &flat, half, Encoding::F16);
+        assert_engine_layers(gpu, &engine, &flat, &scene.camera, assert_same_layer);
         // No engine normals: the peel stores the face normal. nested's vertex normals are its face
         // normals, so only the derivative-based face normal's rounding and the RG16F encoding
         // separate the two: 2e-3, the normal tolerance of tests/peeling.rs.
@@ -428,40 +466,10 @@ fn half_float_positions_and_face_normals() {
             normal: None,
             ..ENGINE_LAYOUT
         };
-        for (layout, encoding, exact_normals) in
-            [(half, Encoding::F16, true), (no_normals, Encoding::F32, false)]
-        {
-            let engine = engine_mesh(gpu, &flat, layout, encoding);
-            let peeler = DepthPeeler::for_layout(gpu, &layout).expect("peeler");
-            let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
-            record_frame(
-                gpu,
-                &peeler,
-                &engine.geometry(),
-                &scene.camera,
-                &mut targets,
-                None,
-            )
-            .expect("frame");
-            let got = layers(gpu, targets.gbuffer(), expected.layers_used());
-            for (k, (a, b)) in got.iter().zip(&want).enumerate() {
-                let what = format!("{:?} layer {k}", layout.position_format);
-                if exact_normals {
-                    assert_same_layer(a, b, &what);
-                    continue;
-                }
-                assert_eq!(a.depth, b.depth, "{what}: depth");
-                assert_eq!(a.front_facing, b.front_facing, "{what}: facing");
-                let worst = a
-                    .normal
-                    .iter()
-                    .zip(&b.normal)
-                    .map(|(x, y)| (*x - *y).length())
-                    .fold(0.0f32, f32::max);
-                println!("face normals, layer {k}: max |dn| {worst:.2e}");
-                assert!(worst < 2e-3, "{what}: face normal off by {worst}");
-            }
-        }
+        let engine = engine_mesh(gpu, &flat, no_normals, Encoding::F32);
+        assert_engine_layers(gpu, &engine, &flat, &scene.camera, |a, b, what| {
+            assert_close_layer(a, b, 2e-3, &format!("face normals, {what}"))
+        });
     });
 }
 
@@ -472,7 +480,6 @@ fn layers_grow_by_the_probe_and_shrink_at_once() {
         let nested = builtin("nested").expect("builtin");
         let (plane_flat, nested_flat) = (plane.scene.flatten(), nested.scene.flatten());
         let settings = PeelSettings::default();
-        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
         let plane_mesh = engine_mesh(gpu, &plane_flat, ENGINE_LAYOUT, Encoding::F32);
         let nested_mesh = engine_mesh(gpu, &nested_flat, ENGINE_LAYOUT, Encoding::F32);
         // nested has 6 layers through the middle (4 kept of K = 4), plane 1.
@@ -488,15 +495,15 @@ fn layers_grow_by_the_probe_and_shrink_at_once() {
             (2, vec![4, 4, 2, 2, 3, 3, 4, 4, 4, 2]),
         ];
         for (frames_in_flight, want) in expected {
-            let mut targets = PeelTargets::new(gpu, W, H, &settings, frames_in_flight).expect("targets");
+            let desc = peel_desc(ENGINE_LAYOUT, ssao_normal(0.5), frames_in_flight);
+            let mut p = AoPipeline::new(gpu, &desc).expect("pipeline");
             let mut got = Vec::new();
             for &s in &schedule {
                 let (mesh, camera) = scenes[s];
-                let r =
-                    record_frame(gpu, &peeler, &mesh.geometry(), camera, &mut targets, None).expect("frame");
-                got.push(r.layers_recorded);
+                let r = record_frame(gpu, &mut p, &mesh.geometry(), camera).expect("frame");
+                got.push(r.layers);
                 // The G-buffer holds exactly this frame's layers: no pass can read a stale one.
-                assert_eq!(targets.gbuffer().layers_used(), r.layers_recorded);
+                assert_eq!(p.gbuffer().layers.len() as u32, r.layers);
             }
             println!("{frames_in_flight} in flight: {got:?}");
             assert_eq!(got, want, "{frames_in_flight} frame(s) in flight");
@@ -527,13 +534,19 @@ fn misuse_is_a_typed_error() {
             assert!(matches!(wrap(raw, size, usage), Err(VkError::InvalidArgument(_))));
         }
 
-        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
         let settings = PeelSettings::default();
-        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
-        let refuse = |geometry: &PeelGeometry<'_>, targets: &mut PeelTargets| {
-            record_frame(gpu, &peeler, geometry, &scene.camera, targets, None)
-                .err()
-                .unwrap_or_else(|| panic!("accepted"))
+        let mut p =
+            AoPipeline::new(gpu, &peel_desc(ENGINE_LAYOUT, ssao_normal(scene.radius), 1)).expect("pipeline");
+        let mut refuse = |geometry: PeelGeometry<'_>| {
+            refused(
+                gpu,
+                &mut p,
+                &FrameInputs::new(&scene.camera, Source::Geometry(geometry)),
+            )
+        };
+        let input = |e: PipelineError| match e {
+            PipelineError::Peel(PeelError::Input(i)) => i,
+            e => panic!("not an input error: {e}"),
         };
         // The vertex buffer wrapped as an index buffer only, in the vertex role.
         let as_index = external(gpu, owner, vk::BufferUsageFlags::INDEX_BUFFER);
@@ -542,8 +555,8 @@ fn misuse_is_a_typed_error() {
             ..engine.geometry()
         };
         assert!(matches!(
-            refuse(&g, &mut targets),
-            PeelError::Input(InputError::BufferUsage { role: "vertex", .. })
+            input(refuse(g)),
+            InputError::BufferUsage { role: "vertex", .. }
         ));
         // An index count past the end of the index buffer (by one triangle).
         let capacity = engine.indices.size_bytes() / 2;
@@ -553,10 +566,10 @@ fn misuse_is_a_typed_error() {
             draws: &draws,
             ..engine.geometry()
         };
-        match refuse(&g, &mut targets) {
-            PeelError::Input(InputError::IndexRange {
+        match input(refuse(g)) {
+            InputError::IndexRange {
                 draw: 1, capacity: c, ..
-            }) => assert_eq!(c, capacity),
+            } => assert_eq!(c, capacity),
             e => panic!("{e}"),
         }
         // Not a triangle list; a vertex offset past the vertex buffer; a NaN transform.
@@ -566,20 +579,14 @@ fn misuse_is_a_typed_error() {
             draws: &draws,
             ..engine.geometry()
         };
-        assert!(matches!(
-            refuse(&g, &mut targets),
-            PeelError::Input(InputError::NotTriangles { .. })
-        ));
+        assert!(matches!(input(refuse(g)), InputError::NotTriangles { .. }));
         let mut draws = engine.draws.clone();
         draws[1].vertex_offset = 1 << 20;
         let g = PeelGeometry {
             draws: &draws,
             ..engine.geometry()
         };
-        assert!(matches!(
-            refuse(&g, &mut targets),
-            PeelError::Input(InputError::VertexOffset { .. })
-        ));
+        assert!(matches!(input(refuse(g)), InputError::VertexOffset { .. }));
         let mut draws = engine.draws.clone();
         draws[0].placement = Placement::ViewFromModel(DMat4::from_diagonal(glam::DVec4::splat(f64::NAN)));
         let g = PeelGeometry {
@@ -587,27 +594,23 @@ fn misuse_is_a_typed_error() {
             ..engine.geometry()
         };
         assert!(matches!(
-            refuse(&g, &mut targets),
-            PeelError::Input(InputError::NonFinitePlacement { draw: 0 })
+            input(refuse(g)),
+            InputError::NonFinitePlacement { draw: 0 }
         ));
-        // 8-bit indices; geometry of another layout than the peeler's.
+        // 8-bit indices; geometry of another layout than the pipeline was made for.
         let g = PeelGeometry {
             index_type: vk::IndexType::UINT8_EXT,
             ..engine.geometry()
         };
-        assert!(matches!(
-            refuse(&g, &mut targets),
-            PeelError::Input(InputError::UnsupportedIndexType(_))
-        ));
+        assert!(matches!(input(refuse(g)), InputError::UnsupportedIndexType(_)));
         let g = PeelGeometry {
             layout: VertexLayout::CRATE,
             ..engine.geometry()
         };
-        assert!(matches!(
-            refuse(&g, &mut targets),
-            PeelError::Input(InputError::LayoutMismatch { .. })
-        ));
-        // Formats the peel does not read, and attributes outside the vertex or misaligned.
+        let e = refuse(g);
+        assert!(matches!(e, PipelineError::InvalidInput(_)), "{e}");
+        // Formats the peel does not read, and attributes outside the vertex or misaligned: the
+        // peeler and a pipeline made for them refuse them alike.
         let bad_layouts = [
             VertexLayout {
                 position_format: vk::Format::R8G8B8A8_UNORM,
@@ -627,26 +630,26 @@ fn misuse_is_a_typed_error() {
             },
         ];
         for (i, layout) in bad_layouts.iter().enumerate() {
-            match DepthPeeler::for_layout(gpu, layout) {
-                Err(PeelError::Input(InputError::UnsupportedFormat { .. })) if i < 2 => {}
-                Err(PeelError::Input(InputError::Layout(_))) if i >= 2 => {}
-                Err(e) => panic!("layout {i}: {e}"),
-                Ok(_) => panic!("layout {i} accepted"),
+            let by_pipeline = AoPipeline::new(gpu, &peel_desc(*layout, ssao_normal(0.5), 1)).err();
+            let by_pipeline = match by_pipeline {
+                Some(PipelineError::Peel(e)) => Err(e),
+                Some(e) => panic!("layout {i}: {e}"),
+                None => Ok(()),
+            };
+            for result in [DepthPeeler::for_layout(gpu, layout).map(|_| ()), by_pipeline] {
+                match result {
+                    Err(PeelError::Input(InputError::UnsupportedFormat { .. })) if i < 2 => {}
+                    Err(PeelError::Input(InputError::Layout(_))) if i >= 2 => {}
+                    Err(e) => panic!("layout {i}: {e}"),
+                    Ok(_) => panic!("layout {i} accepted"),
+                }
             }
         }
-        // Refusals recorded nothing: the targets still record their first frame with all layers,
+        // Refusals recorded nothing: the pipeline still records its first frame with all layers,
         // and the engine's buffers still work after a wrapper of them was dropped.
         drop(as_index);
-        let r = record_frame(
-            gpu,
-            &peeler,
-            &engine.geometry(),
-            &scene.camera,
-            &mut targets,
-            None,
-        )
-        .expect("frame");
-        assert_eq!((r.frame, r.layers_recorded), (0, settings.max_layers));
+        let r = record_frame(gpu, &mut p, &engine.geometry(), &scene.camera).expect("frame");
+        assert_eq!((r.frame, r.layers), (0, settings.max_layers));
     });
 }
 
@@ -656,8 +659,6 @@ fn non_uniform_scale_takes_normals_through_the_inverse_transpose() {
         // Smooth normals at every angle: a transform that treats normals like positions shows.
         let scene = builtin("spheres").expect("builtin");
         let flat = scene.scene.flatten();
-        let settings = PeelSettings::default();
-        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
         // Scales by powers of two: the model-space positions (world / scale), the composed
         // model-view matrix (view columns times the scale) and every product in the vertex
         // shader are exact, so depth and facing stay bit-exact, as with the half-turns.
@@ -670,33 +671,11 @@ fn non_uniform_scale_takes_normals_through_the_inverse_transpose() {
             )
         });
         let engine = placed_engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32, split);
-        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
-        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
-        record_frame(
-            gpu,
-            &peeler,
-            &engine.geometry(),
-            &scene.camera,
-            &mut targets,
-            None,
-        )
-        .expect("frame");
-        let want = layers(gpu, &expected, expected.layers_used());
-        let got = layers(gpu, targets.gbuffer(), expected.layers_used());
-        for (k, (a, b)) in got.iter().zip(&want).enumerate() {
-            assert_eq!(a.depth, b.depth, "layer {k}: depth");
-            assert_eq!(a.front_facing, b.front_facing, "layer {k}: facing");
-            // The cofactor matrix is built from cross products in f32 (~1e-6 relative) and
-            // the stored normal is RG16F-encoded (~1e-3): the tolerance of tests/peeling.rs.
-            let worst = a
-                .normal
-                .iter()
-                .zip(&b.normal)
-                .map(|(x, y)| (*x - *y).length())
-                .fold(0.0f32, f32::max);
-            println!("scaled normals, layer {k}: max |dn| {worst:.2e}");
-            assert!(worst < 2e-3, "layer {k}: normal off by {worst}");
-        }
+        // The cofactor matrix is built from cross products in f32 (~1e-6 relative) and the
+        // stored normal is RG16F-encoded (~1e-3): the tolerance of tests/peeling.rs.
+        assert_engine_layers(gpu, &engine, &flat, &scene.camera, |a, b, what| {
+            assert_close_layer(a, b, 2e-3, &format!("scaled normals, {what}"))
+        });
         // The control: the model-space normals taken through the model matrix itself (as a
         // position would be) miss the world normals by far more than the tolerance.
         let plain_error = flat
@@ -730,17 +709,17 @@ fn far_from_the_origin_the_model_view_is_composed_in_f64() {
         let view_from_model = view_from_world_far * world_from_model;
         let split = [(DMat4::IDENTITY, Placement::ViewFromModel(view_from_model)); 2];
         let engine = placed_engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32, split);
-        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
-        let mut targets = PeelTargets::new(gpu, W, H, &settings, 1).expect("targets");
+        let mut p =
+            AoPipeline::new(gpu, &peel_desc(ENGINE_LAYOUT, ssao_normal(scene.radius), 1)).expect("pipeline");
         // The camera's own (f32) view matrix is not used by a ViewFromModel draw: only its
         // projection is.
         let far_camera = Camera {
             view_from_world: view_from_world_far.as_mat4(),
             ..scene.camera
         };
-        record_frame(gpu, &peeler, &engine.geometry(), &far_camera, &mut targets, None).expect("frame");
-        let want = layers(gpu, &expected, expected.layers_used());
-        let got = layers(gpu, targets.gbuffer(), expected.layers_used());
+        record_frame(gpu, &mut p, &engine.geometry(), &far_camera).expect("frame");
+        let want = layers(gpu, &expected.view(), expected.layers_used());
+        let got = layers(gpu, &p.gbuffer(), expected.layers_used());
         for (k, (a, b)) in got.iter().zip(&want).enumerate() {
             assert_same_layer(a, b, &format!("far layer {k}"));
         }
@@ -749,8 +728,8 @@ fn far_from_the_origin_the_model_view_is_composed_in_f64() {
         // moves the surfaces visibly.
         let naive = [(DMat4::IDENTITY, Placement::WorldFromModel(world_from_model)); 2];
         let engine = placed_engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32, naive);
-        record_frame(gpu, &peeler, &engine.geometry(), &far_camera, &mut targets, None).expect("frame");
-        let naive0 = targets.gbuffer().read_layer(gpu, 0).expect("read");
+        record_frame(gpu, &mut p, &engine.geometry(), &far_camera).expect("frame");
+        let naive0 = p.gbuffer().read_layer(gpu, 0).expect("read");
         let off = naive0
             .depth
             .iter()
@@ -763,233 +742,6 @@ fn far_from_the_origin_the_model_view_is_composed_in_f64() {
     });
 }
 
-/// A minimal engine written with plain ash: its own instance (validation with synchronization
-/// validation), device, queue, command buffers and fences, and buffers in memory it allocates
-/// itself. The crate sees it only through `Gpu::from_external`, `Buffer::from_external` and
-/// `Recorder::external`.
-mod engine {
-    use layered_ao::vk::ash::{self, vk};
-    use layered_ao::vk::{
-        attach_validation_monitor, enable_required_features, required_device_extensions, ValidationAttachment,
-    };
-
-    pub struct Engine {
-        _entry: ash::Entry,
-        pub instance: ash::Instance,
-        pub physical: vk::PhysicalDevice,
-        pub device: ash::Device,
-        pub family: u32,
-        pub queue: vk::Queue,
-        pool: vk::CommandPool,
-        pub frames: Vec<(vk::CommandBuffer, vk::Fence)>,
-        memory: Vec<(vk::Buffer, vk::DeviceMemory)>,
-        pub validation: Option<ValidationAttachment>,
-    }
-
-    impl Engine {
-        pub fn new(frames_in_flight: usize) -> Engine {
-            // SAFETY: loading the system's Vulkan loader; everything below follows the spec's
-            // valid usage for instance, device and object creation, and `Drop` destroys in
-            // reverse order after the device is idle.
-            unsafe {
-                let entry = ash::Entry::load().expect("Vulkan loader");
-                let layers = [c"VK_LAYER_KHRONOS_validation".as_ptr()];
-                let extensions = [
-                    ash::ext::debug_utils::NAME.as_ptr(),
-                    ash::ext::validation_features::NAME.as_ptr(),
-                ];
-                let enabled = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-                let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled);
-                let app = vk::ApplicationInfo::default().api_version(vk::API_VERSION_1_3);
-                let info = vk::InstanceCreateInfo::default()
-                    .application_info(&app)
-                    .enabled_layer_names(&layers)
-                    .enabled_extension_names(&extensions)
-                    .push_next(&mut features);
-                let instance = entry.create_instance(&info, None).expect("engine instance");
-                let validation = Some(attach_validation_monitor(&entry, &instance).expect("messenger"));
-                let physical = instance.enumerate_physical_devices().expect("devices")[0];
-                let family = instance
-                    .get_physical_device_queue_family_properties(physical)
-                    .iter()
-                    .position(|q| {
-                        q.queue_flags
-                            .contains(vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE)
-                    })
-                    .expect("a graphics+compute family") as u32;
-                let api = instance
-                    .get_physical_device_properties(physical)
-                    .api_version
-                    .min(vk::API_VERSION_1_3);
-                assert!(
-                    api >= vk::API_VERSION_1_3,
-                    "the test engine is written for Vulkan 1.3"
-                );
-                let ext: Vec<_> = required_device_extensions(api)
-                    .iter()
-                    .map(|e| e.as_ptr())
-                    .collect();
-                let mut core = vk::PhysicalDeviceFeatures::default();
-                let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
-                let mut v13 = vk::PhysicalDeviceVulkan13Features::default();
-                enable_required_features(&mut core, &mut v12, &mut v13);
-                let priorities = [1.0];
-                let queues = [vk::DeviceQueueCreateInfo::default()
-                    .queue_family_index(family)
-                    .queue_priorities(&priorities)];
-                let info = vk::DeviceCreateInfo::default()
-                    .queue_create_infos(&queues)
-                    .enabled_extension_names(&ext)
-                    .enabled_features(&core)
-                    .push_next(&mut v12)
-                    .push_next(&mut v13);
-                let device = instance
-                    .create_device(physical, &info, None)
-                    .expect("engine device");
-                let queue = device.get_device_queue(family, 0);
-                let pool = device
-                    .create_command_pool(
-                        &vk::CommandPoolCreateInfo::default()
-                            .queue_family_index(family)
-                            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
-                        None,
-                    )
-                    .expect("pool");
-                let cmds = device
-                    .allocate_command_buffers(
-                        &vk::CommandBufferAllocateInfo::default()
-                            .command_pool(pool)
-                            .command_buffer_count(frames_in_flight as u32),
-                    )
-                    .expect("command buffers");
-                let frames = cmds
-                    .into_iter()
-                    .map(|c| {
-                        let signalled = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
-                        (c, device.create_fence(&signalled, None).expect("fence"))
-                    })
-                    .collect();
-                Engine {
-                    _entry: entry,
-                    instance,
-                    physical,
-                    device,
-                    family,
-                    queue,
-                    pool,
-                    frames,
-                    memory: Vec::new(),
-                    validation,
-                }
-            }
-        }
-
-        /// A host-visible buffer holding `data`, as an engine's upload heap would give it.
-        pub fn buffer(&mut self, data: &[u8], usage: vk::BufferUsageFlags) -> vk::Buffer {
-            // SAFETY: valid create infos; the memory type is host-visible and coherent, so the
-            // mapped write is visible to the device at the next submission.
-            unsafe {
-                let d = &self.device;
-                let buffer = d
-                    .create_buffer(
-                        &vk::BufferCreateInfo::default()
-                            .size(data.len() as u64)
-                            .usage(usage),
-                        None,
-                    )
-                    .expect("buffer");
-                let req = d.get_buffer_memory_requirements(buffer);
-                let props = self.instance.get_physical_device_memory_properties(self.physical);
-                let want = vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
-                let index = (0..props.memory_type_count)
-                    .find(|&i| {
-                        req.memory_type_bits & (1 << i) != 0
-                            && props.memory_types[i as usize].property_flags.contains(want)
-                    })
-                    .expect("a host-visible memory type");
-                let memory = d
-                    .allocate_memory(
-                        &vk::MemoryAllocateInfo::default()
-                            .allocation_size(req.size)
-                            .memory_type_index(index),
-                        None,
-                    )
-                    .expect("memory");
-                d.bind_buffer_memory(buffer, memory, 0).expect("bind");
-                let ptr = d
-                    .map_memory(memory, 0, req.size, vk::MemoryMapFlags::empty())
-                    .expect("map");
-                std::ptr::copy_nonoverlapping(data.as_ptr(), ptr as *mut u8, data.len());
-                d.unmap_memory(memory);
-                self.memory.push((buffer, memory));
-                buffer
-            }
-        }
-
-        /// Waits for frame slot `i`'s previous submission and begins its command buffer.
-        pub fn begin(&self, i: usize) -> vk::CommandBuffer {
-            let (cmd, fence) = self.frames[i];
-            // SAFETY: the fence and command buffer are this engine's; waiting on the fence
-            // first means the command buffer is no longer pending when it is reset.
-            unsafe {
-                self.device
-                    .wait_for_fences(&[fence], true, u64::MAX)
-                    .expect("wait");
-                self.device.reset_fences(&[fence]).expect("reset");
-                self.device
-                    .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
-                    .expect("reset");
-                self.device
-                    .begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
-                    .expect("begin");
-            }
-            cmd
-        }
-
-        /// Ends and submits frame slot `i`'s command buffer, without waiting.
-        pub fn submit(&self, i: usize) {
-            let (cmd, fence) = self.frames[i];
-            // SAFETY: `cmd` is recording (begun in `begin`) and the queue is used from this
-            // thread only.
-            unsafe {
-                self.device.end_command_buffer(cmd).expect("end");
-                let cmds = [cmd];
-                let submit = vk::SubmitInfo::default().command_buffers(&cmds);
-                self.device
-                    .queue_submit(self.queue, &[submit], fence)
-                    .expect("submit");
-            }
-        }
-
-        pub fn wait_idle(&self) {
-            // SAFETY: no other thread uses the device.
-            unsafe { self.device.device_wait_idle() }.expect("idle");
-        }
-    }
-
-    impl Drop for Engine {
-        fn drop(&mut self) {
-            // SAFETY: the crate's context and objects were dropped by the test before the
-            // engine; after the idle wait nothing is in use. The messenger goes after the
-            // device (so leaks reported at device destruction are counted), before the instance.
-            unsafe {
-                let _ = self.device.device_wait_idle();
-                for (b, m) in self.memory.drain(..) {
-                    self.device.destroy_buffer(b, None);
-                    self.device.free_memory(m, None);
-                }
-                for (_, f) in &self.frames {
-                    self.device.destroy_fence(*f, None);
-                }
-                self.device.destroy_command_pool(self.pool, None);
-                self.device.destroy_device(None);
-                self.validation = None;
-                self.instance.destroy_instance(None);
-            }
-        }
-    }
-}
-
 /// Vertex and index buffers the engine made, wrapped for the crate.
 struct EngineBuffers {
     vertices: Buffer,
@@ -998,7 +750,7 @@ struct EngineBuffers {
 }
 
 impl EngineBuffers {
-    fn new(engine: &mut engine::Engine, gpu: &Gpu, flat: &FlatMesh) -> Self {
+    fn new(engine: &mut Engine, gpu: &Gpu, flat: &FlatMesh) -> Self {
         let turns = [0, 1].map(|axis| (half_turn(axis), Placement::WorldFromModel(half_turn(axis))));
         let (v, i, draws) = engine_data(flat, ENGINE_LAYOUT, Encoding::F32, turns);
         let wrap = |raw, size: usize, usage| {
@@ -1029,27 +781,23 @@ impl EngineBuffers {
     }
 }
 
+/// The crate path's AO of `flat` (the host-driven peel's layers, three on cornell, through a
+/// pipeline as a caller's G-buffer), for an engine path whose last frame saw the same view.
+fn host_peel_ao(gpu: &Gpu, flat: &FlatMesh, camera: &Camera, settings: &AoSettings) -> Vec<f32> {
+    let g = crate_peel(gpu, flat, camera, &PeelSettings::default());
+    assert_eq!(g.layers_used(), 3);
+    Frames::new().layers_ao(gpu, &g.view(), camera, settings)
+}
+
 #[test]
 fn an_engine_records_peel_and_ao_with_two_frames_in_flight() {
     const FRAMES_IN_FLIGHT: usize = 2;
-    let mut engine = engine::Engine::new(FRAMES_IN_FLIGHT);
+    let mut engine = Engine::new(FRAMES_IN_FLIGHT);
     let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
     {
-        // SAFETY: the engine's objects belong together, were made with the crate's required
-        // extensions and features, and outlive the context (dropped at the end of this block,
-        // after the idle wait); the queue is used from this thread only.
-        let gpu = unsafe {
-            Gpu::from_external(layered_ao::vk::ExternalDevice {
-                instance: engine.instance.clone(),
-                instance_api_version: vk::API_VERSION_1_3,
-                physical: engine.physical,
-                device: engine.device.clone(),
-                queue_family: engine.family,
-                queue: Some(engine.queue),
-                allocator: None,
-            })
-        }
-        .expect("context over the engine's device");
+        // SAFETY: the context and everything made with it are dropped at the end of this block,
+        // before the engine; the queue is used from this thread only.
+        let gpu = unsafe { engine.context() };
         let gpu = &gpu;
         let plane = builtin("plane").expect("plane");
         let cornell = builtin("cornell").expect("cornell");
@@ -1060,12 +808,12 @@ fn an_engine_records_peel_and_ao_with_two_frames_in_flight() {
             (&plane_buffers, &plane.camera),
             (&cornell_buffers, &cornell.camera),
         ];
-        let settings = PeelSettings::default();
-        let peeler = DepthPeeler::for_layout(gpu, &ENGINE_LAYOUT).expect("peeler");
-        let mut targets = PeelTargets::new(gpu, W, H, &settings, FRAMES_IN_FLIGHT as u32).expect("targets");
-        let ao = AoPass::new(gpu).expect("AO");
-        let ao_settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, cornell.radius);
-        let ao_targets = AoTargets::new(gpu, W, H, ao_settings.blur.is_some()).expect("AO targets");
+        let ao_settings = ssao_normal(cornell.radius);
+        let mut p = AoPipeline::new(
+            gpu,
+            &peel_desc(ENGINE_LAYOUT, ao_settings, FRAMES_IN_FLIGHT as u32),
+        )
+        .expect("pipeline");
         // Each frame is recorded while the one before may still execute: the rule sees the
         // coverage of the frame two back (as in `layers_grow_by_the_probe_and_shrink_at_once`),
         // and the barriers between frames come from the tracked state of the shared layers.
@@ -1075,25 +823,12 @@ fn an_engine_records_peel_and_ao_with_two_frames_in_flight() {
         for (frame, &s) in schedule.iter().enumerate() {
             let (buffers, camera) = scenes[s];
             let cmd = engine.begin(frame % FRAMES_IN_FLIGHT);
+            let inputs = FrameInputs::new(camera, Source::Geometry(buffers.geometry()));
             // SAFETY: `cmd` is the engine's, recording, outside rendering, on this thread; the
             // crate's resources outlive its execution (the idle wait below).
-            let mut rec = unsafe { layered_ao::vk::Recorder::external(gpu, cmd) };
-            let r = peeler
-                .record(&mut rec, gpu, &buffers.geometry(), camera, &mut targets)
-                .expect("peel");
-            ao.record(
-                &mut rec,
-                targets.gbuffer(),
-                camera,
-                &ao_settings,
-                r.layers_recorded,
-                &ao_targets,
-            )
-            .expect("AO");
-            rec.flush();
-            drop(rec);
+            let r = unsafe { p.record(cmd, &inputs) }.expect("frame");
             engine.submit(frame % FRAMES_IN_FLIGHT);
-            got.push(r.layers_recorded);
+            got.push(r.layers);
         }
         engine.wait_idle();
         println!("layers recorded per frame: {got:?}");
@@ -1103,195 +838,178 @@ fn an_engine_records_peel_and_ao_with_two_frames_in_flight() {
         // above), and this kernel treats an empty next layer exactly as no next layer (a
         // surface without a peeled exit gets the assumed thickness either way), so it runs
         // the same f32 operations on the same inputs.
-        let crate_gbuffer = crate_peel(gpu, &cornell_flat, &cornell.camera, &settings);
-        assert_eq!(crate_gbuffer.layers_used(), 3);
-        let crate_ao = ao
-            .run(gpu, &crate_gbuffer, &cornell.camera, &ao_settings)
-            .expect("crate AO");
-        let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
-        let b = gpu.read_image_f32(&ao_targets.image, 0).expect("read");
+        let a = host_peel_ao(gpu, &cornell_flat, &cornell.camera, &ao_settings);
+        let b = read_ao(gpu, &p);
         assert_eq!(a, b, "AO of the last frame");
         assert!(a.iter().any(|&x| x < 0.9), "cornell is occluded somewhere");
-        drop((
-            crate_ao,
-            crate_gbuffer,
-            ao_targets,
-            targets,
-            plane_buffers,
-            cornell_buffers,
-        ));
+        drop((p, plane_buffers, cornell_buffers));
         assert_eq!(gpu.live_allocations(), 0, "{:?}", gpu.live_allocation_list());
     }
     drop(engine);
     monitor.assert_clean();
 }
 
+/// An engine's output image of the context (the engine would wrap its own with
+/// `Image::from_external`): sampled by the engine afterwards, read back by the test.
+fn output_image(gpu: &Gpu, format: vk::Format, (w, h): (u32, u32), usage: vk::ImageUsageFlags) -> Image {
+    Image::new(
+        gpu,
+        &ImageDesc::single_layer(format, w, h, usage),
+        "engine output",
+    )
+    .expect("image")
+}
+
+const SAMPLED_NEXT: ExternalState = ExternalState::new(
+    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    vk::PipelineStageFlags2::FRAGMENT_SHADER,
+    vk::AccessFlags2::SHADER_SAMPLED_READ,
+);
+
+/// A frame of `geometry` into the engine's `output`.
+fn into_output<'a>(
+    camera: &'a Camera,
+    geometry: PeelGeometry<'a>,
+    output: EngineImage<'a>,
+) -> FrameInputs<'a> {
+    FrameInputs {
+        output: Some(output),
+        ..FrameInputs::new(camera, Source::Geometry(geometry))
+    }
+}
+
 #[test]
-fn peel_renderer_writes_multi_layer_ao_into_the_engine_image() {
-    use layered_ao::engine::{
-        EngineError, EngineImage, OutputMode, PeelFrame, PeelRenderer, PeelRendererDesc,
-    };
-    use layered_ao::vk::{ExternalState, Image, ImageDesc, Recorder};
+fn a_pipeline_writes_multi_layer_ao_of_engine_buffers_into_the_engine_image() {
     validated(|gpu| {
         let scene = builtin("cornell").expect("builtin");
         let flat = scene.scene.flatten();
         let engine = engine_mesh(gpu, &flat, ENGINE_LAYOUT, Encoding::F32);
-        let settings = PeelSettings::default();
         // ssao-normal: an empty probe layer changes nothing for it (see the two-frames test),
-        // so the renderer's AO, which reads every recorded layer, must equal the crate path's.
-        let ao_settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, scene.radius);
-        let desc = PeelRendererDesc {
-            width: W,
-            height: H,
-            settings: ao_settings,
-            peel: settings,
-            layout: ENGINE_LAYOUT,
-            frames_in_flight: 1,
-            output_format: vk::Format::R32_SFLOAT,
-            output_mode: OutputMode::Store,
-        };
-        let mut renderer = PeelRenderer::new(gpu, &desc).expect("renderer");
-        let image = |w, h| {
-            // Sampled by the engine afterwards, read back by the test.
-            let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
-                | vk::ImageUsageFlags::SAMPLED
-                | vk::ImageUsageFlags::TRANSFER_SRC;
-            let desc = ImageDesc {
+        // so the pipeline's AO, which reads every recorded layer, must equal the crate path's.
+        let ao_settings = ssao_normal(scene.radius);
+        let desc = PipelineDesc {
+            output: OutputDesc::Engine {
                 format: vk::Format::R32_SFLOAT,
-                width: w,
-                height: h,
-                layers: 1,
-                usage,
-            };
-            Image::new(gpu, &desc, "engine output").expect("image")
-        };
-        let output = image(W, H);
-        let sampled_next = ExternalState::new(
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            vk::AccessFlags2::SHADER_SAMPLED_READ,
-        );
-        let frame = |output| PeelFrame {
-            camera: &scene.camera,
-            geometry: engine.geometry(),
-            output: EngineImage {
-                image: output,
-                before: ExternalState::UNDEFINED,
-                after: sampled_next,
+                mode: OutputMode::Store,
             },
+            ..peel_desc(ENGINE_LAYOUT, ao_settings, 1)
         };
-        let run = |renderer: &mut PeelRenderer, frame: &PeelFrame<'_>| {
-            let mut result = None;
-            gpu.submit_once(|rec: &mut Recorder<'_>| {
-                result = Some(renderer.record_with(rec, frame));
-                Ok(())
-            })
-            .expect("submit");
-            result.expect("ran")
+        let mut p = AoPipeline::new(gpu, &desc).expect("pipeline");
+        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC;
+        let image = |size| output_image(gpu, vk::Format::R32_SFLOAT, size, usage);
+        let output = image((W, H));
+        let frame = |output| {
+            into_output(
+                &scene.camera,
+                engine.geometry(),
+                EngineImage {
+                    image: output,
+                    before: ExternalState::UNDEFINED,
+                    after: SAMPLED_NEXT,
+                },
+            )
         };
-        let first = run(&mut renderer, &frame(&output)).expect("frame 0");
-        let second = run(&mut renderer, &frame(&output)).expect("frame 1");
-        assert_eq!(
-            (first.layers_recorded, second.layers_recorded),
-            (4, 4),
-            "3 layers + probe"
-        );
-        let expected = crate_peel(gpu, &flat, &scene.camera, &settings);
-        let crate_ao = AoPass::new(gpu)
-            .expect("AO")
-            .run(gpu, &expected, &scene.camera, &ao_settings)
-            .expect("crate AO");
-        let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
+        let first = p.render(&frame(&output)).expect("frame 0");
+        let second = p.render(&frame(&output)).expect("frame 1");
+        assert_eq!((first.layers, second.layers), (4, 4), "3 layers + probe");
+        let a = host_peel_ao(gpu, &flat, &scene.camera, &ao_settings);
         let b = gpu.read_image_f32(&output, 0).expect("read");
         // The output pass stores the AO texel of its own pixel in R32F: nothing is rounded.
         assert_eq!(a, b, "engine output");
         assert!(a.iter().any(|&x| x < 0.9));
 
         // Refusals, each before a command is recorded.
-        let small = image(W / 2, H);
+        let small = image((W / 2, H));
         assert!(matches!(
-            run(&mut renderer, &frame(&small)),
-            Err(EngineError::SizeMismatch { image: "output", .. })
+            refused(gpu, &mut p, &frame(&small)),
+            PipelineError::SizeMismatch { image: "output", .. }
         ));
         let mut draws = engine.draws.clone();
         draws[0].first_index = u32::MAX - 2;
-        let bad = PeelFrame {
-            geometry: PeelGeometry {
+        let bad = FrameInputs {
+            source: Source::Geometry(PeelGeometry {
                 draws: &draws,
                 ..engine.geometry()
-            },
+            }),
             ..frame(&output)
         };
         assert!(matches!(
-            run(&mut renderer, &bad),
-            Err(EngineError::Peel(PeelError::Input(InputError::IndexRange { .. })))
+            refused(gpu, &mut p, &bad),
+            PipelineError::Peel(PeelError::Input(InputError::IndexRange { .. }))
         ));
-        let no_normals = PeelRendererDesc {
-            peel: PeelSettings {
-                normals: false,
-                ..settings
+        let no_normals = PipelineDesc {
+            input: InputDesc::Peel {
+                peel: PeelSettings {
+                    normals: false,
+                    ..PeelSettings::default()
+                },
+                layout: ENGINE_LAYOUT,
             },
             ..desc
         };
         assert!(matches!(
-            PeelRenderer::new(gpu, &no_normals),
-            Err(EngineError::InvalidInput(_))
+            AoPipeline::new(gpu, &no_normals),
+            Err(PipelineError::InvalidDesc(_))
         ));
         // Resize (odd size) and reconfigure, then a frame at the new size.
-        renderer.resize(37, 23).expect("resize");
-        renderer
-            .reconfigure(&AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius))
+        p.resize(37, 23).expect("resize");
+        p.set_ao(&AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius))
             .expect("reconfigure");
-        let resized = image(37, 23);
-        let r = run(&mut renderer, &frame(&resized)).expect("resized frame");
-        assert_eq!(r.frame, 0, "new targets start a new frame sequence");
+        let resized = image((37, 23));
+        let r = p.render(&frame(&resized)).expect("resized frame");
+        assert_eq!(r.frame, 0, "a new size starts a new frame sequence");
         let k = gpu.read_image_f32(&resized, 0).expect("read");
         assert!(k.iter().all(|x| (0.0..=1.0).contains(x)));
     });
 }
 
 #[test]
-fn ten_peel_renderer_resize_and_reconfigure_cycles_leak_nothing() {
-    use layered_ao::ao::BlurSettings;
-    use layered_ao::engine::{
-        EngineError, EngineImage, OutputMode, PeelFrame, PeelRenderer, PeelRendererDesc,
-    };
-    use layered_ao::vk::{ExternalState, Image, ImageDesc};
+fn ten_resize_and_reconfigure_cycles_of_an_engine_peel_leak_nothing() {
     validated(|gpu| {
         let scene = builtin("cornell").expect("builtin");
         let engine = engine_mesh(gpu, &scene.scene.flatten(), ENGINE_LAYOUT, Encoding::F32);
         let mut settings = AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius);
-        let desc = PeelRendererDesc {
-            width: W,
-            height: H,
-            settings,
-            peel: PeelSettings::default(),
-            layout: ENGINE_LAYOUT,
-            frames_in_flight: 2,
-            output_format: vk::Format::R8_UNORM,
-            output_mode: OutputMode::Store,
+        let desc = PipelineDesc {
+            output: OutputDesc::Engine {
+                format: vk::Format::R8_UNORM,
+                mode: OutputMode::Store,
+            },
+            ..peel_desc(ENGINE_LAYOUT, settings, 2)
         };
         // Refused at creation, typed: an output format Store mode cannot write, and a frame
         // count outside 1..=8.
-        let rgba = PeelRendererDesc {
-            output_format: vk::Format::R8G8B8A8_UNORM,
+        let rgba = PipelineDesc {
+            output: OutputDesc::Engine {
+                format: vk::Format::R8G8B8A8_UNORM,
+                mode: OutputMode::Store,
+            },
             ..desc
         };
-        let refused = PeelRenderer::new(gpu, &rgba).err();
+        let refusal = AoPipeline::new(gpu, &rgba).err();
         assert!(
-            matches!(refused, Some(EngineError::Vk(VkError::UnsupportedFormat { .. }))),
-            "{refused:?}"
+            matches!(
+                refusal,
+                Some(PipelineError::Vk(VkError::UnsupportedFormat { .. }))
+            ),
+            "{refusal:?}"
         );
-        let no_frames = PeelRendererDesc {
-            frames_in_flight: 0,
-            ..desc
-        };
-        let refused = PeelRenderer::new(gpu, &no_frames).err();
-        assert!(
-            matches!(refused, Some(EngineError::Peel(PeelError::InvalidSettings(_)))),
-            "{refused:?}"
-        );
-        let mut renderer = PeelRenderer::new(gpu, &desc).expect("renderer");
+        for frames_in_flight in [0, 9] {
+            let refusal = AoPipeline::new(
+                gpu,
+                &PipelineDesc {
+                    frames_in_flight,
+                    ..desc
+                },
+            )
+            .err();
+            assert!(
+                matches!(refusal, Some(PipelineError::InvalidDesc(_))),
+                "{refusal:?}"
+            );
+        }
+        let mut p = AoPipeline::new(gpu, &desc).expect("pipeline");
         // Live allocations with the blur off and on (its scratch image is one more): each must
         // stay what it was the first time, whatever the size.
         let mut allocations_by_blur = [Some(gpu.live_allocations()), None];
@@ -1300,58 +1018,44 @@ fn ten_peel_renderer_resize_and_reconfigure_cycles_leak_nothing() {
             if cycle % 2 == 0 {
                 // Odd sizes too: the kernels' workgroups do not divide them.
                 (width, height) = (W - 11 * cycle, H + 5 * cycle);
-                renderer.resize(width, height).expect("resize");
+                p.resize(width, height).expect("resize");
             } else {
                 settings.method = AoMethod::ALL[(cycle as usize / 2) % AoMethod::ALL.len()];
                 settings.blur = (cycle % 4 == 3).then(BlurSettings::default);
-                renderer.reconfigure(&settings).expect("reconfigure");
+                p.set_ao(&settings).expect("reconfigure");
             }
             let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC;
-            let image_desc = ImageDesc {
-                format: vk::Format::R8_UNORM,
-                width,
-                height,
-                layers: 1,
-                usage,
-            };
-            let output = Image::new(gpu, &image_desc, "engine output").expect("image");
-            let frame = PeelFrame {
-                camera: &scene.camera,
-                geometry: engine.geometry(),
-                output: EngineImage {
+            let output = output_image(gpu, vk::Format::R8_UNORM, (width, height), usage);
+            let frame = into_output(
+                &scene.camera,
+                engine.geometry(),
+                EngineImage {
                     image: &output,
                     before: ExternalState::UNDEFINED,
                     after: ExternalState::UNDEFINED,
                 },
-            };
-            let mut recorded = None;
-            gpu.submit_once(|rec| {
-                if cycle == 0 {
-                    // An after-layout the image's usage does not allow is refused up front.
-                    let sampled = ExternalState::new(
-                        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                        vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                        vk::AccessFlags2::SHADER_SAMPLED_READ,
-                    );
-                    let unsampled = PeelFrame {
-                        output: EngineImage {
-                            after: sampled,
-                            ..frame.output
-                        },
-                        ..frame
-                    };
-                    let refused = renderer.record_with(rec, &unsampled);
-                    assert!(
-                        matches!(refused, Err(EngineError::Vk(VkError::MissingUsage { .. }))),
-                        "{:?}",
-                        refused.err()
-                    );
-                }
-                recorded = Some(renderer.record_with(rec, &frame));
-                Ok(())
-            })
-            .expect("submit");
-            recorded.expect("ran").expect("frame");
+            );
+            if cycle == 0 {
+                // An after-layout the image's usage does not allow is refused up front.
+                let unsampled = FrameInputs {
+                    output: frame.output.map(|o| EngineImage {
+                        after: SAMPLED_NEXT,
+                        ..o
+                    }),
+                    ..frame
+                };
+                let refusal = refused(gpu, &mut p, &unsampled);
+                assert!(
+                    matches!(refusal, PipelineError::Vk(VkError::MissingUsage { .. })),
+                    "{refusal:?}"
+                );
+            }
+            // Two frames: what a reconfiguration retires (the blur scratch when the blur goes
+            // off) is freed once the frames in flight have passed, i.e. after the first frame
+            // of the cycle it is still live (measured: 17 allocations against 16 at cycle 5).
+            for _ in 0..2 {
+                p.render(&frame).expect("frame");
+            }
             let bytes = gpu.read_image_layer(&output, 0).expect("read");
             assert_eq!(bytes.len() as u32, width * height);
             assert!(
@@ -1363,7 +1067,7 @@ fn ten_peel_renderer_resize_and_reconfigure_cycles_leak_nothing() {
             let expected = allocations_by_blur[settings.blur.is_some() as usize].get_or_insert(live);
             assert_eq!(live, *expected, "cycle {cycle}: {:?}", gpu.live_allocation_list());
         }
-        drop(renderer);
+        drop(p);
         drop(engine);
         // `validated` then checks that no allocation is live, and the validation layer reports
         // any Vulkan object still alive when the device is destroyed.
@@ -1371,109 +1075,67 @@ fn ten_peel_renderer_resize_and_reconfigure_cycles_leak_nothing() {
 }
 
 #[test]
-fn peel_renderer_records_into_an_engines_command_buffers_with_two_frames_in_flight() {
-    use layered_ao::engine::{EngineImage, OutputMode, PeelRenderer, PeelRendererDesc};
-    use layered_ao::peel::half_to_f32;
-    use layered_ao::vk::{ExternalState, Image, ImageDesc};
+fn a_pipeline_records_into_an_engines_command_buffers_with_two_frames_in_flight() {
     const FRAMES_IN_FLIGHT: usize = 2;
     const FRAMES: usize = 6;
-    let mut engine = engine::Engine::new(FRAMES_IN_FLIGHT);
+    let mut engine = Engine::new(FRAMES_IN_FLIGHT);
     let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
     {
         // SAFETY: as in `an_engine_records_peel_and_ao_with_two_frames_in_flight`. The frames
         // are the engine's submissions; the context's queue serves only the readbacks after
         // the idle wait.
-        let gpu = unsafe {
-            Gpu::from_external(layered_ao::vk::ExternalDevice {
-                instance: engine.instance.clone(),
-                instance_api_version: vk::API_VERSION_1_3,
-                physical: engine.physical,
-                device: engine.device.clone(),
-                queue_family: engine.family,
-                queue: Some(engine.queue),
-                allocator: None,
-            })
-        }
-        .expect("context over the engine's device");
+        let gpu = unsafe { engine.context() };
         let gpu = &gpu;
         let cornell = builtin("cornell").expect("cornell");
         let flat = cornell.scene.flatten();
         let buffers = EngineBuffers::new(&mut engine, gpu, &flat);
-        let peel = PeelSettings::default();
-        let settings = AoSettings::new(AoMethod::SsaoNormal, Preset::Medium, cornell.radius);
-        let mut renderer = PeelRenderer::new(
-            gpu,
-            &PeelRendererDesc {
-                width: W,
-                height: H,
-                settings,
-                peel,
-                layout: ENGINE_LAYOUT,
-                frames_in_flight: FRAMES_IN_FLIGHT as u32,
-                output_format: vk::Format::R16_SFLOAT,
-                output_mode: OutputMode::Store,
-            },
-        )
-        .expect("renderer");
-        // One output image, sampled by the engine's lighting after each frame; the image comes
-        // from the context here (the engine would wrap its own with `Image::from_external`).
-        let output = Image::new(
-            gpu,
-            &ImageDesc {
+        let settings = ssao_normal(cornell.radius);
+        let desc = PipelineDesc {
+            output: OutputDesc::Engine {
                 format: vk::Format::R16_SFLOAT,
-                width: W,
-                height: H,
-                layers: 1,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::SAMPLED
-                    | vk::ImageUsageFlags::TRANSFER_SRC,
+                mode: OutputMode::Store,
             },
-            "engine output",
-        )
-        .expect("output");
-        let sampled_by_lighting = ExternalState::new(
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            vk::AccessFlags2::SHADER_SAMPLED_READ,
-        );
+            ..peel_desc(ENGINE_LAYOUT, settings, FRAMES_IN_FLIGHT as u32)
+        };
+        let mut p = AoPipeline::new(gpu, &desc).expect("pipeline");
+        // One output image, sampled by the engine's lighting after each frame.
+        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC;
+        let output = output_image(gpu, vk::Format::R16_SFLOAT, (W, H), usage);
         let mut layers = Vec::new();
         for frame in 0..FRAMES {
             let cmd = engine.begin(frame % FRAMES_IN_FLIGHT);
-            let inputs = layered_ao::engine::PeelFrame {
-                camera: &cornell.camera,
-                geometry: buffers.geometry(),
-                output: EngineImage {
+            let inputs = into_output(
+                &cornell.camera,
+                buffers.geometry(),
+                EngineImage {
                     image: &output,
                     // The engine's last use of the image: nothing before the first frame, the
                     // previous frame's lighting after that.
                     before: if frame == 0 {
                         ExternalState::UNDEFINED
                     } else {
-                        sampled_by_lighting
+                        SAMPLED_NEXT
                     },
-                    after: sampled_by_lighting,
+                    after: SAMPLED_NEXT,
                 },
-            };
-            // SAFETY: `cmd` is the engine's, recording, outside rendering; the renderer, the
+            );
+            // SAFETY: `cmd` is the engine's, recording, outside rendering; the pipeline, the
             // buffers and the output outlive its execution (the idle wait below).
-            let recorded = unsafe { renderer.record(cmd, &inputs) }.expect("frame");
+            let recorded = unsafe { p.record(cmd, &inputs) }.expect("frame");
             engine.submit(frame % FRAMES_IN_FLIGHT);
-            layers.push(recorded.layers_recorded);
+            layers.push(recorded.layers);
         }
         engine.wait_idle();
         // cornell has three layers: all four in the first two frames (nothing read back yet),
         // then three with coverage plus the probe.
         assert_eq!(layers, vec![4; FRAMES]);
-        let crate_gbuffer = crate_peel(gpu, &flat, &cornell.camera, &peel);
-        let crate_ao = AoPass::new(gpu)
-            .expect("AO")
-            .run(gpu, &crate_gbuffer, &cornell.camera, &settings)
-            .expect("crate AO");
-        let a = gpu.read_image_f32(&crate_ao.image, 0).expect("read");
         // ssao-normal treats an empty probe as no next layer (see the two-frames test above):
         // the same f32 operations on the same layers, so the same bits.
-        let b = gpu.read_image_f32(renderer.ao_image(), 0).expect("read");
-        assert_eq!(a, b, "the renderer's AO");
+        let a = host_peel_ao(gpu, &flat, &cornell.camera, &settings);
+        let b = read_ao(gpu, &p);
+        assert_eq!(a, b, "the pipeline's AO");
         // The R16F attachment write rounds k_A in [0, 1] to a half float; the rounding mode is
         // the implementation's, so one half-float ulp at 1.0's binade below (2^-11) bounds it.
         let stored: Vec<f32> = gpu
@@ -1489,7 +1151,7 @@ fn peel_renderer_records_into_an_engines_command_buffers_with_two_frames_in_flig
             .fold(0.0f32, f32::max);
         assert!(worst <= 2f32.powi(-11), "R16F output differs by {worst}");
         assert!(a.iter().any(|&x| x < 0.9), "cornell is occluded somewhere");
-        drop((crate_ao, crate_gbuffer, output, renderer, buffers));
+        drop((output, p, buffers));
         assert_eq!(gpu.live_allocations(), 0, "{:?}", gpu.live_allocation_list());
     }
     drop(engine);
