@@ -22,7 +22,7 @@ use layered_ao::scene::builtin::builtin;
 use layered_ao::scene::FlatMesh;
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{Buffer, ExternalState, Gpu, Image, ImageDesc};
+use layered_ao::vk::{Buffer, ExternalState, Image, ImageDesc};
 
 /// `flat` in [`ENGINE_LAYOUT`] with u32 indices: the same f32 values as the crate's mesh.
 fn engine_bytes(flat: &FlatMesh) -> (Vec<u8>, Vec<u8>) {
@@ -468,5 +468,67 @@ fn a_plane_is_open_and_its_plan_leaves_out_what_it_does_not_need() {
     let ao = v.gpu.read_image_f32(p.ao_image(), 0).expect("read");
     assert!(ao.iter().all(|&k| k >= 0.99), "an open plane is not occluded");
     drop((p, mesh));
+    v.finish();
+}
+
+#[test]
+fn timers_get_one_region_per_stage_or_per_recorded_pass() {
+    use layered_ao::pipeline::Timing;
+    use layered_ao::vk::GpuTimer;
+    let v = Validated::new();
+    let (flat, camera, radius) = slab_scene();
+    let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
+    let draws = [mesh.draw()];
+    let (w, h) = (64, 48);
+    let desc = PipelineDesc {
+        output: OutputDesc::Engine {
+            format: vk::Format::R32_SFLOAT,
+            mode: OutputMode::Store,
+        },
+        ..desc_with_everything(w, h, radius, VertexLayout::CRATE, 1)
+    };
+    let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    let output = Image::new(
+        &v.gpu,
+        &ImageDesc::single_layer(
+            vk::Format::R32_SFLOAT,
+            w,
+            h,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        ),
+        "engine output",
+    )
+    .expect("output");
+    let timer = GpuTimer::new(&v.gpu, 16).expect("timer");
+    let mut regions = |timing| {
+        timer.reset();
+        let inputs = FrameInputs {
+            output: Some(EngineImage {
+                image: &output,
+                before: ExternalState::UNDEFINED,
+                after: ExternalState::UNDEFINED,
+            }),
+            timer: Some((&timer, timing)),
+            ..FrameInputs::new(&camera, Source::Geometry(mesh.geometry(&draws)))
+        };
+        p.render(&inputs).expect("frame");
+        let times = timer.read().expect("timestamps");
+        assert!(times.iter().all(|t| t.ms.is_finite() && t.ms >= 0.0), "{times:?}");
+        times.into_iter().map(|t| t.name).collect::<Vec<_>>()
+    };
+    assert_eq!(regions(Timing::Stages), ["gbuffer", "ao", "temporal", "output"]);
+    let passes = regions(Timing::Passes);
+    // The plan lists the blur after its kernel (and a tile classification before it) as
+    // passes of their own; they are recorded by their kernel's pass and timed in its region.
+    let plan = p.plan();
+    let planned: Vec<&str> = plan
+        .passes
+        .iter()
+        .map(|pass| pass.name)
+        .filter(|name| !matches!(*name, "blur" | "tile classify"))
+        .collect();
+    assert!(plan.passes.iter().any(|pass| pass.name == "blur"), "{plan}");
+    assert_eq!(passes, planned);
+    drop((p, output, mesh, timer));
     v.finish();
 }
