@@ -7,7 +7,7 @@
 mod common;
 
 use common::engine::{Engine, ENGINE_LAYOUT};
-use common::frames::assert_planned_is_allocated;
+use common::frames::{assert_planned_is_allocated, Mesh};
 use common::Validated;
 use glam::DMat4;
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
@@ -477,8 +477,7 @@ fn timers_get_one_region_per_stage_or_per_recorded_pass() {
     use layered_ao::vk::GpuTimer;
     let v = Validated::new();
     let (flat, camera, radius) = slab_scene();
-    let mesh = GpuMesh::upload(&v.gpu, &flat).expect("mesh");
-    let draws = [mesh.draw()];
+    let mesh = Mesh::upload(&v.gpu, &flat);
     let (w, h) = (64, 48);
     let desc = PipelineDesc {
         output: OutputDesc::Engine {
@@ -509,7 +508,7 @@ fn timers_get_one_region_per_stage_or_per_recorded_pass() {
                 after: ExternalState::UNDEFINED,
             }),
             timer: Some((&timer, timing)),
-            ..FrameInputs::new(&camera, Source::Geometry(mesh.geometry(&draws)))
+            ..mesh.frame(&camera)
         };
         p.render(&inputs).expect("frame");
         let times = timer.read().expect("timestamps");

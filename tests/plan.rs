@@ -660,11 +660,11 @@ fn plans_list_the_tile_pass_only_where_deeper_layers_are_read() {
 
 #[test]
 fn auto_tile_lists_follow_the_image_size() {
-    let tile_passes = |width: u32, height: u32| {
+    let tile_passes = |width: u32, height: u32, max_layers: u32| {
         let d = PipelineDesc {
             width,
             height,
-            ..desc(AoMethod::Gtao, 8)
+            ..desc(AoMethod::Gtao, max_layers)
         };
         assert_eq!(d.ao.tiles, TileLists::Auto, "the default");
         let plan = AoPipeline::plan_for(&d).expect("plan");
@@ -678,26 +678,13 @@ fn auto_tile_lists_follow_the_image_size() {
     // 40 x 30 = 1200 tiles: the threshold itself uses them; one tile row fewer does not, and
     // the plan says why.
     assert_eq!(AUTO_MIN_TILES, 1200);
-    assert_eq!(tile_passes(320, 240), (true, None));
-    let (used, why) = tile_passes(320, 232);
+    assert_eq!(tile_passes(320, 240, 8), (true, None));
+    let (used, why) = tile_passes(320, 232, 8);
     assert!(!used);
     assert!(why.is_some_and(|w| w.starts_with("1160 tiles, below the 1200")));
     assert!(TileLists::On.used(8, 8, 2) && !TileLists::On.used(4096, 4096, 1));
     assert!(!TileLists::Off.used(4096, 4096, 8));
     // A description that allows one layer never plans them.
-    let (used, why) = {
-        let d = PipelineDesc {
-            width: 320,
-            height: 240,
-            ..desc(AoMethod::Gtao, 1)
-        };
-        let plan = AoPipeline::plan_for(&d).expect("plan");
-        let why = plan
-            .left_out
-            .iter()
-            .find(|l| l.what == "tile lists")
-            .map(|l| l.why.clone());
-        (plan.passes.iter().any(|p| p.name == "tile classify"), why)
-    };
+    let (used, why) = tile_passes(320, 240, 1);
     assert!(!used && why.is_some(), "{why:?}");
 }
