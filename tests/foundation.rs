@@ -276,7 +276,7 @@ fn feature_checks_name_what_is_missing() {
             Err(e) => panic!("{name}: {e}"),
         }
     }
-    // lavapipe lacks shaderStorageImageReadWithoutFormat (DESIGN.md §11); elsewhere the loop
+    // lavapipe lacks shaderStorageImageReadWithoutFormat; elsewhere the loop
     // above still checked that supported features are accepted.
     if v.gpu.device_name().contains("llvmpipe") {
         assert!(

@@ -1,5 +1,5 @@
 //! The CPU ray caster, the ray-traced ground truth and the error metrics, checked against
-//! analytic values (issue 3 and 4).
+//! analytic values.
 //!
 //! Tolerances: a reference value is a fraction of N rays, so it is compared with the analytic
 //! value within 4 of its binomial standard errors sqrt(k (1 - k) / N) (false-failure rate
