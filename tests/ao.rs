@@ -595,6 +595,8 @@ fn blur_keeps_a_synthetic_depth_edge_and_reduces_noise() {
         let targets = BlurTargets {
             ao: &ao,
             scratch: &scratch,
+            // The depth is the image's own size: no border.
+            guard_px: 0,
             depth: &depth_image,
             normal: None,
         };

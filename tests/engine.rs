@@ -16,8 +16,8 @@ use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
 use layered_ao::peel::{GpuMesh, MeshDraw};
 use layered_ao::pipeline::{
-    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution,
-    Source,
+    AoPipeline, EngineImage, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, PipelineError,
+    Resolution, Source,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::vk::ash::vk;
@@ -252,6 +252,8 @@ fn desc(
         temporal: None,
         output: output_desc(vk::Format::R32_SFLOAT, OutputMode::Store),
         frames_in_flight: 1,
+        // A depth buffer has no pixels beyond the frame.
+        guard_band: GuardBand::Off,
     }
 }
 
@@ -745,7 +747,7 @@ fn ten_resize_and_reconfigure_cycles_leak_nothing() {
     let allocations_at_start = rig.gpu.live_allocations();
     let (mut width, mut height) = (WIDTH, HEIGHT);
     for cycle in 0..10u32 {
-        if cycle % 2 == 0 {
+        if cycle.is_multiple_of(2) {
             // Odd sizes too: the kernels' workgroups do not divide them.
             (width, height) = (WIDTH - 13 * cycle, HEIGHT + 7 * cycle);
             renderer.resize(width, height).expect("resize");

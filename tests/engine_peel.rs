@@ -1015,7 +1015,7 @@ fn ten_resize_and_reconfigure_cycles_of_an_engine_peel_leak_nothing() {
         let mut allocations_by_blur = [Some(gpu.live_allocations()), None];
         let (mut width, mut height) = (W, H);
         for cycle in 0..10u32 {
-            if cycle % 2 == 0 {
+            if cycle.is_multiple_of(2) {
                 // Odd sizes too: the kernels' workgroups do not divide them.
                 (width, height) = (W - 11 * cycle, H + 5 * cycle);
                 p.resize(width, height).expect("resize");

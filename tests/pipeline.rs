@@ -15,8 +15,8 @@ use layered_ao::camera::Camera;
 use layered_ao::engine::OutputMode;
 use layered_ao::peel::{GpuMesh, MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
 use layered_ao::pipeline::{
-    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution,
-    Source,
+    AoPipeline, EngineImage, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, PipelineError,
+    Resolution, Source,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::scene::FlatMesh;
@@ -88,6 +88,7 @@ fn desc_with_everything(
         temporal: Some(TemporalSettings::default()),
         output: OutputDesc::Own,
         frames_in_flight: fif,
+        guard_band: GuardBand::Px(8),
     }
 }
 
@@ -254,12 +255,12 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
         let (w, h) = sizes[cycle as usize % sizes.len()];
         let engine_output = cycle % 3 == 1;
         let mut desc = PipelineDesc {
-            resolution: if cycle % 2 == 0 {
+            resolution: if cycle.is_multiple_of(2) {
                 Resolution::Full
             } else {
                 Resolution::dual()
             },
-            temporal: (cycle % 3 != 0).then(TemporalSettings::default),
+            temporal: (!cycle.is_multiple_of(3)).then(TemporalSettings::default),
             output: match engine_output {
                 true => OutputDesc::Engine {
                     format: vk::Format::R8G8B8A8_UNORM,

@@ -203,7 +203,7 @@ fn soak_1000_frames_with_reconfiguration_stays_flat() {
         let (w, h) = sizes[(era % 3) as usize];
         let (scene, mesh) = &scenes[(era % 3) as usize];
         let desc = PipelineDesc {
-            resolution: if era % 2 == 0 {
+            resolution: if era.is_multiple_of(2) {
                 Resolution::Full
             } else {
                 Resolution::dual()
@@ -213,7 +213,7 @@ fn soak_1000_frames_with_reconfiguration_stays_flat() {
         };
         let p = match &mut pipeline {
             Some(p) => {
-                if frame % 10 == 0 {
+                if frame.is_multiple_of(10) {
                     p.reconfigure(&desc).expect("reconfigure");
                 }
                 p
@@ -221,11 +221,11 @@ fn soak_1000_frames_with_reconfiguration_stays_flat() {
             none => none.insert(AoPipeline::new(&v.gpu, &desc).expect("pipeline")),
         };
         let inputs = FrameInputs {
-            camera_cut: frame % 10 == 0,
+            camera_cut: frame.is_multiple_of(10),
             ..mesh.frame(&scene.camera)
         };
         p.render(&inputs).expect("frame");
-        if frame % 97 == 0 {
+        if frame.is_multiple_of(97) {
             let values = read_ao(&v.gpu, p);
             assert!(
                 values.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)),

@@ -621,7 +621,7 @@ mod gltf_tests {
             self.view_with(bytes, &format!(r#","byteStride":{stride}"#))
         }
         fn view_with(&mut self, bytes: &[u8], extra: &str) -> usize {
-            while self.bin.len() % 4 != 0 {
+            while !self.bin.len().is_multiple_of(4) {
                 self.bin.push(0);
             }
             self.views.push(format!(
@@ -800,10 +800,10 @@ mod gltf_tests {
     /// A GLB container around `json` and `bin` (both padded to 4 bytes).
     fn make_glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
         let (mut json, mut bin) = (json.to_vec(), bin.to_vec());
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let total = 12 + 8 + json.len() + 8 + bin.len();

@@ -941,10 +941,13 @@ fn degenerate_triangles_and_normals() {
     let variants: [(&str, NormalEdit); 3] = [
         ("zero normals", |_, _| Vec3::ZERO),
         ("NaN normals", |_, _| Vec3::NAN),
-        (
-            "every third normal NaN",
-            |i, n| if i % 3 == 0 { Vec3::NAN } else { n },
-        ),
+        ("every third normal NaN", |i, n| {
+            if i.is_multiple_of(3) {
+                Vec3::NAN
+            } else {
+                n
+            }
+        }),
     ];
     for (label, make) in variants {
         // The scene model accepts them (they are repaired, not refused; see Scene::validate)

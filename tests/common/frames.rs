@@ -6,7 +6,8 @@ use layered_ao::ao::AoSettings;
 use layered_ao::camera::Camera;
 use layered_ao::peel::{GBufferView, GpuMesh, MeshDraw, PeelSettings, VertexLayout, MAX_LAYERS};
 use layered_ao::pipeline::{
-    AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution, Source,
+    AoPipeline, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution,
+    Source,
 };
 use layered_ao::vk::Gpu;
 
@@ -26,6 +27,8 @@ pub fn layers_desc(view: &GBufferView<'_>, ao: &AoSettings) -> PipelineDesc {
         temporal: None,
         output: OutputDesc::Own,
         frames_in_flight: 1,
+        // The caller's layers are the frame's size: no border beyond it.
+        guard_band: GuardBand::Off,
     }
 }
 
