@@ -532,3 +532,42 @@ fn timers_get_one_region_per_stage_or_per_recorded_pass() {
     drop((p, output, mesh, timer));
     v.finish();
 }
+
+#[test]
+fn with_frames_in_flight_every_frame_records_what_the_plan_said() {
+    // `render` waits, so the newest counts are the last frame's; a slot of an older frame that
+    // comes round later must not overwrite them.
+    let v = Validated::new();
+    let plane = builtin("plane").expect("plane");
+    let nested = builtin("nested").expect("nested");
+    let meshes = [&plane, &nested].map(|s| GpuMesh::upload(&v.gpu, &s.scene.flatten()).expect("mesh"));
+    let draws = [[meshes[0].draw()], [meshes[1].draw()]];
+    let desc = PipelineDesc {
+        frames_in_flight: 2,
+        ..PipelineDesc::for_mesh(
+            96,
+            72,
+            AoSettings::new(AoMethod::Gtao, Preset::Low, nested.radius),
+            4,
+        )
+    };
+    let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    let mut layers = Vec::new();
+    for (frame, s) in [0, 0, 1, 1, 1, 1, 1, 0, 0, 0].into_iter().enumerate() {
+        let camera = if s == 0 { &plane.camera } else { &nested.camera };
+        let planned = p.plan().layers_planned;
+        assert_eq!(planned, p.layers_next());
+        let recorded = p
+            .render(&FrameInputs::new(
+                camera,
+                Source::Geometry(meshes[s].geometry(&draws[s])),
+            ))
+            .expect("frame");
+        assert_eq!(recorded.layers, planned, "frame {frame}");
+        layers.push(recorded.layers);
+    }
+    // nested has six layers at its camera, plane one: grow by one a frame, shrink at once.
+    assert_eq!(layers, [4, 2, 2, 3, 4, 4, 4, 4, 2, 2]);
+    drop((p, meshes));
+    v.finish();
+}

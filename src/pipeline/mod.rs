@@ -426,10 +426,10 @@ struct Passes {
     output: Option<AoOutputPass>,
 }
 
-/// One coverage buffer's state: how many layers the frame that last used it recorded.
+/// One coverage buffer's state: the frame that last used it and how many layers it recorded.
 #[derive(Clone, Copy, Debug, Default)]
 struct CoverageSlot {
-    recorded: Option<u32>,
+    recorded: Option<(u64, u32)>,
 }
 
 /// State carried from frame to frame.
@@ -440,7 +440,9 @@ struct FrameState {
     /// Peel: the layers the next frame records, from the newest coverage read back.
     layers_next: u32,
     coverage_slots: Vec<CoverageSlot>,
+    /// The newest counts read back, and the frame they are of.
     coverage_px: Option<Vec<u64>>,
+    coverage_frame: Option<u64>,
     /// Temporal: the history slot the last frame wrote, and the camera it was seen with
     /// (`None`: no valid history).
     latest_slot: usize,
@@ -623,6 +625,8 @@ impl AoPipeline {
     pub fn render(&mut self, frame: &FrameInputs<'_>) -> Result<RecordedFrame, PipelineError> {
         let gpu = self.gpu.clone();
         let recorded = gpu.submit_with(|rec| self.record_with(rec, frame))?;
+        // The wait covered every frame submitted before this one on the queue too.
+        self.resources.free_retired();
         record::read_finished_coverage(&self.desc, &self.graph, &self.resources, &mut self.state)?;
         Ok(recorded)
     }
@@ -692,6 +696,8 @@ impl AoPipeline {
                 .sync(&self.gpu, &self.graph.decls, self.state.frames, 1)?;
             return Err(e.into());
         }
+        // The GPU is done with every recorded frame (the caller's promise).
+        self.resources.free_retired();
         if desc.temporal.is_none() || self.graph.history.is_none() {
             state.history_camera = None;
             state.history_frames = 0;

@@ -71,10 +71,8 @@ fn layers_this_frame(
         }
         (InputDesc::Peel { peel, .. }, _) => {
             let index = (state.frames % desc.frames_in_flight as u64) as usize;
-            if let (Some(recorded), Some(peel_ids)) = (state.coverage_slots[index].recorded, &graph.peel) {
-                let counts = read_counts(res.buffer(peel_ids.coverage[index]), recorded as usize)?;
-                state.layers_next = next_layer_count(&counts, peel.max_layers);
-                state.coverage_px = Some(counts);
+            if let Some(peel_ids) = &graph.peel {
+                read_slot(peel.max_layers, res, peel_ids, index, state)?;
             }
             Ok(state.layers_next)
         }
@@ -98,11 +96,29 @@ pub(super) fn read_finished_coverage(
         return Ok(());
     };
     let index = (last % desc.frames_in_flight as u64) as usize;
-    if let Some(recorded) = state.coverage_slots[index].recorded {
-        let counts = read_counts(res.buffer(ids.coverage[index]), recorded as usize)?;
-        state.layers_next = next_layer_count(&counts, peel.max_layers);
-        state.coverage_px = Some(counts);
+    read_slot(peel.max_layers, res, ids, index, state)
+}
+
+/// Reads coverage slot `index` (its frame must have finished) unless newer counts were read
+/// already (after `render` waited, the slot of an older frame comes round later), and sets
+/// the layer count of the next frame from it.
+fn read_slot(
+    max_layers: u32,
+    res: &Resources,
+    ids: &graph::PeelIds,
+    index: usize,
+    state: &mut FrameState,
+) -> Result<(), PipelineError> {
+    let Some((frame, recorded)) = state.coverage_slots[index].recorded else {
+        return Ok(());
+    };
+    if state.coverage_frame.is_some_and(|newest| newest >= frame) {
+        return Ok(());
     }
+    let counts = read_counts(res.buffer(ids.coverage[index]), recorded as usize)?;
+    state.layers_next = next_layer_count(&counts, max_layers);
+    state.coverage_px = Some(counts);
+    state.coverage_frame = Some(frame);
     Ok(())
 }
 
@@ -206,7 +222,7 @@ pub(super) fn record_frame(
     if let (InputDesc::Peel { .. }, Some(ids)) = (&desc.input, &graph.peel) {
         let index = (next.frames % desc.frames_in_flight as u64) as usize;
         rec.declare(&[Use::Buffer(res.buffer(ids.coverage[index]), Access::HOST_READ)]);
-        next.coverage_slots[index].recorded = Some(layers);
+        next.coverage_slots[index].recorded = Some((next.frames, layers));
     }
     if graph.history.is_some() {
         next.latest_slot = 1 - next.latest_slot;

@@ -252,6 +252,11 @@ impl Resources {
         Ok(())
     }
 
+    /// Frees the retired resources now: the GPU has finished every frame that used them.
+    pub fn free_retired(&mut self) {
+        self.retired.clear();
+    }
+
     /// Frees everything, retired resources included (the GPU must be done with every frame
     /// that used them).
     pub fn clear(&mut self) {
