@@ -21,8 +21,9 @@
 //! beyond the reach that the field leaves out. `examples/raybench.rs` checks the whole
 //! reference ray list against the tree, and the unit tests against brute force.
 
+use super::triangle::{intersect, ShearedRay, TriangleHit};
 use super::wide::{Packet, Shear, Slabs, WideNode};
-use super::{valid_ray, RayCaster};
+use super::{valid_ray, Hit, RayCaster};
 use glam::{DVec3, Vec3, Vec3A};
 use std::cell::Cell;
 
@@ -192,6 +193,46 @@ impl NearField<'_> {
             }
         }
         false
+    }
+
+    /// The nearest hit of the ray from the field's origin along `dir` with
+    /// `t_min < t <= t_max`: [`RayCaster::nearest_between`] from the field's triangles.
+    ///
+    /// It enters the same packet boxes as [`NearField::occluded`] and runs the same scalar
+    /// watertight test its lanes reproduce, so it finds a hit exactly when that reports one;
+    /// among coincident triangles the first in the field's fixed order wins.
+    pub fn nearest(&self, dir: Vec3, t_min: f32, t_max: f32) -> Option<Hit> {
+        let t = t_min.abs().max(t_max);
+        let reach_squared = t * t * dir.length_squared();
+        if !(self.complete && reach_squared <= self.reach_squared) {
+            return self.caster.nearest_between(self.origin, dir, t_min, t_max);
+        }
+        if !valid_ray(self.origin, dir) || self.packet_count == 0 {
+            return None;
+        }
+        let slabs = Slabs::new(self.origin, dir, t_min, t_max);
+        let mut sheared: Option<ShearedRay> = None;
+        let mut best: Option<(usize, TriangleHit)> = None;
+        let mut limit = t_max;
+        for node in &self.nodes[..self.packet_count.div_ceil(4)] {
+            let mut mask = node.entered_by(&slabs);
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let sheared = sheared.get_or_insert_with(|| ShearedRay::new(self.origin, dir));
+                for slot in self.packets[node.packet_of(lane)].distinct_slots() {
+                    let corners = &self.caster.corners[slot];
+                    if let Some(h) = intersect(sheared, corners, t_min, limit) {
+                        // Strictly nearer only: ties keep the first found, deterministically.
+                        if best.map_or(true, |(_, b)| h.t < b.t) {
+                            limit = h.t;
+                            best = Some((slot, h));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(slot, h)| self.caster.make_hit(slot, h, dir))
     }
 
     /// Triangles the field holds, or `None` when its rays go to the tree.

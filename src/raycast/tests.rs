@@ -225,8 +225,8 @@ fn brute_occluded(caster: &RayCaster, o: Vec3, d: Vec3, t_max: f32) -> bool {
         .any(|p| intersect(&ray, p, 0.0, t_max).is_some())
 }
 
-/// The wide tree (`wide.rs`) and the per-origin near field (`near_field.rs`) must give exactly
-/// the scalar test's answer on every ray, not just a close one: the reference's determinism and
+/// The wide tree (`wide.rs`) and the per-origin near field (`near_field.rs`, its any-hit and
+/// its nearest query) must give exactly the scalar test's answer on every ray, not just a close one: the reference's determinism and
 /// its "same occluded rays as Embree" check rest on it. Exercised on a triangulated grid (shared
 /// edges and vertices, rays aimed exactly at vertices so that edge functions are zero) at three
 /// scales, and on a random soup where near fields overflow into the tree.
@@ -282,6 +282,12 @@ fn wide_tree_and_near_fields_match_brute_force_exactly() {
                         expected,
                         "near field, scale {scale}"
                     );
+                    // The field's nearest hit: found exactly when the ray is occluded, at the
+                    // tree's distance (both take the smallest t of the same scalar test).
+                    let nearest = field.nearest(d, 0.0, reach);
+                    assert_eq!(nearest.is_some(), expected, "near-field nearest, scale {scale}");
+                    let tree = caster.nearest(o, d, reach);
+                    assert_eq!(nearest.map(|h| h.t), tree.map(|h| h.t), "scale {scale}");
                     checked += 1;
                 }
             }

@@ -119,6 +119,13 @@ impl Packet {
         p
     }
 
+    /// The caster slots of the lanes, each once (padding repeats the last one).
+    pub fn distinct_slots(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..4)
+            .filter(|&l| l == 0 || self.slot[l] != self.slot[l - 1])
+            .map(|l| self.slot[l] as usize)
+    }
+
     /// Lanes holding different triangles (padding repeats the last one).
     pub fn distinct_lanes(&self) -> usize {
         1 + (1..4).filter(|&l| self.slot[l] != self.slot[l - 1]).count()
