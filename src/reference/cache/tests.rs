@@ -208,3 +208,16 @@ fn a_failed_store_still_returns_the_image() {
         Err("must not recompute".to_string())
     );
 }
+
+/// The file name and bytes of an entry are pinned: a change to either makes every cached
+/// reference on every machine unfindable or untrusted, which must be a deliberate format
+/// version bump, not a side effect of a refactor.
+#[test]
+fn entry_names_and_bytes_are_pinned() {
+    let k = key(0);
+    let bytes = encode(&k, &image(4, 3));
+    let mut h = Fnv1a::default();
+    h.write(&bytes);
+    assert_eq!(k.file_name(), "reference-dcd5a4ed4dfd54d8.bin");
+    assert_eq!((bytes.len(), h.finish()), (348, 0x3289_eaa4_6c7f_26ae));
+}
