@@ -1,10 +1,10 @@
-//! The per-pixel estimator of DESIGN.md §2: primary hit, camera-facing normal, offset origin,
+//! The per-pixel estimator of k_A: primary hit, camera-facing normal, offset origin,
 //! N hemisphere rays, fraction unoccluded.
 
 use super::sampling::{direction, hammersley, pixel_rotation, Frame};
 use super::ReferenceSettings;
 use crate::camera::{Camera, Projection};
-use crate::raycast::RayCaster;
+use crate::raycast::{Hit, NearField, RayCaster};
 use glam::Vec3;
 
 /// The visible surface of one pixel, as the reference sees it.
@@ -61,6 +61,12 @@ impl<'a> Integrator<'a> {
     /// The primary hit through the pixel centre, clipped to the view volume like the
     /// rasteriser clips (view depth in [near, far]), nearest triangle of either facing.
     pub fn surface(&self, x: u32, y: u32) -> Option<PixelSurface> {
+        self.primary(x, y).map(|(surface, _)| surface)
+    }
+
+    /// [`Integrator::surface`] together with the ray caster's hit, for the estimators that
+    /// need more of the surface than its position and normal (its albedo).
+    pub fn primary(&self, x: u32, y: u32) -> Option<(PixelSurface, Hit)> {
         let view_ray = self.camera.primary_ray_view(x, y, self.width, self.height);
         let ray = self.camera.primary_ray_world(x, y, self.width, self.height);
         // View depth grows along the ray by this factor (the cosine to the view axis).
@@ -80,11 +86,12 @@ impl<'a> Integrator<'a> {
         } else {
             hit.shading_normal
         };
-        Some(PixelSurface {
+        let surface = PixelSurface {
             origin: hit.spawn_origin(toward_camera),
             normal,
             view_depth: hit.t * depth_per_t,
-        })
+        };
+        Some((surface, hit))
     }
 
     /// AO ray `i` of pixel (x, y) leaving `surface`.
@@ -95,25 +102,51 @@ impl<'a> Integrator<'a> {
 
     pub fn pixel(&self, x: u32, y: u32) -> PixelResult {
         let Some(surface) = self.surface(x, y) else {
-            return PixelResult {
-                surface: None,
-                ao: 1.0,
-                stderr: 0.0,
-                rays: 1,
-            };
+            return PixelResult::SKY;
         };
+        let unoccluded = self.cast(x, y, &surface, |_, _, _| {});
+        PixelResult::of_surface(surface, unoccluded, self.points.len())
+    }
+
+    /// Casts the N hemisphere rays of pixel (x, y) from `surface` and returns how many leave
+    /// the near field unoccluded; `each(w, occluded, field)` sees every ray, so that other
+    /// estimators (bent normals, directional occlusion) share the rays and the occlusion
+    /// decisions of k_A instead of casting their own.
+    #[inline]
+    pub fn cast(
+        &self,
+        x: u32,
+        y: u32,
+        surface: &PixelSurface,
+        mut each: impl FnMut(Vec3, bool, &NearField<'_>),
+    ) -> usize {
         let frame = Frame::around(surface.normal);
         let rotation = pixel_rotation(x, y, self.settings.seed);
-        let n = self.points.len();
         let radius = self.settings.radius;
         // All N rays leave one point and reach at most R: collect what they can hit once.
         let field = self.caster.near_field(surface.origin, radius);
-        let unoccluded = (0..n)
+        (0..self.points.len())
             .filter(|&i| {
                 let w = direction(&self.points, i, rotation, self.settings.variant, &frame);
-                !field.occluded(w, 0.0, radius)
+                let occluded = field.occluded(w, 0.0, radius);
+                each(w, occluded, &field);
+                !occluded
             })
-            .count();
+            .count()
+    }
+}
+
+impl PixelResult {
+    /// A pixel whose primary ray hits nothing: AO 1, no error, one ray.
+    pub const SKY: PixelResult = PixelResult {
+        surface: None,
+        ao: 1.0,
+        stderr: 0.0,
+        rays: 1,
+    };
+
+    /// k = unoccluded / n with its binomial standard error sqrt(k (1 - k) / n).
+    pub fn of_surface(surface: PixelSurface, unoccluded: usize, n: usize) -> Self {
         let k = unoccluded as f64 / n as f64;
         PixelResult {
             surface: Some(surface),
