@@ -10,6 +10,7 @@ pub mod engine;
 #[cfg(feature = "images")]
 pub mod image_io;
 pub mod json;
+pub mod lighting;
 /// Limits and sizes the host code and the shaders share (build.rs hands them to GLSL).
 pub mod limits;
 pub mod peel;
