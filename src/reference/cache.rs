@@ -2,39 +2,43 @@
 //!
 //! An entry is keyed by everything the image depends on (geometry content hash, camera view
 //! matrix and projection bits, resolution, R, N, seed, variant, format version) and stored in
-//! a little-endian binary file of our own:
+//! a little-endian binary file of our own, framed as [`envelope`] describes (magic
+//! `"LAOREF\r\n"`), whose payload is
 //!
 //! ```text
-//! magic    8 bytes  "LAOREF\r\n"   (\r\n catches text-mode mangling)
-//! version  u32      FORMAT_VERSION
-//! key_len  u32, key bytes          (the full key, compared byte for byte)
-//! pay_len  u64, checksum u64       (FNV-1a 64 over the payload)
-//! payload  width u32, height u32, ao f32 x n, sky u8 x n, view_depth f32 x n,
-//!          stderr f32 x n, mean_stderr f32, rays_cast u64, seconds f64, rays_per_second f64
+//! width u32, height u32, ao f32 x n, sky u8 x n, view_depth f32 x n,
+//! stderr f32 x n, mean_stderr f32, rays_cast u64, seconds f64, rays_per_second f64
 //! ```
 //!
 //! A file that is truncated, corrupt, of another format version or for another key is never
 //! trusted: it is reported in [`CacheOutcome::Recomputed`] and replaced. Writes go to a
 //! temporary file in the same folder that is then renamed over the entry, so a reader never
-//! sees a half-written file and concurrent writers cannot interleave.
+//! sees a half-written file and concurrent writers cannot interleave. The directional
+//! references (bent normals, SSDO) keep their entries in the same folder, next to these
+//! (`super::directional`).
+
+pub(super) mod envelope;
 
 use super::{AoVariant, ReferenceImage, ReferenceSettings};
 use crate::camera::{Camera, DepthMode, Projection};
 use crate::scene::{FlatMesh, Fnv1a};
+use envelope::{Format, Reader, Writer};
 use std::fmt;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-const MAGIC: &[u8; 8] = b"LAOREF\r\n";
 /// Bump whenever the file layout or the estimator changes what an image means.
 pub const FORMAT_VERSION: u32 = 1;
+const FORMAT: Format = Format {
+    magic: b"LAOREF\r\n",
+    version: FORMAT_VERSION,
+};
 
 /// Everything a reference image depends on, in canonical byte form.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct CacheKey {
-    bytes: Vec<u8>,
-    width: u32,
-    height: u32,
+    pub(super) bytes: Vec<u8>,
+    pub(super) width: u32,
+    pub(super) height: u32,
 }
 
 impl CacheKey {
@@ -138,10 +142,9 @@ impl fmt::Display for InvalidReason {
         match self {
             Self::Truncated => write!(f, "the file is truncated"),
             Self::BadMagic => write!(f, "not a reference cache file"),
-            Self::UnsupportedVersion { found } => write!(
-                f,
-                "format version {found}, this build reads version {FORMAT_VERSION}"
-            ),
+            Self::UnsupportedVersion { found } => {
+                write!(f, "format version {found}, not the one this build reads")
+            }
             Self::KeyMismatch => write!(f, "the file belongs to another key"),
             Self::ChecksumMismatch => write!(f, "checksum mismatch: the file is corrupt"),
             Self::Malformed(what) => write!(f, "malformed payload: {what}"),
@@ -226,150 +229,74 @@ impl ReferenceCache {
     /// The entry for `key`: `Ok(None)` when there is none, `Err` when there is one that must
     /// not be trusted.
     pub fn load(&self, key: &CacheKey) -> Result<Option<ReferenceImage>, InvalidReason> {
-        let bytes = match std::fs::read(self.path_for(key)) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(InvalidReason::Unreadable(e.to_string())),
-        };
-        decode(&bytes, key).map(Some)
+        match envelope::read(&self.path_for(key))? {
+            None => Ok(None),
+            Some(bytes) => decode(&bytes, key).map(Some),
+        }
     }
 
     /// Writes the entry for `key` atomically (temporary file, then rename); returns its path.
     pub fn store(&self, key: &CacheKey, image: &ReferenceImage) -> Result<PathBuf, CacheError> {
-        let path = self.path_for(key);
-        let err = |e: std::io::Error| CacheError {
-            path: path.clone(),
-            message: e.to_string(),
-        };
-        std::fs::create_dir_all(&self.dir).map_err(err)?;
-        // Unique per process and call, so concurrent writers never share a temporary file.
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos());
-        let tmp = self
-            .dir
-            .join(format!(".{}.{}.{nanos}.tmp", key.file_name(), std::process::id()));
-        let written = write_synced(&tmp, &encode(key, image)).and_then(|()| std::fs::rename(&tmp, &path));
-        if let Err(e) = written {
-            // Best effort: a stray temporary file is harmless, the error is what matters.
-            let _ = std::fs::remove_file(&tmp);
-            return Err(err(e));
-        }
-        Ok(path)
+        envelope::write_atomically(&self.dir, &key.file_name(), &encode(key, image))
     }
-}
 
-fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut f = std::fs::File::create(path)?;
-    f.write_all(bytes)?;
-    f.sync_all()
+    /// The cache's folder.
+    pub fn dir(&self) -> &std::path::Path {
+        &self.dir
+    }
 }
 
 fn encode(key: &CacheKey, img: &ReferenceImage) -> Vec<u8> {
-    let mut payload = Vec::with_capacity(8 + 13 * img.ao.len() + 28);
-    payload.extend_from_slice(&img.width.to_le_bytes());
-    payload.extend_from_slice(&img.height.to_le_bytes());
-    img.ao
-        .iter()
-        .for_each(|v| payload.extend_from_slice(&v.to_le_bytes()));
-    payload.extend(img.sky.iter().map(|&s| s as u8));
-    img.view_depth
-        .iter()
-        .for_each(|v| payload.extend_from_slice(&v.to_le_bytes()));
-    img.stderr
-        .iter()
-        .for_each(|v| payload.extend_from_slice(&v.to_le_bytes()));
-    payload.extend_from_slice(&img.mean_stderr.to_le_bytes());
-    payload.extend_from_slice(&img.rays_cast.to_le_bytes());
-    payload.extend_from_slice(&img.seconds.to_le_bytes());
-    payload.extend_from_slice(&img.rays_per_second.to_le_bytes());
-
-    let mut checksum = Fnv1a::default();
-    checksum.write(&payload);
-    let mut out = Vec::with_capacity(payload.len() + key.bytes.len() + 40);
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&(key.bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(&key.bytes);
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&checksum.finish().to_le_bytes());
-    out.extend_from_slice(&payload);
-    out
+    let mut payload = Writer(Vec::with_capacity(8 + 13 * img.ao.len() + 28));
+    encode_payload(&mut payload, img);
+    FORMAT.seal(&key.bytes, &payload.0)
 }
 
-/// Reads little-endian values off a byte slice; running out is [`InvalidReason::Truncated`].
-struct Reader<'a>(&'a [u8]);
+/// The payload of a k_A entry; directional entries embed the same bytes.
+pub(super) fn encode_payload(w: &mut Writer, img: &ReferenceImage) {
+    w.u32(img.width);
+    w.u32(img.height);
+    w.f32s(&img.ao);
+    img.sky.iter().for_each(|&s| w.bytes(&[s as u8]));
+    w.f32s(&img.view_depth);
+    w.f32s(&img.stderr);
+    w.f32(img.mean_stderr);
+    w.u64(img.rays_cast);
+    w.f64(img.seconds);
+    w.f64(img.rays_per_second);
+}
 
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Result<&'a [u8], InvalidReason> {
-        if self.0.len() < n {
-            return Err(InvalidReason::Truncated);
-        }
-        let (head, rest) = self.0.split_at(n);
-        self.0 = rest;
-        Ok(head)
-    }
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], InvalidReason> {
-        let mut a = [0u8; N];
-        a.copy_from_slice(self.take(N)?);
-        Ok(a)
-    }
-    fn u32(&mut self) -> Result<u32, InvalidReason> {
-        self.array().map(u32::from_le_bytes)
-    }
-    fn u64(&mut self) -> Result<u64, InvalidReason> {
-        self.array().map(u64::from_le_bytes)
-    }
-    fn f32s(&mut self, n: usize) -> Result<Vec<f32>, InvalidReason> {
-        let bytes = self.take(4 * n)?;
-        Ok(bytes
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect())
-    }
+/// Bytes of a k_A payload of n pixels: 13 per pixel, 8 of size and 28 of trailer.
+pub(super) fn payload_len(n: usize) -> Option<usize> {
+    n.checked_mul(13).and_then(|b| b.checked_add(8 + 28))
 }
 
 fn decode(bytes: &[u8], key: &CacheKey) -> Result<ReferenceImage, InvalidReason> {
-    let mut r = Reader(bytes);
-    if r.take(MAGIC.len()).map_err(|_| InvalidReason::BadMagic)? != MAGIC {
-        return Err(InvalidReason::BadMagic);
-    }
-    let version = r.u32()?;
-    if version != FORMAT_VERSION {
-        return Err(InvalidReason::UnsupportedVersion { found: version });
-    }
-    let key_len = r.u32()? as usize;
-    if r.take(key_len)? != key.bytes.as_slice() {
-        return Err(InvalidReason::KeyMismatch);
-    }
-    let payload_len = usize::try_from(r.u64()?).map_err(|_| InvalidReason::Truncated)?;
-    let checksum = r.u64()?;
-    let payload = r.take(payload_len)?;
-    if !r.0.is_empty() {
-        return Err(InvalidReason::Malformed("trailing bytes after the payload"));
-    }
-    let mut h = Fnv1a::default();
-    h.write(payload);
-    if h.finish() != checksum {
-        return Err(InvalidReason::ChecksumMismatch);
-    }
-    decode_payload(payload, key)
-}
-
-fn decode_payload(payload: &[u8], key: &CacheKey) -> Result<ReferenceImage, InvalidReason> {
-    let mut r = Reader(payload);
-    let (width, height) = (r.u32()?, r.u32()?);
-    if (width, height) != (key.width, key.height) {
-        return Err(InvalidReason::Malformed("image size differs from the key"));
-    }
-    let n = width as usize * height as usize;
-    // 13 bytes per pixel and 28 of trailer: check before allocating anything of size n.
-    let expected = n.checked_mul(13).and_then(|b| b.checked_add(8 + 28));
-    if expected != Some(payload.len()) {
+    let payload = FORMAT.open(bytes, &key.bytes)?;
+    if payload_len(key.width as usize * key.height as usize) != Some(payload.len()) {
+        // Checked before anything of the image's size is allocated.
+        let mut r = Reader(payload);
+        if (r.u32()?, r.u32()?) != (key.width, key.height) {
+            return Err(InvalidReason::Malformed("image size differs from the key"));
+        }
         return Err(InvalidReason::Malformed(
             "payload length does not match the image size",
         ));
     }
+    decode_payload(&mut Reader(payload), key.width, key.height)
+}
+
+/// A k_A payload of a `width` x `height` image, from `r`'s position on (its length checked by
+/// the caller with [`payload_len`]).
+pub(super) fn decode_payload(
+    r: &mut Reader<'_>,
+    width: u32,
+    height: u32,
+) -> Result<ReferenceImage, InvalidReason> {
+    if (r.u32()?, r.u32()?) != (width, height) {
+        return Err(InvalidReason::Malformed("image size differs from the key"));
+    }
+    let n = width as usize * height as usize;
     let ao = r.f32s(n)?;
     let sky = r
         .take(n)?
@@ -382,10 +309,10 @@ fn decode_payload(payload: &[u8], key: &CacheKey) -> Result<ReferenceImage, Inva
         .collect::<Result<Vec<bool>, _>>()?;
     let view_depth = r.f32s(n)?;
     let stderr = r.f32s(n)?;
-    let mean_stderr = f32::from_le_bytes(r.array()?);
+    let mean_stderr = r.f32()?;
     let rays_cast = r.u64()?;
-    let seconds = f64::from_le_bytes(r.array()?);
-    let rays_per_second = f64::from_le_bytes(r.array()?);
+    let seconds = r.f64()?;
+    let rays_per_second = r.f64()?;
     Ok(ReferenceImage {
         width,
         height,
