@@ -94,6 +94,11 @@ impl<'a> Integrator<'a> {
         Some((surface, hit))
     }
 
+    /// N, the hemisphere rays per pixel.
+    pub fn ray_count(&self) -> usize {
+        self.points.len()
+    }
+
     /// AO ray `i` of pixel (x, y) leaving `surface`.
     pub fn ray_direction(&self, x: u32, y: u32, frame: &Frame, i: usize) -> Vec3 {
         let rotation = pixel_rotation(x, y, self.settings.seed);

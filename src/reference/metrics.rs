@@ -1,13 +1,13 @@
-//! Error of an AO image against the reference, over the reference's non-sky pixels
-//! (DESIGN.md §2, "Error metrics").
+//! Error of an AO image against the reference, over the reference's non-sky pixels of
+//! layer 0.
 
 use super::ReferenceImage;
 use std::fmt;
 
-/// Relative view-depth jump between 4-neighbours that makes a depth discontinuity: 5%, as
-/// DESIGN.md §2 states.
+/// Relative view-depth jump between 4-neighbours that makes a depth discontinuity: 5%, the
+/// project's definition of the edge band.
 pub const EDGE_DEPTH_JUMP: f32 = 0.05;
-/// Pixels within this Chebyshev distance of a discontinuity form the edge band (DESIGN.md §2).
+/// Pixels within this Chebyshev distance of a discontinuity form the edge band.
 pub const EDGE_BAND_PX: usize = 2;
 
 /// Error statistics of `ao - reference` over the comparable (non-sky) pixels.
@@ -52,6 +52,16 @@ pub enum MetricsError {
     NonFiniteAo { pixel: usize },
     /// A heat-map scale that is not a positive finite number.
     InvalidScale { scale: f32 },
+    /// A bent-normal or radiance image has a different number of pixels than the reference.
+    EstimateSizeMismatch {
+        estimate: &'static str,
+        pixels: usize,
+        reference_pixels: usize,
+    },
+    /// A bent-normal or radiance estimate holds a NaN or infinity at a compared pixel.
+    NonFiniteEstimate { pixel: usize },
+    /// A bent-normal estimate is the zero vector at a compared pixel: it has no direction.
+    ZeroDirection { pixel: usize },
 }
 
 impl fmt::Display for MetricsError {
@@ -72,6 +82,18 @@ impl fmt::Display for MetricsError {
             Self::NonFiniteAo { pixel } => write!(f, "AO value at pixel {pixel} is not finite"),
             Self::InvalidScale { scale } => {
                 write!(f, "heat-map scale must be positive and finite, got {scale}")
+            }
+            Self::EstimateSizeMismatch {
+                estimate,
+                pixels,
+                reference_pixels,
+            } => write!(
+                f,
+                "{estimate} image has {pixels} pixels, the reference {reference_pixels}"
+            ),
+            Self::NonFiniteEstimate { pixel } => write!(f, "estimate at pixel {pixel} is not finite"),
+            Self::ZeroDirection { pixel } => {
+                write!(f, "bent-normal estimate at pixel {pixel} is the zero vector")
             }
         }
     }
@@ -147,7 +169,7 @@ pub fn error_metrics(ao: &[f32], reference: &ReferenceImage) -> Result<ErrorMetr
 
 /// The nearest-rank `percent`-th percentile of a non-empty list: its `ceil(percent/100 * n)`-th
 /// smallest entry.
-fn nearest_rank(values: &mut [f64], percent: usize) -> f64 {
+pub(crate) fn nearest_rank(values: &mut [f64], percent: usize) -> f64 {
     values.sort_by(f64::total_cmp);
     let rank = (percent * values.len()).div_ceil(100).max(1);
     values[rank - 1]
@@ -202,7 +224,7 @@ pub fn edge_band(reference: &ReferenceImage) -> Vec<bool> {
 }
 
 /// Whether an RMSE is too small to mean anything against this reference: below twice its
-/// mean standard error (DESIGN.md §2), the reference's own noise dominates the comparison.
+/// mean standard error, the reference's own noise dominates the comparison.
 pub fn rmse_below_noise_floor(rmse: f64, mean_stderr: f64) -> bool {
     rmse < 2.0 * mean_stderr
 }

@@ -1,5 +1,6 @@
-//! The CPU ray-traced ground truth of k_A (DESIGN.md §2), its disk cache, and the error
-//! metrics that compare a GPU result against it.
+//! The CPU ray-traced ground truth of k_A, its disk cache, and the error metrics that compare
+//! a GPU result against it; and, from the same rays, the references of bent normals and
+//! directional occlusion ([`compute_directional_reference`]).
 //!
 //! [`compute_reference`] renders the reference for a camera: for each pixel the exact primary
 //! ray through its centre finds the visible surface; N rays over the hemisphere around its
@@ -10,13 +11,21 @@
 //! count.
 
 mod cache;
+mod directional;
 mod heatmap;
 mod integrate;
 mod metrics;
 mod progress;
 mod sampling;
 
+pub use crate::lighting::{Lighting, LightingField};
 pub use cache::{CacheError, CacheKey, CacheOutcome, InvalidReason, ReferenceCache};
+pub use directional::{
+    ao_baseline, ao_baseline_radiance, bent_normal_metrics, compute_directional_reference,
+    compute_directional_reference_with_threads, ssdo_metrics, view_to_world_directions,
+    world_to_view_directions, BentNormalMetrics, DirectionalImage, DirectionalKey, DirectionalSettings,
+    SsdoMetrics, BENT_NORMAL_MIN_AO, DIRECTIONAL_FORMAT_VERSION,
+};
 pub use heatmap::{error_heatmap_rgba8, DEFAULT_HEATMAP_SCALE};
 pub use integrate::PixelSurface;
 pub use metrics::{error_metrics, noise_floor_warning, rmse_below_noise_floor, ErrorMetrics, MetricsError};
@@ -111,6 +120,14 @@ pub enum ReferenceError {
     CasterMeshMismatch,
     /// The thread pool for [`compute_reference_with_threads`] could not be created.
     ThreadPool(String),
+    /// A [`Lighting`] field is negative, not finite, or (the sun direction) zero.
+    InvalidLighting {
+        field: LightingField,
+    },
+    /// A vertex albedo of the mesh is outside 0..=1 or not finite.
+    InvalidAlbedo {
+        vertex: usize,
+    },
 }
 
 impl fmt::Display for ReferenceError {
@@ -124,6 +141,14 @@ impl fmt::Display for ReferenceError {
                 write!(f, "the ray caster was built from a different mesh")
             }
             Self::ThreadPool(e) => write!(f, "cannot create the reference's thread pool: {e}"),
+            Self::InvalidLighting { field } => write!(
+                f,
+                "lighting field `{}` must be finite and non-negative (the sun direction non-zero)",
+                field.name()
+            ),
+            Self::InvalidAlbedo { vertex } => {
+                write!(f, "albedo of vertex {vertex} is not within 0..=1")
+            }
         }
     }
 }
@@ -148,7 +173,7 @@ pub fn compute_reference(
     }
     let start = Instant::now();
     let integrator = Integrator::new(caster, camera, width, height, settings);
-    let progress = progress::Rows::new(height);
+    let progress = progress::Rows::new("reference", height);
     let rows: Vec<Vec<PixelResult>> = (0..height)
         .into_par_iter()
         .map(|y| {

@@ -7,13 +7,14 @@ use std::io::IsTerminal;
 pub(crate) struct Rows(Option<ProgressBar>);
 
 impl Rows {
-    pub fn new(rows: u32) -> Self {
+    /// `label` names what is computed, at the start of the line.
+    pub fn new(label: &str, rows: u32) -> Self {
         if !std::io::stderr().is_terminal() {
             return Self(None);
         }
-        let style = ProgressStyle::with_template(
-            "reference {bar:40} {pos}/{len} rows, {elapsed} elapsed, {eta} left",
-        )
+        let style = ProgressStyle::with_template(&format!(
+            "{label} {{bar:40}} {{pos}}/{{len}} rows, {{elapsed}} elapsed, {{eta}} left"
+        ))
         .unwrap_or_else(|_| ProgressStyle::default_bar());
         Self(Some(ProgressBar::new(rows as u64).with_style(style)))
     }
