@@ -11,7 +11,8 @@ use super::{Closure, MeshInfo, Part};
 use crate::scene::{Mesh, Node, Scene};
 
 /// The one place where the corpus makes a [`Mesh`] from its parts, so that a new per-mesh
-/// field needs one line here.
+/// field needs one line here. The albedo is a placeholder: `paint` colours every mesh by
+/// its part once the scene is generated.
 pub(crate) fn mesh(positions: Vec<Vec3>, normals: Vec<Vec3>, indices: Vec<u32>) -> Mesh {
     Mesh {
         positions,
