@@ -211,7 +211,8 @@ impl NearField<'_> {
             return None;
         }
         let slabs = Slabs::new(self.origin, dir, t_min, t_max);
-        let mut sheared: Option<ShearedRay> = None;
+        // Built at the first packet entered, as for `occluded`.
+        let mut rays: Option<(Shear, ShearedRay)> = None;
         let mut best: Option<(usize, TriangleHit)> = None;
         let mut limit = t_max;
         for node in &self.nodes[..self.packet_count.div_ceil(4)] {
@@ -219,10 +220,25 @@ impl NearField<'_> {
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let sheared = sheared.get_or_insert_with(|| ShearedRay::new(self.origin, dir));
-                for slot in self.packets[node.packet_of(lane)].distinct_slots() {
-                    let corners = &self.caster.corners[slot];
-                    if let Some(h) = intersect(sheared, corners, t_min, limit) {
+                let (shear, sheared) = rays.get_or_insert_with(|| {
+                    (
+                        Shear::new(self.origin, dir, t_min, t_max),
+                        ShearedRay::new(self.origin, dir),
+                    )
+                });
+                let packet = &self.packets[node.packet_of(lane)];
+                // The SIMD lanes find which triangles are hit; only those get the scalar test,
+                // which gives t (and decides exactly as the lanes do).
+                let mut hit = shear.hit_lanes(packet, &self.caster.corners);
+                let mut previous = usize::MAX;
+                while hit != 0 {
+                    let slot = packet.lane_slot(hit.trailing_zeros() as usize);
+                    hit &= hit - 1;
+                    if slot == previous {
+                        continue; // padding repeats the packet's last triangle
+                    }
+                    previous = slot;
+                    if let Some(h) = intersect(sheared, &self.caster.corners[slot], t_min, limit) {
                         // Strictly nearer only: ties keep the first found, deterministically.
                         if best.map_or(true, |(_, b)| h.t < b.t) {
                             limit = h.t;

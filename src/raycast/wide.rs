@@ -119,11 +119,9 @@ impl Packet {
         p
     }
 
-    /// The caster slots of the lanes, each once (padding repeats the last one).
-    pub fn distinct_slots(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..4)
-            .filter(|&l| l == 0 || self.slot[l] != self.slot[l - 1])
-            .map(|l| self.slot[l] as usize)
+    /// The caster slot of lane `lane`'s triangle.
+    pub fn lane_slot(&self, lane: usize) -> usize {
+        self.slot[lane] as usize
     }
 
     /// Lanes holding different triangles (padding repeats the last one).
@@ -433,6 +431,44 @@ impl Shear {
     /// [`super::triangle::intersect`], lane by lane.
     #[inline(always)]
     pub fn hits_any(&self, p: &Packet, corners: &[[Vec3A; 3]]) -> bool {
+        let (hit, zero) = self.lanes(p);
+        if hit != 0 {
+            return true;
+        }
+        if zero == 0 {
+            return false;
+        }
+        // A ray exactly through an edge or vertex in f32: the scalar test decides in f64.
+        let sheared = ShearedRay::new(self.ray.0, self.ray.1);
+        let (t_min, t_max) = (self.t_min.x, self.t_max.x);
+        (0..4).filter(|&lane| zero & (1 << lane) != 0).any(|lane| {
+            let slot = p.slot[lane] as usize;
+            intersect(&sheared, &corners[slot], t_min, t_max).is_some()
+        })
+    }
+
+    /// Bit i set when lane i's triangle is hit: [`Shear::hits_any`] for each lane, so that a
+    /// nearest-hit query runs the scalar test (for `t`) only on the lanes that are hit.
+    #[inline(always)]
+    pub fn hit_lanes(&self, p: &Packet, corners: &[[Vec3A; 3]]) -> u32 {
+        let (mut hit, zero) = self.lanes(p);
+        if zero != 0 {
+            let sheared = ShearedRay::new(self.ray.0, self.ray.1);
+            let (t_min, t_max) = (self.t_min.x, self.t_max.x);
+            for lane in (0..4).filter(|&lane| zero & (1 << lane) != 0) {
+                let slot = p.slot[lane] as usize;
+                if intersect(&sheared, &corners[slot], t_min, t_max).is_some() {
+                    hit |= 1 << lane;
+                }
+            }
+        }
+        hit
+    }
+
+    /// The lanes the SIMD test decides are hit, and those whose edge functions are exactly
+    /// zero (which only the scalar f64 re-test can decide).
+    #[inline(always)]
+    fn lanes(&self, p: &Packet) -> (u32, u32) {
         let [kx, ky, kz] = self.axes;
         // The vertex relative to the origin, sheared: (d[kx] + Sx d[kz], d[ky] + Sy d[kz],
         // Sz d[kz]), which is what the scalar test's matrix product rounds to.
@@ -459,18 +495,6 @@ impl Shear {
         let t = (e0 * az + e1 * bz + e2 * cz) * (Vec4::ONE / det);
         let in_range = t.cmpgt(self.t_min) & t.cmple(self.t_max);
         let hit = (in_range & det_ok & !(negative & positive)).bitmask() & !zero;
-        if hit != 0 {
-            return true;
-        }
-        if zero == 0 {
-            return false;
-        }
-        // A ray exactly through an edge or vertex in f32: the scalar test decides in f64.
-        let sheared = ShearedRay::new(self.ray.0, self.ray.1);
-        let (t_min, t_max) = (self.t_min.x, self.t_max.x);
-        (0..4).filter(|&lane| zero & (1 << lane) != 0).any(|lane| {
-            let slot = p.slot[lane] as usize;
-            intersect(&sheared, &corners[slot], t_min, t_max).is_some()
-        })
+        (hit, zero)
     }
 }
