@@ -748,3 +748,65 @@ fn ssdo_metrics_use_the_reference_peak_and_the_non_sky_pixels() {
         Err(MetricsError::NonFiniteEstimate { pixel: 5 })
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Throughput (release only):
+//   cargo test --release --test directional_reference -- --ignored --nocapture
+
+/// The directional reference against the k_A reference on the same rays: `cornell` at its
+/// own radius and at a radius of most of the room (most rays occluded, so most also ask for
+/// their nearest hit), and two tuning scenes of the corpus. Interleaved, best of three: the
+/// machines are shared.
+#[test]
+#[ignore = "throughput measurement; run in release with --ignored --nocapture"]
+fn throughput_against_k_a() {
+    let cornell = builtin("cornell").expect("built-in");
+    let mut cases = vec![
+        ("cornell", cornell.scene.flatten(), cornell.camera, cornell.radius),
+        ("cornell, R = 3", cornell.scene.flatten(), cornell.camera, 3.0),
+    ];
+    for name in ["corridor-narrow-s2", "thin-foliage-s4"] {
+        let scene = layered_ao::scene::corpus::by_name(name).expect("a corpus scene");
+        cases.push((
+            name,
+            scene.scene.flatten(),
+            scene.cameras[0].camera,
+            scene.radius_world,
+        ));
+    }
+    let (w, h, rays) = (128, 128, 256);
+    for (name, mesh, camera, radius) in cases {
+        let caster = RayCaster::new(&mesh);
+        let s = settings(radius, rays);
+        let (mut ao_s, mut dir_s) = (f64::INFINITY, f64::INFINITY);
+        let mut last = None;
+        for _ in 0..3 {
+            let ao = compute_reference(&mesh, &caster, &camera, w, h, &s.ao_settings()).unwrap();
+            ao_s = ao_s.min(ao.seconds);
+            let d = compute_directional_reference(&mesh, &caster, &camera, w, h, &s).unwrap();
+            dir_s = dir_s.min(d.ao.seconds);
+            last = Some(d);
+        }
+        let d = last.expect("three runs");
+        let occluded = 1.0
+            - d.ao
+                .ao
+                .iter()
+                .zip(&d.ao.sky)
+                .filter(|(_, &s)| !s)
+                .map(|(&k, _)| k as f64)
+                .sum::<f64>()
+                / d.ao.sky.iter().filter(|&&s| !s).count().max(1) as f64;
+        println!(
+            "{name} {w}x{h} x {rays} rays, {} threads: k_A {:.3} s ({:.2} M rays/s), directional {:.3} s \
+             ({:.2} M rays/s, {:.2}x k_A's time); {:.0}% of hemisphere rays occluded",
+            rayon::current_num_threads(),
+            ao_s,
+            d.ao.rays_cast as f64 / ao_s / 1e6,
+            dir_s,
+            d.ao.rays_cast as f64 / dir_s / 1e6,
+            dir_s / ao_s,
+            100.0 * occluded
+        );
+    }
+}
