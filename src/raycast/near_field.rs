@@ -240,7 +240,7 @@ impl NearField<'_> {
                     previous = slot;
                     if let Some(h) = intersect(sheared, &self.caster.corners[slot], t_min, limit) {
                         // Strictly nearer only: ties keep the first found, deterministically.
-                        if best.map_or(true, |(_, b)| h.t < b.t) {
+                        if best.is_none_or(|(_, b)| h.t < b.t) {
                             limit = h.t;
                             best = Some((slot, h));
                         }
