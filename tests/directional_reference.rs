@@ -778,13 +778,22 @@ fn throughput_against_k_a() {
     for (name, mesh, camera, radius) in cases {
         let caster = RayCaster::new(&mesh);
         let s = settings(radius, rays);
-        let (mut ao_s, mut dir_s) = (f64::INFINITY, f64::INFINITY);
+        // Best of three of wall-clock and of CPU time (robust to other jobs on the machine).
+        let (mut ao_s, mut dir_s) = ([f64::INFINITY; 2], [f64::INFINITY; 2]);
         let mut last = None;
+        let timed = |best: &mut [f64; 2], wall: f64, cpu_before: Option<f64>| {
+            best[0] = best[0].min(wall);
+            if let (Some(before), Some(after)) = (cpu_before, process_cpu_seconds()) {
+                best[1] = best[1].min(after - before);
+            }
+        };
         for _ in 0..3 {
+            let cpu = process_cpu_seconds();
             let ao = compute_reference(&mesh, &caster, &camera, w, h, &s.ao_settings()).unwrap();
-            ao_s = ao_s.min(ao.seconds);
+            timed(&mut ao_s, ao.seconds, cpu);
+            let cpu = process_cpu_seconds();
             let d = compute_directional_reference(&mesh, &caster, &camera, w, h, &s).unwrap();
-            dir_s = dir_s.min(d.ao.seconds);
+            timed(&mut dir_s, d.ao.seconds, cpu);
             last = Some(d);
         }
         let d = last.expect("three runs");
@@ -797,16 +806,30 @@ fn throughput_against_k_a() {
                 .map(|(&k, _)| k as f64)
                 .sum::<f64>()
                 / d.ao.sky.iter().filter(|&&s| !s).count().max(1) as f64;
+        let m = |seconds: f64| d.ao.rays_cast as f64 / seconds / 1e6;
         println!(
-            "{name} {w}x{h} x {rays} rays, {} threads: k_A {:.3} s ({:.2} M rays/s), directional {:.3} s \
-             ({:.2} M rays/s, {:.2}x k_A's time); {:.0}% of hemisphere rays occluded",
+            "{name}, {w}x{h} x {rays} rays, {:.0}% of them occluded: wall clock on {} threads k_A {:.2} M rays/s, \
+             directional {:.2} M rays/s ({:.2}x the time); per CPU second k_A {:.2} M rays, directional \
+             {:.2} M rays ({:.2}x)",
+            100.0 * occluded,
             rayon::current_num_threads(),
-            ao_s,
-            d.ao.rays_cast as f64 / ao_s / 1e6,
-            dir_s,
-            d.ao.rays_cast as f64 / dir_s / 1e6,
-            dir_s / ao_s,
-            100.0 * occluded
+            m(ao_s[0]),
+            m(dir_s[0]),
+            dir_s[0] / ao_s[0],
+            m(ao_s[1]),
+            m(dir_s[1]),
+            dir_s[1] / ao_s[1],
         );
     }
+}
+
+/// CPU time of every thread of this process so far, seconds (Linux: the run time each task's
+/// `schedstat` reports, in nanoseconds); `None` where that cannot be read.
+fn process_cpu_seconds() -> Option<f64> {
+    let mut nanos = 0u64;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        nanos += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(nanos as f64 * 1e-9)
 }
