@@ -10,8 +10,8 @@
 //! - L_ssdo = rho / pi (E_sky + E_bounce) = rho mean(v L_sky + (1 - v) L_direct).
 //!
 //! Standard errors are those of a mean of N independent samples, sqrt(variance / N), with
-//! the sample variance: an upper bound for the stratified directions the reference uses,
-//! like k_A's binomial error. The two integrands never overlap (v (1 - v) = 0), so the
+//! the sample variance, like k_A's binomial error: for the stratified directions the
+//! reference uses they overstate the actual error (in the tests, by a factor of five or more). The two integrands never overlap (v (1 - v) = 0), so the
 //! variance of their sum needs no cross term.
 
 use super::super::integrate::{Integrator, PixelResult};
