@@ -46,7 +46,7 @@ pub enum AoVariant {
     /// against.
     #[default]
     CosineWeighted,
-    /// k_U = (1/2pi) ∫ v_R dw, the seed material's uniform variant.
+    /// k_U = (1/2pi) ∫ v_R dw, the uniform-weighted variant older SSAO descriptions use.
     Uniform,
 }
 
