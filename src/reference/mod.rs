@@ -15,16 +15,17 @@ mod directional;
 mod heatmap;
 mod integrate;
 mod metrics;
-mod progress;
+pub mod progress;
+pub use progress::{RowProgress, Silent};
 mod sampling;
 
 pub use crate::lighting::{Lighting, LightingField};
 pub use cache::{CacheError, CacheKey, CacheOutcome, InvalidReason, ReferenceCache};
 pub use directional::{
     ao_baseline, ao_baseline_radiance, bent_normal_metrics, compute_directional_reference,
-    compute_directional_reference_with_threads, ssdo_metrics, view_to_world_directions,
-    world_to_view_directions, BentNormalMetrics, DirectionalImage, DirectionalKey, DirectionalSettings,
-    SsdoMetrics, BENT_NORMAL_MIN_AO, DIRECTIONAL_FORMAT_VERSION,
+    compute_directional_reference_with_progress, compute_directional_reference_with_threads, ssdo_metrics,
+    view_to_world_directions, world_to_view_directions, BentNormalMetrics, DirectionalImage, DirectionalKey,
+    DirectionalSettings, SsdoMetrics, BENT_NORMAL_MIN_AO, DIRECTIONAL_FORMAT_VERSION,
 };
 pub use heatmap::{error_heatmap_rgba8, DEFAULT_HEATMAP_SCALE};
 pub use integrate::PixelSurface;
@@ -159,7 +160,6 @@ impl std::error::Error for ReferenceError {}
 /// Computes the reference on rayon's current pool (the global one unless called inside
 /// `ThreadPool::install`). `mesh` must be the geometry `caster` was built from (checked by
 /// content hash, so a caster can never be paired with another mesh's cache key).
-/// A progress bar is drawn on stderr only when stderr is a terminal.
 pub fn compute_reference(
     mesh: &FlatMesh,
     caster: &RayCaster,
@@ -168,13 +168,26 @@ pub fn compute_reference(
     height: u32,
     settings: &ReferenceSettings,
 ) -> Result<ReferenceImage, ReferenceError> {
+    compute_reference_with_progress(mesh, caster, camera, width, height, settings, &progress::Silent)
+}
+
+/// [`compute_reference`], telling `progress` of every finished row.
+pub fn compute_reference_with_progress(
+    mesh: &FlatMesh,
+    caster: &RayCaster,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    settings: &ReferenceSettings,
+    progress: &dyn RowProgress,
+) -> Result<ReferenceImage, ReferenceError> {
     settings.validate()?;
     if caster.geometry_hash() != mesh.content_hash() {
         return Err(ReferenceError::CasterMeshMismatch);
     }
     let start = Instant::now();
     let integrator = Integrator::new(caster, camera, width, height, settings);
-    let progress = progress::Rows::new("reference", height);
+    progress.started("reference", height);
     let rows: Vec<Vec<PixelResult>> = (0..height)
         .into_par_iter()
         .map(|y| {
@@ -183,7 +196,7 @@ pub fn compute_reference(
             row
         })
         .collect();
-    progress.finish();
+    progress.finished();
     Ok(assemble(width, height, rows, start.elapsed().as_secs_f64()))
 }
 

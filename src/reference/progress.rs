@@ -1,33 +1,22 @@
-//! Row progress on stderr, drawn only when stderr is a terminal (CI logs and pipes stay clean).
+//! Progress of a reference computation, told to the caller: the library draws nothing itself
+//! (a tool draws a bar from these calls; an engine or a test passes [`Silent`]).
 
-use indicatif::{ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
-
-/// Counts finished rows; a no-op when stderr is not a terminal.
-pub(crate) struct Rows(Option<ProgressBar>);
-
-impl Rows {
-    /// `label` names what is computed, at the start of the line.
-    pub fn new(label: &str, rows: u32) -> Self {
-        if !std::io::stderr().is_terminal() {
-            return Self(None);
-        }
-        let style = ProgressStyle::with_template(&format!(
-            "{label} {{bar:40}} {{pos}}/{{len}} rows, {{elapsed}} elapsed, {{eta}} left"
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar());
-        Self(Some(ProgressBar::new(rows as u64).with_style(style)))
+/// Told how a computation proceeds: [`RowProgress::started`] once, [`RowProgress::row_done`]
+/// once per finished image row (from the worker threads, in any order), [`RowProgress::finished`]
+/// at the end.
+pub trait RowProgress: Sync {
+    /// `label` names what is computed; `rows` is how many rows there are.
+    fn started(&self, label: &str, rows: u32) {
+        let _ = (label, rows);
     }
 
-    pub fn row_done(&self) {
-        if let Some(bar) = &self.0 {
-            bar.inc(1);
-        }
-    }
+    fn row_done(&self) {}
 
-    pub fn finish(&self) {
-        if let Some(bar) = &self.0 {
-            bar.finish_and_clear();
-        }
-    }
+    fn finished(&self) {}
 }
+
+/// Reports nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Silent;
+
+impl RowProgress for Silent {}

@@ -32,7 +32,9 @@ pub use metrics::{bent_normal_metrics, ssdo_metrics, BentNormalMetrics, SsdoMetr
 pub use space::{view_to_world_directions, world_to_view_directions};
 
 use super::integrate::{Integrator, PixelResult};
-use super::{assemble, progress, AoVariant, MetricsError, ReferenceError, ReferenceImage, ReferenceSettings};
+use super::{
+    assemble, AoVariant, MetricsError, ReferenceError, ReferenceImage, ReferenceSettings, RowProgress, Silent,
+};
 use crate::camera::Camera;
 use crate::lighting::Lighting;
 use crate::raycast::RayCaster;
@@ -173,7 +175,7 @@ impl DirectionalImage {
 
 /// Computes the directional reference (and with it the k_A reference) on rayon's current
 /// pool. `mesh` must be the geometry `caster` was built from (checked by content hash); its
-/// albedos must lie in 0..=1. A progress bar is drawn on stderr only when it is a terminal.
+/// albedos must lie in 0..=1.
 pub fn compute_directional_reference(
     mesh: &FlatMesh,
     caster: &RayCaster,
@@ -181,6 +183,19 @@ pub fn compute_directional_reference(
     width: u32,
     height: u32,
     settings: &DirectionalSettings,
+) -> Result<DirectionalImage, ReferenceError> {
+    compute_directional_reference_with_progress(mesh, caster, camera, width, height, settings, &Silent)
+}
+
+/// [`compute_directional_reference`], telling `progress` of every finished row.
+pub fn compute_directional_reference_with_progress(
+    mesh: &FlatMesh,
+    caster: &RayCaster,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    settings: &DirectionalSettings,
+    progress: &dyn RowProgress,
 ) -> Result<DirectionalImage, ReferenceError> {
     settings.validate()?;
     if caster.geometry_hash() != mesh.content_hash() {
@@ -197,7 +212,7 @@ pub fn compute_directional_reference(
         mesh,
         lighting: &settings.lighting,
     };
-    let progress = progress::Rows::new("directional reference", height);
+    progress.started("directional reference", height);
     let rows: Vec<Vec<(PixelResult, DirectionalPixel)>> = (0..height)
         .into_par_iter()
         .map(|y| {
@@ -208,7 +223,7 @@ pub fn compute_directional_reference(
             row
         })
         .collect();
-    progress.finish();
+    progress.finished();
     let seconds = start.elapsed().as_secs_f64();
     Ok(assemble_directional(*settings, width, height, rows, seconds))
 }
