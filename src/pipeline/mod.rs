@@ -85,8 +85,12 @@ pub enum GuardBand {
     Auto,
 }
 
-/// The share of the image's smaller side an automatic guard band takes.
-pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.1;
+/// The share of the image's smaller side an automatic guard band takes. Measured on the
+/// corpus's tuning scenes (hbao and gtao high, K = 4, 192x144, every camera): RMSE 0.80x
+/// without a band at 0.1, 0.73x at 0.2, 0.70x at 0.3, 0.67x at 0.5, for a G-buffer 1.23x,
+/// 1.47x, 1.58x, 2.09x as costly (frame 1.04x to 1.21x); past 0.2 each step buys less error for
+/// more time and memory (see docs/guard-band.md).
+pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.2;
 
 impl GuardBand {
     /// Pixels on each side for a `width` x `height` image and these AO settings.
