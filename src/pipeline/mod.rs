@@ -490,6 +490,19 @@ impl AoPipeline {
         self.state.history_camera.is_some()
     }
 
+    /// Tiles in the multi-layer list of the last recorded frame's full-resolution kernel, and
+    /// its tiles in all; `None` where that frame ran no tile lists. Reads the classification's
+    /// counts back (a benchmark's report), so the GPU must have finished the frame.
+    pub fn multi_layer_tiles(&self) -> Result<Option<(u32, u32)>, PipelineError> {
+        let tiles = self.graph.passes.iter().find_map(|p| match p.kind {
+            graph::PassKind::Term(graph::TermKind::Full, ids) => ids.tiles,
+            _ => None,
+        });
+        let Some(t) = tiles else { return Ok(None) };
+        let [_, multi] = crate::ao::tile_classify::read_dispatch(&self.gpu, self.resources.buffer(t.dispatch))?;
+        Ok(Some((multi[0], t.grid.0 * t.grid.1)))
+    }
+
     /// Device memory of the resources the current frame holds.
     pub fn bytes(&self) -> u64 {
         self.resources.bytes()
