@@ -1,4 +1,4 @@
-//! The benchmark (DESIGN.md §8, §10): error against GPU time for every method, preset and layer
+//! The benchmark: error against GPU time for every method, preset and layer
 //! count on the built-in scenes.
 //!
 //! `cargo run --release --example bench` sweeps everything at 160x120 and writes, into
@@ -8,6 +8,7 @@
 //! in `out/cache/`, so a second run only measures the GPU.
 
 mod args;
+mod gbuffer;
 mod output;
 mod pictures;
 mod summary;

@@ -1,13 +1,13 @@
 //! The run's summary: each configuration's mean over the scenes, the Pareto front of those
-//! means, and issue 7's two targets checked on this run's numbers (so the report states them,
-//! not a person reading the tables).
+//! means, and the benchmark's two targets checked on this run's numbers (so the report states
+//! them, not a person reading the tables).
 
 use crate::sweep::{Results, Row};
 use layered_ao::ao::AoMethod;
 use layered_ao::report::plot::pareto_front;
 use std::fmt::Write as _;
 
-/// Issue 7's fetch-floor target: each method's AO time at most this multiple of its floor.
+/// The fetch-floor target: each method's AO time at most this multiple of its floor.
 const FLOOR_TARGET: f64 = 1.5;
 
 /// One configuration (method, preset, K, resolution) averaged over the scenes that ran it.
@@ -120,14 +120,14 @@ pub fn markdown(results: &Results, geo_mean: impl Fn(&[f64]) -> Option<f64>) -> 
     md
 }
 
-/// Issue 7's targets, as this run measured them.
+/// The benchmark's targets, as this run measured them.
 fn targets(
     results: &Results,
     means: &[MeanConfig<'_>],
     front: &[&MeanConfig<'_>],
     geo_mean: impl Fn(&[f64]) -> Option<f64>,
 ) -> String {
-    let mut md = String::from("## Targets (issue 7), from this run\n\n");
+    let mut md = String::from("## Targets, from this run\n\n");
     // The fetch floor, per method: the geometric mean over the full-resolution configurations
     // and the worst. The floor is the full-resolution kernel's (sweep.rs); a dual configuration's
     // AO time is its whole chain (downsample, two kernels, upsample), which says how dual

@@ -1,19 +1,27 @@
-//! The sweep: for each scene, the reference (cached), then for each layer count the peel, then
-//! for each method and preset the AO, its fetch floor and its error.
+//! The sweep: for each scene, the reference (cached), then for each layer count the peel (one
+//! pipeline with the peel input per normals variant), then for each method, preset and
+//! resolution the AO (a pipeline on the peel's layers), its fetch floor and its error.
+//!
+//! Why the AO runs on the peel's layers (`InputDesc::Layers`) rather than in one peel pipeline
+//! per configuration: every method, preset and resolution is then timed on the same G-buffer
+//! (the one the fetch floor reads too), and a frame of such a pipeline is its AO work alone,
+//! the same passes on the same layers as a frame with the peel input records. Its frames can
+//! be recorded into one submission; a peel pipeline's cannot, because each frame's layer count
+//! comes from the coverage of a frame that must have finished.
 
 use crate::args::BenchArgs;
-use layered_ao::ao::floor::FetchFloor;
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, AoTargets, Preset};
-use layered_ao::dual::{DualPass, DualSettings, DualTargets};
-use layered_ao::peel::{DepthPeeler, GpuMesh, LayeredGBuffer, PeelSettings, MAX_LAYERS};
-use layered_ao::plan::{FramePlan, FrameRequest, Resolution, SceneFacts};
+use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
+use layered_ao::ao::floor::{FetchFloor, FloorTargets};
+use layered_ao::ao::{AoMethod, AoSettings, Preset};
+use layered_ao::peel::GpuMesh;
+use layered_ao::pipeline::{AoPipeline, FrameInputs, Resolution, Source};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{
     compute_reference, error_metrics, CacheKey, CacheOutcome, ErrorMetrics, ReferenceCache, ReferenceImage,
     ReferenceSettings,
 };
-use layered_ao::scene::builtin::builtin;
-use layered_ao::timing::{measure, record_frames};
+use layered_ao::scene::builtin::{builtin, BuiltinScene};
+use layered_ao::timing::record_frames;
 use layered_ao::vk::{Gpu, GpuOptions};
 use std::error::Error;
 use std::io::IsTerminal;
@@ -68,12 +76,14 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         validation: false,
         device: args.device.clone(),
     })?;
-    let peeler = DepthPeeler::new(&gpu)?;
-    let pass = AoPass::new(&gpu)?;
-    let floor = FetchFloor::new(&gpu)?;
-    let dual = DualPass::new(&gpu)?;
-    let cache = ReferenceCache::new(&args.cache);
     let (w, h) = (args.width, args.height);
+    let sweep = Sweep {
+        args,
+        floor: FetchFloor::new(&gpu)?,
+        floor_targets: FloorTargets::new(&gpu, w, h)?,
+        gpu: gpu.clone(),
+    };
+    let cache = ReferenceCache::new(&args.cache);
     let total = (args.scenes.len()
         * args.layers.len()
         * args.methods.len()
@@ -105,144 +115,43 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                 reference.mean_stderr
             );
         }
-        let mut images = Vec::new();
-        let max_layers = args.layers.iter().copied().max().unwrap_or(1);
+        let mut result = SceneResult {
+            name: name.clone(),
+            reference,
+            images: Vec::new(),
+        };
         for &k in &args.layers {
-            // Methods without normals get a G-buffer without normals: its peel is cheaper, and
-            // that saving is theirs.
-            let mut peeled: Vec<(bool, LayeredGBuffer, f64)> = Vec::new();
+            // One peel per normals variant, shared by the methods that read it.
+            let mut peels: Vec<(bool, Peeled)> = Vec::new();
             for normals in [true, false] {
-                if !args.methods.iter().any(|m| m.uses_normals() == normals) {
+                let Some(&first) = args.methods.iter().find(|m| m.uses_normals() == normals) else {
                     continue;
-                }
-                let peel = PeelSettings {
-                    max_layers: k,
-                    min_separation: 0.0,
-                    normals,
                 };
-                let (g, ms) = measure(args.warmup, args.frames, || {
-                    let g = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel)?;
-                    let ms = g.gbuffer_ms;
-                    Ok::<_, BoxError>((g, ms))
-                })?;
-                peeled.push((normals, g, ms));
+                let request = Request {
+                    size: (w, h),
+                    k,
+                    method: first,
+                    frames: Frames {
+                        warmup: args.warmup,
+                        timed: args.frames,
+                    },
+                };
+                peels.push((normals, Peeled::new(&gpu, &scene, &mesh, request)?));
             }
             for &method in &args.methods {
-                let Some((_, gbuffer, gbuffer_ms)) =
-                    peeled.iter().find(|(n, _, _)| *n == method.uses_normals())
-                else {
-                    continue;
-                };
-                // One output image and parameter block for every preset of this method: the
-                // record API rewrites the parameters inside the command buffer, so nothing is
-                // allocated per configuration or per frame.
-                // Tile lists follow the settings (on by default) and the layers peeled.
-                let target_settings = AoSettings::new(method, Preset::Low, scene.radius);
-                let targets = AoTargets::for_settings(&gpu, w, h, &target_settings, gbuffer.layers_used())?;
-                // Dual resolution's own targets, made only when the sweep runs it.
-                let dual_targets = match args.resolutions.contains(&"dual") {
-                    true => Some(DualTargets::new(
-                        &gpu,
-                        w,
-                        h,
-                        gbuffer.layers_used().max(1),
-                        method.uses_normals(),
-                        target_settings.blur.is_some(),
-                    )?),
-                    false => None,
-                };
-                for &preset in &args.presets {
-                    let ao_settings = AoSettings::new(method, preset, scene.radius);
-                    // The floor of the full-resolution kernel, measured once and shared by both
-                    // resolutions: for dual it is the same reference point, so its ratio shows
-                    // what dual saves.
-                    let floor_ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
-                        floor.record(rec, gbuffer, &scene.camera, &ao_settings, &targets)
-                    })?;
-                    for &resolution in &args.resolutions {
-                        let (ao, ao_ms) = match resolution {
-                            // Recorded like full resolution (every frame in one submission, each
-                            // in its own timestamp region), so the two compare like for like.
-                            "dual" => {
-                                let dual_targets =
-                                    dual_targets.as_ref().ok_or("dual targets were not made")?;
-                                let ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
-                                    dual.record(
-                                        rec,
-                                        &pass,
-                                        gbuffer,
-                                        &scene.camera,
-                                        &ao_settings,
-                                        &DualSettings::default(),
-                                        dual_targets,
-                                    )
-                                })?;
-                                (gpu.read_image_f32(&dual_targets.image, 0)?, ms)
-                            }
-                            _ => {
-                                let ms = record_frames(&gpu, args.warmup, args.frames, |rec, _| {
-                                    pass.record(
-                                        rec,
-                                        gbuffer,
-                                        &scene.camera,
-                                        &ao_settings,
-                                        MAX_LAYERS,
-                                        &targets,
-                                    )
-                                })?;
-                                (gpu.read_image_f32(&targets.image, 0)?, ms)
-                            }
-                        };
-                        let metrics = error_metrics(&ao, &reference)?;
-                        if k == max_layers && preset == *args.presets.last().unwrap_or(&Preset::High) {
-                            images.push((
-                                format!("{} {} K={k} {resolution}", method.name(), preset.name()),
-                                ao.clone(),
-                            ));
-                        }
-                        rows.push(Row {
-                            scene: name.clone(),
-                            method,
-                            preset,
-                            layers_requested: k,
-                            layers_used: gbuffer.layers_used(),
-                            resolution,
-                            width: w,
-                            height: h,
-                            directions: ao_settings.directions,
-                            steps: ao_settings.steps,
-                            gbuffer_ms: *gbuffer_ms,
-                            ao_ms,
-                            floor_ms,
-                            memory_bytes: planned_bytes(
-                                w,
-                                h,
-                                &peeled_settings(k, method),
-                                &ao_settings,
-                                resolution,
-                                gbuffer,
-                            )?,
-                            metrics,
-                        });
-                        if let Some(p) = &progress {
-                            p.inc(1);
-                        }
-                    }
+                if let Some((_, peeled)) = peels.iter().find(|(n, _)| *n == method.uses_normals()) {
+                    rows.extend(sweep.method(&scene, peeled, method, k, &mut result, progress.as_ref())?);
                 }
             }
         }
-        scenes.push(SceneResult {
-            name: name.clone(),
-            reference,
-            images,
-        });
+        scenes.push(result);
     }
     if let Some(p) = progress {
         p.finish_and_clear();
     }
     let device = gpu.device_name().to_string();
     let monitor = gpu.validation();
-    drop((peeler, pass, floor, dual));
+    drop(sweep);
     drop(gpu);
     // Counted after the device is gone, so that objects it still held are reported too.
     let validation_messages = monitor.as_ref().map(|m| m.counts().total());
@@ -260,52 +169,100 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
     })
 }
 
-fn peeled_settings(k: u32, method: AoMethod) -> PeelSettings {
-    PeelSettings {
-        max_layers: k,
-        min_separation: 0.0,
-        normals: method.uses_normals(),
+/// What every configuration of the sweep is measured with.
+struct Sweep<'a> {
+    args: &'a BenchArgs,
+    gpu: Gpu,
+    floor: FetchFloor,
+    floor_targets: FloorTargets,
+}
+
+impl Sweep<'_> {
+    /// Every preset and resolution of `method` on the layers of `peeled` (K = `k`): one AO
+    /// pipeline on those layers, reconfigured for each. Keeps the contact sheet's images in
+    /// `scene_result`.
+    fn method(
+        &self,
+        scene: &BuiltinScene,
+        peeled: &Peeled,
+        method: AoMethod,
+        k: u32,
+        scene_result: &mut SceneResult,
+        progress: Option<&indicatif::ProgressBar>,
+    ) -> Result<Vec<Row>, BoxError> {
+        let args = self.args;
+        let view = peeled.view();
+        let mut rows = Vec::new();
+        let mut pipeline: Option<AoPipeline> = None;
+        let sheet_k = args.layers.iter().copied().max().unwrap_or(1);
+        let sheet_preset = args.presets.last().copied().unwrap_or(Preset::High);
+        for &preset in &args.presets {
+            let ao_settings = AoSettings::new(method, preset, scene.radius);
+            // The floor of the full-resolution kernel, measured once and shared by both
+            // resolutions: for dual it is the same reference point, so its ratio shows what
+            // dual saves.
+            let floor_ms = record_frames(&self.gpu, args.warmup, args.frames, |rec, _| {
+                self.floor
+                    .record(rec, &view, &scene.camera, &ao_settings, &self.floor_targets)
+            })?;
+            for &resolution in &args.resolutions {
+                let desc = layers_desc(&view, ao_settings, resolution_of(resolution));
+                let pipeline = match pipeline.as_mut() {
+                    Some(p) => {
+                        p.reconfigure(&desc)?;
+                        p
+                    }
+                    None => pipeline.insert(AoPipeline::new(&self.gpu, &desc)?),
+                };
+                // Every frame in one submission, each in its own timestamp region: a frame of a
+                // pipeline on given layers is its AO work alone.
+                let ao_ms = record_frames(&self.gpu, args.warmup, args.frames, |rec, _| {
+                    let frame = FrameInputs::new(&scene.camera, Source::Layers(&view));
+                    pipeline
+                        .record_with(rec, &frame)
+                        .map(drop)
+                        .map_err(BoxError::from)
+                })?;
+                let ao = self.gpu.read_image_f32(pipeline.ao_image(), 0)?;
+                let metrics = error_metrics(&ao, &scene_result.reference)?;
+                rows.push(Row {
+                    scene: scene_result.name.clone(),
+                    method,
+                    preset,
+                    layers_requested: k,
+                    layers_used: peeled.layers_used,
+                    resolution,
+                    width: args.width,
+                    height: args.height,
+                    directions: ao_settings.directions,
+                    steps: ao_settings.steps,
+                    gbuffer_ms: peeled.gbuffer_ms,
+                    ao_ms,
+                    floor_ms,
+                    // What one pipeline with the peel input holds for this configuration: the
+                    // peel's resources and the AO's.
+                    memory_bytes: peeled.plan_bytes() + pipeline.plan().total_bytes(),
+                    metrics,
+                });
+                if k == sheet_k && preset == sheet_preset {
+                    let label = format!("{} {} K={k} {resolution}", method.name(), preset.name());
+                    scene_result.images.push((label, ao));
+                }
+                if let Some(p) = progress {
+                    p.inc(1);
+                }
+            }
+        }
+        Ok(rows)
     }
 }
 
-/// Peak device memory of one frame of this configuration, from the frame plan (with this
-/// frame's layer count as the scene facts). The G-buffer part is checked against what the peel
-/// really allocated, so the reported memory cannot drift from the truth.
-fn planned_bytes(
-    w: u32,
-    h: u32,
-    peel: &PeelSettings,
-    ao: &AoSettings,
-    resolution: &str,
-    gbuffer: &LayeredGBuffer,
-) -> Result<u64, BoxError> {
-    let request = FrameRequest {
-        width: w,
-        height: h,
-        peel: *peel,
-        ao: *ao,
-        resolution: if resolution == "dual" {
-            Resolution::Dual(DualSettings::default())
-        } else {
-            Resolution::Full
-        },
-        temporal: None,
-    };
-    let plan = FramePlan::new(
-        &request,
-        &SceneFacts {
-            layers_present: Some(gbuffer.layers_used()),
-        },
-    )?;
-    if plan.gbuffer_bytes() != gbuffer.bytes() {
-        return Err(format!(
-            "frame plan says {} G-buffer bytes, the peel allocated {}",
-            plan.gbuffer_bytes(),
-            gbuffer.bytes()
-        )
-        .into());
+/// The pipeline's resolution for a sweep's name of it (dual with the crate's defaults).
+fn resolution_of(name: &str) -> Resolution {
+    match name {
+        "dual" => Resolution::dual(),
+        _ => Resolution::Full,
     }
-    Ok(plan.total_bytes())
 }
 
 fn progress_bar(total: u64) -> Option<indicatif::ProgressBar> {

@@ -1,15 +1,18 @@
-//! `bench --tiles`: the tile-list target of issue 9, measured. On `plane` with one small box
-//! floating above it (a second and third layer on a few percent of the screen), each method's
-//! AO time with K = 4 against K = 1, with and without tile lists, in one submission that
-//! interleaves the three variants frame by frame, so that the machine's noise hits them alike.
+//! `bench --tiles`: what tile lists save, measured. On `plane` with one small box floating
+//! above it (a second and third layer on a few percent of the screen), each method's AO time
+//! with K = 4 against K = 1, with and without tile lists, in one submission that interleaves
+//! the three variants frame by frame, so that the machine's noise hits them alike. Each variant
+//! is a pipeline on the layers of a peel pipeline (K = 1 or K = 4).
 
 use crate::args::BenchArgs;
+use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
 use crate::sweep::BoxError;
-use layered_ao::ao::{AoPass, AoSettings, AoTargets, Preset, TileLists};
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, MAX_LAYERS};
+use layered_ao::ao::{AoSettings, Preset, TileLists};
+use layered_ao::peel::{GBufferView, GpuMesh};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, Resolution, Source};
 use layered_ao::scene::builtin::plane_with_floating_box;
 use layered_ao::timing::median;
-use layered_ao::vk::{Gpu, GpuOptions, GpuTimer, VkError};
+use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
 use std::fmt::Write as _;
 
 pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
@@ -17,8 +20,6 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         validation: false,
         device: args.device.clone(),
     })?;
-    let peeler = DepthPeeler::new(&gpu)?;
-    let pass = AoPass::new(&gpu)?;
     let scene = plane_with_floating_box();
     let mesh = GpuMesh::upload(&gpu, &scene.scene.flatten())?;
     let (w, h) = (args.width, args.height);
@@ -40,41 +41,48 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         "| method | layers | multi-layer tiles | K=1 ms | K=4 whole ms | K=4 tiled ms | whole/K=1 | tiled/K=1 |"
     )?;
     writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    let frames = Frames {
+        warmup: args.warmup,
+        timed: args.frames,
+    };
     for &method in &args.methods {
-        let peel = |k| PeelSettings {
-            max_layers: k,
-            min_separation: 0.0,
-            normals: method.uses_normals(),
+        let peel = |k| {
+            let request = Request {
+                size: (w, h),
+                k,
+                method,
+                frames,
+            };
+            Peeled::new(&gpu, &scene, &mesh, request)
         };
-        let g1 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(1))?;
-        let g4 = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel(4))?;
-        let whole_settings = AoSettings {
+        let (g1, g4) = (peel(1)?, peel(4)?);
+        let (v1, v4) = (g1.view(), g4.view());
+        let whole = AoSettings {
             tiles: TileLists::Off,
             ..AoSettings::new(method, preset, scene.radius)
         };
-        let tiled_settings = AoSettings {
+        let tiled = AoSettings {
             tiles: TileLists::On,
-            ..whole_settings
+            ..whole
         };
-        let whole_targets = AoTargets::new(&gpu, w, h, false)?;
-        let tiled_targets = AoTargets::for_settings(&gpu, w, h, &tiled_settings, g4.layers_used())?;
-        let variants = [
-            (&g1, &whole_settings, &whole_targets),
-            (&g4, &whole_settings, &whole_targets),
-            (&g4, &tiled_settings, &tiled_targets),
-        ];
+        let mut variants: Vec<(AoPipeline, &GBufferView<'_>)> = Vec::new();
+        for (view, settings) in [(&v1, whole), (&v4, whole), (&v4, tiled)] {
+            let pipeline = AoPipeline::new(&gpu, &layers_desc(view, settings, Resolution::Full))?;
+            variants.push((pipeline, view));
+        }
         let total = args.warmup + args.frames.max(1);
         let timer = GpuTimer::new(&gpu, (variants.len() * total) as u32)?;
-        gpu.submit_once(|rec| {
+        gpu.submit_with(|rec| {
             for _ in 0..total {
-                for (g, settings, targets) in variants {
+                for (pipeline, view) in variants.iter_mut() {
                     rec.begin_region(&timer, "variant")?;
-                    let recorded = pass.record(rec, g, &scene.camera, settings, MAX_LAYERS, targets);
+                    let recorded =
+                        pipeline.record_with(rec, &FrameInputs::new(&scene.camera, Source::Layers(view)));
                     rec.end_region(&timer, "variant")?;
-                    recorded.map_err(|e| VkError::InvalidArgument(e.to_string()))?;
+                    recorded?;
                 }
             }
-            Ok(())
+            Ok::<_, BoxError>(())
         })?;
         // Regions in recording order: frame after frame, the variants in turn within each.
         let mut times_ms = [Vec::new(), Vec::new(), Vec::new()];
@@ -86,20 +94,17 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         {
             times_ms[i % variants.len()].push(region.ms);
         }
-        let [k1, whole, tiled] = times_ms.map(|t| median(&t));
-        let multi = match tiled_targets.tiles() {
-            Some(t) => {
-                let [_, m] = t.read_dispatch(&gpu)?;
-                format!("{} of {}", m[0], t.tile_count())
-            }
+        let [k1, whole_ms, tiled_ms] = times_ms.map(|t| median(&t));
+        let multi = match variants[2].0.multi_layer_tiles()? {
+            Some((multi, all)) => format!("{multi} of {all}"),
             None => "no tile lists".into(),
         };
         let line = format!(
-            "| {} | {} | {multi} | {k1:.2} | {whole:.2} | {tiled:.2} | {:.2} | {:.2} |",
+            "| {} | {} | {multi} | {k1:.2} | {whole_ms:.2} | {tiled_ms:.2} | {:.2} | {:.2} |",
             method.name(),
-            g4.layers_used(),
-            whole / k1,
-            tiled / k1
+            g4.layers_used,
+            whole_ms / k1,
+            tiled_ms / k1
         );
         eprintln!("bench --tiles: {line}");
         writeln!(md, "{line}")?;
