@@ -6,23 +6,26 @@
 //!     --preset high --layers 4 --reference 128 --scenes cornell,halo,spheres,thin
 //! ```
 //!
-//! Each timed frame runs full resolution and dual resolution back to back on the same
-//! G-buffer, so the machine's load drifts equally over both; times are medians of the timed
-//! frames after the warm-up (`layered_ao::timing`). `--stages` adds a run per frame with every
-//! dual stage timed on its own (slightly above the chain's time: each stage ends in a barrier).
+//! Each timed frame peels the scene (a pipeline with the peel input) and runs full resolution
+//! and dual resolution back to back on its layers (two pipelines with `InputDesc::Layers`), so
+//! the machine's load drifts equally over both; times are medians of the timed frames after the
+//! warm-up (`layered_ao::timing`), from the pipelines' timing regions. `--stages` adds a dual
+//! frame per timed frame with every pass in a region of its own (`Timing::Passes`; slightly
+//! above the chain's time: each region ends in a barrier).
 //! `--small DxS` and `--large DxS` override the directions x steps of the small-radius
 //! (full-resolution) and large-radius (half-resolution) terms, `--combine min|product`
 //! the combination rule, `--frames N` the timed frames. References are cached under
 //! `--cache DIR` (default `out/reference-cache`).
 
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
-use layered_ao::dual::{Combine, DualPass, DualSettings};
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
+use layered_ao::ao::{AoMethod, AoSettings, Preset};
+use layered_ao::dual::{Combine, DualSettings};
+use layered_ao::peel::{GBufferView, GpuMesh};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, InputDesc, PipelineDesc, Resolution, Source, Timing};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, CacheKey, ReferenceCache, ReferenceSettings};
 use layered_ao::scene::builtin::builtin;
 use layered_ao::timing::{median, TIMED_FRAMES, WARMUP_FRAMES};
-use layered_ao::vk::{Gpu, GpuOptions};
+use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -115,9 +118,6 @@ fn run(o: &Options) -> Result<(), Error> {
         validation: false,
         device: Default::default(),
     })?;
-    let peeler = DepthPeeler::new(&gpu)?;
-    let pass = AoPass::new(&gpu)?;
-    let dual = DualPass::new(&gpu)?;
     let cache = ReferenceCache::new(&o.cache);
     let (w, h) = (o.width, o.height);
     let base = AoSettings::new(o.method, o.preset, 1.0);
@@ -140,33 +140,80 @@ fn run(o: &Options) -> Result<(), Error> {
         let scene = builtin(name).ok_or_else(|| format!("unknown scene {name}"))?;
         let flat = scene.scene.flatten();
         let mesh = GpuMesh::upload(&gpu, &flat)?;
-        let peel = PeelSettings {
-            max_layers: o.layers,
-            min_separation: 0.0,
-            normals: o.method.uses_normals(),
-        };
+        let draws = [mesh.draw()];
         let settings = AoSettings::new(o.method, o.preset, scene.radius);
+        // The peel's own pipeline runs full resolution; its AO is the full-resolution result.
+        let mut peel = AoPipeline::new(&gpu, &PipelineDesc::for_mesh(w, h, settings, o.layers))?;
+        let peel_frame = |timer| FrameInputs {
+            timer: Some((timer, Timing::Stages)),
+            ..FrameInputs::new(&scene.camera, Source::Geometry(mesh.geometry(&draws)))
+        };
+        let timer = GpuTimer::new(&gpu, 8)?;
+        // One frame settles the layer count on the scene's (plus the empty probe).
+        peel.render(&peel_frame(&timer))?;
+        let layers_desc = |resolution, view: &GBufferView<'_>| PipelineDesc {
+            input: InputDesc::Layers {
+                max_layers: o.layers,
+                normals: view.has_normals(),
+            },
+            resolution,
+            ..PipelineDesc::for_mesh(w, h, settings, o.layers)
+        };
         let (mut g_ms, mut full_ms, mut dual_ms) = (Vec::new(), Vec::new(), Vec::new());
         let mut stage_ms: Vec<[f64; 4]> = Vec::new();
-        let mut last = None;
+        let (mut full, mut dual): (Option<AoPipeline>, Option<AoPipeline>) = (None, None);
         for frame in 0..WARMUP_FRAMES + o.frames {
-            let g = peeler.peel(&gpu, &mesh, &scene.camera, w, h, &peel)?;
-            let full = pass.run(&gpu, &g, &scene.camera, &settings)?;
-            let half = dual.run(&gpu, &pass, &g, &scene.camera, &settings, &o.dual)?;
+            timer.reset();
+            peel.render(&peel_frame(&timer))?;
+            let gbuffer_ms = region_ms(&timer, "gbuffer")?;
+            // Full and dual resolution back to back on this frame's G-buffer.
+            let view = peel.gbuffer();
+            let full = match &mut full {
+                Some(p) => p,
+                None => full.insert(AoPipeline::new(&gpu, &layers_desc(Resolution::Full, &view))?),
+            };
+            let dual = match &mut dual {
+                Some(p) => p,
+                None => dual.insert(AoPipeline::new(
+                    &gpu,
+                    &layers_desc(Resolution::Dual(o.dual), &view),
+                )?),
+            };
+            let layers = |timing| FrameInputs {
+                timer: Some((&timer, timing)),
+                ..FrameInputs::new(&scene.camera, Source::Layers(&view))
+            };
+            timer.reset();
+            full.render(&layers(Timing::Stages))?;
+            let f = region_ms(&timer, "ao")?;
+            timer.reset();
+            dual.render(&layers(Timing::Stages))?;
+            let d = region_ms(&timer, "ao")?;
             if frame >= WARMUP_FRAMES {
-                g_ms.push(g.gbuffer_ms);
-                full_ms.push(full.ao_ms);
-                dual_ms.push(half.ao_ms);
+                g_ms.push(gbuffer_ms);
+                full_ms.push(f);
+                dual_ms.push(d);
                 if o.stages {
-                    let (_, s) = dual.run_stages(&gpu, &pass, &g, &scene.camera, &settings, &o.dual)?;
-                    stage_ms.push([s.downsample_ms, s.large_ms, s.small_ms, s.upsample_ms]);
+                    // Every pass in a region of its own (each region ends in a barrier).
+                    timer.reset();
+                    dual.render(&layers(Timing::Passes))?;
+                    let mut s = [0.0; 4];
+                    for (slot, pass) in s.iter_mut().zip(DUAL_PASSES) {
+                        *slot = region_ms(&timer, pass)?;
+                    }
+                    stage_ms.push(s);
                 }
             }
-            last = Some((g.layers.len(), full, half));
         }
-        let Some((layers_used, full, half)) = last else {
+        let (Some(full), Some(dual)) = (full, dual) else {
             return Err("no frame ran".into());
         };
+        let layers_used = peel
+            .coverage_px()
+            .unwrap_or_default()
+            .iter()
+            .take_while(|&&c| c > 0)
+            .count();
         let (gm, fm, dm) = (median(&g_ms), median(&full_ms), median(&dual_ms));
         let mut line = format!(
             "{name}: layers {layers_used}, gbuffer {gm:.2} ms, AO full {fm:.2} ms, dual {dm:.2} ms; \
@@ -191,8 +238,8 @@ fn run(o: &Options) -> Result<(), Error> {
             let (r, _) = cache.get_or_compute(&key, || {
                 compute_reference(&flat, &RayCaster::new(&flat), &scene.camera, w, h, &rs)
             })?;
-            let full_err = error_metrics(&gpu.read_image_f32(&full.image, 0)?, &r)?;
-            let dual_err = error_metrics(&gpu.read_image_f32(&half.image, 0)?, &r)?;
+            let full_err = error_metrics(&gpu.read_image_f32(full.ao_image(), 0)?, &r)?;
+            let dual_err = error_metrics(&gpu.read_image_f32(dual.ao_image(), 0)?, &r)?;
             rmse_ratio = dual_err.rmse / full_err.rmse;
             line += &format!(
                 " | RMSE full {:.4}, dual {:.4}, dual/full {rmse_ratio:.3}; edge {:.4} / {:.4} \
@@ -221,4 +268,21 @@ fn run(o: &Options) -> Result<(), Error> {
         geometric_mean(&column(2))
     );
     Ok(())
+}
+
+/// Dual resolution's passes, as the plan (and `Timing::Passes`) names them.
+const DUAL_PASSES: [&str; 4] = [
+    "downsample",
+    "ao (large radius, half resolution)",
+    "ao (small radius, full resolution)",
+    "upsample",
+];
+
+/// The milliseconds of the region `name` of the frame `timer` holds.
+fn region_ms(timer: &GpuTimer, name: &str) -> Result<f64, Error> {
+    let regions = timer.read()?;
+    let region = regions.iter().find(|r| r.name == name);
+    Ok(region
+        .ok_or_else(|| format!("the frame has no region {name:?}"))?
+        .ms)
 }
