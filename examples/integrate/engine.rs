@@ -53,6 +53,25 @@ pub struct EngineBuffer {
     allocation: Option<Allocation>,
 }
 
+/// The engine's frames in flight: one command buffer and fence per slot.
+pub struct FrameRing {
+    commands: Vec<vk::CommandBuffer>,
+    fences: Vec<vk::Fence>,
+}
+
+impl FrameRing {
+    pub fn len(&self) -> usize {
+        self.commands.len()
+    }
+
+    fn slot(&self, slot: usize) -> EngineResult<(vk::CommandBuffer, vk::Fence)> {
+        match (self.commands.get(slot), self.fences.get(slot)) {
+            (Some(&cmd), Some(&fence)) => Ok((cmd, fence)),
+            _ => Err(format!("frame slot {slot} of {}", self.commands.len()).into()),
+        }
+    }
+}
+
 /// The depth pre-pass: depth (reversed-infinite, GREATER) plus view-space normals.
 pub struct DepthPass {
     layout: vk::PipelineLayout,
@@ -596,6 +615,78 @@ impl Engine {
                 &[range(vk::ImageAspectFlags::COLOR)],
             );
         }
+    }
+
+    /// `count` command buffers, each with a fence (made signalled, so the first wait on a slot
+    /// returns at once): the engine's frames in flight.
+    pub fn create_frames(&self, count: usize) -> EngineResult<FrameRing> {
+        let info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(self.pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(count as u32);
+        // SAFETY: live pool, used from this thread only.
+        let commands = unsafe { self.device.allocate_command_buffers(&info) }?;
+        let mut ring = FrameRing {
+            commands,
+            fences: Vec::with_capacity(count),
+        };
+        let signalled = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+        for _ in 0..count {
+            // SAFETY: live device; the fence is destroyed in destroy_frames.
+            match unsafe { self.device.create_fence(&signalled, None) } {
+                Ok(f) => ring.fences.push(f),
+                Err(e) => {
+                    self.destroy_frames(ring)?;
+                    return Err(e.into());
+                }
+            }
+        }
+        Ok(ring)
+    }
+
+    /// Waits until slot `slot`'s last submission has finished, then begins its command buffer.
+    pub fn begin_frame(&self, ring: &FrameRing, slot: usize) -> EngineResult<vk::CommandBuffer> {
+        let (cmd, fence) = ring.slot(slot)?;
+        // SAFETY: the fence and command buffer are this engine's; after the wait the command
+        // buffer is no longer pending, so it may be reset.
+        unsafe {
+            self.device.wait_for_fences(&[fence], true, u64::MAX)?;
+            self.device.reset_fences(&[fence])?;
+            self.device
+                .reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
+            self.device
+                .begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())?;
+        }
+        Ok(cmd)
+    }
+
+    /// Ends slot `slot`'s command buffer and submits it with its fence, without waiting.
+    pub fn submit_frame(&self, ring: &FrameRing, slot: usize) -> EngineResult<()> {
+        let (cmd, fence) = ring.slot(slot)?;
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        // SAFETY: `cmd` is recording (begun in begin_frame); the queue is used from this thread
+        // only.
+        unsafe {
+            self.device.end_command_buffer(cmd)?;
+            self.device.queue_submit(self.queue, &submit, fence)?;
+        }
+        Ok(())
+    }
+
+    /// Waits for every frame in flight, then frees the ring.
+    pub fn destroy_frames(&self, ring: FrameRing) -> EngineResult<()> {
+        // SAFETY: after the idle wait no command buffer of the ring is pending.
+        unsafe {
+            self.device.device_wait_idle()?;
+            for f in &ring.fences {
+                self.device.destroy_fence(*f, None);
+            }
+            if !ring.commands.is_empty() {
+                self.device.free_command_buffers(self.pool, &ring.commands);
+            }
+        }
+        Ok(())
     }
 
     /// Allocates a command buffer, records it with `record`, submits it and waits.

@@ -1,103 +1,157 @@
-//! A minimal engine that integrates layered-ao (issue #10): it brings its own Vulkan instance,
-//! device, queue, gpu-allocator, command buffers and depth pre-pass (`engine.rs`, plain `ash`),
-//! renders a built-in scene with a reversed-infinite projection for a few frames while the
-//! camera orbits, and each frame records the crate's AO into its own command buffer against
-//! its own depth and output images. The last frame's AO is written as PNG.
+//! A minimal engine that integrates layered-ao: it brings its own Vulkan instance, device,
+//! queue, gpu-allocator, command buffers with frames in flight and depth pre-pass (`engine.rs`,
+//! plain `ash`), renders a built-in scene with a reversed-infinite projection for a few frames
+//! while the camera orbits, and each frame records one `AoPipeline` frame into its own command
+//! buffer against its own depth and output images. The last frame's AO is written as PNG.
 //!
 //! ```sh
 //! cargo run --release --example integrate -- --scene cornell --frames 4 --out out/integrate
+//! cargo run --release --example integrate -- --peel --layers 4 --resolution dual --temporal
 //! LAYERED_AO_VALIDATION=1 cargo run --release --example integrate   # validated, fails on any message
 //! ```
 //!
-//! Flags: `--scene NAME`, `--width W`, `--height H`, `--frames N`, `--method ssao|ssao-normal|
-//! hbao|gtao`, `--engine-normals` (hand the crate the engine's normals instead of having it
-//! reconstruct them), `--own-allocator` (the crate makes its own allocator instead of sharing
-//! the engine's), `--peel` (the second input path: instead of the engine's depth pre-pass, the
-//! crate depth-peels the engine's vertex and index buffers and computes multi-layer AO),
-//! `--validation`, `--out DIR`.
+//! Two inputs: the engine's depth pre-pass (`InputDesc::Depth`, with `--engine-normals` its
+//! normals too, else the crate reconstructs them), or `--peel`: the crate depth-peels the
+//! engine's own vertex and index buffers into `--layers K` layers (`InputDesc::Peel`) and
+//! computes multi-layer AO. `--resolution dual` and `--temporal` (filtering across the orbit's
+//! frames) work with both. `--help` lists every flag.
 
+mod cli;
 mod engine;
 
-use engine::{Engine, EngineResult, NORMAL_FORMAT};
+use cli::Options;
+use engine::{Engine, EngineResult, FrameRing, NORMAL_FORMAT};
 use glam::Mat4;
-use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
+use layered_ao::ao::{AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
-use layered_ao::engine::{
-    AoRenderer, EngineImage, FrameInputs, NormalEncoding, NormalSpace, NormalsDesc, OutputMode, PeelFrame,
-    PeelRenderer, PeelRendererDesc, RendererDesc,
-};
+use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
 use layered_ao::peel::{MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
+use layered_ao::pipeline::{
+    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Source, Timing,
+};
 use layered_ao::scene::builtin::builtin;
+use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{Buffer, ExternalState, Image, ImageDesc};
-use std::path::PathBuf;
+use layered_ao::vk::{Buffer, ExternalState, GpuTimer, Image, ImageDesc};
+use std::process::ExitCode;
 
-struct Options {
-    scene: String,
-    width: u32,
-    height: u32,
-    frames: u32,
-    method: AoMethod,
-    engine_normals: bool,
-    share_allocator: bool,
-    peel: bool,
-    validation: bool,
-    out: PathBuf,
-}
+/// The engine's depth format (reversed-infinite depth needs the float precision).
+const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+/// The engine's AO target: what a lighting pass samples.
+const AO_FORMAT: vk::Format = vk::Format::R8_UNORM;
 
-fn parse() -> Result<Options, String> {
-    let mut o = Options {
-        scene: "cornell".into(),
-        // Small enough for a lavapipe frame in well under a second, big enough to see creases.
-        width: 320,
-        height: 240,
-        // A few frames: enough to show the per-frame path reuses its resources.
-        frames: 4,
-        method: AoMethod::Gtao,
-        engine_normals: false,
-        share_allocator: true,
-        peel: false,
-        validation: layered_ao::vk::validation_requested_by_env(),
-        out: PathBuf::from("out/integrate"),
+fn main() -> ExitCode {
+    let options = match cli::parse() {
+        Ok(cli::Command::Run(o)) => o,
+        Ok(cli::Command::Help) => {
+            print!("{}", cli::USAGE);
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("integrate: {e} (run with --help for the flags)");
+            return ExitCode::from(2);
+        }
     };
-    let mut args = std::env::args().skip(1);
-    while let Some(flag) = args.next() {
-        let mut value = || args.next().ok_or(format!("{flag} needs a value"));
-        let number = |v: String| v.parse::<u32>().map_err(|e| format!("{flag}: {e}"));
-        match flag.as_str() {
-            "--scene" => o.scene = value()?,
-            "--width" => o.width = number(value()?)?,
-            "--height" => o.height = number(value()?)?,
-            "--frames" => o.frames = number(value()?)?,
-            "--method" => o.method = AoMethod::parse(&value()?).map_err(|e| e.to_string())?,
-            "--engine-normals" => o.engine_normals = true,
-            "--own-allocator" => o.share_allocator = false,
-            "--peel" => o.peel = true,
-            "--validation" => o.validation = true,
-            "--out" => o.out = PathBuf::from(value()?),
-            other => {
-                return Err(format!(
-                    "unknown flag {other} (see the header of examples/integrate/main.rs)"
-                ))
-            }
+    match run(&options) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("integrate: {e}");
+            ExitCode::FAILURE
         }
     }
-    if o.width == 0 || o.height == 0 || o.frames == 0 {
-        return Err("--width, --height and --frames must be >= 1".into());
-    }
-    Ok(o)
 }
 
-fn main() {
-    let result = parse().map_err(Into::into).and_then(|o| run(&o));
-    if let Err(e) = result {
-        eprintln!("integrate: {e}");
-        std::process::exit(1);
+/// What the flags ask of the pipeline.
+fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
+    // The edge-aware blur: what an engine would show on screen.
+    let ao = AoSettings {
+        blur: Some(BlurSettings::default()),
+        ..AoSettings::new(o.method, Preset::Medium, radius)
+    };
+    let input = if o.peel {
+        InputDesc::Peel {
+            peel: PeelSettings {
+                max_layers: o.layers,
+                normals: o.method.uses_normals(),
+                ..PeelSettings::default()
+            },
+            // The engine's mesh is laid out as the crate's: position and normal as f32 vec3s.
+            layout: VertexLayout::CRATE,
+        }
+    } else {
+        InputDesc::Depth {
+            format: DEPTH_FORMAT,
+            normals: o.engine_normals.then_some(NormalsDesc {
+                format: NORMAL_FORMAT,
+                encoding: NormalEncoding::SignedXyz,
+                space: NormalSpace::View,
+            }),
+        }
+    };
+    PipelineDesc {
+        width: o.width,
+        height: o.height,
+        input,
+        ao,
+        resolution: o.resolution,
+        temporal: o.temporal.then(TemporalSettings::default),
+        output: OutputDesc::Engine {
+            format: AO_FORMAT,
+            mode: OutputMode::Store,
+        },
+        frames_in_flight: o.frames_in_flight,
     }
+}
+
+/// The states the engine's images are in around the crate's commands.
+struct States {
+    depth_written: ExternalState,
+    depth_next: ExternalState,
+    normals_written: ExternalState,
+    sampled_by_lighting: ExternalState,
+}
+
+const STATES: States = States {
+    depth_written: ExternalState::new(
+        vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+        vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+    ),
+    depth_next: ExternalState::new(
+        vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+        vk::PipelineStageFlags2::from_raw(
+            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS.as_raw()
+                | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS.as_raw(),
+        ),
+        vk::AccessFlags2::from_raw(
+            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ.as_raw()
+                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE.as_raw(),
+        ),
+    ),
+    normals_written: ExternalState::new(
+        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+    ),
+    sampled_by_lighting: ExternalState::new(
+        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        vk::PipelineStageFlags2::FRAGMENT_SHADER,
+        vk::AccessFlags2::SHADER_SAMPLED_READ,
+    ),
+};
+
+/// The frame's stage times (the crate's timing regions), for the log line.
+fn stage_line(timer: &GpuTimer) -> EngineResult<String> {
+    let parts: Vec<String> = timer
+        .read()?
+        .iter()
+        .map(|r| format!("{} {:.2} ms", r.name, r.ms))
+        .collect();
+    Ok(parts.join(", "))
 }
 
 fn run(o: &Options) -> EngineResult<()> {
-    let b = builtin(&o.scene).ok_or_else(|| format!("unknown scene {}", o.scene))?;
+    let b = builtin(&o.scene).ok_or_else(|| format!("--scene {}: not a built-in scene", o.scene))?;
     let (fov_y_rad, near) = match b.camera.projection {
         Projection::Perspective { fov_y_rad, near, .. } => (fov_y_rad, near),
         Projection::Orthographic { height, .. } => (2.0 * (0.25 * height).atan(), 0.1),
@@ -109,26 +163,27 @@ fn run(o: &Options) -> EngineResult<()> {
         // engine destroys its device.
         let gpu = engine.layered_ao(o.share_allocator)?;
         println!(
-            "engine device: {}, {} allocator",
+            "engine device: {}, {} allocator, {} frame(s) in flight",
             gpu.device_name(),
             if o.share_allocator {
                 "shared"
             } else {
                 "the crate's own"
-            }
+            },
+            o.frames_in_flight
         );
         let flat = b.scene.flatten();
         let mesh = engine.upload_mesh(&flat)?;
-        let pass = engine.create_depth_pass(vk::Format::D32_SFLOAT)?;
+        let pass = engine.create_depth_pass(DEPTH_FORMAT)?;
         let usage_depth = vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
         let usage_normals = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
         // The engine samples the AO in its lighting and copies it out for the PNG.
         let usage_ao = vk::ImageUsageFlags::COLOR_ATTACHMENT
             | vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::TRANSFER_SRC;
-        let depth = engine.create_image(vk::Format::D32_SFLOAT, o.width, o.height, usage_depth)?;
+        let depth = engine.create_image(DEPTH_FORMAT, o.width, o.height, usage_depth)?;
         let normals = engine.create_image(NORMAL_FORMAT, o.width, o.height, usage_normals)?;
-        let ao = engine.create_image(vk::Format::R8_UNORM, o.width, o.height, usage_ao)?;
+        let ao = engine.create_image(AO_FORMAT, o.width, o.height, usage_ao)?;
         let wrap = |img: &engine::EngineImage, name| {
             let desc = ImageDesc {
                 format: img.format,
@@ -146,89 +201,51 @@ fn run(o: &Options) -> EngineResult<()> {
             wrap(&normals, "normals")?,
             wrap(&ao, "ao")?,
         );
-        // The edge-aware blur: what an engine would show on screen.
-        let settings = AoSettings {
-            blur: Some(BlurSettings::default()),
-            ..AoSettings::new(o.method, Preset::Medium, b.radius)
-        };
-        // The second input path: the engine's buffers, wrapped once (the crate creates nothing
-        // for them), drawn by the crate's depth peel with the mesh's own vertex layout
-        // (position and normal as consecutive f32 vec3s) and one draw of all its indices.
+        // The engine's buffers, wrapped once (the crate creates nothing for them), for the
+        // peel input: one draw of all the mesh's indices.
         let wrap_buffer = |b: &engine::EngineBuffer| {
             // SAFETY: the engine created `b.raw` on this device with this size and usage, and
             // destroys it only after the wrapper is gone and the GPU is idle.
             unsafe { Buffer::from_external(&gpu, b.raw, b.size_bytes, b.usage) }
         };
         let (vertices_w, indices_w) = (wrap_buffer(&mesh.vertices)?, wrap_buffer(&mesh.indices)?);
-        let layout = VertexLayout::CRATE;
         let draws = [MeshDraw {
             first_index: 0,
             index_count: mesh.index_count,
             vertex_offset: 0,
             placement: Placement::WorldFromModel(glam::DMat4::IDENTITY),
         }];
-        let mut peel_renderer = if o.peel {
-            Some(PeelRenderer::new(
-                &gpu,
-                &PeelRendererDesc {
-                    width: o.width,
-                    height: o.height,
-                    settings,
-                    peel: PeelSettings::default(),
-                    layout,
-                    // run_frame waits for each frame before the next is recorded.
-                    frames_in_flight: 1,
-                    output_format: vk::Format::R8_UNORM,
-                    output_mode: OutputMode::Store,
-                },
-            )?)
-        } else {
-            None
+        let geometry = PeelGeometry {
+            vertices: &vertices_w,
+            layout: VertexLayout::CRATE,
+            indices: &indices_w,
+            index_type: vk::IndexType::UINT32,
+            draws: &draws,
         };
-        let mut renderer = AoRenderer::new(
-            &gpu,
-            &RendererDesc {
-                width: o.width,
-                height: o.height,
-                settings,
-                depth_format: vk::Format::D32_SFLOAT,
-                normals: o.engine_normals.then_some(NormalsDesc {
-                    format: NORMAL_FORMAT,
-                    encoding: NormalEncoding::SignedXyz,
-                    space: NormalSpace::View,
-                }),
-                output_format: vk::Format::R8_UNORM,
-                output_mode: OutputMode::Store,
-            },
-        )?;
-        let depth_written = ExternalState::new(
-            vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
-            vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-        );
-        let depth_next = ExternalState::new(
-            vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
-            vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-            vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
-                | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-        );
-        let normals_written = ExternalState::new(
-            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-        );
-        let sampled_by_lighting = ExternalState::new(
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            vk::AccessFlags2::SHADER_SAMPLED_READ,
-        );
+        let desc = pipeline_desc(o, b.radius);
+        let mut pipeline = AoPipeline::new(&gpu, &desc)?;
+        if o.print_plan {
+            print!("{}", pipeline.plan());
+        }
+        let fif = o.frames_in_flight as usize;
+        let ring = engine.create_frames(fif)?;
+        // One timer per slot: it is read and reset only once its slot's frame has finished.
+        let timers = (0..fif)
+            .map(|_| GpuTimer::new(&gpu, 8))
+            .collect::<Result<Vec<_>, _>>()?;
         let centre = {
             let bounds = flat.bounds();
             0.5 * (bounds.min + bounds.max)
         };
         let aspect = o.width as f32 / o.height as f32;
         let projection = engine::reversed_infinite(fov_y_rad, aspect, near);
-        for frame_index in 0..o.frames {
+        let mut pending: Vec<Option<(u32, u32)>> = vec![None; fif];
+        let frames = FrameLoop {
+            engine: &engine,
+            ring: &ring,
+            timers: &timers,
+        };
+        let recorded = (0..o.frames).try_for_each(|frame_index| {
             // Orbit: 3 degrees per frame about the vertical axis through the scene's centre.
             let angle = (3.0 * frame_index as f32).to_radians();
             let orbit = Mat4::from_translation(centre)
@@ -244,37 +261,22 @@ fn run(o: &Options) -> EngineResult<()> {
                     depth: DepthMode::ReversedInfinite,
                 },
             };
-            let started = std::time::Instant::now();
-            if let Some(peel_renderer) = peel_renderer.as_mut() {
-                let mut layers_recorded = 0;
-                engine.run_frame(|cmd| {
-                    let inputs = PeelFrame {
-                        camera: &camera,
-                        geometry: PeelGeometry {
-                            vertices: &vertices_w,
-                            layout,
-                            indices: &indices_w,
-                            index_type: vk::IndexType::UINT32,
-                            draws: &draws,
-                        },
-                        output: EngineImage {
-                            image: &ao_w,
-                            before: ExternalState::UNDEFINED,
-                            after: sampled_by_lighting,
-                        },
-                    };
-                    // SAFETY: as for the depth path below.
-                    layers_recorded = unsafe { peel_renderer.record(cmd, &inputs) }?.layers_recorded;
-                    Ok(())
-                })?;
-                println!(
-                    "frame {frame_index}: {layers_recorded} layers peeled + multi-layer AO recorded, \
-                     submitted and done in {:.1} ms (host wall clock)",
-                    started.elapsed().as_secs_f64() * 1e3
-                );
-                continue;
-            }
-            engine.run_frame(|cmd| {
+            let slot = frame_index as usize % fif;
+            let (cmd, timer) = frames.begin(slot, &mut pending)?;
+            // The lighting pass of the frame before sampled the AO: this frame's output waits
+            // for that read. The first frame has no earlier contents to keep.
+            let ao_before = match frame_index {
+                0 => ExternalState::UNDEFINED,
+                _ => STATES.sampled_by_lighting,
+            };
+            let output = Some(EngineImage {
+                image: &ao_w,
+                before: ao_before,
+                after: STATES.sampled_by_lighting,
+            });
+            let source = if o.peel {
+                Source::Geometry(geometry)
+            } else {
                 engine.record_depth_pass(
                     cmd,
                     &pass,
@@ -284,50 +286,55 @@ fn run(o: &Options) -> EngineResult<()> {
                     projection * view_from_world,
                     view_from_world,
                 );
-                let inputs = FrameInputs {
-                    camera: &camera,
+                Source::Depth {
                     depth: EngineImage {
                         image: &depth_w,
-                        before: depth_written,
-                        after: depth_next,
+                        before: STATES.depth_written,
+                        after: STATES.depth_next,
                     },
                     normals: o.engine_normals.then_some(EngineImage {
                         image: &normals_w,
-                        before: normals_written,
-                        after: normals_written,
+                        before: STATES.normals_written,
+                        after: STATES.normals_written,
                     }),
-                    output: EngineImage {
-                        image: &ao_w,
-                        before: ExternalState::UNDEFINED,
-                        after: sampled_by_lighting,
-                    },
-                };
-                // SAFETY: `cmd` is recording outside rendering, and run_frame waits for the
-                // GPU before anything used here is dropped.
-                unsafe { renderer.record(cmd, &inputs) }?;
-                Ok(())
-            })?;
-            println!(
-                "frame {frame_index}: depth pre-pass + AO recorded, submitted and done in {:.1} ms (host wall clock)",
-                started.elapsed().as_secs_f64() * 1e3
-            );
+                }
+            };
+            let inputs = FrameInputs {
+                output,
+                timer: Some((timer, Timing::Stages)),
+                ..FrameInputs::new(&camera, source)
+            };
+            // SAFETY: `cmd` is the engine's, recording outside rendering, on this thread; every
+            // image and buffer in `inputs` and the pipeline outlive its execution (the ring is
+            // destroyed, after an idle wait, before any of them).
+            let recorded = unsafe { pipeline.record(cmd, &inputs) };
+            // Submitted even when the crate refused: it records nothing then, and the slot's
+            // fence must be signalled again for the next wait on it.
+            engine.submit_frame(&ring, slot)?;
+            let recorded = recorded?;
+            pending[slot] = Some((frame_index, recorded.layers));
+            Ok::<(), Box<dyn std::error::Error>>(())
+        });
+        // Every frame still in flight is waited for before anything it uses is dropped.
+        engine.destroy_frames(ring)?;
+        recorded?;
+        let mut last: Vec<(u32, u32, usize)> = pending
+            .iter()
+            .enumerate()
+            .filter_map(|(slot, p)| p.map(|(frame, layers)| (frame, layers, slot)))
+            .collect();
+        last.sort_unstable();
+        for (frame, layers, slot) in last {
+            println!("frame {frame}: {layers} layer(s); {}", stage_line(&timers[slot])?);
         }
+        let summary = check_ao(&gpu.read_image_f32(pipeline.ao_image(), 0)?)?;
         let bytes = gpu.read_image_layer(&ao_w, 0)?;
         let values: Vec<f32> = bytes.iter().map(|&v| v as f32 / 255.0).collect();
-        std::fs::create_dir_all(&o.out)?;
+        std::fs::create_dir_all(&o.out).map_err(|e| format!("--out {}: {e}", o.out.display()))?;
         let path = o.out.join("ao.png");
         layered_ao::image_io::write_png_gray8(&path, o.width, o.height, &values)?;
-        let mean = values.iter().sum::<f32>() / values.len() as f32;
-        println!("wrote {} (mean k_A {mean:.3})", path.display());
-        drop((
-            renderer,
-            peel_renderer,
-            vertices_w,
-            indices_w,
-            depth_w,
-            normals_w,
-            ao_w,
-        ));
+        println!("wrote {} ({summary})", path.display());
+        drop((pipeline, timers, vertices_w, indices_w, depth_w, normals_w, ao_w));
         for img in [depth, normals, ao] {
             engine.destroy_image(img)?;
         }
@@ -343,4 +350,46 @@ fn run(o: &Options) -> EngineResult<()> {
         }
     }
     Ok(())
+}
+
+/// The engine's frames in flight and their timers.
+struct FrameLoop<'a> {
+    engine: &'a Engine,
+    ring: &'a FrameRing,
+    timers: &'a [GpuTimer],
+}
+
+impl FrameLoop<'_> {
+    /// Begins slot `slot`: waits for its last frame, prints that frame's times, and resets the
+    /// slot's timer for the new one.
+    fn begin(
+        &self,
+        slot: usize,
+        pending: &mut [Option<(u32, u32)>],
+    ) -> EngineResult<(vk::CommandBuffer, &GpuTimer)> {
+        let cmd = self.engine.begin_frame(self.ring, slot)?;
+        let timer = &self.timers[slot];
+        if let Some((frame, layers)) = pending[slot].take() {
+            println!("frame {frame}: {layers} layer(s); {}", stage_line(timer)?);
+        }
+        timer.reset();
+        Ok((cmd, timer))
+    }
+}
+
+/// The crate's k_A of the last frame: finite and in [0, 1] everywhere, or an error; the
+/// summary line says how much of the frame is occluded.
+fn check_ao(values: &[f32]) -> EngineResult<String> {
+    if let Some(bad) = values.iter().find(|k| !(0.0..=1.0).contains(*k)) {
+        return Err(format!("the AO has a value {bad} outside [0, 1]").into());
+    }
+    let n = values.len().max(1) as f32;
+    let mean = values.iter().sum::<f32>() / n;
+    let min = values.iter().copied().fold(1.0f32, f32::min);
+    // Below 0.9: visibly darkened in the preview.
+    let occluded = values.iter().filter(|&&k| k < 0.9).count() as f32 / n;
+    Ok(format!(
+        "k_A mean {mean:.3}, min {min:.3}, {:.1}% of pixels below 0.9",
+        100.0 * occluded
+    ))
 }
