@@ -224,7 +224,7 @@ fn best_split(prims: &[PrimBounds], order: &[u32], centroids: &Bounds) -> Option
                 continue;
             }
             let cost = left.half_area() * left_count as f32 + right_cost[k];
-            if best.as_ref().map_or(true, |b| cost < b.cost) {
+            if best.as_ref().is_none_or(|b| cost < b.cost) {
                 best = Some(Split { axis, bin: k, cost });
             }
         }

@@ -229,7 +229,7 @@ impl RayCaster {
                     if let Some(h) = intersect(&sheared, &self.corners[slot], t_min, *limit) {
                         // Strictly nearer only, so that among coincident triangles the first found
                         // in this fixed traversal order wins, deterministically.
-                        if best.map_or(true, |(_, b)| h.t < b.t) {
+                        if best.is_none_or(|(_, b)| h.t < b.t) {
                             *limit = h.t;
                             best = Some((slot, h));
                         }

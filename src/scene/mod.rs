@@ -231,7 +231,7 @@ impl Scene {
                 );
                 out.indices.extend(mesh.indices.iter().map(|&i| base + i));
                 out.albedo
-                    .extend(std::iter::repeat(mesh.albedo).take(mesh.positions.len()));
+                    .extend(std::iter::repeat_n(mesh.albedo, mesh.positions.len()));
             } else {
                 for tri in mesh.indices.chunks_exact(3) {
                     let p = [tri[0], tri[1], tri[2]].map(|i| place(&m, mesh.positions[i as usize]));

@@ -65,7 +65,7 @@ impl Corpus {
         let generated = |split: Option<Split>| {
             SCENES
                 .iter()
-                .filter(move |s| split.map_or(true, |want| s.split() == want))
+                .filter(move |s| split.is_none_or(|want| s.split() == want))
                 .map(Member::Generated)
         };
         match self {

@@ -151,7 +151,7 @@ fn check_version(asset: &gltf::json::Asset, file: &Path) -> Result<(), GltfError
         return Err(refuse());
     }
     if let Some(min) = &asset.min_version {
-        if parse_version(min).map_or(true, |needed| needed > (2, 0)) {
+        if parse_version(min).is_none_or(|needed| needed > (2, 0)) {
             return Err(refuse());
         }
     }

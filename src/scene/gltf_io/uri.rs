@@ -43,7 +43,7 @@ pub(super) fn read(
     let scheme_end = uri.find(':');
     let first_sep = uri.find('/');
     if let Some(colon) = scheme_end {
-        if first_sep.map_or(true, |slash| colon < slash) {
+        if first_sep.is_none_or(|slash| colon < slash) {
             return Err(format!("URI scheme of {uri:?} is not supported").into());
         }
     }
