@@ -16,8 +16,10 @@ pub use crate::pipeline::LeftOut;
 
 /// One image the frame holds.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PlannedImage {
     pub name: String,
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
     pub format: vk::Format,
     pub width: u32,
     pub height: u32,
@@ -31,6 +33,7 @@ pub struct PlannedImage {
 
 /// One buffer the frame holds.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PlannedBuffer {
     pub name: String,
     pub bytes: u64,
@@ -220,6 +223,42 @@ impl FramePlan {
                 Json::Num(self.bytes_per_pixel_per_layer()),
             ),
         ])
+    }
+}
+
+/// `plan.json`: the description the plan was made from (`request`), the passes, the images
+/// (format by its Vulkan name), the buffers, what was left out and why, and the totals, in the
+/// order of the [`fmt::Display`] text.
+#[cfg(feature = "serde")]
+impl serde::Serialize for FramePlan {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct as _;
+        let mut plan = s.serialize_struct("FramePlan", 9)?;
+        plan.serialize_field("request", &self.desc)?;
+        plan.serialize_field("layers_planned", &self.layers_planned)?;
+        plan.serialize_field("passes", &self.passes)?;
+        plan.serialize_field("images", &self.images)?;
+        plan.serialize_field("buffers", &self.buffers)?;
+        plan.serialize_field("left_out", &self.left_out)?;
+        plan.serialize_field("total_bytes", &self.total_bytes())?;
+        plan.serialize_field("gbuffer_bytes", &self.gbuffer_bytes())?;
+        plan.serialize_field("bytes_per_pixel_per_layer", &self.bytes_per_pixel_per_layer())?;
+        plan.end()
+    }
+}
+
+/// A pass as `{name, shader, width, height, repeats}`: the extent's two sides by name.
+#[cfg(feature = "serde")]
+impl serde::Serialize for PlannedPass {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct as _;
+        let mut pass = s.serialize_struct("PlannedPass", 5)?;
+        pass.serialize_field("name", self.name)?;
+        pass.serialize_field("shader", self.shader)?;
+        pass.serialize_field("width", &self.extent.0)?;
+        pass.serialize_field("height", &self.extent.1)?;
+        pass.serialize_field("repeats", &self.repeats)?;
+        pass.end()
     }
 }
 

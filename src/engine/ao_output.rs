@@ -23,6 +23,8 @@ pub const STORE_FORMATS: [vk::Format; 3] = [
 
 /// What happens to the engine's output image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputMode {
     /// The image gets k_A (in the red channel; R8_UNORM, R16_SFLOAT or R32_SFLOAT).
     Store,

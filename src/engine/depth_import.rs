@@ -34,6 +34,8 @@ pub const DEPTH_FORMATS: [vk::Format; 3] = [
 
 /// How an engine stores normals.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum NormalEncoding {
     /// xyz in [-1, 1] in the first three channels (float or SNORM formats).
     SignedXyz,
@@ -55,6 +57,8 @@ impl NormalEncoding {
 
 /// The space engine normals are in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum NormalSpace {
     /// The crate's view space (DESIGN.md §3: right-handed, looking down -Z, +Y up).
     View,
@@ -64,8 +68,10 @@ pub enum NormalSpace {
 
 /// An engine normal image's format and meaning.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct NormalsDesc {
     /// One of [`NORMAL_FORMATS`], sampled (UNORM/SNORM read as normalised floats).
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
     pub format: vk::Format,
     pub encoding: NormalEncoding,
     pub space: NormalSpace,

@@ -13,8 +13,10 @@ use std::fmt;
 
 /// Where a vertex's position (and optionally its normal) sits inside the vertex buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct VertexLayout {
     /// One of [`POSITION_FORMATS`]; the shader reads x, y, z.
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
     pub position_format: vk::Format,
     /// Bytes from one vertex to the next.
     pub stride_bytes: u32,
@@ -23,6 +25,7 @@ pub struct VertexLayout {
     /// The vertex normal's format (one of [`NORMAL_FORMATS`]) and byte offset, in model space.
     /// `None`: the peel stores each triangle's face normal, oriented by its winding (the
     /// convention of the crate's own meshes without normals and of the ray caster).
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format_at"))]
     pub normal: Option<(vk::Format, u32)>,
 }
 

@@ -66,11 +66,14 @@ impl Resolution {
 
 /// What the frames read.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "kebab-case"))]
 pub enum InputDesc {
     /// An engine's hardware depth buffer, optionally with its normals (without, they are
     /// reconstructed from depth): one layer, imported every frame.
     Depth {
         /// `D32_SFLOAT`, `D24_UNORM_S8_UINT` or `D16_UNORM`.
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
         format: vk::Format,
         normals: Option<NormalsDesc>,
     },
@@ -85,15 +88,22 @@ pub enum InputDesc {
 
 /// Where k_A goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputDesc {
     /// Only the crate's own R32F image ([`AoPipeline::ao_image`]).
     Own,
     /// Also into an engine image of `format`, stored or multiplied in.
-    Engine { format: vk::Format, mode: OutputMode },
+    Engine {
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
+        format: vk::Format,
+        mode: OutputMode,
+    },
 }
 
 /// Everything the pipeline is made for.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PipelineDesc {
     /// Size of the frame in pixels (input, AO and output alike).
     pub width: u32,

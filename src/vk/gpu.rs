@@ -176,6 +176,28 @@ impl Gpu {
         &self.shared.name
     }
 
+    /// The driver as it names itself (`VkPhysicalDeviceDriverProperties`: e.g. "llvmpipe, Mesa
+    /// 22.3.6 (LLVM 15.0.6)"), for reports that say which driver measured; `None` where the
+    /// instance is older than Vulkan 1.1 and cannot ask.
+    pub fn driver_info(&self) -> Option<String> {
+        let instance = &self.shared.instance;
+        if instance.api_version < vk::API_VERSION_1_1 {
+            return None;
+        }
+        let mut driver = vk::PhysicalDeviceDriverProperties::default();
+        let mut properties = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+        // SAFETY: a valid physical device of this instance, queried through core 1.1 (checked
+        // above); the chained struct outlives the call.
+        unsafe {
+            instance
+                .raw
+                .get_physical_device_properties2(self.shared.physical, &mut properties)
+        };
+        let name = driver.driver_name_as_c_str().ok()?.to_string_lossy();
+        let info = driver.driver_info_as_c_str().ok()?.to_string_lossy();
+        Some(format!("{name}, {info}"))
+    }
+
     /// The validation monitor, when validation is on.
     pub fn validation(&self) -> Option<Arc<ValidationMonitor>> {
         self.shared.instance.monitor.clone()

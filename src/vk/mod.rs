@@ -18,6 +18,8 @@ mod gpu;
 mod graphics;
 mod instance;
 mod memory;
+#[cfg(feature = "serde")]
+pub(crate) mod names;
 mod pipeline;
 mod recorder;
 mod reflect;
