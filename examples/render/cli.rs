@@ -1,57 +1,51 @@
-//! The command line of DESIGN.md §8: parsing and checking every flag, without touching the
-//! GPU or the file system. Anything wrong is a [`UsageError`] with a message that names the
-//! flag; nothing here panics on user input.
+//! The command line: clap parses and range-checks every flag ([`Flags`]), `--config FILE`
+//! fills in the flags not given from a saved run, and [`resolve`] checks what depends on more
+//! than one flag, without touching the GPU or the file system. Every refusal names its flag and
+//! exits with status 2.
 
+use crate::common::config;
+use crate::common::values::{self, ResolutionName};
+use clap::error::ErrorKind;
+use clap::{CommandFactory, Parser};
 use glam::Vec3;
 use layered_ao::ao::{AoMethod, Preset};
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::DeviceChoice;
+use serde::Serialize;
 use std::ffi::OsString;
-use std::fmt;
 use std::path::PathBuf;
 
-/// Default output size: VGA, small enough for lavapipe to peel several layers in well under a
-/// second, large enough that silhouettes and creases are visible in the previews.
-pub const DEFAULT_WIDTH_PX: u32 = 640;
-pub const DEFAULT_HEIGHT_PX: u32 = 480;
-/// Default layer request: enough for the entry and exit of a closed occluder in front of a
-/// closed receiver; peeling stops earlier where the scene has fewer layers.
-pub const DEFAULT_LAYERS: u32 = 4;
-/// Largest accepted image side. Vulkan guarantees 4096; 16384 is what desktop GPUs and lavapipe
-/// offer. The device's own limit is checked again when the images are created.
-pub const MAX_SIDE_PX: u32 = 16384;
-/// Largest accepted layer request: the peeling pass's own limit (kernels bind at most that
-/// many layers).
-pub const MAX_LAYERS: u32 = layered_ao::peel::MAX_LAYERS;
-/// The built-in scene rendered when `--scene` is not given: the first one the benchmark sweeps.
-pub const DEFAULT_SCENE: &str = "cornell";
-pub const DEFAULT_OUT_DIR: &str = "out/render";
-/// GTAO by default: its cosine-weighted slice integral estimates k_A itself, the quantity the
-/// reference computes, so its error is the most meaningful single number.
-pub const DEFAULT_METHOD: AoMethod = AoMethod::Gtao;
-/// High by default: the quality a desktop title ships with; ultra is for convergence studies.
-pub const DEFAULT_PRESET: Preset = Preset::High;
-/// Shared with the benchmark's default, so a reference computed by one is a cache hit for the
-/// other.
-pub const DEFAULT_CACHE_DIR: &str = "out/cache";
 /// Most frames one run renders: every frame's AO is kept on the host until the references are
 /// computed (8 bytes per pixel per frame with --reference), and a longer run is a soak test,
 /// not a configuration.
 pub const MAX_FRAMES: u32 = 1024;
-/// Default total orbit: 10 degrees over the run, a slow pan that keeps most pixels' history
-/// valid (the temporal filter's case) while every pixel still moves.
-pub const DEFAULT_ORBIT_DEG: f32 = 10.0;
-/// Default dolly: a tenth of the eye-target distance over the run.
-pub const DEFAULT_DOLLY_FRACTION: f32 = 0.1;
 /// Largest accepted |--path-degrees|: more than a full turn revisits the same views.
 pub const MAX_ORBIT_DEG: f32 = 360.0;
 
+const ABOUT: &str = "Renders one configuration: peels the scene into a multi-layer G-buffer and computes \
+ambient occlusion k_A (1 = fully visible) from it.";
+
+const LONG_ABOUT: &str = "\
+Renders one configuration: peels the scene into a multi-layer G-buffer, computes ambient
+occlusion k_A (1 = fully visible) from it, and writes into the output directory ao.exr
+(32-bit float, one channel), ao.png, depth_layer{k}.exr/.png for every layer used,
+normal_layer0.png (methods that use normals), plan.json and metrics.json; with --reference
+also reference.exr and error.png (red: too dark, blue: too bright, saturated at 0.25).
+Peel and AO are each timed as the median GPU time of 20 frames after 3 warm-up frames;
+with --frames N > 1 every frame is timed once and frames.csv lists them. metrics.json
+records the flags under \"config\": --config metrics.json runs the same configuration again.";
+
 /// How depth is projected (`--projection`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum ProjectionKind {
+    /// Near maps to depth 0, far to 1.
     Standard,
+    /// Near maps to 1, far to 0.
     Reversed,
+    /// Reversed with the far plane at infinity.
     Infinite,
+    /// Orthographic.
     Ortho,
 }
 
@@ -66,6 +60,198 @@ impl ProjectionKind {
     }
 }
 
+/// How the camera moves over a multi-frame run (`--path`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PathKind {
+    /// The eye turns about the vertical axis through the target.
+    Orbit,
+    /// The eye moves towards the target.
+    Dolly,
+}
+
+/// The flags as given (clap) and as saved under `"config"` in metrics.json (serde): the field
+/// names are the argument ids and the saved keys.
+#[derive(Clone, Debug, PartialEq, Parser, Serialize)]
+#[command(name = "render", version, about = ABOUT, long_about = LONG_ABOUT)]
+#[command(after_help = "Exit status: 0 success, 1 failure while rendering, 2 bad command line.")]
+pub struct Flags {
+    /// A built-in scene (cornell halo nested thin stairs spheres plane grazing) or a .gltf/.glb
+    /// file
+    #[arg(long, value_name = "NAME|PATH", default_value = "cornell", value_parser = clap::builder::NonEmptyStringValueParser::new(), help_heading = "Scene and image")]
+    pub scene: String,
+    /// Image width in pixels
+    ///
+    /// 640 x 480 by default: small enough for lavapipe to peel several layers in well under a
+    /// second, large enough that silhouettes and creases show in the previews.
+    #[arg(long, value_name = "W", default_value_t = 640, value_parser = values::side_px, allow_negative_numbers = true, help_heading = "Scene and image")]
+    pub width: u32,
+    /// Image height in pixels
+    #[arg(long, value_name = "H", default_value_t = 480, value_parser = values::side_px, allow_negative_numbers = true, help_heading = "Scene and image")]
+    pub height: u32,
+
+    /// Eye position [default: the scene's camera]
+    #[arg(long, value_name = "X,Y,Z", value_parser = values::vec3, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub eye: Option<Vec3>,
+    /// The point looked at [default: the scene's camera]
+    #[arg(long, value_name = "X,Y,Z", value_parser = values::vec3, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub target: Option<Vec3>,
+    /// Up direction [default: the scene's camera, else +Y]
+    #[arg(long, value_name = "X,Y,Z", value_parser = values::vec3, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub up: Option<Vec3>,
+    /// Vertical field of view, degrees (0 to 180 exclusive)
+    #[arg(long, value_name = "DEG", value_parser = fov_deg, allow_negative_numbers = true, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub fov_y: Option<f32>,
+    /// Depth mapping [default: the scene's, standard]
+    #[arg(long, value_enum, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub projection: Option<ProjectionKind>,
+    /// Near clip distance, world units [default: fitted to the eye used]
+    ///
+    /// Without --near/--far the planes follow the camera actually used, so nothing in front of
+    /// the eye is clipped; a scene's own camera keeps its own planes.
+    #[arg(long, value_name = "N", value_parser = values::finite, allow_negative_numbers = true, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub near: Option<f32>,
+    /// Far clip distance, world units (ignored by infinite) [default: fitted to the eye used]
+    #[arg(long, value_name = "F", value_parser = values::finite, allow_negative_numbers = true, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub far: Option<f32>,
+    /// Visible height of the ortho view, world units [default: the perspective view's height
+    /// at the target]
+    #[arg(long, value_name = "H", value_parser = values::positive, allow_negative_numbers = true, help_heading = "Camera (defaults: the scene's own camera)")]
+    pub ortho_height: Option<f32>,
+
+    /// Layers requested; peeling stops at the first empty one
+    ///
+    /// 4 by default: enough for the entry and exit of a closed occluder in front of a closed
+    /// receiver.
+    #[arg(long, value_name = "K", default_value_t = 4, value_parser = values::layers, allow_negative_numbers = true, help_heading = "Depth peeling")]
+    pub layers: u32,
+    /// Minimum distance between layers, world units (0 = classic peeling)
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = values::non_negative, allow_negative_numbers = true, help_heading = "Depth peeling")]
+    pub min_separation: f32,
+
+    /// AO method; ssao (Crytek) uses no normals, so none are peeled
+    ///
+    /// gtao by default: its cosine-weighted slice integral estimates k_A itself, the quantity
+    /// the reference computes, so its error is the most meaningful single number.
+    #[arg(long, default_value = "gtao", value_parser = values::method(), help_heading = "Ambient occlusion")]
+    pub method: AoMethod,
+    /// Quality preset
+    ///
+    /// high by default: the quality a desktop title ships with; ultra is for convergence
+    /// studies.
+    #[arg(long, default_value = "high", value_parser = values::preset(), help_heading = "Ambient occlusion")]
+    pub preset: Preset,
+    /// Near-field radius R, world units [default: a built-in scene's own radius; .gltf/.glb:
+    /// 5% of the bounding-box diagonal]
+    #[arg(long, value_name = "R", value_parser = values::positive, allow_negative_numbers = true, help_heading = "Ambient occlusion")]
+    pub radius: Option<f32>,
+    /// full, or dual: large radius on all layers at half resolution plus a quarter radius at
+    /// full resolution, joined by a bilateral upsample
+    ///
+    /// full by default: dual is an optimisation, and its error is judged against full
+    /// resolution.
+    #[arg(long, value_enum, default_value_t = ResolutionName::Full, help_heading = "Ambient occlusion")]
+    pub resolution: ResolutionName,
+
+    /// Frames to render; above 1 the camera moves along --path, the kernels' noise rotates
+    /// every frame and a temporal filter blends the frames (each frame timed once)
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = frames, allow_negative_numbers = true, help_heading = "Temporal filtering (with --frames N > 1)")]
+    pub frames: u32,
+    /// Camera path of a multi-frame run [default: orbit]
+    #[arg(long, value_enum, help_heading = "Temporal filtering (with --frames N > 1)")]
+    pub path: Option<PathKind>,
+    /// Total orbit over the run, degrees, -360 to 360 [default: 10]
+    ///
+    /// 10 degrees: a slow pan that keeps most pixels' history valid (the temporal filter's
+    /// case) while every pixel still moves.
+    #[arg(long, value_name = "D", value_parser = orbit_deg, allow_negative_numbers = true, help_heading = "Temporal filtering (with --frames N > 1)")]
+    pub path_degrees: Option<f32>,
+    /// Total dolly over the run, a fraction of the eye-target distance, 0 to below 1
+    /// [default: 0.1]
+    #[arg(long, value_name = "F", value_parser = dolly_fraction, allow_negative_numbers = true, help_heading = "Temporal filtering (with --frames N > 1)")]
+    pub path_fraction: Option<f32>,
+    /// History weight of the filter, 0 to 1 [default: 0.9, about ten frames]
+    #[arg(long, value_name = "W", value_parser = unit_interval, allow_negative_numbers = true, help_heading = "Temporal filtering (with --frames N > 1)")]
+    pub temporal_weight: Option<f32>,
+    /// Run the same frames unfiltered (for comparison)
+    #[arg(long, help_heading = "Temporal filtering (with --frames N > 1)")]
+    pub no_temporal: bool,
+
+    /// Also ray-trace the reference with N rays per pixel on the CPU and report the error
+    /// against it (0 = none; with --frames N > 1 one reference per frame)
+    ///
+    /// 0 by default: the reference costs seconds to minutes of CPU time.
+    #[arg(long, value_name = "N", default_value_t = 0, allow_negative_numbers = true, help_heading = "Ground truth")]
+    pub reference: u32,
+    /// Reference cache directory (shared with the benchmark, so one's reference is the
+    /// other's cache hit)
+    #[arg(long, value_name = "DIR", default_value = "out/cache", value_parser = values::path, help_heading = "Ground truth")]
+    pub cache: PathBuf,
+
+    /// Output directory
+    #[arg(long, value_name = "DIR", default_value = "out/render", value_parser = values::path, help_heading = "Output and device")]
+    pub out: PathBuf,
+    /// Print the frame plan (passes, images, memory, what is left out) of the first and the
+    /// next frame, and each layer's coverage
+    #[arg(long, help_heading = "Output and device")]
+    pub print_plan: bool,
+    /// A device name substring or index [default: the best device]
+    #[arg(long, value_name = "NAME|INDEX", help_heading = "Output and device")]
+    pub device: Option<String>,
+    /// Also write the scene's geometry as binary glTF (.glb)
+    #[arg(long, value_name = "PATH", value_parser = values::path, help_heading = "Output and device")]
+    pub export_gltf: Option<PathBuf>,
+    /// Khronos validation with synchronization validation (also LAYERED_AO_VALIDATION=1); any
+    /// message fails the run
+    #[arg(long, help_heading = "Output and device")]
+    pub validation: bool,
+    /// Run the configuration saved in an earlier run's metrics.json; flags given beside it
+    /// override it
+    #[arg(long, value_name = "FILE", help_heading = "Output and device")]
+    #[serde(skip)]
+    pub config: Option<PathBuf>,
+}
+
+fn fov_deg(s: &str) -> Result<f32, String> {
+    match values::finite(s)? {
+        d if d > 0.0 && d < 180.0 => Ok(d),
+        _ => Err("must be between 0 and 180 degrees (exclusive)".into()),
+    }
+}
+
+fn frames(s: &str) -> Result<u32, String> {
+    match s.trim().parse::<u32>() {
+        Ok(n) if (1..=MAX_FRAMES).contains(&n) => Ok(n),
+        _ => Err(format!("expected 1 to {MAX_FRAMES} frames")),
+    }
+}
+
+fn orbit_deg(s: &str) -> Result<f32, String> {
+    match values::finite(s)? {
+        d if d.abs() <= MAX_ORBIT_DEG => Ok(d),
+        _ => Err(format!("must be -{MAX_ORBIT_DEG} to {MAX_ORBIT_DEG} degrees")),
+    }
+}
+
+fn dolly_fraction(s: &str) -> Result<f32, String> {
+    match values::finite(s)? {
+        f if (0.0..1.0).contains(&f) => Ok(f),
+        _ => Err("must be at least 0 and below 1 (1 puts the eye on the target)".into()),
+    }
+}
+
+fn unit_interval(s: &str) -> Result<f32, String> {
+    match values::finite(s)? {
+        w if (0.0..=1.0).contains(&w) => Ok(w),
+        _ => Err("must be 0 to 1".into()),
+    }
+}
+
+/// Default orbit: 10 degrees over the run (see `--path-degrees`).
+pub const DEFAULT_ORBIT_DEG: f32 = 10.0;
+/// Default dolly: a tenth of the eye-target distance over the run.
+pub const DEFAULT_DOLLY_FRACTION: f32 = 0.1;
+
 /// Camera overrides; `None` keeps the scene's own camera's value.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct CameraArgs {
@@ -79,96 +265,35 @@ pub struct CameraArgs {
     pub ortho_height: Option<f32>,
 }
 
-/// Full or dual resolution (`--resolution`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Resolution {
-    /// Every kernel at the output size.
-    Full,
-    /// Large radius on every layer at half resolution, small radius at full resolution, joined
-    /// by a bilateral upsample (`layered_ao::dual`).
-    Dual,
-}
-
-impl Resolution {
-    pub const ALL: [Resolution; 2] = [Resolution::Full, Resolution::Dual];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Resolution::Full => "full",
-            Resolution::Dual => "dual",
-        }
-    }
-}
-
-/// How the camera moves over a multi-frame run (`--path`); frame 0 is always the scene's camera
-/// and the last frame is at the full amount.
+/// How the camera moves over a multi-frame run; frame 0 is always the scene's camera and the
+/// last frame is at the full amount.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum CameraPath {
-    /// Rotate the eye about the vertical axis through the target by `total_deg` degrees
-    /// (`--path-degrees`); positive is counter-clockwise seen from above.
+    /// Rotate the eye about the vertical axis through the target by `total_deg` degrees;
+    /// positive is counter-clockwise seen from above.
     Orbit { total_deg: f32 },
-    /// Move the eye towards the target by `fraction` of their distance (`--path-fraction`),
-    /// 0 <= fraction < 1.
+    /// Move the eye towards the target by `fraction` of their distance, 0 <= fraction < 1.
     Dolly { fraction: f32 },
 }
 
-impl CameraPath {
-    pub fn name(self) -> &'static str {
-        match self {
-            CameraPath::Orbit { .. } => "orbit",
-            CameraPath::Dolly { .. } => "dolly",
-        }
-    }
-}
-
-impl Default for CameraPath {
-    fn default() -> Self {
-        CameraPath::Orbit {
-            total_deg: DEFAULT_ORBIT_DEG,
-        }
-    }
-}
-
-/// The AO flags of DESIGN §8, checked.
+/// The AO flags, resolved.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AoArgs {
     pub method: AoMethod,
     pub preset: Preset,
-    /// Full resolution by default: dual is an optimisation, and its error is judged against
-    /// the full-resolution result.
-    pub resolution: Resolution,
+    pub resolution: ResolutionName,
     /// Near-field radius R, world units; `None` takes the scene's default (see
     /// `setup::ao_radius`).
     pub radius: Option<f32>,
-    /// Rays per pixel of the ground truth; 0 (the default, since the reference costs seconds
-    /// to minutes of CPU time) means none.
+    /// Rays per pixel of the ground truth; 0 means none.
     pub reference_rays: u32,
-    /// Where computed references are cached (`--cache`).
     pub cache_dir: PathBuf,
-    /// Frames rendered (`--frames`): 1 is a single, median-timed frame; more run along
-    /// [`AoArgs::path`] with the noise rotated every frame.
+    /// 1 is a single, median-timed frame; more run along [`AoArgs::path`] with the noise
+    /// rotated every frame.
     pub frames: u32,
-    /// The camera path of a multi-frame run (`--path`).
     pub path: CameraPath,
     /// The temporal filter of a multi-frame run; `None` for one frame or `--no-temporal`.
     pub temporal: Option<TemporalSettings>,
-}
-
-impl Default for AoArgs {
-    fn default() -> Self {
-        Self {
-            method: DEFAULT_METHOD,
-            preset: DEFAULT_PRESET,
-            resolution: Resolution::Full,
-            radius: None,
-            reference_rays: 0,
-            cache_dir: PathBuf::from(DEFAULT_CACHE_DIR),
-            // One frame: no temporal filter, so the result is a single frame's AO.
-            frames: 1,
-            path: CameraPath::default(),
-            temporal: None,
-        }
-    }
 }
 
 /// Everything one run needs, checked.
@@ -189,607 +314,106 @@ pub struct Options {
     /// `--validation`; the environment variable is honoured by the crate itself.
     pub validation: bool,
     pub ao: AoArgs,
+    /// The flags this run was made from, for metrics.json's `"config"`.
+    pub flags: Flags,
 }
 
-impl Default for Options {
-    fn default() -> Self {
-        Self {
-            scene: DEFAULT_SCENE.to_string(),
-            width_px: DEFAULT_WIDTH_PX,
-            height_px: DEFAULT_HEIGHT_PX,
-            camera: CameraArgs::default(),
-            layers: DEFAULT_LAYERS,
-            min_separation: 0.0,
-            out_dir: PathBuf::from(DEFAULT_OUT_DIR),
-            print_plan: false,
-            device: DeviceChoice::Auto,
-            export_gltf: None,
-            validation: false,
-            ao: AoArgs::default(),
-        }
-    }
+/// Parses the command line (the program name first), with `--config`'s saved flags where
+/// given, and checks it.
+pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Options, clap::Error> {
+    let parsed = config::parse::<Flags>(args, |f| f.config.as_deref())?;
+    resolve(parsed.flags).map_err(|e| Flags::command().error(ErrorKind::ArgumentConflict, e))
 }
 
-/// What the command line asks for.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Command {
-    Run(Box<Options>),
-    Help,
-}
-
-/// A command-line mistake; the message names the flag and what was expected.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct UsageError(pub String);
-
-impl fmt::Display for UsageError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-pub const USAGE: &str = "\
-usage: render [flags]
-
-Renders one configuration: peels the scene into a multi-layer G-buffer, computes ambient
-occlusion k_A (1 = fully visible) from it, and writes into the output directory ao.exr
-(32-bit float, one channel), ao.png, depth_layer{k}.exr/.png for every layer used,
-normal_layer0.png (methods that use normals), plan.json and metrics.json; with --reference
-also reference.exr and error.png (red: too dark, blue: too bright, saturated at 0.25).
-Peel and AO are each timed as the median GPU time of 20 frames after 3 warm-up frames;
-with --frames N > 1 every frame is timed once and frames.csv lists them.
-
-scene and image
-  --scene NAME|PATH        built-in scene (cornell halo nested thin stairs spheres plane grazing)
-                           or a .gltf/.glb file                      [cornell]
-  --width W --height H     image size in pixels                      [640 x 480]
-camera (defaults: the scene's own camera)
-  --eye x,y,z --target x,y,z --up x,y,z
-  --fov-y DEG              vertical field of view, degrees
-  --projection standard|reversed|infinite|ortho                      [standard]
-  --near N --far F         clip distances, world units (--far is ignored by infinite)
-  --ortho-height H         visible height of the ortho view, world units
-                           [the perspective view's height at the target]
-depth peeling
-  --layers K               layers requested; peeling stops at the first empty one  [4]
-  --min-separation S       minimum distance between layers, world units (0 = classic) [0]
-ambient occlusion
-  --method ssao|ssao-normal|hbao|gtao                                [gtao]
-                           ssao (Crytek) uses no normals, so none are peeled
-  --preset low|medium|high|ultra                                     [high]
-  --radius R               near-field radius, world units  [built-in scene: its own radius;
-                           .gltf/.glb: 5% of the bounding-box diagonal]
-  --resolution full|dual   dual: large radius on all layers at half resolution plus a
-                           quarter radius at full resolution, bilateral upsample  [full]
-temporal filtering (with --frames N > 1)
-  --frames N               frames to render, 1 to 1024; above 1 the camera moves along --path,
-                           the kernels' noise rotates every frame and a temporal filter blends
-                           the frames; each frame is timed once (no median)  [1]
-  --path orbit|dolly       orbit: the eye turns about the vertical axis through the target;
-                           dolly: the eye moves towards the target      [orbit]
-  --path-degrees D         total orbit over the run, degrees, -360 to 360  [10]
-  --path-fraction F        total dolly over the run, a fraction of the eye-target distance,
-                           0 to below 1                                  [0.1]
-  --temporal-weight W      history weight of the filter, 0 to 1          [0.9]
-  --no-temporal            run the same frames unfiltered (for comparison)
-ground truth
-  --reference N            also ray-trace the reference with N rays per pixel on the CPU and
-                           report the error against it (0 = none); with --frames N > 1,
-                           one reference per frame, errors in frames.csv  [0]
-  --cache DIR              reference cache directory                 [out/cache]
-output and device
-  --out DIR                output directory                          [out/render]
-  --print-plan             print the frame plan (passes, images, memory, what is left out)
-                           of the first and the next frame, and each layer's coverage
-  --device NAME|INDEX      a device name substring or index           [best device]
-  --export-gltf PATH       also write the scene's geometry as binary glTF (.glb)
-  --validation             Khronos validation with synchronization validation (also
-                           LAYERED_AO_VALIDATION=1); any message fails the run
-  -h, --help               this text
-
-exit status: 0 success, 1 failure while rendering, 2 bad command line
-";
-
-/// Parses the arguments after the program name. `--flag value` and `--flag=value` both work;
-/// a repeated flag keeps its last value (so scripts can append overrides).
-pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<Command, UsageError> {
-    let mut o = Options::default();
-    // The multi-frame flags are checked against each other once all are read, so that their
-    // order does not matter.
-    let mut sequence = SequenceFlags::default();
-    let mut args = args.into_iter();
-    while let Some(raw) = args.next() {
-        let arg = raw
-            .into_string()
-            .map_err(|a| UsageError(format!("argument {a:?} is not valid UTF-8")))?;
-        let (flag, inline) = match arg.split_once('=') {
-            Some((f, v)) if f.starts_with("--") => (f.to_string(), Some(v.to_string())),
-            _ => (arg.clone(), None),
-        };
-        // The value of a flag that takes one: inline after `=`, else the next argument.
-        let mut value = || -> Result<String, UsageError> {
-            match inline.clone() {
-                Some(v) => Ok(v),
-                None => args
-                    .next()
-                    .ok_or_else(|| UsageError(format!("{flag} needs a value")))?
-                    .into_string()
-                    .map_err(|a| UsageError(format!("the value {a:?} of {flag} is not valid UTF-8"))),
-            }
-        };
-        let f = flag.as_str();
-        match f {
-            "-h" | "--help" => return Ok(Command::Help),
-            "--scene" => {
-                o.scene = value()?;
-                if o.scene.is_empty() {
-                    return Err(UsageError("--scene needs a name or a path".into()));
-                }
-            }
-            "--width" => o.width_px = side_px(f, &value()?)?,
-            "--height" => o.height_px = side_px(f, &value()?)?,
-            "--eye" => o.camera.eye = Some(vec3(f, &value()?)?),
-            "--target" => o.camera.target = Some(vec3(f, &value()?)?),
-            "--up" => o.camera.up = Some(vec3(f, &value()?)?),
-            "--fov-y" => {
-                let deg = finite(f, &value()?)?;
-                if !(deg > 0.0 && deg < 180.0) {
-                    return Err(UsageError(format!(
-                        "--fov-y {deg}: must be between 0 and 180 degrees (exclusive)"
-                    )));
-                }
-                o.camera.fov_y_deg = Some(deg);
-            }
-            "--projection" => {
-                o.camera.projection = Some(match value()?.as_str() {
-                    "standard" => ProjectionKind::Standard,
-                    "reversed" => ProjectionKind::Reversed,
-                    "infinite" => ProjectionKind::Infinite,
-                    "ortho" => ProjectionKind::Ortho,
-                    other => {
-                        return Err(UsageError(format!(
-                            "--projection {other:?}: expected standard, reversed, infinite or ortho"
-                        )))
-                    }
-                })
-            }
-            // Signs are checked against the projection later (an ortho near may be negative).
-            "--near" => o.camera.near = Some(finite(f, &value()?)?),
-            "--far" => o.camera.far = Some(finite(f, &value()?)?),
-            "--ortho-height" => o.camera.ortho_height = Some(positive(f, &value()?)?),
-            "--layers" => {
-                let v = value()?;
-                let k = uint(f, &v)?;
-                if !(1..=MAX_LAYERS).contains(&k) {
-                    return Err(UsageError(format!("--layers {k}: must be 1 to {MAX_LAYERS}")));
-                }
-                o.layers = k;
-            }
-            "--min-separation" => {
-                let s = finite(f, &value()?)?;
-                if s < 0.0 {
-                    return Err(UsageError(format!("--min-separation {s}: must not be negative")));
-                }
-                o.min_separation = s;
-            }
-            "--out" => o.out_dir = non_empty_path(f, value()?)?,
-            "--print-plan" => o.print_plan = no_value(f, &inline)?,
-            "--device" => o.device = DeviceChoice::parse(&value()?),
-            "--export-gltf" => o.export_gltf = Some(non_empty_path(f, value()?)?),
-            "--validation" => o.validation = no_value(f, &inline)?,
-            "--method" => o.ao.method = named(f, &value()?, &AoMethod::ALL, AoMethod::name)?,
-            "--preset" => o.ao.preset = named(f, &value()?, &Preset::ALL, Preset::name)?,
-            "--resolution" => o.ao.resolution = named(f, &value()?, &Resolution::ALL, Resolution::name)?,
-            "--radius" => o.ao.radius = Some(positive(f, &value()?)?),
-            "--reference" => o.ao.reference_rays = uint(f, &value()?)?,
-            "--cache" => o.ao.cache_dir = non_empty_path(f, value()?)?,
-            "--frames" => {
-                let n = uint(f, &value()?)?;
-                if !(1..=MAX_FRAMES).contains(&n) {
-                    return Err(UsageError(format!("--frames {n}: must be 1 to {MAX_FRAMES}")));
-                }
-                o.ao.frames = n;
-            }
-            "--path" => {
-                sequence.path = Some(match value()?.as_str() {
-                    "orbit" => PathKind::Orbit,
-                    "dolly" => PathKind::Dolly,
-                    other => return Err(UsageError(format!("--path {other:?}: expected orbit or dolly"))),
-                })
-            }
-            "--path-degrees" => {
-                let deg = finite(f, &value()?)?;
-                if deg.abs() > MAX_ORBIT_DEG {
-                    return Err(UsageError(format!(
-                        "--path-degrees {deg}: must be -{MAX_ORBIT_DEG} to {MAX_ORBIT_DEG}"
-                    )));
-                }
-                sequence.degrees = Some(deg);
-            }
-            "--path-fraction" => {
-                let fraction = finite(f, &value()?)?;
-                if !(0.0..1.0).contains(&fraction) {
-                    return Err(UsageError(format!(
-                        "--path-fraction {fraction}: must be at least 0 and below 1 (1 puts the eye on the target)"
-                    )));
-                }
-                sequence.fraction = Some(fraction);
-            }
-            "--temporal-weight" => {
-                let w = finite(f, &value()?)?;
-                if !(0.0..=1.0).contains(&w) {
-                    return Err(UsageError(format!("--temporal-weight {w}: must be 0 to 1")));
-                }
-                sequence.weight = Some(w);
-            }
-            "--no-temporal" => sequence.no_temporal = no_value(f, &inline)?,
-            other if other.starts_with('-') => {
-                return Err(UsageError(format!("unknown flag {other}")));
-            }
-            other => {
-                return Err(UsageError(format!(
-                    "unexpected argument {other:?} (flags start with --)"
-                )))
-            }
-        }
-    }
-    (o.ao.path, o.ao.temporal) = sequence.resolve(o.ao.frames)?;
-    Ok(Command::Run(Box::new(o)))
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum PathKind {
-    Orbit,
-    Dolly,
-}
-
-/// The multi-frame flags as given, before they are checked against each other.
-#[derive(Default)]
-struct SequenceFlags {
-    path: Option<PathKind>,
-    degrees: Option<f32>,
-    fraction: Option<f32>,
-    weight: Option<f32>,
-    no_temporal: bool,
-}
-
-impl SequenceFlags {
-    /// The path and the filter for `frames` frames. A flag that cannot take effect is an error
-    /// rather than silently ignored: it says the run is not the one the user meant.
-    fn resolve(&self, frames: u32) -> Result<(CameraPath, Option<TemporalSettings>), UsageError> {
-        let given = [
-            ("--path", self.path.is_some()),
-            ("--path-degrees", self.degrees.is_some()),
-            ("--path-fraction", self.fraction.is_some()),
-            ("--temporal-weight", self.weight.is_some()),
-            ("--no-temporal", self.no_temporal),
-        ];
-        if frames == 1 {
-            if let Some((flag, _)) = given.iter().find(|(_, set)| *set) {
-                return Err(UsageError(format!(
-                    "{flag} needs --frames N with N > 1 (one frame has no camera path and no temporal filter)"
-                )));
-            }
-        }
-        let path = match self.path.unwrap_or(PathKind::Orbit) {
-            PathKind::Orbit => {
-                if self.fraction.is_some() {
-                    return Err(UsageError(
-                        "--path-fraction applies to --path dolly; an orbit takes --path-degrees".into(),
-                    ));
-                }
-                CameraPath::Orbit {
-                    total_deg: self.degrees.unwrap_or(DEFAULT_ORBIT_DEG),
-                }
-            }
-            PathKind::Dolly => {
-                if self.degrees.is_some() {
-                    return Err(UsageError(
-                        "--path-degrees applies to --path orbit; a dolly takes --path-fraction".into(),
-                    ));
-                }
-                CameraPath::Dolly {
-                    fraction: self.fraction.unwrap_or(DEFAULT_DOLLY_FRACTION),
-                }
-            }
-        };
-        if self.no_temporal && self.weight.is_some() {
-            return Err(UsageError(
-                "--temporal-weight and --no-temporal contradict each other".into(),
+/// The flags, checked against each other. A flag that cannot take effect is an error rather
+/// than silently ignored: it says the run is not the one the user meant.
+pub fn resolve(flags: Flags) -> Result<Options, String> {
+    let sequence = [
+        ("--path", flags.path.is_some()),
+        ("--path-degrees", flags.path_degrees.is_some()),
+        ("--path-fraction", flags.path_fraction.is_some()),
+        ("--temporal-weight", flags.temporal_weight.is_some()),
+        ("--no-temporal", flags.no_temporal),
+    ];
+    if flags.frames == 1 {
+        if let Some((flag, _)) = sequence.iter().find(|(_, set)| *set) {
+            return Err(format!(
+                "{flag} needs --frames N with N > 1 (one frame has no camera path and no temporal filter)"
             ));
         }
-        let temporal = (frames > 1 && !self.no_temporal).then(|| {
-            let mut t = TemporalSettings::default();
-            if let Some(w) = self.weight {
-                t.history_weight = w;
+    }
+    let path = match flags.path.unwrap_or(PathKind::Orbit) {
+        PathKind::Orbit => {
+            if flags.path_fraction.is_some() {
+                return Err("--path-fraction applies to --path dolly; an orbit takes --path-degrees".into());
             }
-            t
-        });
-        Ok((path, temporal))
+            CameraPath::Orbit {
+                total_deg: flags.path_degrees.unwrap_or(DEFAULT_ORBIT_DEG),
+            }
+        }
+        PathKind::Dolly => {
+            if flags.path_degrees.is_some() {
+                return Err("--path-degrees applies to --path orbit; a dolly takes --path-fraction".into());
+            }
+            CameraPath::Dolly {
+                fraction: flags.path_fraction.unwrap_or(DEFAULT_DOLLY_FRACTION),
+            }
+        }
+    };
+    if flags.no_temporal && flags.temporal_weight.is_some() {
+        return Err("--temporal-weight and --no-temporal contradict each other".into());
     }
-}
-
-fn no_value(flag: &str, inline: &Option<String>) -> Result<bool, UsageError> {
-    match inline {
-        None => Ok(true),
-        Some(v) => Err(UsageError(format!("{flag} takes no value (got {v:?})"))),
-    }
-}
-
-fn uint(flag: &str, v: &str) -> Result<u32, UsageError> {
-    v.trim()
-        .parse::<u32>()
-        .map_err(|_| UsageError(format!("{flag} {v:?}: expected a whole number")))
-}
-
-fn side_px(flag: &str, v: &str) -> Result<u32, UsageError> {
-    let n = uint(flag, v)?;
-    if !(1..=MAX_SIDE_PX).contains(&n) {
-        return Err(UsageError(format!(
-            "{flag} {n}: must be 1 to {MAX_SIDE_PX} pixels"
-        )));
-    }
-    Ok(n)
-}
-
-fn finite(flag: &str, v: &str) -> Result<f32, UsageError> {
-    match v.trim().parse::<f32>() {
-        Ok(x) if x.is_finite() => Ok(x),
-        _ => Err(UsageError(format!("{flag} {v:?}: expected a finite number"))),
-    }
-}
-
-fn positive(flag: &str, v: &str) -> Result<f32, UsageError> {
-    let x = finite(flag, v)?;
-    if x <= 0.0 {
-        return Err(UsageError(format!("{flag} {x}: must be greater than 0")));
-    }
-    Ok(x)
-}
-
-fn vec3(flag: &str, v: &str) -> Result<Vec3, UsageError> {
-    let parts: Vec<&str> = v.split(',').collect();
-    let bad = || UsageError(format!("{flag} {v:?}: expected three finite numbers x,y,z"));
-    if parts.len() != 3 {
-        return Err(bad());
-    }
-    let mut c = [0f32; 3];
-    for (slot, p) in c.iter_mut().zip(&parts) {
-        *slot = finite(flag, p).map_err(|_| bad())?;
-    }
-    Ok(Vec3::from_array(c))
-}
-
-/// The value of `all` whose `name` is `v`; the error lists the accepted names.
-fn named<T: Copy>(flag: &str, v: &str, all: &[T], name: fn(T) -> &'static str) -> Result<T, UsageError> {
-    all.iter().copied().find(|&t| name(t) == v).ok_or_else(|| {
-        let names: Vec<&str> = all.iter().map(|&t| name(t)).collect();
-        UsageError(format!("{flag} {v:?}: expected one of {}", names.join(", ")))
+    let temporal = (flags.frames > 1 && !flags.no_temporal).then(|| TemporalSettings {
+        history_weight: flags
+            .temporal_weight
+            .unwrap_or(TemporalSettings::default().history_weight),
+        ..TemporalSettings::default()
+    });
+    Ok(Options {
+        scene: flags.scene.clone(),
+        width_px: flags.width,
+        height_px: flags.height,
+        camera: CameraArgs {
+            eye: flags.eye,
+            target: flags.target,
+            up: flags.up,
+            fov_y_deg: flags.fov_y,
+            projection: flags.projection,
+            near: flags.near,
+            far: flags.far,
+            ortho_height: flags.ortho_height,
+        },
+        layers: flags.layers,
+        min_separation: flags.min_separation,
+        out_dir: flags.out.clone(),
+        print_plan: flags.print_plan,
+        device: flags
+            .device
+            .as_deref()
+            .map_or(DeviceChoice::Auto, DeviceChoice::parse),
+        export_gltf: flags.export_gltf.clone(),
+        validation: flags.validation,
+        ao: AoArgs {
+            method: flags.method,
+            preset: flags.preset,
+            resolution: flags.resolution,
+            radius: flags.radius,
+            reference_rays: flags.reference,
+            cache_dir: flags.cache.clone(),
+            frames: flags.frames,
+            path,
+            temporal,
+        },
+        flags,
     })
 }
 
-fn non_empty_path(flag: &str, v: String) -> Result<PathBuf, UsageError> {
-    if v.is_empty() {
-        return Err(UsageError(format!("{flag} needs a path")));
+#[cfg(test)]
+impl Default for Options {
+    fn default() -> Self {
+        parse([OsString::from("render")]).expect("no flags parse")
     }
-    Ok(PathBuf::from(v))
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn run(args: &[&str]) -> Result<Options, UsageError> {
-        match parse(args.iter().map(OsString::from))? {
-            Command::Run(o) => Ok(*o),
-            Command::Help => Err(UsageError("help".into())),
-        }
-    }
-
-    #[test]
-    fn defaults_and_both_value_forms() {
-        assert_eq!(run(&[]).unwrap(), Options::default());
-        let o = run(&["--width=37", "--height", "23", "--eye", "1,2,3", "--layers=8"]).unwrap();
-        assert_eq!((o.width_px, o.height_px, o.layers), (37, 23, 8));
-        assert_eq!(o.camera.eye, Some(Vec3::new(1.0, 2.0, 3.0)));
-    }
-
-    #[test]
-    fn ao_defaults() {
-        let o = run(&[]).unwrap();
-        assert_eq!(o.ao.method, AoMethod::Gtao);
-        assert_eq!(o.ao.preset, Preset::High);
-        assert_eq!(o.ao.resolution, Resolution::Full);
-        assert_eq!(o.ao.radius, None);
-        assert_eq!(o.ao.reference_rays, 0);
-        assert_eq!(o.ao.cache_dir, PathBuf::from("out/cache"));
-        assert_eq!(o.ao.frames, 1);
-        assert_eq!(o.layers, 4);
-    }
-
-    #[test]
-    fn ao_flags_parse_in_both_forms() {
-        let o = run(&[
-            "--method",
-            "ssao-normal",
-            "--preset=ultra",
-            "--resolution",
-            "dual",
-            "--radius=0.25",
-            "--reference",
-            "1024",
-            "--cache",
-            "cache/dir",
-            "--frames=1",
-            "--layers",
-            "1",
-        ])
-        .unwrap();
-        assert_eq!(o.ao.method, AoMethod::SsaoNormal);
-        assert_eq!(o.ao.preset, Preset::Ultra);
-        assert_eq!(o.ao.resolution, Resolution::Dual);
-        assert_eq!(o.ao.radius, Some(0.25));
-        assert_eq!(o.ao.reference_rays, 1024);
-        assert_eq!(o.ao.cache_dir, PathBuf::from("cache/dir"));
-        assert_eq!(o.layers, 1);
-        // Every method and preset name of the library is accepted by its own name.
-        for m in AoMethod::ALL {
-            assert_eq!(run(&["--method", m.name()]).unwrap().ao.method, m);
-        }
-        for p in Preset::ALL {
-            assert_eq!(run(&["--preset", p.name()]).unwrap().ao.preset, p);
-        }
-        // `--reference 0` is "none"; a later repetition overrides an earlier one.
-        assert_eq!(run(&["--reference", "0"]).unwrap().ao.reference_rays, 0);
-        let o = run(&[
-            "--method",
-            "hbao",
-            "--method",
-            "ssao",
-            "--resolution=dual",
-            "--resolution=full",
-        ])
-        .unwrap();
-        assert_eq!((o.ao.method, o.ao.resolution), (AoMethod::Ssao, Resolution::Full));
-        // More frames run along the default path (a 10-degree orbit) with the default filter.
-        let o = run(&["--frames", "8"]).unwrap();
-        assert_eq!(o.ao.frames, 8);
-        assert_eq!(o.ao.path, CameraPath::Orbit { total_deg: 10.0 });
-        assert_eq!(o.ao.temporal, Some(TemporalSettings::default()));
-    }
-
-    #[test]
-    fn camera_path_and_temporal_flags_parse() {
-        let o = run(&["--path", "orbit", "--path-degrees=-30", "--frames", "4"]).unwrap();
-        assert_eq!(o.ao.path, CameraPath::Orbit { total_deg: -30.0 });
-        // Order does not matter: --frames may come last.
-        let o = run(&["--path=dolly", "--path-fraction", "0.25", "--frames=3"]).unwrap();
-        assert_eq!(o.ao.path, CameraPath::Dolly { fraction: 0.25 });
-        let o = run(&["--frames", "2", "--path", "dolly"]).unwrap();
-        assert_eq!(o.ao.path, CameraPath::Dolly { fraction: 0.1 });
-        let o = run(&["--frames", "2", "--temporal-weight", "0.5"]).unwrap();
-        let t = o.ao.temporal.unwrap();
-        assert_eq!(t.history_weight, 0.5);
-        assert_eq!(t.depth_tolerance, TemporalSettings::default().depth_tolerance);
-        let o = run(&["--frames", "2", "--no-temporal"]).unwrap();
-        assert_eq!(o.ao.temporal, None);
-        // A single frame has no filter.
-        assert_eq!(run(&["--frames", "1"]).unwrap().ao.temporal, None);
-    }
-
-    #[test]
-    fn bad_camera_path_and_temporal_values_are_usage_errors() {
-        for (args, needle) in [
-            (
-                &["--frames", "4", "--path", "spiral"][..],
-                "--path \"spiral\": expected orbit or dolly",
-            ),
-            (&["--frames", "4", "--path"], "--path needs a value"),
-            (&["--frames", "4", "--path-degrees", "abc"], "--path-degrees"),
-            (&["--frames", "4", "--path-degrees", "inf"], "--path-degrees"),
-            (&["--frames", "4", "--path-degrees", "400"], "--path-degrees 400"),
-            (
-                &["--frames", "4", "--path", "dolly", "--path-fraction", "1"],
-                "--path-fraction 1",
-            ),
-            (
-                &["--frames", "4", "--path", "dolly", "--path-fraction", "-0.1"],
-                "--path-fraction",
-            ),
-            (
-                &["--frames", "4", "--path-fraction", "0.2"],
-                "applies to --path dolly",
-            ),
-            (
-                &["--frames", "4", "--path", "dolly", "--path-degrees", "5"],
-                "applies to --path orbit",
-            ),
-            (
-                &["--frames", "4", "--temporal-weight", "1.5"],
-                "--temporal-weight 1.5",
-            ),
-            (
-                &["--frames", "4", "--temporal-weight", "nan"],
-                "--temporal-weight",
-            ),
-            (&["--frames", "4", "--no-temporal=yes"], "takes no value"),
-            (
-                &["--frames", "4", "--no-temporal", "--temporal-weight", "0.5"],
-                "contradict",
-            ),
-            (&["--path", "orbit"], "--path needs --frames N with N > 1"),
-            (
-                &["--frames", "1", "--no-temporal"],
-                "--no-temporal needs --frames",
-            ),
-            (&["--frames", "1025"], "--frames 1025"),
-        ] {
-            let e = run(args).unwrap_err();
-            assert!(e.0.contains(needle), "{args:?}: {e}");
-        }
-    }
-
-    #[test]
-    fn help_wins_and_documents_every_ao_flag() {
-        assert_eq!(
-            parse(["--method", "gtao", "--help"].iter().map(OsString::from)),
-            Ok(Command::Help)
-        );
-        for flag in [
-            "--method",
-            "--preset",
-            "--radius",
-            "--resolution",
-            "--reference",
-            "--cache",
-            "--frames",
-            "--layers",
-            "--path",
-            "--path-degrees",
-            "--path-fraction",
-            "--temporal-weight",
-            "--no-temporal",
-        ] {
-            assert!(USAGE.contains(flag), "{flag} missing from --help");
-        }
-        assert!(!USAGE.contains("not implemented"), "stale help text");
-    }
-
-    #[test]
-    fn mistakes_are_errors_naming_the_flag() {
-        for (args, needle) in [
-            (&["--bogus"][..], "unknown flag --bogus"),
-            (&["--width"], "--width needs a value"),
-            (&["--width", "0"], "--width 0"),
-            (&["--width", "-3"], "--width"),
-            (&["--eye", "1,2"], "--eye"),
-            (&["--eye", "1,nan,2"], "--eye"),
-            (&["--fov-y", "180"], "--fov-y"),
-            (&["--projection", "fisheye"], "--projection"),
-            (&["--layers", "0"], "--layers 0"),
-            (&["--min-separation", "-1"], "--min-separation"),
-            (
-                &["--method", "xyz"],
-                "--method \"xyz\": expected one of ssao, ssao-normal, hbao, gtao",
-            ),
-            (&["--method", "SSAO"], "--method"),
-            (
-                &["--preset", "extreme"],
-                "expected one of low, medium, high, ultra",
-            ),
-            (&["--resolution", "half"], "expected one of full, dual"),
-            (&["--radius", "0"], "--radius 0: must be greater than 0"),
-            (&["--radius", "-1"], "--radius"),
-            (&["--radius", "inf"], "--radius"),
-            (&["--reference", "-1"], "--reference"),
-            (&["--reference", "many"], "--reference"),
-            (&["--reference"], "--reference needs a value"),
-            (&["--cache", ""], "--cache needs a path"),
-            (&["--frames", "0"], "--frames 0"),
-            (&["--print-plan=yes"], "takes no value"),
-            (&["stray"], "unexpected argument"),
-        ] {
-            let e = run(args).unwrap_err();
-            assert!(e.0.contains(needle), "{args:?}: {e}");
-        }
-    }
-}
+mod tests;

@@ -1,9 +1,23 @@
 //! The example's error type: every failure says what it was about, and maps to an exit code.
 
-use crate::cli::UsageError;
+use crate::common::files::FileError;
 use std::fmt;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// A command-line mistake found after parsing (it needs the scene or another flag to show):
+/// the flag, and what is wrong with it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UsageError {
+    pub flag: &'static str,
+    pub problem: String,
+}
+
+impl fmt::Display for UsageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} {}", self.flag, self.problem)
+    }
+}
 
 #[derive(Debug)]
 pub enum RenderError {
@@ -27,6 +41,8 @@ pub enum RenderError {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// A JSON or CSV file could not be written.
+    File(FileError),
     /// Validation reported messages; every output was still written.
     Validation {
         count: u64,
@@ -59,6 +75,7 @@ impl fmt::Display for RenderError {
             RenderError::Metrics(e) => write!(f, "error metrics: {e}"),
             RenderError::Image(e) => write!(f, "{e}"),
             RenderError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            RenderError::File(e) => write!(f, "{e}"),
             RenderError::Validation { count, messages } => {
                 write!(f, "validation reported {count} message(s):")?;
                 for m in messages {
@@ -73,15 +90,20 @@ impl fmt::Display for RenderError {
 impl std::error::Error for RenderError {}
 
 impl RenderError {
-    /// A [`RenderError::Usage`] from a message.
-    pub fn usage(message: String) -> Self {
-        RenderError::Usage(UsageError(message))
+    /// A [`RenderError::Usage`]: `flag` and what is wrong with it.
+    pub fn usage(flag: &'static str, problem: String) -> Self {
+        RenderError::Usage(UsageError { flag, problem })
     }
 }
 
 impl From<UsageError> for RenderError {
     fn from(e: UsageError) -> Self {
         RenderError::Usage(e)
+    }
+}
+impl From<FileError> for RenderError {
+    fn from(e: FileError) -> Self {
+        RenderError::File(e)
     }
 }
 impl From<layered_ao::scene::gltf_io::GltfError> for RenderError {

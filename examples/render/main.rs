@@ -1,13 +1,13 @@
-//! Renders one configuration of DESIGN.md §8: loads a scene, plans the frame
-//! (`layered_ao::plan`), peels the scene into a multi-layer G-buffer on the GPU, computes
-//! ambient occlusion from it at full or dual resolution, and with `--reference N` ray-traces the
-//! ground truth on the CPU and reports the error against it. Writes the AO image, the depth
-//! layers, the frame plan and the metrics. With `--frames N > 1` it renders N frames along a
-//! camera path with temporal filtering instead (`sequence.rs`).
+//! Renders one configuration: loads a scene, plans the frame (`layered_ao::plan`), peels the
+//! scene into a multi-layer G-buffer on the GPU and computes ambient occlusion from it at full
+//! or dual resolution (one `AoPipeline`), and with `--reference N` ray-traces the ground truth
+//! on the CPU and reports the error against it. Writes the AO image, the depth layers, the
+//! frame plan and the metrics. With `--frames N > 1` it renders N frames along a camera path
+//! with temporal filtering instead (`sequence.rs`).
 //!
 //! `cargo run --release --example render -- [flags]` (`--help` lists them).
 //!
-//! - Timing (DESIGN §10) of a single frame: the peel and the AO work are measured separately,
+//! - Timing of a single frame: the peel and the AO work are measured separately,
 //!   each as the median GPU time of [`TIMED_FRAMES`] runs after [`WARMUP_FRAMES`] warm-up runs
 //!   (`layered_ao::timing::measure`); `timings_ms.total` is their sum.
 //! - Radius: `--radius R`, else a built-in scene's own radius, else (a glTF file)
@@ -22,23 +22,30 @@
 //!   both, and `--print-plan` prints both.
 //! - `--frames N > 1`: every frame is planned from the previous one, its noise is rotated
 //!   (`AoSettings::frame_index`), and it is timed once; `frames.csv` lists the frames.
+//! - `metrics.json` records the flags under `config`; `--config metrics.json` runs that
+//!   configuration again, with any flag given beside it overriding the saved one.
 //! - Exit status: 0 success, 1 failure while rendering (validation messages included), 2 bad
 //!   command line.
 
 mod cli;
+#[path = "../common/mod.rs"]
+mod common;
 mod error;
 mod output;
 mod path;
+mod records;
 mod sequence;
 mod setup;
 mod truth;
 
-use cli::{Command, Options};
+use cli::Options;
+use common::files::{write_csv, write_json};
+use common::Provenance;
 use error::RenderError;
 use layered_ao::ao::AoSettings;
 use layered_ao::camera::Camera;
 use layered_ao::peel::{GBufferView, GpuMesh, LayerData, PeelSettings, VertexLayout};
-use layered_ao::pipeline::{AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Resolution, Source};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Source};
 use layered_ao::plan::FramePlan;
 use layered_ao::timing::{median, TIMED_FRAMES, WARMUP_FRAMES};
 use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
@@ -48,26 +55,20 @@ use setup::{RadiusSource, Setup};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let command = match cli::parse(std::env::args_os().skip(1)) {
-        Ok(c) => c,
+    let options = match cli::parse(std::env::args_os()) {
+        Ok(o) => o,
         Err(e) => {
-            let e = RenderError::from(e);
-            warn(&e.to_string());
-            return e.exit_code();
+            // Help and version on stdout with status 0, mistakes on stderr with status 2.
+            let _ = e.print();
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
         }
     };
-    match command {
-        Command::Help => {
-            say(cli::USAGE);
-            ExitCode::SUCCESS
+    match run(&options) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            warn(&e.to_string());
+            e.exit_code()
         }
-        Command::Run(options) => match run(&options) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                warn(&e.to_string());
-                e.exit_code()
-            }
-        },
     }
 }
 
@@ -93,7 +94,8 @@ pub struct AoConfig {
 
 /// Everything measured by one run, for the plan and metrics files.
 pub struct Measured {
-    pub device: String,
+    /// Crate version, commit, device, driver and date.
+    pub provenance: Provenance,
     /// GPU time of the whole peel, milliseconds: the median over the timed frames.
     pub gbuffer_ms: f64,
     /// GPU time of the AO work (kernel, or dual's downsample + both terms + upsample),
@@ -115,7 +117,8 @@ pub struct Measured {
 fn refuse_unavailable(options: &Options) -> Result<(), RenderError> {
     if options.ao.reference_rays > 0 && !cfg!(feature = "reference") {
         return Err(RenderError::usage(
-            "--reference needs the crate's `reference` feature, which this build leaves out".into(),
+            "--reference",
+            "needs the crate's `reference` feature, which this build leaves out".into(),
         ));
     }
     Ok(())
@@ -149,27 +152,27 @@ fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
             layout: VertexLayout::CRATE,
         },
         ao: config.settings,
-        resolution: match options.ao.resolution {
-            cli::Resolution::Full => Resolution::Full,
-            cli::Resolution::Dual => Resolution::dual(),
-        },
+        resolution: options.ao.resolution.resolution(),
         temporal: options.ao.temporal.filter(|_| options.ao.frames > 1),
         output: OutputDesc::Own,
         frames_in_flight: 1,
     }
 }
 
-/// The plan's bytes against what the pipeline allocated (they differ only on a driver that
-/// pads images).
+/// The plan's bytes against what the pipeline allocated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BytesCheck {
     pub planned: u64,
     pub allocated: u64,
 }
 
+/// How far the allocation may exceed the plan: every allocation is rounded up to its alignment
+/// (on lavapipe a 1x1 placeholder image takes 256 bytes), which adds up to less than a page.
+const ALLOCATION_ROUNDING_BYTES: u64 = 4096;
+
 impl BytesCheck {
     pub fn matches(&self) -> bool {
-        self.planned == self.allocated
+        self.allocated >= self.planned && self.allocated - self.planned < ALLOCATION_ROUNDING_BYTES
     }
 
     /// The warning to print when they differ.
@@ -232,7 +235,11 @@ pub fn mesh_frame<'a>(
 pub fn stage_times(timer: &GpuTimer) -> Result<(f64, f64, Option<f64>), RenderError> {
     let times = timer.read()?;
     let get = |name: &str| times.iter().find(|t| t.name == name).map(|t| t.ms);
-    Ok((get("gbuffer").unwrap_or(0.0), get("ao").unwrap_or(0.0), get("temporal")))
+    Ok((
+        get("gbuffer").unwrap_or(0.0),
+        get("ao").unwrap_or(0.0),
+        get("temporal"),
+    ))
 }
 
 /// What the GPU part of a run produced, single frame or sequence.
@@ -277,7 +284,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
     })?;
     // Kept past the context's drop: objects leaked at device destruction are reported then.
     let monitor = gpu.validation();
-    let device = gpu.device_name().to_string();
+    let provenance = Provenance::new(&gpu);
     let mut rendered = if options.ao.frames > 1 {
         let s = sequence::render(&gpu, &setup, options, &desc)?;
         let camera = s.frames.last().map_or(setup.camera, |f| f.camera);
@@ -316,16 +323,15 @@ fn run(options: &Options) -> Result<(), RenderError> {
             check,
         ));
     }
-    let plan = output::plan_json(
+    let plan = records::PlanFile::new(
         &setup,
         options,
         &config,
-        &first_plan,
-        &rendered.next_plan,
+        (&first_plan, &rendered.next_plan),
         g,
         check,
     );
-    output::write_text(&dir.join("plan.json"), &plan.to_pretty())?;
+    write_json(&dir.join("plan.json"), &plan)?;
     let layers_used = g.layers_used();
     let coverage_px = g.coverage_px.clone();
     drop(rendered.gbuffer);
@@ -345,16 +351,14 @@ fn run(options: &Options) -> Result<(), RenderError> {
         None => output::remove_stale_files(dir, &output::REFERENCE_FILES)?,
     }
     if rendered.frames.is_empty() {
-        output::remove_stale_files(dir, &[output::FRAMES_CSV])?;
+        output::remove_stale_files(dir, &[records::FRAMES_CSV])?;
     } else {
-        output::write_text(
-            &dir.join(output::FRAMES_CSV),
-            &output::frames_csv(&rendered.frames),
-        )?;
+        let rows = rendered.frames.iter().map(records::FrameRecord::of);
+        write_csv(&dir.join(records::FRAMES_CSV), rows)?;
         files_written += 1;
     }
     let measured = Measured {
-        device,
+        provenance,
         gbuffer_ms: rendered.gbuffer_ms,
         ao_ms: rendered.ao_ms,
         temporal_ms: rendered.temporal_ms,
@@ -363,15 +367,15 @@ fn run(options: &Options) -> Result<(), RenderError> {
         coverage_px,
         validation_messages,
     };
-    let metrics = output::metrics_json(
-        &setup,
+    let metrics = records::MetricsFile::new(&records::Run {
+        setup: &setup,
         options,
-        &config,
-        &measured,
-        reference.as_ref(),
-        &rendered.frames,
-    );
-    output::write_text(&dir.join("metrics.json"), &metrics.to_pretty())?;
+        config: &config,
+        measured: &measured,
+        reference: reference.as_ref(),
+        frames: &rendered.frames,
+    });
+    write_json(&dir.join("metrics.json"), &metrics)?;
     files_written += 2;
     say(&output::summary(
         &setup,

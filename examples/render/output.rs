@@ -1,21 +1,17 @@
-//! What the example writes: the AO image (EXR + PNG preview), the reference and error heat map,
-//! the depth layers (EXR + PNG preview), the layer-0 normal preview, `plan.json` (the library's
-//! frame plans with the measured coverage), `metrics.json`, `frames.csv` of a multi-frame run,
-//! the printed plan and summary, and the optional glTF export.
+//! What the example writes besides its data files (`records.rs`): the AO image (EXR + PNG
+//! preview), the reference and error heat map, the depth layers (EXR + PNG preview), the
+//! layer-0 normal preview, the printed plan and summary, and the optional glTF export.
 
 use crate::cli::{CameraPath, Options};
 use crate::error::RenderError;
 use crate::sequence::FrameRun;
-use crate::setup::{projection_info, Setup};
+use crate::setup::Setup;
 use crate::{AoConfig, BytesCheck, Measured, Peeled};
 use layered_ao::image_io::{
     is_empty_depth, write_exr_gray_f32, write_png_depth_preview, write_png_gray8, write_png_rgba8,
 };
-use layered_ao::json::Json;
-use layered_ao::peel;
 use layered_ao::plan::FramePlan;
 use layered_ao::scene::{gltf_io, FlatMesh};
-use layered_ao::temporal::TemporalSettings;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -23,19 +19,10 @@ use std::path::Path;
 const NORMAL_PREVIEW: &str = "normal_layer0.png";
 /// The files only a `--reference` run writes.
 pub const REFERENCE_FILES: [&str; 2] = ["reference.exr", "error.png"];
-/// The per-frame table of a `--frames N > 1` run.
-pub const FRAMES_CSV: &str = "frames.csv";
 
 /// What [`write_layers`] did.
 pub struct Written {
     pub files_written: usize,
-}
-
-pub fn write_text(path: &Path, text: &str) -> Result<(), RenderError> {
-    std::fs::write(path, text).map_err(|source| RenderError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
 }
 
 /// Writes `depth_layer{k}.exr` and `.png` for every layer used and, when the G-buffer has
@@ -146,10 +133,10 @@ pub fn export_geometry(flat: &FlatMesh, path: &Path) -> Result<(), RenderError> 
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("gltf"))
     {
-        return Err(RenderError::usage(format!(
-            "--export-gltf {}: the export is binary glTF; use a .glb name",
-            path.display()
-        )));
+        return Err(RenderError::usage(
+            "--export-gltf",
+            format!("{}: the export is binary glTF; use a .glb name", path.display()),
+        ));
     }
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|source| RenderError::Io {
@@ -161,18 +148,6 @@ pub fn export_geometry(flat: &FlatMesh, path: &Path) -> Result<(), RenderError> 
     Ok(())
 }
 
-fn projection_json(setup: &Setup) -> Json {
-    let p = projection_info(&setup.camera);
-    let opt = |v: Option<f32>| v.map_or(Json::Null, Json::f32);
-    Json::object([
-        ("kind", Json::str(p.kind.name())),
-        ("fov_y_deg", opt(p.fov_y_deg)),
-        ("near", Json::f32(p.near)),
-        ("far", opt(p.far)),
-        ("ortho_height", opt(p.ortho_height)),
-    ])
-}
-
 fn pixels(g: &Peeled) -> u64 {
     u64::from(g.width) * u64::from(g.height)
 }
@@ -180,123 +155,13 @@ fn pixels(g: &Peeled) -> u64 {
 /// How the GPU times were taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Timing {
-    /// One frame: the median of `frames_timed` runs after `warmup_frames` (DESIGN §10).
+    /// One frame: the median of `frames_timed` runs after `warmup_frames`.
     Median {
         frames_timed: usize,
         warmup_frames: usize,
     },
     /// A sequence: every frame timed once; the reported times are the medians over the frames.
     PerFrame { frames: u32 },
-}
-
-impl Timing {
-    fn name(self) -> &'static str {
-        match self {
-            Timing::Median { .. } => "median",
-            Timing::PerFrame { .. } => "per frame",
-        }
-    }
-
-    fn frames_timed(self) -> u64 {
-        match self {
-            Timing::Median { frames_timed, .. } => frames_timed as u64,
-            Timing::PerFrame { frames } => u64::from(frames),
-        }
-    }
-
-    fn warmup_frames(self) -> u64 {
-        match self {
-            Timing::Median { warmup_frames, .. } => warmup_frames as u64,
-            // The moving camera's frames are the measurement; none is thrown away.
-            Timing::PerFrame { .. } => 0,
-        }
-    }
-}
-
-fn path_json(options: &Options) -> Json {
-    if options.ao.frames <= 1 {
-        return Json::Null;
-    }
-    let path = options.ao.path;
-    let amount = match path {
-        CameraPath::Orbit { total_deg } => ("total_deg", Json::f32(total_deg)),
-        CameraPath::Dolly { fraction } => ("fraction", Json::f32(fraction)),
-    };
-    Json::object([("kind", Json::str(path.name())), amount])
-}
-
-fn temporal_json(t: Option<TemporalSettings>) -> Json {
-    t.map_or(Json::Null, |t| {
-        Json::object([
-            ("history_weight", Json::f32(t.history_weight)),
-            ("depth_tolerance", Json::f32(t.depth_tolerance)),
-            ("normal_min_cos", Json::f32(t.normal_min_cos)),
-        ])
-    })
-}
-
-/// The measured coverage of the (last) peel: every peeled layer, the empty probe included.
-fn coverage_json(g: &Peeled, frame: u32) -> Json {
-    let used = g.layers_used();
-    let total_px = pixels(g);
-    let layers = g
-        .coverage_px
-        .iter()
-        .enumerate()
-        .map(|(k, &c)| {
-            Json::object([
-                ("index", Json::uint(k as u64)),
-                ("coverage_px", Json::uint(c)),
-                ("coverage_fraction", Json::Num(c as f64 / total_px as f64)),
-                ("kept", Json::Bool(k < used as usize)),
-            ])
-        })
-        .collect();
-    Json::object([
-        ("frame", Json::uint(frame)),
-        ("layers_used", Json::uint(used)),
-        (
-            "empty_probe_peeled",
-            Json::Bool(g.coverage_px.len() > used as usize),
-        ),
-        ("layers", Json::Array(layers)),
-    ])
-}
-
-/// `plan.json`: what was asked (the flags that are not part of the library's request), the
-/// library's plan of the first frame (made before anything was allocated) and of the frame
-/// after the last (made from the layers its peel found), the measured coverage, and the
-/// G-buffer bytes the peel allocated against the plan's.
-pub fn plan_json(
-    setup: &Setup,
-    options: &Options,
-    config: &AoConfig,
-    first: &FramePlan,
-    next: &FramePlan,
-    g: &Peeled,
-    check: BytesCheck,
-) -> Json {
-    Json::object([
-        ("scene", Json::str(&setup.scene_name)),
-        ("width", Json::uint(g.width)),
-        ("height", Json::uint(g.height)),
-        ("projection", projection_json(setup)),
-        (
-            "request",
-            Json::object([
-                ("layers_requested", Json::uint(options.layers)),
-                ("radius_source", Json::str(config.radius_source.name())),
-                ("relative_epsilon", Json::f32(peel::RELATIVE_EPSILON)),
-                ("frames", Json::uint(options.ao.frames)),
-                ("camera_path", path_json(options)),
-            ]),
-        ),
-        ("first_frame", first.to_json()),
-        ("next_frame", next.to_json()),
-        ("coverage", coverage_json(g, options.ao.frames - 1)),
-        ("gbuffer_allocated_bytes", Json::uint(check.allocated)),
-        ("gbuffer_bytes_match_plan", Json::Bool(check.matches())),
-    ])
 }
 
 /// `--print-plan`: the library's plan of the first frame, the coverage the (last) peel found,
@@ -327,7 +192,7 @@ pub fn plan_text(
         let what = if k < used as usize {
             "kept"
         } else {
-            "empty: peeling stops here; freed"
+            "empty: the probe that notices a new layer"
         };
         let _ = writeln!(s, "  layer {k}: {c:>9} px covered ({percent:5.1}%)  {what}");
     }
@@ -335,7 +200,7 @@ pub fn plan_text(
         None => {
             let _ = writeln!(
                 s,
-                "G-buffer allocated: {} bytes, as the next frame's plan counts",
+                "allocated: {} bytes, as the next frame's plan counts (with allocation rounding)",
                 check.allocated
             );
         }
@@ -390,184 +255,13 @@ pub struct FrameErrors {
 }
 
 impl FrameErrors {
-    fn filtered_rmse(&self) -> Option<f64> {
+    pub fn filtered_rmse(&self) -> Option<f64> {
         self.filtered.map(|f| f.rmse)
     }
 
-    fn filtered_edge_rmse(&self) -> Option<f64> {
+    pub fn filtered_edge_rmse(&self) -> Option<f64> {
         self.filtered.and_then(|f| f.edge_rmse)
     }
-}
-
-fn opt_num(v: Option<f64>) -> Json {
-    v.map_or(Json::Null, Json::Num)
-}
-
-fn frames_json(frames: &[FrameRun]) -> Json {
-    Json::Array(
-        frames
-            .iter()
-            .map(|f| {
-                let e = f.errors.as_ref();
-                let eye = f.camera.eye();
-                Json::object([
-                    ("frame", Json::uint(f.frame)),
-                    (
-                        "eye",
-                        Json::Array(vec![Json::f32(eye.x), Json::f32(eye.y), Json::f32(eye.z)]),
-                    ),
-                    ("layers_planned", Json::uint(f.layers_planned)),
-                    ("layers_used", Json::uint(f.layers_used)),
-                    ("gbuffer_ms", Json::Num(f.gbuffer_ms)),
-                    ("ao_ms", Json::Num(f.ao_ms)),
-                    ("temporal_ms", opt_num(f.temporal_ms)),
-                    ("rmse_unfiltered", opt_num(e.map(|e| e.unfiltered.rmse))),
-                    ("rmse_filtered", opt_num(e.and_then(FrameErrors::filtered_rmse))),
-                    (
-                        "edge_rmse_unfiltered",
-                        opt_num(e.and_then(|e| e.unfiltered.edge_rmse)),
-                    ),
-                    (
-                        "edge_rmse_filtered",
-                        opt_num(e.and_then(FrameErrors::filtered_edge_rmse)),
-                    ),
-                    (
-                        "reference_mean_stderr",
-                        e.map_or(Json::Null, |e| Json::f32(e.mean_stderr)),
-                    ),
-                    ("reference_cache", e.map_or(Json::Null, |e| Json::str(&e.cache))),
-                ])
-            })
-            .collect(),
-    )
-}
-
-/// `frames.csv`: one row per frame; error columns are empty without `--reference`, the
-/// filtered ones and `temporal_ms` also with `--no-temporal`.
-pub fn frames_csv(frames: &[FrameRun]) -> String {
-    let cell = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
-    let mut s = String::from(
-        "frame,rmse_unfiltered,rmse_filtered,edge_rmse_unfiltered,edge_rmse_filtered,ao_ms,temporal_ms\n",
-    );
-    for f in frames {
-        let e = f.errors.as_ref();
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{}",
-            f.frame,
-            cell(e.map(|e| e.unfiltered.rmse)),
-            cell(e.and_then(FrameErrors::filtered_rmse)),
-            cell(e.and_then(|e| e.unfiltered.edge_rmse)),
-            cell(e.and_then(FrameErrors::filtered_edge_rmse)),
-            f.ao_ms,
-            cell(f.temporal_ms),
-        );
-    }
-    s
-}
-
-/// `metrics.json`: the fields of DESIGN §8, and a few more that say how they were obtained.
-/// For a sequence, `error` is the last frame's result (`ao.exr`: filtered unless
-/// `--no-temporal`) and `frames` lists every frame.
-pub fn metrics_json(
-    setup: &Setup,
-    options: &Options,
-    config: &AoConfig,
-    measured: &Measured,
-    reference: Option<&ReferenceSummary>,
-    frames: &[FrameRun],
-) -> Json {
-    let s = &config.settings;
-    let mut timings = vec![
-        ("gbuffer", Json::Num(measured.gbuffer_ms)),
-        ("ao", Json::Num(measured.ao_ms)),
-    ];
-    if let Some(t) = measured.temporal_ms {
-        timings.push(("temporal", Json::Num(t)));
-    }
-    // The sum of the parts' medians (they are measured separately, DESIGN §10).
-    let total_ms = measured.gbuffer_ms + measured.ao_ms + measured.temporal_ms.unwrap_or(0.0);
-    timings.push(("total", Json::Num(total_ms)));
-    let mut fields = vec![
-        ("scene", Json::str(&setup.scene_name)),
-        ("width", Json::uint(options.width_px)),
-        ("height", Json::uint(options.height_px)),
-        ("method", Json::str(s.method.name())),
-        ("preset", Json::str(s.preset.name())),
-        ("layers_requested", Json::uint(options.layers)),
-        ("layers_used", Json::uint(measured.layers_used)),
-        ("resolution", Json::str(options.ao.resolution.name())),
-        ("radius", Json::f32(s.radius)),
-        ("radius_source", Json::str(config.radius_source.name())),
-        (
-            "projection",
-            Json::str(projection_info(&setup.camera).kind.name()),
-        ),
-        // The clip planes actually used (far: null for an infinite projection).
-        ("near", Json::f32(projection_info(&setup.camera).near)),
-        (
-            "far",
-            projection_info(&setup.camera).far.map_or(Json::Null, Json::f32),
-        ),
-        ("min_separation", Json::f32(options.min_separation)),
-        (
-            "coverage_px",
-            Json::Array(measured.coverage_px.iter().map(|&c| Json::uint(c)).collect()),
-        ),
-        ("device", Json::str(&measured.device)),
-        ("timings_ms", Json::object(timings)),
-        ("timing", Json::str(measured.timing.name())),
-        ("frames_timed", Json::uint(measured.timing.frames_timed())),
-        ("warmup_frames", Json::uint(measured.timing.warmup_frames())),
-        ("frames_rendered", Json::uint(options.ao.frames)),
-        ("camera_path", path_json(options)),
-        ("temporal", temporal_json(options.ao.temporal)),
-        (
-            "validation_messages",
-            measured.validation_messages.map_or(Json::Null, Json::uint),
-        ),
-    ];
-    if let Some(r) = reference {
-        fields.push((
-            "reference",
-            Json::object([
-                ("rays_per_pixel", Json::uint(r.rays_per_pixel)),
-                ("mean_stderr", Json::f32(r.mean_stderr)),
-                ("rays_per_second", Json::Num(r.rays_per_second)),
-                ("seconds", Json::Num(r.seconds)),
-                ("cache", Json::str(&r.cache)),
-            ]),
-        ));
-        let error_of = match (frames.is_empty(), options.ao.temporal.is_some()) {
-            (true, _) => "the frame",
-            (false, true) => "the last frame, filtered",
-            (false, false) => "the last frame, unfiltered (--no-temporal)",
-        };
-        fields.push((
-            "error",
-            Json::object([
-                ("of", Json::str(error_of)),
-                ("rmse", Json::Num(r.rmse)),
-                ("mae", Json::Num(r.mae)),
-                ("bias", Json::Num(r.bias)),
-                // +inf (an exact match) prints as null.
-                ("psnr", Json::Num(r.psnr)),
-                ("p95", Json::Num(r.p95)),
-                ("edge_rmse", opt_num(r.edge_rmse)),
-                ("pixels", Json::uint(r.pixels as u64)),
-                ("edge_pixels", Json::uint(r.edge_pixels as u64)),
-                ("heatmap_scale", Json::f32(r.heatmap_scale)),
-                (
-                    "noise_floor_warning",
-                    r.noise_floor_warning.as_ref().map_or(Json::Null, Json::str),
-                ),
-            ]),
-        ));
-    }
-    if !frames.is_empty() {
-        fields.push(("frames", frames_json(frames)));
-    }
-    Json::object(fields)
 }
 
 /// The mean of the values that are there; `None` when none is.
@@ -615,7 +309,7 @@ pub fn summary(
                 m.gbuffer_ms,
                 m.ao_ms,
                 m.gbuffer_ms + m.ao_ms,
-                m.device
+                m.provenance.device
             );
         }
         Timing::PerFrame { frames: n } => {
@@ -638,7 +332,7 @@ pub fn summary(
                 m.gbuffer_ms,
                 m.ao_ms,
                 m.gbuffer_ms + m.ao_ms + m.temporal_ms.unwrap_or(0.0),
-                m.device
+                m.provenance.device
             );
         }
     }
@@ -710,185 +404,14 @@ pub fn summary(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cli::CameraArgs;
-    use crate::output::ErrorPair;
-    use crate::sequence::FrameRun;
-    use layered_ao::ao::{AoMethod, AoSettings, Preset};
-
-    fn measured() -> Measured {
-        Measured {
-            device: "test device".into(),
-            gbuffer_ms: 1.5,
-            ao_ms: 2.25,
-            temporal_ms: None,
-            timing: Timing::Median {
-                frames_timed: 20,
-                warmup_frames: 3,
-            },
-            layers_used: 2,
-            coverage_px: vec![10, 5, 0],
-            validation_messages: Some(0),
-        }
-    }
-
-    fn keys(j: &Json) -> Vec<&str> {
-        match j {
-            Json::Object(fields) => fields.iter().map(|(k, _)| k.as_str()).collect(),
-            _ => Vec::new(),
-        }
-    }
-
-    fn field<'a>(j: &'a Json, key: &str) -> Option<&'a Json> {
-        match j {
-            Json::Object(fields) => fields.iter().find(|(k, _)| k == key).map(|(_, v)| v),
-            _ => None,
-        }
-    }
-
-    fn config() -> AoConfig {
-        AoConfig {
-            settings: AoSettings::new(AoMethod::Ssao, Preset::Low, 0.8),
-            radius_source: crate::setup::RadiusSource::Scene,
-        }
-    }
-
-    #[test]
-    fn metrics_hold_the_design_fields() {
-        let setup = crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0).unwrap();
-        let mut options = Options::default();
-        options.ao.resolution = crate::cli::Resolution::Dual;
-        let config = config();
-        let plain = metrics_json(&setup, &options, &config, &measured(), None, &[]);
-        for key in [
-            "scene",
-            "width",
-            "height",
-            "method",
-            "preset",
-            "layers_requested",
-            "layers_used",
-            "resolution",
-            "radius",
-            "near",
-            "far",
-            "device",
-            "timings_ms",
-            "frames_timed",
-            "validation_messages",
-        ] {
-            assert!(keys(&plain).contains(&key), "{key} missing");
-        }
-        assert!(field(&plain, "reference").is_none() && field(&plain, "error").is_none());
-        assert!(field(&plain, "frames").is_none(), "one frame has no frames array");
-        assert_eq!(field(&plain, "timing"), Some(&Json::str("median")));
-        let timings = field(&plain, "timings_ms").unwrap();
-        assert_eq!(keys(timings), ["gbuffer", "ao", "total"]);
-        assert_eq!(field(timings, "total"), Some(&Json::Num(3.75)));
-        assert_eq!(field(&plain, "method"), Some(&Json::str("ssao")));
-        assert_eq!(field(&plain, "resolution"), Some(&Json::str("dual")));
-        // halo's own camera keeps its own planes.
-        assert_eq!(field(&plain, "near"), Some(&Json::f32(2.0)));
-        assert_eq!(field(&plain, "far"), Some(&Json::f32(12.0)));
-
-        let summary = ReferenceSummary {
-            rays_per_pixel: 64,
-            mean_stderr: 0.01,
-            rays_per_second: 1e6,
-            seconds: 2.0,
-            cache: "hit".into(),
-            rmse: 0.05,
-            mae: 0.02,
-            bias: -0.01,
-            psnr: 26.0,
-            p95: 0.1,
-            edge_rmse: None,
-            pixels: 15,
-            edge_pixels: 0,
-            heatmap_scale: 0.25,
-            noise_floor_warning: None,
-        };
-        let with = metrics_json(&setup, &options, &config, &measured(), Some(&summary), &[]);
-        let reference = field(&with, "reference").unwrap();
-        for key in ["rays_per_pixel", "mean_stderr", "rays_per_second"] {
-            assert!(keys(reference).contains(&key), "reference.{key} missing");
-        }
-        let error = field(&with, "error").unwrap();
-        for key in ["rmse", "mae", "bias", "psnr", "p95", "edge_rmse", "heatmap_scale"] {
-            assert!(keys(error).contains(&key), "error.{key} missing");
-        }
-        // An empty edge band is null, not a made-up number.
-        assert_eq!(field(error, "edge_rmse"), Some(&Json::Null));
-    }
-
-    fn frame_run(frame: u32, errors: Option<FrameErrors>) -> FrameRun {
-        FrameRun {
-            frame,
-            camera: crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0)
-                .unwrap()
-                .camera,
-            layers_planned: 3,
-            layers_used: 2,
-            gbuffer_ms: 1.0,
-            ao_ms: 0.5,
-            temporal_ms: Some(0.25),
-            images: None,
-            errors,
-        }
-    }
-
-    #[test]
-    fn a_sequence_reports_every_frame_timed_once() {
-        let setup = crate::setup::load("halo", &CameraArgs::default(), 4.0 / 3.0).unwrap();
-        let mut options = Options::default();
-        options.ao.frames = 2;
-        options.ao.temporal = Some(TemporalSettings::default());
-        let errors = FrameErrors {
-            unfiltered: ErrorPair {
-                rmse: 0.1,
-                edge_rmse: Some(0.2),
-            },
-            filtered: Some(ErrorPair {
-                rmse: 0.05,
-                edge_rmse: None,
-            }),
-            mean_stderr: 0.01,
-            cache: "hit".into(),
-        };
-        let frames = [frame_run(0, Some(errors)), frame_run(1, None)];
-        let mut m = measured();
-        m.timing = Timing::PerFrame { frames: 2 };
-        m.temporal_ms = Some(0.25);
-        let j = metrics_json(&setup, &options, &config(), &m, None, &frames);
-        assert_eq!(field(&j, "timing"), Some(&Json::str("per frame")));
-        assert_eq!(field(&j, "frames_timed"), Some(&Json::uint(2u32)));
-        let timings = field(&j, "timings_ms").unwrap();
-        assert_eq!(keys(timings), ["gbuffer", "ao", "temporal", "total"]);
-        let Some(Json::Array(list)) = field(&j, "frames") else {
-            panic!("no frames array")
-        };
-        assert_eq!(list.len(), 2);
-        assert_eq!(field(&list[0], "rmse_filtered"), Some(&Json::Num(0.05)));
-        assert_eq!(field(&list[0], "edge_rmse_filtered"), Some(&Json::Null));
-        assert_eq!(field(&list[1], "rmse_unfiltered"), Some(&Json::Null));
-        let csv = frames_csv(&frames);
-        let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(
-            lines[0],
-            "frame,rmse_unfiltered,rmse_filtered,edge_rmse_unfiltered,edge_rmse_filtered,ao_ms,temporal_ms"
-        );
-        assert_eq!(lines[1], "0,0.1,0.05,0.2,,0.5,0.25");
-        assert_eq!(lines[2], "1,,,,,0.5,0.25");
-    }
 
     #[test]
     fn stale_files_go_and_missing_ones_are_fine() {
-        let dir = std::env::temp_dir().join(format!("render-stale-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(dir.join("error.png"), b"old").unwrap();
-        std::fs::write(dir.join("keep.txt"), b"mine").unwrap();
-        remove_stale_files(&dir, &REFERENCE_FILES).unwrap();
-        assert!(!dir.join("error.png").exists());
-        assert!(dir.join("keep.txt").exists());
-        let _ = std::fs::remove_dir_all(&dir);
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("error.png"), b"old").unwrap();
+        std::fs::write(dir.path().join("keep.txt"), b"mine").unwrap();
+        remove_stale_files(dir.path(), &REFERENCE_FILES).unwrap();
+        assert!(!dir.path().join("error.png").exists());
+        assert!(dir.path().join("keep.txt").exists());
     }
 }

@@ -60,7 +60,12 @@ pub struct Sequence {
     pub check: BytesCheck,
 }
 
-pub fn render(gpu: &Gpu, setup: &Setup, options: &Options, desc: &PipelineDesc) -> Result<Sequence, RenderError> {
+pub fn render(
+    gpu: &Gpu,
+    setup: &Setup,
+    options: &Options,
+    desc: &PipelineDesc,
+) -> Result<Sequence, RenderError> {
     let count = options.ao.frames;
     let track = CameraTrack {
         base: setup.camera,
@@ -114,9 +119,10 @@ pub fn render(gpu: &Gpu, setup: &Setup, options: &Options, desc: &PipelineDesc) 
     }
     if frames.is_empty() {
         // The parser accepts no count below 1.
-        return Err(RenderError::usage(format!(
-            "--frames {count}: no frame to render"
-        )));
+        return Err(RenderError::usage(
+            "--frames",
+            format!("{count}: no frame to render"),
+        ));
     }
     let coverage = pipeline.coverage_px().unwrap_or_default().to_vec();
     let gbuffer = Peeled::read(gpu, &pipeline.gbuffer(), &coverage)?;

@@ -92,10 +92,13 @@ pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Se
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
         if !is_gltf && !path.exists() {
-            return Err(RenderError::usage(format!(
-                "--scene {scene_arg:?}: neither a built-in scene ({}) nor a .gltf/.glb file",
-                BUILTIN_NAMES.join(", ")
-            )));
+            return Err(RenderError::usage(
+                "--scene",
+                format!(
+                    "{scene_arg:?}: neither a built-in scene ({}) nor a .gltf/.glb file",
+                    BUILTIN_NAMES.join(", ")
+                ),
+            ));
         }
         let loaded = gltf_io::load_gltf(path)?;
         for w in &loaded.warnings {
@@ -205,15 +208,19 @@ pub fn apply_overrides(
         let up = args.up.unwrap_or(up0);
         let dir = target - eye;
         if dir.length() <= 1e-6 * eye.length().max(1.0) {
-            return Err(RenderError::usage(format!(
-                "the eye {eye} and the target {target} coincide"
-            )));
+            return Err(RenderError::usage(
+                "--eye",
+                format!("{eye} and the target {target} coincide"),
+            ));
         }
         if up.length() == 0.0 || dir.normalize().cross(up.normalize()).length() < MIN_UP_SINE {
-            return Err(RenderError::usage(format!(
-                "--up {up} is zero or parallel to the view direction {}",
-                dir.normalize()
-            )));
+            return Err(RenderError::usage(
+                "--up",
+                format!(
+                    "{up} is zero or parallel to the view direction {}",
+                    dir.normalize()
+                ),
+            ));
         }
         layered_ao::camera::look_at(eye, target, up)
     };
@@ -298,14 +305,16 @@ pub fn apply_overrides(
     let projection = match depth_mode {
         Some(depth) => {
             if near <= 0.0 {
-                return Err(RenderError::usage(format!(
-                    "--near {near}: a perspective projection needs near > 0"
-                )));
+                return Err(RenderError::usage(
+                    "--near",
+                    format!("{near}: a perspective projection needs near > 0"),
+                ));
             }
             if depth != DepthMode::ReversedInfinite && far <= near {
-                return Err(RenderError::usage(format!(
-                    "--far {far} must be greater than --near {near}"
-                )));
+                return Err(RenderError::usage(
+                    "--far",
+                    format!("{far} must be greater than --near {near}"),
+                ));
             }
             Projection::Perspective {
                 fov_y_rad,
@@ -316,9 +325,10 @@ pub fn apply_overrides(
         }
         None => {
             if far <= near {
-                return Err(RenderError::usage(format!(
-                    "--far {far} must be greater than --near {near}"
-                )));
+                return Err(RenderError::usage(
+                    "--far",
+                    format!("{far} must be greater than --near {near}"),
+                ));
             }
             // The default frames what the perspective view shows at the target distance, so
             // switching projection keeps the subject the same size.
@@ -326,9 +336,10 @@ pub fn apply_overrides(
                 .ortho_height
                 .unwrap_or(2.0 * target_distance * (0.5 * fov_y_rad).tan());
             if !(height > 0.0 && height.is_finite()) {
-                return Err(RenderError::usage(format!(
-                    "the orthographic height {height} is not usable; give --ortho-height"
-                )));
+                return Err(RenderError::usage(
+                    "--ortho-height",
+                    format!("not given, and the derived height {height} is not usable"),
+                ));
             }
             Projection::Orthographic { height, near, far }
         }
