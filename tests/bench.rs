@@ -1,5 +1,6 @@
 //! `bench --quick` end to end on lavapipe: every output exists, the CSV has one finite row per
-//! configuration, and the pictures are valid PNGs of the expected size. Timings are not checked.
+//! configuration and the JSON the same rows with the run's provenance and configuration, and
+//! the pictures are valid PNGs of the expected size. Timings are not checked.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -29,10 +30,9 @@ fn bench_quick_produces_every_output() {
         .expect("cargo runs");
     assert!(status.success(), "bench --quick failed: {status}");
 
-    let csv = std::fs::read_to_string(out.join("results.csv")).expect("results.csv");
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let mut csv = csv::Reader::from_path(out.join("results.csv")).expect("results.csv");
+    let header: Vec<String> = csv.headers().expect("header").iter().map(String::from).collect();
+    let rows: Vec<csv::StringRecord> = csv.records().map(|r| r.expect("a CSV row")).collect();
     // Quick mode: 2 scenes x 4 methods x 2 presets x 3 layer counts x 2 resolutions.
     assert_eq!(rows.len(), 2 * 4 * 2 * 3 * 2, "one row per configuration");
     for name in [
@@ -47,11 +47,11 @@ fn bench_quick_produces_every_output() {
     ] {
         let col = header
             .iter()
-            .position(|h| *h == name)
+            .position(|h| h == name)
             .unwrap_or_else(|| panic!("column {name}"));
         for r in &rows {
             let v: f64 = r[col].parse().unwrap_or(f64::NAN);
-            assert!(v.is_finite() && v >= 0.0, "{name} = {:?} in {r:?}", r[col]);
+            assert!(v.is_finite() && v >= 0.0, "{name} = {:?} in {r:?}", &r[col]);
         }
     }
     for (file, size) in [
@@ -77,7 +77,16 @@ fn bench_quick_produces_every_output() {
         }
     }
     let json = std::fs::read_to_string(out.join("results.json")).expect("results.json");
-    assert!(json.contains("\"rows\"") && json.contains("\"fetch_floor\""));
+    let json: serde_json::Value = serde_json::from_str(&json).expect("results.json is JSON");
+    let json_rows = json["rows"].as_array().expect("rows");
+    assert_eq!(json_rows.len(), rows.len(), "the JSON has the CSV's rows");
+    // The CSV's columns are the JSON rows' fields.
+    let fields: Vec<&String> = json_rows[0].as_object().expect("a row").keys().collect();
+    assert_eq!(fields, header.iter().collect::<Vec<_>>());
+    for key in ["crate_version", "device", "driver", "date", "frames_timed", "config"] {
+        assert!(json.get(key).is_some(), "results.json has no {key}");
+    }
+    assert_eq!(json["config"]["quick"], true, "the configuration that ran, for --config");
     let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
     assert!(md.contains("## halo") && md.contains("Dual over full"));
     // The summary states both targets from the run's own numbers.

@@ -1,126 +1,114 @@
 //! Writing the benchmark's files: CSV, JSON, the Markdown report with its ratios, the plots and
 //! the contact sheets.
 
-use crate::args::BenchArgs;
+use crate::cli::{BenchArgs, Flags};
+use crate::common::files::{write_csv, write_json};
+use crate::common::Provenance;
 use crate::sweep::{BoxError, Results, Row};
 use layered_ao::ao::{AoMethod, Preset};
-use layered_ao::json::Json;
+use serde::Serialize;
 use std::fmt::Write as _;
-use std::path::Path;
 
 pub fn write_all(args: &BenchArgs, results: &Results) -> Result<(), BoxError> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    write(&args.out.join("results.csv"), &csv(results))?;
-    write(&args.out.join("results.json"), &json(args, results).to_pretty())?;
+    let pareto = pareto_flags(&results.rows);
+    let records = || results.rows.iter().zip(&pareto).map(|(r, &p)| Record::of(r, p));
+    write_csv(&args.out.join("results.csv"), records())?;
+    let file = ResultsFile {
+        provenance: &results.provenance,
+        frames_timed: args.frames,
+        warmup_frames: args.warmup,
+        reference_rays_per_pixel: results.reference_rays,
+        quick: args.quick,
+        validation_messages: results.validation_messages,
+        rows: records().collect(),
+        config: &args.flags,
+    };
+    write_json(&args.out.join("results.json"), &file)?;
     let md = markdown(args, results);
-    write(&args.out.join("results.md"), &md)?;
+    std::fs::write(args.out.join("results.md"), &md)
+        .map_err(|e| format!("cannot write {}: {e}", args.out.join("results.md").display()))?;
     crate::pictures::write_pictures(&args.out, results)?;
     print!("{md}");
     eprintln!("bench: wrote {}", args.out.display());
     Ok(())
 }
 
-fn write(path: &Path, text: &str) -> Result<(), BoxError> {
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()).into())
+/// One configuration's measurement: a row of results.csv and an entry of results.json's
+/// `rows`, so the columns are named once. Times are GPU milliseconds (medians), `edge_rmse` is
+/// empty (null) where the scene has no edge band, `pareto` marks the scene's Pareto front of
+/// total time against RMSE.
+#[derive(Serialize)]
+pub struct Record<'r> {
+    pub scene: &'r str,
+    pub method: AoMethod,
+    pub preset: Preset,
+    pub layers_requested: u32,
+    pub layers_used: u32,
+    pub resolution: &'r str,
+    pub width: u32,
+    pub height: u32,
+    pub directions: u32,
+    pub steps: u32,
+    pub gbuffer_ms: f64,
+    pub ao_ms: f64,
+    pub total_ms: f64,
+    pub floor_ms: f64,
+    pub ao_over_floor: f64,
+    pub memory_bytes: u64,
+    pub rmse: f64,
+    pub mae: f64,
+    pub bias: f64,
+    pub psnr: f64,
+    pub p95: f64,
+    pub edge_rmse: Option<f64>,
+    pub pareto: bool,
 }
 
-const CSV_HEADER: &str =
-    "scene,method,preset,layers_requested,layers_used,resolution,width,height,directions,steps,\
-gbuffer_ms,ao_ms,total_ms,floor_ms,ao_over_floor,memory_bytes,rmse,mae,bias,psnr,p95,edge_rmse,pareto";
-
-fn csv(results: &Results) -> String {
-    let pareto = pareto_flags(&results.rows);
-    let mut out = String::from(CSV_HEADER);
-    out.push('\n');
-    for (r, on_front) in results.rows.iter().zip(pareto) {
+impl<'r> Record<'r> {
+    fn of(r: &'r Row, pareto: bool) -> Self {
         let m = &r.metrics;
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{},{:.6},{:.6},{:.6},{:.3},{:.6},{},{}",
-            r.scene,
-            r.method.name(),
-            r.preset.name(),
-            r.layers_requested,
-            r.layers_used,
-            r.resolution,
-            r.width,
-            r.height,
-            r.directions,
-            r.steps,
-            r.gbuffer_ms,
-            r.ao_ms,
-            r.total_ms(),
-            r.floor_ms,
-            r.ao_ms / r.floor_ms,
-            r.memory_bytes,
-            m.rmse,
-            m.mae,
-            m.bias,
-            m.psnr,
-            m.p95,
-            m.edge_rmse.map_or("".to_string(), |e| format!("{e:.6}")),
-            on_front
-        );
+        Self {
+            scene: &r.scene,
+            method: r.method,
+            preset: r.preset,
+            layers_requested: r.layers_requested,
+            layers_used: r.layers_used,
+            resolution: r.resolution,
+            width: r.width,
+            height: r.height,
+            directions: r.directions,
+            steps: r.steps,
+            gbuffer_ms: r.gbuffer_ms,
+            ao_ms: r.ao_ms,
+            total_ms: r.total_ms(),
+            floor_ms: r.floor_ms,
+            ao_over_floor: r.ao_ms / r.floor_ms,
+            memory_bytes: r.memory_bytes,
+            rmse: m.rmse,
+            mae: m.mae,
+            bias: m.bias,
+            psnr: m.psnr,
+            p95: m.p95,
+            edge_rmse: m.edge_rmse,
+            pareto,
+        }
     }
-    out
 }
 
-fn json(args: &BenchArgs, results: &Results) -> Json {
-    let pareto = pareto_flags(&results.rows);
-    let rows = results
-        .rows
-        .iter()
-        .zip(pareto)
-        .map(|(r, on_front)| {
-            let m = &r.metrics;
-            Json::object([
-                ("scene", Json::str(&r.scene)),
-                ("method", Json::str(r.method.name())),
-                ("preset", Json::str(r.preset.name())),
-                ("layers_requested", Json::uint(r.layers_requested)),
-                ("layers_used", Json::uint(r.layers_used)),
-                ("resolution", Json::str(r.resolution)),
-                ("width", Json::uint(r.width)),
-                ("height", Json::uint(r.height)),
-                ("directions", Json::uint(r.directions)),
-                ("steps", Json::uint(r.steps)),
-                (
-                    "timings_ms",
-                    Json::object([
-                        ("gbuffer", Json::Num(r.gbuffer_ms)),
-                        ("ao", Json::Num(r.ao_ms)),
-                        ("total", Json::Num(r.total_ms())),
-                        ("fetch_floor", Json::Num(r.floor_ms)),
-                    ]),
-                ),
-                ("memory_bytes", Json::uint(r.memory_bytes)),
-                (
-                    "error",
-                    Json::object([
-                        ("rmse", Json::Num(m.rmse)),
-                        ("mae", Json::Num(m.mae)),
-                        ("bias", Json::Num(m.bias)),
-                        ("psnr", Json::Num(m.psnr)),
-                        ("p95", Json::Num(m.p95)),
-                        ("edge_rmse", m.edge_rmse.map_or(Json::Null, Json::Num)),
-                    ]),
-                ),
-                ("pareto", Json::Bool(on_front)),
-            ])
-        })
-        .collect();
-    Json::object([
-        ("device", Json::str(&results.device)),
-        ("frames_timed", Json::uint(args.frames as u64)),
-        ("warmup_frames", Json::uint(args.warmup as u64)),
-        ("reference_rays_per_pixel", Json::uint(results.reference_rays)),
-        ("quick", Json::Bool(args.quick)),
-        (
-            "validation_messages",
-            results.validation_messages.map_or(Json::Null, Json::uint),
-        ),
-        ("rows", Json::Array(rows)),
-    ])
+/// results.json: where the run was made, how it measured, every configuration, and the flags
+/// under `config` (what `--config` reads back).
+#[derive(Serialize)]
+struct ResultsFile<'r> {
+    #[serde(flatten)]
+    provenance: &'r Provenance,
+    frames_timed: usize,
+    warmup_frames: usize,
+    reference_rays_per_pixel: u32,
+    quick: bool,
+    validation_messages: Option<u64>,
+    rows: Vec<Record<'r>>,
+    config: &'r Flags,
 }
 
 /// Pareto front per scene over (total GPU time, RMSE): a configuration is on it when no other
@@ -149,7 +137,7 @@ fn markdown(args: &BenchArgs, results: &Results) -> String {
         "Device: {}. Size {}x{}. GPU times are medians of {} timed frames after {} warm-up frames, from \
          timestamp queries{}. Error is against the ray-traced k_A with {} rays per pixel. `*` marks the \
          Pareto front (per scene, total time vs RMSE).\n",
-        results.device,
+        results.provenance.device,
         args.width,
         args.height,
         args.frames,

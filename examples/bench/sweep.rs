@@ -9,7 +9,8 @@
 //! be recorded into one submission; a peel pipeline's cannot, because each frame's layer count
 //! comes from the coverage of a frame that must have finished.
 
-use crate::args::BenchArgs;
+use crate::cli::BenchArgs;
+use crate::common::Provenance;
 use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
 use layered_ao::ao::floor::{FetchFloor, FloorTargets};
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
@@ -63,7 +64,8 @@ pub struct SceneResult {
 }
 
 pub struct Results {
-    pub device: String,
+    /// Crate version, commit, device, driver and date.
+    pub provenance: Provenance,
     pub rows: Vec<Row>,
     pub scenes: Vec<SceneResult>,
     pub reference_rays: u32,
@@ -149,7 +151,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
     if let Some(p) = progress {
         p.finish_and_clear();
     }
-    let device = gpu.device_name().to_string();
+    let provenance = Provenance::new(&gpu);
     let monitor = gpu.validation();
     drop(sweep);
     drop(gpu);
@@ -161,7 +163,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         }
     }
     Ok(Results {
-        device,
+        provenance,
         rows,
         scenes,
         reference_rays: args.reference_rays,

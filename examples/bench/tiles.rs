@@ -4,7 +4,7 @@
 //! the three variants frame by frame, so that the machine's noise hits them alike. Each variant
 //! is a pipeline on the layers of a peel pipeline (K = 1 or K = 4).
 
-use crate::args::BenchArgs;
+use crate::cli::BenchArgs;
 use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
 use crate::sweep::BoxError;
 use layered_ao::ao::{AoSettings, Preset, TileLists};
@@ -20,6 +20,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
         validation: false,
         device: args.device.clone(),
     })?;
+    let monitor = gpu.validation();
     let scene = plane_with_floating_box();
     let mesh = GpuMesh::upload(&gpu, &scene.scene.flatten())?;
     let (w, h) = (args.width, args.height);
@@ -111,7 +112,12 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
     }
     std::fs::create_dir_all(&args.out)?;
     let path = args.out.join("tiles.md");
-    std::fs::write(&path, md)?;
+    std::fs::write(&path, md).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     eprintln!("bench --tiles: wrote {}", path.display());
+    drop((mesh, gpu));
+    // Counted after the device is gone, so that objects it still held are reported too.
+    if let Some(m) = monitor.filter(|m| m.counts().total() > 0) {
+        return Err(format!("validation reported:\n{}", m.messages().join("\n")).into());
+    }
     Ok(())
 }
