@@ -14,9 +14,14 @@
 //! above the chain's time: each region ends in a barrier).
 //! `--small DxS` and `--large DxS` override the directions x steps of the small-radius
 //! (full-resolution) and large-radius (half-resolution) terms, `--combine min|product`
-//! the combination rule, `--frames N` the timed frames. References are cached under
-//! `--cache DIR` (default `out/reference-cache`).
+//! the combination rule, `--frames N` the timed frames (`--help` lists every flag).
+//! References are cached under `--cache DIR`, shared with render and bench.
 
+#[path = "common/mod.rs"]
+mod common;
+
+use clap::Parser;
+use common::values;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::dual::{Combine, DualSettings};
 use layered_ao::peel::{GBufferView, GpuMesh};
@@ -24,83 +29,104 @@ use layered_ao::pipeline::{AoPipeline, FrameInputs, InputDesc, PipelineDesc, Res
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{compute_reference, error_metrics, CacheKey, ReferenceCache, ReferenceSettings};
 use layered_ao::scene::builtin::builtin;
-use layered_ao::timing::{median, TIMED_FRAMES, WARMUP_FRAMES};
-use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
+use layered_ao::timing::{median, WARMUP_FRAMES};
+use layered_ao::vk::{DeviceChoice, Gpu, GpuOptions, GpuTimer};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 type Error = Box<dyn std::error::Error>;
 
-struct Options {
-    width: u32,
-    height: u32,
-    method: AoMethod,
-    preset: Preset,
-    layers: u32,
-    rays: u32,
-    scenes: Vec<String>,
-    dual: DualSettings,
-    frames: usize,
-    stages: bool,
-    cache: PathBuf,
+/// Dual resolution's combination rule (`--combine`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum CombineName {
+    /// The darker of the two terms.
+    Min,
+    /// Their product: independent visibility factors.
+    Product,
 }
 
-fn parse() -> Result<Options, Error> {
-    let mut o = Options {
-        width: 640,
-        height: 480,
-        method: AoMethod::Hbao,
-        preset: Preset::High,
-        layers: 4,
-        rays: 0,
-        scenes: vec!["cornell".into(), "halo".into()],
-        dual: DualSettings::default(),
-        frames: TIMED_FRAMES,
-        stages: false,
-        cache: PathBuf::from("out/reference-cache"),
-    };
-    let mut args = std::env::args().skip(1);
-    while let Some(flag) = args.next() {
-        if flag == "--stages" {
-            o.stages = true;
-            continue;
+/// Dual resolution against full resolution: GPU time and RMSE ratios per scene, in one run.
+#[derive(Debug, Parser)]
+#[command(name = "dualcost", version)]
+struct Options {
+    /// Image width in pixels (640 x 480: at smaller sizes the downsample and upsample weigh as
+    /// much as the half-resolution work they save)
+    #[arg(long, value_name = "W", default_value_t = 640, value_parser = values::side_px, allow_negative_numbers = true)]
+    width: u32,
+    /// Image height in pixels
+    #[arg(long, value_name = "H", default_value_t = 480, value_parser = values::side_px, allow_negative_numbers = true)]
+    height: u32,
+    /// AO method
+    #[arg(long, default_value = "hbao", value_parser = values::method())]
+    method: AoMethod,
+    /// Quality preset
+    #[arg(long, default_value = "high", value_parser = values::preset())]
+    preset: Preset,
+    /// Layers requested
+    #[arg(long, value_name = "K", default_value_t = 4, value_parser = values::layers, allow_negative_numbers = true)]
+    layers: u32,
+    /// Rays per pixel of the reference; 0 = no RMSE (the reference costs CPU minutes)
+    #[arg(long, value_name = "N", default_value_t = 0, allow_negative_numbers = true)]
+    reference: u32,
+    /// Built-in scenes, comma-separated
+    #[arg(long, value_delimiter = ',', default_value = "cornell,halo", value_parser = values::builtin_scene)]
+    scenes: Vec<String>,
+    /// Timed frames per scene (the median is reported)
+    #[arg(long, value_name = "N", default_value_t = layered_ao::timing::TIMED_FRAMES as u32, value_parser = values::count, allow_negative_numbers = true)]
+    frames: u32,
+    /// Also time every dual pass on its own (`Timing::Passes`)
+    #[arg(long)]
+    stages: bool,
+    /// Directions x steps of the small-radius (full-resolution) term [default: the crate's]
+    #[arg(long, value_name = "DxS", value_parser = values::samples)]
+    small: Option<(u32, u32)>,
+    /// Directions x steps of the large-radius (half-resolution) term [default: the crate's]
+    #[arg(long, value_name = "DxS", value_parser = values::samples)]
+    large: Option<(u32, u32)>,
+    /// How the two terms combine [default: the crate's, chosen by measured error]
+    #[arg(long, value_enum)]
+    combine: Option<CombineName>,
+    /// Reference cache directory (shared with render and bench)
+    #[arg(long, value_name = "DIR", default_value = "out/cache", value_parser = values::path)]
+    cache: PathBuf,
+    /// A device name substring or index [default: the best device]
+    #[arg(long, value_name = "NAME|INDEX")]
+    device: Option<String>,
+    /// Khronos validation with synchronization validation (also LAYERED_AO_VALIDATION=1); any
+    /// message fails the run
+    #[arg(long)]
+    validation: bool,
+}
+
+impl Options {
+    /// The dual-resolution settings the flags ask for.
+    fn dual(&self) -> DualSettings {
+        let mut d = DualSettings::default();
+        if let Some((directions, steps)) = self.small {
+            (d.small_directions, d.small_steps) = (Some(directions), Some(steps));
         }
-        let value = args.next().ok_or_else(|| format!("{flag} needs a value"))?;
-        match flag.as_str() {
-            "--width" => o.width = value.parse()?,
-            "--height" => o.height = value.parse()?,
-            "--method" => o.method = AoMethod::parse(&value)?,
-            "--preset" => o.preset = Preset::parse(&value)?,
-            "--layers" => o.layers = value.parse()?,
-            "--reference" => o.rays = value.parse()?,
-            "--scenes" => o.scenes = value.split(',').map(str::to_owned).collect(),
-            "--frames" => o.frames = value.parse::<usize>()?.max(1),
-            "--cache" => o.cache = PathBuf::from(value),
-            "--small" => {
-                let (d, s) = value.split_once('x').ok_or("--small takes DxS, e.g. 2x2")?;
-                o.dual.small_directions = Some(d.parse()?);
-                o.dual.small_steps = Some(s.parse()?);
-            }
-            "--large" => {
-                let (d, s) = value.split_once('x').ok_or("--large takes DxS, e.g. 8x6")?;
-                o.dual.large_directions = Some(d.parse()?);
-                o.dual.large_steps = Some(s.parse()?);
-            }
-            "--combine" => {
-                o.dual.combine = match value.as_str() {
-                    "min" => Combine::Min,
-                    "product" => Combine::Product,
-                    other => return Err(format!("--combine min|product, not {other}").into()),
-                }
-            }
-            other => return Err(format!("unknown flag {other}").into()),
+        if let Some((directions, steps)) = self.large {
+            (d.large_directions, d.large_steps) = (Some(directions), Some(steps));
         }
+        match self.combine {
+            Some(CombineName::Min) => d.combine = Combine::Min,
+            Some(CombineName::Product) => d.combine = Combine::Product,
+            None => {}
+        }
+        d
     }
-    Ok(o)
 }
 
 fn main() -> ExitCode {
-    match parse().and_then(|o| run(&o)) {
+    let options = match Options::try_parse() {
+        Ok(o) => o,
+        Err(e) => {
+            // Help and version on stdout with status 0, mistakes on stderr with status 2.
+            let _ = e.print();
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
+    match run(&options) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("dualcost: {e}");
@@ -109,19 +135,31 @@ fn main() -> ExitCode {
     }
 }
 
-fn geometric_mean(values: &[f64]) -> f64 {
-    (values.iter().map(|v| v.ln()).sum::<f64>() / values.len().max(1) as f64).exp()
+/// The geometric mean, to three decimals; "-" without values (no RMSE without a reference).
+fn geometric_mean(values: &[f64]) -> String {
+    match values.len() {
+        0 => "-".into(),
+        n => format!("{:.3}", (values.iter().map(|v| v.ln()).sum::<f64>() / n as f64).exp()),
+    }
 }
 
 fn run(o: &Options) -> Result<(), Error> {
     let gpu = Gpu::new(&GpuOptions {
-        validation: false,
-        device: Default::default(),
+        validation: o.validation,
+        device: o
+            .device
+            .as_deref()
+            .map_or(DeviceChoice::Auto, DeviceChoice::parse),
     })?;
+    let monitor = gpu.validation();
+    let dual_settings = o.dual();
     let cache = ReferenceCache::new(&o.cache);
     let (w, h) = (o.width, o.height);
     let base = AoSettings::new(o.method, o.preset, 1.0);
-    let (small, large) = (o.dual.small_settings(&base), o.dual.large_settings(&base));
+    let (small, large) = (
+        dual_settings.small_settings(&base),
+        dual_settings.large_settings(&base),
+    );
     println!(
         "{} {} K={} {w}x{h} on {}; large term {}x{}, small term {}x{}, combine {:?}; {} timed frames",
         o.method.name(),
@@ -132,7 +170,7 @@ fn run(o: &Options) -> Result<(), Error> {
         large.steps,
         small.directions,
         small.steps,
-        o.dual.combine,
+        dual_settings.combine,
         o.frames
     );
     let mut ratios: Vec<[f64; 3]> = Vec::new();
@@ -162,7 +200,7 @@ fn run(o: &Options) -> Result<(), Error> {
         let (mut g_ms, mut full_ms, mut dual_ms) = (Vec::new(), Vec::new(), Vec::new());
         let mut stage_ms: Vec<[f64; 4]> = Vec::new();
         let (mut full, mut dual): (Option<AoPipeline>, Option<AoPipeline>) = (None, None);
-        for frame in 0..WARMUP_FRAMES + o.frames {
+        for frame in 0..WARMUP_FRAMES + o.frames as usize {
             timer.reset();
             peel.render(&peel_frame(&timer))?;
             let gbuffer_ms = region_ms(&timer, "gbuffer")?;
@@ -176,7 +214,7 @@ fn run(o: &Options) -> Result<(), Error> {
                 Some(p) => p,
                 None => dual.insert(AoPipeline::new(
                     &gpu,
-                    &layers_desc(Resolution::Dual(o.dual), &view),
+                    &layers_desc(Resolution::Dual(dual_settings), &view),
                 )?),
             };
             let layers = |timing| FrameInputs {
@@ -232,8 +270,8 @@ fn run(o: &Options) -> Result<(), Error> {
             );
         }
         let mut rmse_ratio = f64::NAN;
-        if o.rays > 0 {
-            let rs = ReferenceSettings::new(scene.radius, o.rays);
+        if o.reference > 0 {
+            let rs = ReferenceSettings::new(scene.radius, o.reference);
             let key = CacheKey::new(&flat, &scene.camera, w, h, &rs);
             let (r, _) = cache.get_or_compute(&key, || {
                 compute_reference(&flat, &RayCaster::new(&flat), &scene.camera, w, h, &rs)
@@ -262,11 +300,16 @@ fn run(o: &Options) -> Result<(), Error> {
             .collect::<Vec<_>>()
     };
     println!(
-        "geometric mean over scenes: dual/full AO time {:.3}, total time {:.3}, RMSE {:.3}",
+        "geometric mean over scenes: dual/full AO time {}, total time {}, RMSE {}",
         geometric_mean(&column(0)),
         geometric_mean(&column(1)),
         geometric_mean(&column(2))
     );
+    drop(gpu);
+    // Counted after the device is gone, so that objects it still held are reported too.
+    if let Some(m) = monitor.filter(|m| m.counts().total() > 0) {
+        return Err(format!("validation reported:\n{}", m.messages().join("\n")).into());
+    }
     Ok(())
 }
 

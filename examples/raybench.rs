@@ -18,25 +18,33 @@
 //!
 //! Needs the `reference` feature (on by default).
 
-#[cfg(feature = "reference")]
-fn main() -> std::process::ExitCode {
-    match bench::run() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+#[path = "common/mod.rs"]
+mod common;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let options = match bench::Options::try_parse() {
+        Ok(o) => o,
+        Err(e) => {
+            // Help and version on stdout with status 0, mistakes on stderr with status 2.
+            let _ = e.print();
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
+    match bench::run(&options) {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("raybench: {e}");
-            std::process::ExitCode::FAILURE
+            ExitCode::FAILURE
         }
     }
 }
 
-#[cfg(not(feature = "reference"))]
-fn main() -> std::process::ExitCode {
-    eprintln!("raybench: built without the `reference` feature, which holds the ray caster");
-    std::process::ExitCode::FAILURE
-}
-
-#[cfg(feature = "reference")]
 mod bench {
+    use crate::common::files::write_json;
+    use crate::common::values;
     use layered_ao::raycast::RayCaster;
     use layered_ao::reference::{compute_reference, pixel_ao_rays, ReferenceSettings};
     use layered_ao::scene::builtin::builtin;
@@ -46,44 +54,54 @@ mod bench {
 
     type Error = Box<dyn std::error::Error>;
 
-    struct Options {
+    /// Occlusion-ray throughput of the CPU ray caster on the reference's own rays.
+    #[derive(Debug, clap::Parser)]
+    #[command(name = "raybench", version)]
+    pub struct Options {
+        /// Built-in scene
+        #[arg(long, default_value = "cornell", value_parser = values::builtin_scene)]
         scene: String,
+        /// Image width in pixels (256 x 256 x 1024 rays: `render --reference 1024` at that size)
+        #[arg(long = "width", value_name = "W", default_value_t = 256, value_parser = values::side_px)]
         width_px: u32,
+        /// Image height in pixels
+        #[arg(long = "height", value_name = "H", default_value_t = 256, value_parser = values::side_px)]
         height_px: u32,
+        /// AO rays per pixel
+        #[arg(long = "rays", value_name = "N", default_value_t = 1024, value_parser = values::count)]
         rays_per_pixel: u32,
+        /// Replay the AO rays of every S-th row only
+        #[arg(long, value_name = "S", default_value_t = 1, value_parser = values::count)]
         row_step: u32,
+        /// Timed runs; the best is reported (the machine is shared)
+        #[arg(long, value_name = "K", default_value_t = 3, value_parser = values::count)]
         repeat: u32,
-        reference: bool,
+        /// Leave out the whole reference's time
+        #[arg(long)]
+        no_reference: bool,
+        /// Also write the triangles, rays and answers for another ray tracer
+        #[arg(long, value_name = "DIR", value_parser = values::path)]
         export: Option<PathBuf>,
     }
 
-    fn parse() -> Result<Options, Error> {
-        let mut o = Options {
-            scene: "cornell".into(),
-            width_px: 256,
-            height_px: 256,
-            rays_per_pixel: 1024,
-            row_step: 1,
-            repeat: 3,
-            reference: true,
-            export: None,
-        };
-        let mut args = std::env::args().skip(1);
-        while let Some(flag) = args.next() {
-            let mut value = || args.next().ok_or_else(|| format!("{flag} needs a value"));
-            match flag.as_str() {
-                "--scene" => o.scene = value()?,
-                "--width" => o.width_px = value()?.parse()?,
-                "--height" => o.height_px = value()?.parse()?,
-                "--rays" => o.rays_per_pixel = value()?.parse()?,
-                "--row-step" => o.row_step = value()?.parse::<u32>()?.max(1),
-                "--repeat" => o.repeat = value()?.parse::<u32>()?.max(1),
-                "--no-reference" => o.reference = false,
-                "--export" => o.export = Some(value()?.into()),
-                _ => return Err(format!("unknown flag {flag}").into()),
-            }
-        }
-        Ok(o)
+    /// raybench.json: the numbers printed, for `scripts/embree_compare.py`.
+    #[derive(serde::Serialize)]
+    struct Summary<'a> {
+        scene: &'a str,
+        width: u32,
+        height: u32,
+        rays_per_pixel: u32,
+        row_step: u32,
+        triangles: usize,
+        rays: usize,
+        occluded: usize,
+        threads: usize,
+        single_thread_rays_per_cpu_second: f64,
+        single_thread_rays_per_second: f64,
+        all_threads_rays_per_second: f64,
+        near_field_rays_per_cpu_second: f64,
+        /// `null` with `--no-reference`.
+        reference_seconds: Option<f64>,
     }
 
     /// One AO ray: origin, direction, t_max.
@@ -126,8 +144,7 @@ mod bench {
         )
     }
 
-    pub fn run() -> Result<(), Error> {
-        let o = parse()?;
+    pub fn run(o: &Options) -> Result<(), Error> {
         let scene = builtin(&o.scene).ok_or_else(|| format!("no built-in scene {:?}", o.scene))?;
         let flat = scene.scene.flatten();
         let (w, h) = (o.width_px, o.height_px);
@@ -146,11 +163,10 @@ mod bench {
             scene.radius
         );
 
-        // JSON text: null when the reference was left out.
-        let mut reference_s = "null".to_string();
-        if o.reference {
+        let mut reference_s = None;
+        if !o.no_reference {
             let image = compute_reference(&flat, &caster, &scene.camera, w, h, &settings)?;
-            reference_s = format!("{:.3}", image.seconds);
+            reference_s = Some(image.seconds);
             println!(
                 "reference {w}x{h} x {} rays: {:.2} s on {threads} threads, {:.2} M rays/s (primary rays \
                  and direction generation included)",
@@ -232,24 +248,23 @@ mod bench {
             std::fs::write(dir.join("triangles.f32"), f32s(&mut tris.into_iter()))?;
             std::fs::write(dir.join("rays.f32"), f32s(&mut rays.iter().flatten().copied()))?;
             std::fs::write(dir.join("occluded.u8"), &hits)?;
-            let json = format!(
-                "{{\"scene\": \"{}\", \"width\": {w}, \"height\": {h}, \"rays_per_pixel\": {}, \"row_step\": {}, \
-                 \"triangles\": {}, \"rays\": {}, \"occluded\": {count}, \"threads\": {threads}, \
-                 \"single_thread_rays_per_cpu_second\": {:.0}, \"single_thread_rays_per_second\": {:.0}, \
-                 \"all_threads_rays_per_second\": {:.0}, \"near_field_rays_per_cpu_second\": {:.0}, \
-                 \"reference_seconds\": {}}}\n",
-                o.scene,
-                o.rays_per_pixel,
-                o.row_step,
-                flat.triangle_count(),
-                rays.len(),
-                n / single_cpu_s,
-                n / single_s,
-                n / parallel_s,
-                n / field_cpu_s,
-                reference_s
-            );
-            std::fs::write(dir.join("raybench.json"), json)?;
+            let summary = Summary {
+                scene: &o.scene,
+                width: w,
+                height: h,
+                rays_per_pixel: o.rays_per_pixel,
+                row_step: o.row_step,
+                triangles: flat.triangle_count(),
+                rays: rays.len(),
+                occluded: count,
+                threads,
+                single_thread_rays_per_cpu_second: n / single_cpu_s,
+                single_thread_rays_per_second: n / single_s,
+                all_threads_rays_per_second: n / parallel_s,
+                near_field_rays_per_cpu_second: n / field_cpu_s,
+                reference_seconds: reference_s,
+            };
+            write_json(&dir.join("raybench.json"), &summary)?;
             println!("exported to {}", dir.display());
         }
         Ok(())

@@ -1,135 +1,90 @@
 //! The command line of the minimal engine.
 
+use crate::common::values::{self, ResolutionName};
+use clap::error::ErrorKind;
+use clap::{CommandFactory, Parser};
 use layered_ao::ao::AoMethod;
-use layered_ao::pipeline::{Resolution, MAX_FRAMES_IN_FLIGHT};
+use layered_ao::pipeline::MAX_FRAMES_IN_FLIGHT;
 use std::path::PathBuf;
 
+const ABOUT: &str = "A minimal engine (its own instance, device, allocator, command buffers and depth \
+pre-pass) that records the crate's AO into its own command buffers while the camera orbits, and writes \
+the last frame's AO as ao.png.";
+
+#[derive(Debug, Parser)]
+#[command(name = "integrate", version, about = ABOUT)]
 pub struct Options {
+    /// Built-in scene
+    #[arg(long, default_value = "cornell", value_parser = values::builtin_scene)]
     pub scene: String,
+    /// Image width in pixels (320 x 240: a lavapipe frame in well under a second, creases
+    /// still visible)
+    #[arg(long, value_name = "W", default_value_t = 320, value_parser = values::side_px, allow_negative_numbers = true)]
     pub width: u32,
+    /// Image height in pixels
+    #[arg(long, value_name = "H", default_value_t = 240, value_parser = values::side_px, allow_negative_numbers = true)]
     pub height: u32,
+    /// Frames rendered, 3 degrees of orbit each (a few show that the frames reuse their
+    /// resources)
+    #[arg(long, value_name = "N", default_value_t = 4, value_parser = values::count, allow_negative_numbers = true)]
     pub frames: u32,
+    /// Command buffers the engine records ahead of the GPU (2: double buffering, the usual
+    /// engine's)
+    #[arg(long, value_name = "N", default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES_IN_FLIGHT as i64), allow_negative_numbers = true)]
     pub frames_in_flight: u32,
+    /// AO method
+    #[arg(long, default_value = "gtao", value_parser = values::method())]
     pub method: AoMethod,
-    pub engine_normals: bool,
-    pub share_allocator: bool,
+    /// The crate depth-peels the engine's vertex and index buffers instead of reading the
+    /// engine's depth pre-pass
+    #[arg(long)]
     pub peel: bool,
-    pub layers: u32,
-    pub resolution: Resolution,
+    /// Layers peeled (with --peel) [default: 4, the entry and exit of two nested objects]
+    #[arg(long, value_name = "K", value_parser = values::layers, allow_negative_numbers = true)]
+    pub layers: Option<u32>,
+    /// Hand the crate the engine's normals (without --peel; else they are reconstructed from
+    /// depth)
+    #[arg(long)]
+    pub engine_normals: bool,
+    /// full, or dual: large radius at half resolution, small at full
+    #[arg(long, value_enum, default_value_t = ResolutionName::Full)]
+    pub resolution: ResolutionName,
+    /// Filter the AO across the orbiting frames
+    #[arg(long)]
     pub temporal: bool,
+    /// The crate makes its own allocator instead of sharing the engine's
+    #[arg(long)]
+    pub own_allocator: bool,
+    /// Print the frame plan
+    #[arg(long)]
     pub print_plan: bool,
+    /// Khronos validation with synchronization validation (also LAYERED_AO_VALIDATION=1); any
+    /// message fails the run
+    #[arg(long)]
     pub validation: bool,
+    /// Output directory
+    #[arg(long, value_name = "DIR", default_value = "out/integrate", value_parser = values::path)]
     pub out: PathBuf,
 }
 
-pub enum Command {
-    Run(Options),
-    Help,
+/// Layers when `--layers` is not given: the peel's default.
+const DEFAULT_LAYERS: u32 = 4;
+
+impl Options {
+    pub fn layers(&self) -> u32 {
+        self.layers.unwrap_or(DEFAULT_LAYERS)
+    }
 }
 
-pub const USAGE: &str = "\
-usage: integrate [flags]
-
-A minimal engine (its own instance, device, allocator, command buffers and depth pre-pass)
-that records the crate's AO into its own command buffers while the camera orbits, and writes
-the last frame's AO as ao.png.
-
-  --scene NAME            built-in scene                                   [cornell]
-  --width W --height H    image size in pixels                             [320 x 240]
-  --frames N              frames rendered, 3 degrees of orbit each         [4]
-  --frames-in-flight N    command buffers the engine records ahead, 1 to 8 [2]
-  --method ssao|ssao-normal|hbao|gtao                                      [gtao]
-  --peel                  the crate depth-peels the engine's vertex and index buffers
-                          instead of reading the engine's depth pre-pass
-  --layers K              layers peeled, 1 to 8 (with --peel)              [4]
-  --engine-normals        hand the crate the engine's normals (without --peel; else they
-                          are reconstructed from depth)
-  --resolution full|dual  dual: large radius at half resolution, small at full  [full]
-  --temporal              filter the AO across the orbiting frames
-  --own-allocator         the crate makes its own allocator instead of sharing the engine's
-  --print-plan            print the frame plan
-  --validation            Khronos validation with synchronization validation (also
-                          LAYERED_AO_VALIDATION=1); any message fails the run
-  --out DIR               output directory                                 [out/integrate]
-  -h, --help              this text
-";
-
-pub fn parse() -> Result<Command, String> {
-    let mut o = Options {
-        scene: "cornell".into(),
-        // Small enough for a lavapipe frame in well under a second, big enough to see creases.
-        width: 320,
-        height: 240,
-        // A few frames: enough to show the per-frame path reuses its resources.
-        frames: 4,
-        // Double buffering, the usual engine's.
-        frames_in_flight: 2,
-        method: AoMethod::Gtao,
-        engine_normals: false,
-        share_allocator: true,
-        peel: false,
-        layers: 4,
-        resolution: Resolution::Full,
-        temporal: false,
-        print_plan: false,
-        validation: layered_ao::vk::validation_requested_by_env(),
-        out: PathBuf::from("out/integrate"),
-    };
-    let mut layers_given = false;
-    let mut args = std::env::args().skip(1);
-    while let Some(flag) = args.next() {
-        let mut value = || args.next().ok_or(format!("{flag} needs a value"));
-        let number = |v: String| v.parse::<u32>().map_err(|e| format!("{flag} {v:?}: {e}"));
-        match flag.as_str() {
-            "-h" | "--help" => return Ok(Command::Help),
-            "--scene" => o.scene = value()?,
-            "--width" => o.width = number(value()?)?,
-            "--height" => o.height = number(value()?)?,
-            "--frames" => o.frames = number(value()?)?,
-            "--frames-in-flight" => o.frames_in_flight = number(value()?)?,
-            "--method" => o.method = AoMethod::parse(&value()?).map_err(|e| format!("--method: {e}"))?,
-            "--engine-normals" => o.engine_normals = true,
-            "--own-allocator" => o.share_allocator = false,
-            "--peel" => o.peel = true,
-            "--layers" => {
-                o.layers = number(value()?)?;
-                layers_given = true;
-            }
-            "--resolution" => {
-                o.resolution = match value()?.as_str() {
-                    "full" => Resolution::Full,
-                    "dual" => Resolution::dual(),
-                    other => return Err(format!("--resolution {other:?}: expected full or dual")),
-                }
-            }
-            "--temporal" => o.temporal = true,
-            "--print-plan" => o.print_plan = true,
-            "--validation" => o.validation = true,
-            "--out" => o.out = PathBuf::from(value()?),
-            other => return Err(format!("unknown flag {other}")),
-        }
-    }
-    if o.width == 0 || o.height == 0 || o.frames == 0 {
-        return Err("--width, --height and --frames must be at least 1".into());
-    }
-    if !(1..=MAX_FRAMES_IN_FLIGHT).contains(&o.frames_in_flight) {
-        return Err(format!(
-            "--frames-in-flight {}: must be 1 to {MAX_FRAMES_IN_FLIGHT}",
-            o.frames_in_flight
-        ));
-    }
-    if !(1..=layered_ao::peel::MAX_LAYERS).contains(&o.layers) {
-        return Err(format!(
-            "--layers {}: must be 1 to {}",
-            o.layers,
-            layered_ao::peel::MAX_LAYERS
-        ));
-    }
-    if layers_given && !o.peel {
-        return Err("--layers needs --peel (the engine's depth buffer holds one layer)".into());
+/// The flags, checked against each other.
+pub fn parse() -> Result<Options, clap::Error> {
+    let o = Options::try_parse()?;
+    let conflict = |m: &str| Err(Options::command().error(ErrorKind::ArgumentConflict, m));
+    if o.layers.is_some() && !o.peel {
+        return conflict("--layers needs --peel (the engine's depth buffer holds one layer)");
     }
     if o.engine_normals && o.peel {
-        return Err("--engine-normals and --peel: the peel makes its own normals".into());
+        return conflict("--engine-normals with --peel: the peel makes its own normals");
     }
-    Ok(Command::Run(o))
+    Ok(o)
 }

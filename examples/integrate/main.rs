@@ -17,6 +17,8 @@
 //! frames) work with both. `--help` lists every flag.
 
 mod cli;
+#[path = "../common/mod.rs"]
+mod common;
 mod engine;
 
 use cli::Options;
@@ -42,14 +44,11 @@ const AO_FORMAT: vk::Format = vk::Format::R8_UNORM;
 
 fn main() -> ExitCode {
     let options = match cli::parse() {
-        Ok(cli::Command::Run(o)) => o,
-        Ok(cli::Command::Help) => {
-            print!("{}", cli::USAGE);
-            return ExitCode::SUCCESS;
-        }
+        Ok(o) => o,
         Err(e) => {
-            eprintln!("integrate: {e} (run with --help for the flags)");
-            return ExitCode::from(2);
+            // Help and version on stdout with status 0, mistakes on stderr with status 2.
+            let _ = e.print();
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
         }
     };
     match run(&options) {
@@ -71,7 +70,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
     let input = if o.peel {
         InputDesc::Peel {
             peel: PeelSettings {
-                max_layers: o.layers,
+                max_layers: o.layers(),
                 normals: o.method.uses_normals(),
                 ..PeelSettings::default()
             },
@@ -93,7 +92,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
         height: o.height,
         input,
         ao,
-        resolution: o.resolution,
+        resolution: o.resolution.resolution(),
         temporal: o.temporal.then(TemporalSettings::default),
         output: OutputDesc::Engine {
             format: AO_FORMAT,
@@ -156,19 +155,19 @@ fn run(o: &Options) -> EngineResult<()> {
         Projection::Perspective { fov_y_rad, near, .. } => (fov_y_rad, near),
         Projection::Orthographic { height, .. } => (2.0 * (0.25 * height).atan(), 0.1),
     };
-    let engine = Engine::new(o.validation)?;
+    let engine = Engine::new(o.validation || layered_ao::vk::validation_requested_by_env())?;
     let monitor = engine.monitor();
     {
         // Everything made from the crate is dropped at the end of this block, before the
         // engine destroys its device.
-        let gpu = engine.layered_ao(o.share_allocator)?;
+        let gpu = engine.layered_ao(!o.own_allocator)?;
         println!(
             "engine device: {}, {} allocator, {} frame(s) in flight",
             gpu.device_name(),
-            if o.share_allocator {
-                "shared"
-            } else {
+            if o.own_allocator {
                 "the crate's own"
+            } else {
+                "shared"
             },
             o.frames_in_flight
         );
