@@ -9,7 +9,6 @@ pub mod dual;
 pub mod engine;
 #[cfg(feature = "images")]
 pub mod image_io;
-pub mod json;
 pub mod peel;
 pub mod pipeline;
 pub mod plan;

@@ -6,9 +6,8 @@
 //! [`AoPipeline::plan`]: crate::pipeline::AoPipeline::plan
 //! [`AoPipeline::plan_for`]: crate::pipeline::AoPipeline::plan_for
 
-use crate::json::Json;
 use crate::pipeline::graph::FrameGraph;
-use crate::pipeline::{InputDesc, Lifetime, OutputDesc, PipelineDesc, Resolution};
+use crate::pipeline::{Lifetime, PipelineDesc};
 use crate::vk::ash::vk;
 use std::fmt;
 
@@ -158,72 +157,6 @@ impl FramePlan {
         let pixels = self.desc.width as f64 * self.desc.height as f64;
         self.gbuffer_bytes() as f64 / (pixels * self.layers_planned.max(1) as f64)
     }
-
-    /// The plan as JSON, for `plan.json`: the description it was made from, the passes, the
-    /// images (format by its Vulkan name, extent, bytes, lifetime), what was left out and why,
-    /// and the totals. Fields keep the order of the [`fmt::Display`] text.
-    pub fn to_json(&self) -> Json {
-        let passes = self
-            .passes
-            .iter()
-            .map(|p| {
-                Json::object([
-                    ("name", Json::str(p.name)),
-                    ("shader", Json::str(p.shader)),
-                    ("width", Json::uint(p.extent.0)),
-                    ("height", Json::uint(p.extent.1)),
-                    ("repeats", Json::uint(p.repeats)),
-                ])
-            })
-            .collect();
-        let images = self
-            .images
-            .iter()
-            .map(|i| {
-                Json::object([
-                    ("name", Json::str(&i.name)),
-                    ("format", Json::str(format!("{:?}", i.format))),
-                    ("width", Json::uint(i.width)),
-                    ("height", Json::uint(i.height)),
-                    ("layers", Json::uint(i.layers)),
-                    ("bytes", Json::uint(i.bytes)),
-                    ("written_by", Json::str(i.written_by)),
-                    ("lifetime", Json::str(lifetime_name(i.lifetime))),
-                ])
-            })
-            .collect();
-        let buffers = self
-            .buffers
-            .iter()
-            .map(|b| {
-                Json::object([
-                    ("name", Json::str(&b.name)),
-                    ("bytes", Json::uint(b.bytes)),
-                    ("written_by", Json::str(b.written_by)),
-                    ("lifetime", Json::str(lifetime_name(b.lifetime))),
-                ])
-            })
-            .collect();
-        let left_out = self
-            .left_out
-            .iter()
-            .map(|l| Json::object([("what", Json::str(&l.what)), ("why", Json::str(&l.why))]))
-            .collect();
-        Json::object([
-            ("request", desc_json(&self.desc)),
-            ("layers_planned", Json::uint(self.layers_planned)),
-            ("passes", Json::Array(passes)),
-            ("images", Json::Array(images)),
-            ("buffers", Json::Array(buffers)),
-            ("left_out", Json::Array(left_out)),
-            ("total_bytes", Json::uint(self.total_bytes())),
-            ("gbuffer_bytes", Json::uint(self.gbuffer_bytes())),
-            (
-                "bytes_per_pixel_per_layer",
-                Json::Num(self.bytes_per_pixel_per_layer()),
-            ),
-        ])
-    }
 }
 
 /// `plan.json`: the description the plan was made from (`request`), the passes, the images
@@ -267,100 +200,6 @@ fn lifetime_name(l: Lifetime) -> &'static str {
         Lifetime::Frame => "frame",
         Lifetime::Persistent => "persistent",
     }
-}
-
-/// Everything of a description that changes what the frame computes.
-fn desc_json(d: &PipelineDesc) -> Json {
-    let a = &d.ao;
-    let input = match d.input {
-        InputDesc::Depth { format, normals } => Json::object([
-            ("kind", Json::str("depth")),
-            ("format", Json::str(format!("{format:?}"))),
-            ("engine_normals", Json::Bool(normals.is_some())),
-        ]),
-        InputDesc::Peel { peel, .. } => Json::object([
-            ("kind", Json::str("peel")),
-            ("max_layers", Json::uint(peel.max_layers)),
-            ("min_separation", Json::f32(peel.min_separation)),
-            ("normals", Json::Bool(peel.normals)),
-        ]),
-        InputDesc::Layers { max_layers, normals } => Json::object([
-            ("kind", Json::str("layers")),
-            ("max_layers", Json::uint(max_layers)),
-            ("normals", Json::Bool(normals)),
-        ]),
-    };
-    let resolution = match d.resolution {
-        Resolution::Full => Json::object([("mode", Json::str("full"))]),
-        Resolution::Dual(dual) => {
-            let small = dual.small_settings(a);
-            Json::object([
-                ("mode", Json::str("dual")),
-                ("half_width", Json::uint(crate::dual::half_size(d.width))),
-                ("half_height", Json::uint(crate::dual::half_size(d.height))),
-                ("small_radius", Json::f32(small.radius)),
-                ("small_directions", Json::uint(small.directions)),
-                ("small_steps", Json::uint(small.steps)),
-                ("small_layers", Json::uint(dual.small_layers)),
-                (
-                    "combine",
-                    Json::str(match dual.combine {
-                        crate::dual::Combine::Min => "min",
-                        crate::dual::Combine::Product => "product",
-                    }),
-                ),
-                ("depth_tolerance", Json::f32(dual.depth_tolerance)),
-                ("normal_power", Json::f32(dual.normal_power)),
-            ])
-        }
-    };
-    let blur = a.blur.map_or(Json::Null, |b| {
-        Json::object([
-            ("radius_px", Json::uint(b.radius_px)),
-            ("sharpness", Json::f32(b.sharpness)),
-        ])
-    });
-    let temporal = d.temporal.map_or(Json::Null, |t| {
-        Json::object([
-            ("history_weight", Json::f32(t.history_weight)),
-            ("depth_tolerance", Json::f32(t.depth_tolerance)),
-            ("normal_min_cos", Json::f32(t.normal_min_cos)),
-        ])
-    });
-    let output = match d.output {
-        OutputDesc::Own => Json::str("own"),
-        OutputDesc::Engine { format, mode } => Json::object([
-            ("format", Json::str(format!("{format:?}"))),
-            ("mode", Json::str(format!("{mode:?}").to_lowercase())),
-        ]),
-    };
-    Json::object([
-        ("width", Json::uint(d.width)),
-        ("height", Json::uint(d.height)),
-        ("input", input),
-        (
-            "ao",
-            Json::object([
-                ("method", Json::str(a.method.name())),
-                ("preset", Json::str(a.preset.name())),
-                ("radius", Json::f32(a.radius)),
-                ("directions", Json::uint(a.directions)),
-                ("steps", Json::uint(a.steps)),
-                ("bias", Json::f32(a.bias)),
-                ("intensity", Json::f32(a.intensity)),
-                // +inf (no peeled exit means infinitely thick) prints as null.
-                ("thickness", Json::f32(a.thickness)),
-                ("radius_px_max", Json::f32(a.radius_px_max)),
-                ("frame_index", Json::uint(a.frame_index)),
-                ("blur", blur),
-                ("tiles", Json::str(a.tiles.name())),
-            ]),
-        ),
-        ("resolution", resolution),
-        ("temporal", temporal),
-        ("output", output),
-        ("frames_in_flight", Json::uint(d.frames_in_flight)),
-    ])
 }
 
 impl fmt::Display for FramePlan {
