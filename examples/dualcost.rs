@@ -139,7 +139,10 @@ fn main() -> ExitCode {
 fn geometric_mean(values: &[f64]) -> String {
     match values.len() {
         0 => "-".into(),
-        n => format!("{:.3}", (values.iter().map(|v| v.ln()).sum::<f64>() / n as f64).exp()),
+        n => format!(
+            "{:.3}",
+            (values.iter().map(|v| v.ln()).sum::<f64>() / n as f64).exp()
+        ),
     }
 }
 

@@ -83,10 +83,20 @@ fn bench_quick_produces_every_output() {
     // The CSV's columns are the JSON rows' fields.
     let fields: Vec<&String> = json_rows[0].as_object().expect("a row").keys().collect();
     assert_eq!(fields, header.iter().collect::<Vec<_>>());
-    for key in ["crate_version", "device", "driver", "date", "frames_timed", "config"] {
+    for key in [
+        "crate_version",
+        "device",
+        "driver",
+        "date",
+        "frames_timed",
+        "config",
+    ] {
         assert!(json.get(key).is_some(), "results.json has no {key}");
     }
-    assert_eq!(json["config"]["quick"], true, "the configuration that ran, for --config");
+    assert_eq!(
+        json["config"]["quick"], true,
+        "the configuration that ran, for --config"
+    );
     let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
     assert!(md.contains("## halo") && md.contains("Dual over full"));
     // The summary states both targets from the run's own numbers.

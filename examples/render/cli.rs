@@ -181,7 +181,13 @@ pub struct Flags {
     /// against it (0 = none; with --frames N > 1 one reference per frame)
     ///
     /// 0 by default: the reference costs seconds to minutes of CPU time.
-    #[arg(long, value_name = "N", default_value_t = 0, allow_negative_numbers = true, help_heading = "Ground truth")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        allow_negative_numbers = true,
+        help_heading = "Ground truth"
+    )]
     pub reference: u32,
     /// Reference cache directory (shared with the benchmark, so one's reference is the
     /// other's cache hit)

@@ -509,7 +509,8 @@ impl AoPipeline {
             _ => None,
         });
         let Some(t) = tiles else { return Ok(None) };
-        let [_, multi] = crate::ao::tile_classify::read_dispatch(&self.gpu, self.resources.buffer(t.dispatch))?;
+        let [_, multi] =
+            crate::ao::tile_classify::read_dispatch(&self.gpu, self.resources.buffer(t.dispatch))?;
         Ok(Some((multi[0], t.grid.0 * t.grid.1)))
     }
 
