@@ -40,9 +40,8 @@ pub const EMPTY_DEPTH: f32 = f32::INFINITY;
 /// their depth would count as one layer here and two there.
 pub const RELATIVE_EPSILON: f32 = 1e-4;
 
-/// Upper bound on the layers one peel may produce; beyond this the cost of a peel pass per
-/// layer outweighs any AO benefit, and kernels bind at most this many layers.
-pub const MAX_LAYERS: u32 = 8;
+/// Upper bound on the layers one peel may produce (kernels bind at most this many layers).
+pub use crate::limits::MAX_LAYERS;
 
 /// Formats of one layer: 4 bytes of signed linear depth + 4 bytes of octahedral normal.
 pub const DEPTH_FORMAT: vk::Format = vk::Format::R32_SFLOAT;
@@ -154,7 +153,7 @@ impl GpuMesh {
                 "vertex {i} has a non-finite position"
             )));
         }
-        if mesh.indices.len() % 3 != 0 {
+        if !mesh.indices.len().is_multiple_of(3) {
             return Err(PeelError::InvalidMesh(format!(
                 "{} indices is not a triangle list",
                 mesh.indices.len()
@@ -293,12 +292,23 @@ impl Layer {
 /// crate's own layers of a frame, or a caller's.
 #[derive(Clone)]
 pub struct GBufferView<'a> {
+    /// Size of the layers in texels: the image and its guard band on every side.
     pub width: u32,
     pub height: u32,
+    /// Texels beyond the image on each side (0: the layers are the image).
+    pub guard_px: u32,
     pub layers: Vec<LayerRef<'a>>,
 }
 
 impl GBufferView<'_> {
+    /// The image's size in pixels: the layers without their guard band.
+    pub fn image_size(&self) -> (u32, u32) {
+        (
+            self.width.saturating_sub(2 * self.guard_px),
+            self.height.saturating_sub(2 * self.guard_px),
+        )
+    }
+
     /// Whether layer 0 carries normals (an empty G-buffer counts as having them: nothing reads
     /// them).
     pub fn has_normals(&self) -> bool {
@@ -334,6 +344,7 @@ impl LayeredGBuffer {
         GBufferView {
             width: self.width,
             height: self.height,
+            guard_px: 0,
             layers: self.layers.iter().map(Layer::as_ref).collect(),
         }
     }

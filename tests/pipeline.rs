@@ -6,7 +6,8 @@
 
 mod common;
 
-use common::engine::Engine;
+use common::engine::{Engine, ENGINE_LAYOUT};
+use common::frames::{assert_planned_is_allocated, Mesh};
 use common::Validated;
 use glam::DMat4;
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
@@ -14,22 +15,14 @@ use layered_ao::camera::Camera;
 use layered_ao::engine::OutputMode;
 use layered_ao::peel::{GpuMesh, MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
 use layered_ao::pipeline::{
-    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Resolution, Source,
+    AoPipeline, EngineImage, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, PipelineError,
+    Resolution, Source,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::scene::FlatMesh;
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{Buffer, ExternalState, Gpu, Image, ImageDesc};
-
-/// An engine's interleaved vertex: padding, position, padding, normal (a layout unlike the
-/// crate's own, so the engine path really reads other buffers).
-const ENGINE_LAYOUT: VertexLayout = VertexLayout {
-    position_format: vk::Format::R32G32B32_SFLOAT,
-    stride_bytes: 32,
-    position_offset_bytes: 8,
-    normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
-};
+use layered_ao::vk::{Buffer, ExternalState, Image, ImageDesc};
 
 /// `flat` in [`ENGINE_LAYOUT`] with u32 indices: the same f32 values as the crate's mesh.
 fn engine_bytes(flat: &FlatMesh) -> (Vec<u8>, Vec<u8>) {
@@ -73,7 +66,13 @@ fn orbit(base: &Camera, frame: u32) -> Camera {
     }
 }
 
-fn desc_with_everything(width: u32, height: u32, radius: f32, layout: VertexLayout, fif: u32) -> PipelineDesc {
+fn desc_with_everything(
+    width: u32,
+    height: u32,
+    radius: f32,
+    layout: VertexLayout,
+    fif: u32,
+) -> PipelineDesc {
     PipelineDesc {
         width,
         height,
@@ -89,6 +88,7 @@ fn desc_with_everything(width: u32, height: u32, radius: f32, layout: VertexLayo
         temporal: Some(TemporalSettings::default()),
         output: OutputDesc::Own,
         frames_in_flight: fif,
+        guard_band: GuardBand::Px(8),
     }
 }
 
@@ -102,21 +102,9 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
     let mut engine = Engine::new(FRAMES_IN_FLIGHT);
     let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
     {
-        // SAFETY: the engine's objects belong together, were made with the crate's required
-        // extensions and features, and outlive the context (dropped at the end of this block,
-        // after the idle wait); the queue is used from this thread only.
-        let gpu = unsafe {
-            Gpu::from_external(layered_ao::vk::ExternalDevice {
-                instance: engine.instance.clone(),
-                instance_api_version: vk::API_VERSION_1_3,
-                physical: engine.physical,
-                device: engine.device.clone(),
-                queue_family: engine.family,
-                queue: Some(engine.queue),
-                allocator: None,
-            })
-        }
-        .expect("context over the engine's device");
+        // SAFETY: the context and everything made with it are dropped at the end of this block,
+        // before the engine; the queue is used from this thread only.
+        let gpu = unsafe { engine.context() };
         let (v, i) = engine_bytes(&flat);
         let wrap = |raw, size: usize, usage| {
             // SAFETY: the engine made `raw` on the device the context wraps, with this size and
@@ -180,7 +168,10 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
             let recorded = unsafe { engine_pipeline.record(cmd, &inputs) }.expect("engine frame");
             engine.submit(slot);
             let crate_frame = crate_pipeline
-                .render(&FrameInputs::new(&camera, Source::Geometry(crate_mesh.geometry(&crate_draws))))
+                .render(&FrameInputs::new(
+                    &camera,
+                    Source::Geometry(crate_mesh.geometry(&crate_draws)),
+                ))
                 .expect("crate frame");
             // Cornell has three layers; with the probe every frame records the four allowed,
             // so the two paths, whatever their frames in flight, record the same frames.
@@ -193,24 +184,16 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
         assert!(crate_ao.iter().any(|&k| k < 0.9), "cornell is occluded somewhere");
         assert!(crate_pipeline.has_history() && engine_pipeline.has_history());
         let same = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
-        assert!(same(&engine_ao, &crate_ao), "the engine path's filtered AO is the crate path's");
+        assert!(
+            same(&engine_ao, &crate_ao),
+            "the engine path's filtered AO is the crate path's"
+        );
         assert!(same(&stored, &engine_ao), "the engine image got the filtered AO");
         drop((engine_pipeline, crate_pipeline, crate_mesh, mesh, output));
         assert_eq!(gpu.live_allocations(), 0, "{:?}", gpu.live_allocation_list());
     }
     drop(engine);
     monitor.assert_clean();
-}
-
-/// The plan's bytes (texel size x extent of each resource) against what the allocator handed
-/// out: the same, but for each allocation's rounding up to its alignment (on lavapipe a 1x1
-/// placeholder image takes 256 bytes), so at most a page.
-fn assert_planned_is_allocated(plan: &layered_ao::plan::FramePlan, allocated: u64) {
-    let planned = plan.total_bytes();
-    assert!(
-        planned <= allocated && allocated - planned < 4096,
-        "planned {planned} bytes, allocated {allocated}"
-    );
 }
 
 /// A floating slab over a floor: deeper layers only under the slab.
@@ -227,16 +210,24 @@ fn tile_lists_run_where_the_plan_says_and_change_nothing() {
     let draws = [mesh.draw()];
     let mut outputs = Vec::new();
     for tiles in [TileLists::Auto, TileLists::Off] {
-        let mut desc = PipelineDesc::for_mesh(320, 240, AoSettings::new(AoMethod::Hbao, Preset::Low, radius), 4);
+        let mut desc =
+            PipelineDesc::for_mesh(320, 240, AoSettings::new(AoMethod::Hbao, Preset::Low, radius), 4);
         desc.ao.tiles = tiles;
         let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
         for _ in 0..2 {
-            p.render(&FrameInputs::new(&camera, Source::Geometry(mesh.geometry(&draws))))
-                .expect("frame");
+            p.render(&FrameInputs::new(
+                &camera,
+                Source::Geometry(mesh.geometry(&draws)),
+            ))
+            .expect("frame");
         }
         let plan = p.plan();
         let tiled = plan.passes.iter().any(|pass| pass.name == "tile classify");
-        assert_eq!(tiled, tiles == TileLists::Auto, "{tiles:?}: 320x240 has 1200 tiles");
+        assert_eq!(
+            tiled,
+            tiles == TileLists::Auto,
+            "{tiles:?}: 320x240 has 1200 tiles"
+        );
         assert_eq!(tiled, plan.tile_bytes() > 0);
         assert_planned_is_allocated(&plan, p.bytes());
         outputs.push(v.gpu.read_image_f32(p.ao_image(), 0).expect("read"));
@@ -264,8 +255,12 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
         let (w, h) = sizes[cycle as usize % sizes.len()];
         let engine_output = cycle % 3 == 1;
         let mut desc = PipelineDesc {
-            resolution: if cycle % 2 == 0 { Resolution::Full } else { Resolution::dual() },
-            temporal: (cycle % 3 != 0).then(TemporalSettings::default),
+            resolution: if cycle.is_multiple_of(2) {
+                Resolution::Full
+            } else {
+                Resolution::dual()
+            },
+            temporal: (!cycle.is_multiple_of(3)).then(TemporalSettings::default),
             output: match engine_output {
                 true => OutputDesc::Engine {
                     format: vk::Format::R8G8B8A8_UNORM,
@@ -276,7 +271,11 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
             ..PipelineDesc::for_mesh(w, h, AoSettings::new(method, Preset::Low, radius), 1 + cycle % 4)
         };
         desc.ao.blur = (cycle % 2 == 1).then(BlurSettings::default);
-        desc.ao.tiles = if cycle % 4 == 3 { TileLists::On } else { TileLists::Auto };
+        desc.ao.tiles = if cycle % 4 == 3 {
+            TileLists::On
+        } else {
+            TileLists::Auto
+        };
         if cycle % 5 == 4 {
             pipeline.resize(w, h).expect("resize");
         }
@@ -314,10 +313,15 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
                     Ok(())
                 })
                 .expect("clear");
-            pipeline.render(&inputs).unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));
+            pipeline
+                .render(&inputs)
+                .unwrap_or_else(|e| panic!("cycle {cycle}: {e}"));
         }
         let ao = v.gpu.read_image_f32(pipeline.ao_image(), 0).expect("read");
-        assert!(ao.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)), "cycle {cycle}");
+        assert!(
+            ao.iter().all(|k| k.is_finite() && (0.0..=1.0).contains(k)),
+            "cycle {cycle}"
+        );
         let plan = pipeline.plan();
         // The plan lists what the frame holds, and nothing else is alive but the mesh.
         assert_eq!(
@@ -329,7 +333,11 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
         drop(target);
     }
     drop(pipeline);
-    assert_eq!(v.gpu.live_allocations(), base_allocations, "only the mesh is left");
+    assert_eq!(
+        v.gpu.live_allocations(),
+        base_allocations,
+        "only the mesh is left"
+    );
     drop(mesh);
     v.finish();
 }
@@ -404,10 +412,18 @@ fn inputs_that_do_not_fit_are_typed_errors_and_record_nothing() {
         );
     }
     // A refused reconfiguration keeps the old description.
-    assert!(p.set_ao(&AoSettings { radius: -1.0, ..desc.ao }).is_err());
+    assert!(p
+        .set_ao(&AoSettings {
+            radius: -1.0,
+            ..desc.ao
+        })
+        .is_err());
     assert_eq!(p.desc(), &desc);
-    p.render(&FrameInputs::new(&camera, Source::Geometry(mesh.geometry(&draws))))
-        .expect("still works");
+    p.render(&FrameInputs::new(
+        &camera,
+        Source::Geometry(mesh.geometry(&draws)),
+    ))
+    .expect("still works");
     drop((p, depth, mesh));
     v.finish();
 }
@@ -418,23 +434,101 @@ fn a_plane_is_open_and_its_plan_leaves_out_what_it_does_not_need() {
     let plane = builtin("plane").expect("plane");
     let mesh = GpuMesh::upload(&v.gpu, &plane.scene.flatten()).expect("mesh");
     let draws = [mesh.draw()];
-    let desc = PipelineDesc::for_mesh(64, 48, AoSettings::new(AoMethod::Ssao, Preset::Low, plane.radius), 8);
+    let desc = PipelineDesc::for_mesh(
+        64,
+        48,
+        AoSettings::new(AoMethod::Ssao, Preset::Low, plane.radius),
+        8,
+    );
     let first = AoPipeline::plan_for(&desc).expect("plan");
     assert_eq!(first.layers_planned, 8, "nothing known: every layer");
     let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
     for _ in 0..2 {
-        p.render(&FrameInputs::new(&plane.camera, Source::Geometry(mesh.geometry(&draws))))
-            .expect("frame");
+        p.render(&FrameInputs::new(
+            &plane.camera,
+            Source::Geometry(mesh.geometry(&draws)),
+        ))
+        .expect("frame");
     }
     let plan = p.plan();
     assert_eq!(plan.layers_planned, 2, "one plane and the probe");
-    assert!(plan.images.iter().all(|i| !i.name.contains("normal")), "ssao peels no normals");
-    for what in ["normal buffers", "history", "half-resolution targets", "blur targets", "layers 2..7"] {
+    assert!(
+        plan.images.iter().all(|i| !i.name.contains("normal")),
+        "ssao peels no normals"
+    );
+    for what in [
+        "normal buffers",
+        "history",
+        "half-resolution targets",
+        "blur targets",
+        "layers 2..7",
+    ] {
         assert!(plan.left_out.iter().any(|l| l.what == what), "{what}: {plan}");
     }
     assert_planned_is_allocated(&plan, p.bytes());
     let ao = v.gpu.read_image_f32(p.ao_image(), 0).expect("read");
     assert!(ao.iter().all(|&k| k >= 0.99), "an open plane is not occluded");
     drop((p, mesh));
+    v.finish();
+}
+
+#[test]
+fn timers_get_one_region_per_stage_or_per_recorded_pass() {
+    use layered_ao::pipeline::Timing;
+    use layered_ao::vk::GpuTimer;
+    let v = Validated::new();
+    let (flat, camera, radius) = slab_scene();
+    let mesh = Mesh::upload(&v.gpu, &flat);
+    let (w, h) = (64, 48);
+    let desc = PipelineDesc {
+        output: OutputDesc::Engine {
+            format: vk::Format::R32_SFLOAT,
+            mode: OutputMode::Store,
+        },
+        ..desc_with_everything(w, h, radius, VertexLayout::CRATE, 1)
+    };
+    let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    let output = Image::new(
+        &v.gpu,
+        &ImageDesc::single_layer(
+            vk::Format::R32_SFLOAT,
+            w,
+            h,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        ),
+        "engine output",
+    )
+    .expect("output");
+    let timer = GpuTimer::new(&v.gpu, 16).expect("timer");
+    let mut regions = |timing| {
+        timer.reset();
+        let inputs = FrameInputs {
+            output: Some(EngineImage {
+                image: &output,
+                before: ExternalState::UNDEFINED,
+                after: ExternalState::UNDEFINED,
+            }),
+            timer: Some((&timer, timing)),
+            ..mesh.frame(&camera)
+        };
+        p.render(&inputs).expect("frame");
+        let times = timer.read().expect("timestamps");
+        assert!(times.iter().all(|t| t.ms.is_finite() && t.ms >= 0.0), "{times:?}");
+        times.into_iter().map(|t| t.name).collect::<Vec<_>>()
+    };
+    assert_eq!(regions(Timing::Stages), ["gbuffer", "ao", "temporal", "output"]);
+    let passes = regions(Timing::Passes);
+    // The plan lists the blur after its kernel (and a tile classification before it) as
+    // passes of their own; they are recorded by their kernel's pass and timed in its region.
+    let plan = p.plan();
+    let planned: Vec<&str> = plan
+        .passes
+        .iter()
+        .map(|pass| pass.name)
+        .filter(|name| !matches!(*name, "blur" | "tile classify"))
+        .collect();
+    assert!(plan.passes.iter().any(|pass| pass.name == "blur"), "{plan}");
+    assert_eq!(passes, planned);
+    drop((p, output, mesh, timer));
     v.finish();
 }

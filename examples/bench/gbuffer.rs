@@ -7,7 +7,7 @@ use crate::sweep::BoxError;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::peel::{GBufferView, GpuMesh};
 use layered_ao::pipeline::{
-    AoPipeline, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Resolution, Source, Timing,
+    AoPipeline, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, Resolution, Source, Timing,
 };
 use layered_ao::plan::FramePlan;
 use layered_ao::scene::builtin::BuiltinScene;
@@ -122,12 +122,14 @@ fn peel_bytes(plan: &FramePlan) -> u64 {
     images.chain(buffers).sum()
 }
 
-/// A pipeline description for AO on `view`'s layers (no temporal filter, the crate's own
-/// output): its plan then lists exactly what the frames on these layers hold.
+/// A pipeline description for AO on `view`'s layers (their image size and guard band, no
+/// temporal filter, the crate's own output): its plan then lists exactly what the frames on
+/// these layers hold.
 pub fn layers_desc(view: &GBufferView<'_>, ao: AoSettings, resolution: Resolution) -> PipelineDesc {
+    let (width, height) = view.image_size();
     PipelineDesc {
-        width: view.width,
-        height: view.height,
+        width,
+        height,
         input: InputDesc::Layers {
             max_layers: (view.layers.len() as u32).max(1),
             normals: view.has_normals(),
@@ -137,5 +139,9 @@ pub fn layers_desc(view: &GBufferView<'_>, ao: AoSettings, resolution: Resolutio
         temporal: None,
         output: OutputDesc::Own,
         frames_in_flight: 1,
+        guard_band: match view.guard_px {
+            0 => GuardBand::Off,
+            px => GuardBand::Px(px),
+        },
     }
 }

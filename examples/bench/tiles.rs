@@ -7,6 +7,7 @@
 use crate::cli::BenchArgs;
 use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
 use crate::sweep::BoxError;
+use layered_ao::ao::tile_classify::{read_dispatch, tile_grid};
 use layered_ao::ao::{AoSettings, Preset, TileLists};
 use layered_ao::peel::{GBufferView, GpuMesh};
 use layered_ao::pipeline::{AoPipeline, FrameInputs, Resolution, Source};
@@ -96,8 +97,13 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
             times_ms[i % variants.len()].push(region.ms);
         }
         let [k1, whole_ms, tiled_ms] = times_ms.map(|t| median(&t));
-        let multi = match variants[2].0.multi_layer_tiles()? {
-            Some((multi, all)) => format!("{multi} of {all}"),
+        // The tiled variant's classification of its last frame, from the buffer its plan names.
+        let multi = match variants[2].0.planned_buffer("ao tile dispatch") {
+            Some(dispatch) => {
+                let [_, multi] = read_dispatch(&gpu, dispatch)?;
+                let (tx, ty) = tile_grid(w, h);
+                format!("{} of {}", multi[0], tx * ty)
+            }
             None => "no tile lists".into(),
         };
         let line = format!(

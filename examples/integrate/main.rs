@@ -29,7 +29,7 @@ use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
 use layered_ao::peel::{MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
 use layered_ao::pipeline::{
-    AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, Source, Timing,
+    AoPipeline, EngineImage, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, Source, Timing,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::temporal::TemporalSettings;
@@ -99,6 +99,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
             mode: OutputMode::Store,
         },
         frames_in_flight: o.frames_in_flight,
+        guard_band: GuardBand::Off,
     }
 }
 

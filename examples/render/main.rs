@@ -156,6 +156,7 @@ fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
         temporal: options.ao.temporal.filter(|_| options.ao.frames > 1),
         output: OutputDesc::Own,
         frames_in_flight: 1,
+        guard_band: layered_ao::pipeline::GuardBand::Off,
     }
 }
 

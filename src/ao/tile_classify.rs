@@ -19,8 +19,8 @@ use super::AoError;
 use crate::vk::ash::vk;
 use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, Recorder};
 
-/// Tile edge in pixels: the kernels' workgroup is 8x8, one workgroup per tile.
-pub const TILE_PX: u32 = 8;
+/// Tile edge in pixels: one kernel workgroup per tile.
+pub use crate::limits::TILE_PX;
 /// The dispatch buffer: the single-layer list's command at byte 0, the multi-layer list's at
 /// byte 16 (commands are 12 bytes; 16 keeps each on its own 16-byte boundary).
 pub const DISPATCH_OFFSETS_BYTES: [u64; 2] = [0, 16];
@@ -124,7 +124,8 @@ impl TileTargets<'_> {
 /// many tiles each list got). Each is (x, y, z) workgroups.
 pub fn read_dispatch(gpu: &Gpu, dispatch: &Buffer) -> Result<[[u32; 3]; 2], AoError> {
     let bytes = gpu.read_buffer(dispatch)?;
-    let word = |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+    let word =
+        |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
     Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
 }
 
