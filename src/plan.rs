@@ -267,3 +267,38 @@ impl fmt::Display for FramePlan {
         Ok(())
     }
 }
+
+#[cfg(all(test, feature = "serde"))]
+mod tests {
+    use crate::ao::{AoMethod, AoSettings, Preset};
+    use crate::pipeline::{AoPipeline, PipelineDesc, Resolution};
+
+    #[test]
+    fn plan_json_names_every_resource_by_its_vulkan_format_and_keeps_the_totals() {
+        let desc = PipelineDesc {
+            resolution: Resolution::dual(),
+            ..PipelineDesc::for_mesh(64, 48, AoSettings::new(AoMethod::Ssao, Preset::Low, 0.5), 3)
+        };
+        let plan = AoPipeline::plan_for(&desc).expect("plan");
+        let j = serde_json::to_value(&plan).expect("serializes");
+        assert_eq!(j["request"]["resolution"]["mode"], "dual");
+        assert_eq!(j["request"]["input"]["kind"], "peel");
+        assert_eq!(j["request"]["temporal"], serde_json::Value::Null);
+        assert_eq!(j["layers_planned"], 3);
+        assert_eq!(j["total_bytes"], plan.total_bytes());
+        assert_eq!(j["gbuffer_bytes"], plan.gbuffer_bytes());
+        let images = j["images"].as_array().expect("images");
+        assert_eq!(images.len(), plan.images.len());
+        for (json, image) in images.iter().zip(&plan.images) {
+            assert_eq!(json["name"], image.name.as_str());
+            assert_eq!(json["format"], format!("{:?}", image.format));
+            assert_eq!(json["bytes"], image.bytes);
+        }
+        let pass = &j["passes"][0];
+        assert_eq!(
+            (pass["width"].as_u64(), pass["height"].as_u64()),
+            (Some(64), Some(48))
+        );
+        assert_eq!(j["left_out"].as_array().map(Vec::len), Some(plan.left_out.len()));
+    }
+}

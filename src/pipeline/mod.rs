@@ -40,7 +40,8 @@ use std::fmt;
 /// Full resolution, or dual (the large radius at half resolution, a small radius at full).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+// `{"mode": "full"}` or `{"mode": "dual", ...its settings}`: the mode is a field like any other.
+#[cfg_attr(feature = "serde", serde(tag = "mode", rename_all = "kebab-case"))]
 pub enum Resolution {
     Full,
     Dual(DualSettings),
