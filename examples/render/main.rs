@@ -167,13 +167,17 @@ pub struct BytesCheck {
     pub allocated: u64,
 }
 
-/// How far the allocation may exceed the plan: every allocation is rounded up to its alignment
-/// (on lavapipe a 1x1 placeholder image takes 256 bytes), which adds up to less than a page.
-const ALLOCATION_ROUNDING_BYTES: u64 = 4096;
+/// How far the allocation may exceed the plan, which counts texels x extent: every allocation
+/// is rounded up to its alignment (on lavapipe a 1x1 placeholder image takes 256 bytes, less
+/// than a page in all), and drivers pad optimally tiled images to whole tiles (lavapipe: 16 x 16
+/// texels, +2.8% at 641 x 479).
+const ALLOCATION_SLACK_BYTES: u64 = 4096;
+const ALLOCATION_SLACK_FRACTION: f64 = 0.05;
 
 impl BytesCheck {
     pub fn matches(&self) -> bool {
-        self.allocated >= self.planned && self.allocated - self.planned < ALLOCATION_ROUNDING_BYTES
+        let slack = ALLOCATION_SLACK_BYTES.max((self.planned as f64 * ALLOCATION_SLACK_FRACTION) as u64);
+        self.allocated >= self.planned && self.allocated - self.planned <= slack
     }
 
     /// The warning to print when they differ.
