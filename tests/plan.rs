@@ -11,7 +11,6 @@ use glam::Vec3;
 use layered_ao::ao::tile_classify::{read_dispatch, tile_grid, AUTO_MIN_TILES};
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
 use layered_ao::camera::Camera;
-use layered_ao::json::Json;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, VertexLayout};
 use layered_ao::pipeline::{
     AoPipeline, FrameInputs, InputDesc, PipelineDesc, PipelineError, Resolution, Source,
@@ -20,6 +19,7 @@ use layered_ao::plan::FramePlan;
 use layered_ao::scene::builtin::{builtin, plane_with_floating_box, BUILTIN_NAMES};
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::Gpu;
+use serde_json::{json, Value};
 
 const SIZE: (u32, u32) = (64, 48);
 
@@ -227,22 +227,21 @@ fn dual_plans_half_resolution_targets_rounded_up_and_allocates_them() {
 }
 
 /// The value under `key` of a JSON object.
-fn field<'a>(j: &'a Json, key: &str) -> Option<&'a Json> {
-    match j {
-        Json::Object(fields) => fields.iter().find(|(k, _)| k == key).map(|(_, v)| v),
-        _ => None,
-    }
+fn field<'a>(j: &'a Value, key: &str) -> Option<&'a Value> {
+    j.as_object().and_then(|fields| fields.get(key))
 }
 
-fn items(j: Option<&Json>) -> &[Json] {
-    match j {
-        Some(Json::Array(items)) => items,
-        _ => &[],
-    }
+fn items(j: Option<&Value>) -> &[Value] {
+    j.and_then(Value::as_array).map_or(&[], Vec::as_slice)
 }
 
-fn named<'a>(list: &'a [Json], name: &str) -> Option<&'a Json> {
-    list.iter().find(|i| field(i, "name") == Some(&Json::str(name)))
+fn named<'a>(list: &'a [Value], name: &str) -> Option<&'a Value> {
+    list.iter().find(|i| field(i, "name") == Some(&json!(name)))
+}
+
+/// The plan as `plan.json` holds it.
+fn plan_json(plan: &FramePlan) -> Value {
+    serde_json::to_value(plan).expect("the plan serializes")
 }
 
 #[test]
@@ -252,63 +251,55 @@ fn json_lists_every_image_and_every_left_out_item() {
         ..plain_desc(AoMethod::Ssao, 3, Resolution::dual())
     };
     let plan = AoPipeline::plan_for(&desc).expect("plan");
-    let j = plan.to_json();
+    let j = plan_json(&plan);
     let images = items(field(&j, "images"));
     assert_eq!(images.len(), plan.images.len());
     for (json, image) in images.iter().zip(&plan.images) {
-        assert_eq!(field(json, "name"), Some(&Json::str(&image.name)));
-        assert_eq!(field(json, "bytes"), Some(&Json::uint(image.bytes)));
-        assert_eq!(field(json, "width"), Some(&Json::uint(image.width)));
-        assert_eq!(field(json, "written_by"), Some(&Json::str(image.written_by)));
+        assert_eq!(field(json, "name"), Some(&json!(&image.name)));
+        assert_eq!(field(json, "bytes"), Some(&json!(image.bytes)));
+        assert_eq!(field(json, "width"), Some(&json!(image.width)));
+        assert_eq!(field(json, "written_by"), Some(&json!(image.written_by)));
         assert!(field(json, "lifetime").is_some(), "{}", image.name);
     }
     let placeholder = named(images, "half normal placeholder").expect("the dual placeholder is listed");
-    assert_eq!(field(placeholder, "format"), Some(&Json::str("R16G16_SFLOAT")));
+    assert_eq!(field(placeholder, "format"), Some(&json!("R16G16_SFLOAT")));
     for slot in ["history ao 0", "history ao 1"] {
         let history = named(images, slot).expect(slot);
-        assert_eq!(
-            field(history, "lifetime"),
-            Some(&Json::str("persistent")),
-            "{slot}"
-        );
+        assert_eq!(field(history, "lifetime"), Some(&json!("persistent")), "{slot}");
     }
     let buffers = items(field(&j, "buffers"));
     assert_eq!(buffers.len(), plan.buffers.len());
     for (json, b) in buffers.iter().zip(&plan.buffers) {
-        assert_eq!(field(json, "name"), Some(&Json::str(&b.name)));
-        assert_eq!(field(json, "bytes"), Some(&Json::uint(b.bytes)));
+        assert_eq!(field(json, "name"), Some(&json!(&b.name)));
+        assert_eq!(field(json, "bytes"), Some(&json!(b.bytes)));
     }
     let left_out = items(field(&j, "left_out"));
     assert_eq!(left_out.len(), plan.left_out.len());
     for (json, l) in left_out.iter().zip(&plan.left_out) {
-        assert_eq!(field(json, "what"), Some(&Json::str(&l.what)));
-        assert_eq!(field(json, "why"), Some(&Json::str(&l.why)));
+        assert_eq!(field(json, "what"), Some(&json!(&l.what)));
+        assert_eq!(field(json, "why"), Some(&json!(&l.why)));
     }
     assert!(left_out
         .iter()
-        .any(|l| field(l, "what") == Some(&Json::str("normal buffers"))));
-    assert_eq!(field(&j, "total_bytes"), Some(&Json::uint(plan.total_bytes())));
-    assert_eq!(
-        field(&j, "gbuffer_bytes"),
-        Some(&Json::uint(plan.gbuffer_bytes()))
-    );
-    assert_eq!(field(&j, "layers_planned"), Some(&Json::uint(3u32)));
+        .any(|l| field(l, "what") == Some(&json!("normal buffers"))));
+    assert_eq!(field(&j, "total_bytes"), Some(&json!(plan.total_bytes())));
+    assert_eq!(field(&j, "gbuffer_bytes"), Some(&json!(plan.gbuffer_bytes())));
+    assert_eq!(field(&j, "layers_planned"), Some(&json!(3u32)));
     assert_eq!(items(field(&j, "passes")).len(), plan.passes.len());
     let asked = field(&j, "request").expect("request");
     let resolution = field(asked, "resolution").expect("resolution");
-    assert_eq!(field(resolution, "mode"), Some(&Json::str("dual")));
-    assert!(field(asked, "temporal").is_some_and(|t| *t != Json::Null));
+    assert_eq!(field(resolution, "mode"), Some(&json!("dual")));
+    assert!(field(asked, "temporal").is_some_and(|t| *t != Value::Null));
     // Without temporal filtering the request says so, and the history is left out.
-    let plain = AoPipeline::plan_for(&plain_desc(AoMethod::Gtao, 4, Resolution::Full))
-        .expect("plan")
-        .to_json();
+    let plain =
+        plan_json(&AoPipeline::plan_for(&plain_desc(AoMethod::Gtao, 4, Resolution::Full)).expect("plan"));
     assert_eq!(
         field(field(&plain, "request").expect("request"), "temporal"),
-        Some(&Json::Null)
+        Some(&Value::Null)
     );
     assert!(items(field(&plain, "left_out"))
         .iter()
-        .any(|l| field(l, "what") == Some(&Json::str("history"))));
+        .any(|l| field(l, "what") == Some(&json!("history"))));
 }
 
 #[test]
