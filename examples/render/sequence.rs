@@ -119,9 +119,10 @@ pub fn render(
     }
     if frames.is_empty() {
         // The parser accepts no count below 1.
-        return Err(RenderError::usage(format!(
-            "--frames {count}: no frame to render"
-        )));
+        return Err(RenderError::usage(
+            "--frames",
+            format!("{count}: no frame to render"),
+        ));
     }
     let coverage = pipeline.coverage_px().unwrap_or_default().to_vec();
     let gbuffer = Peeled::read(gpu, &pipeline.gbuffer(), &coverage)?;

@@ -40,7 +40,8 @@ use std::fmt;
 /// Full resolution, or dual (the large radius at half resolution, a small radius at full).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+// `{"mode": "full"}` or `{"mode": "dual", ...its settings}`: the mode is a field like any other.
+#[cfg_attr(feature = "serde", serde(tag = "mode", rename_all = "kebab-case"))]
 pub enum Resolution {
     Full,
     Dual(DualSettings),
@@ -109,11 +110,14 @@ impl GuardBand {
 
 /// What the frames read.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "kebab-case"))]
 pub enum InputDesc {
     /// An engine's hardware depth buffer, optionally with its normals (without, they are
     /// reconstructed from depth): one layer, imported every frame.
     Depth {
         /// `D32_SFLOAT`, `D24_UNORM_S8_UINT` or `D16_UNORM`.
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
         format: vk::Format,
         normals: Option<NormalsDesc>,
     },
@@ -131,15 +135,22 @@ pub enum InputDesc {
 
 /// Where k_A goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputDesc {
     /// Only the crate's own R32F image ([`AoPipeline::ao_image`]).
     Own,
     /// Also into an engine image of `format`, stored or multiplied in.
-    Engine { format: vk::Format, mode: OutputMode },
+    Engine {
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
+        format: vk::Format,
+        mode: OutputMode,
+    },
 }
 
 /// Everything the pipeline is made for.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PipelineDesc {
     /// Size of the frame in pixels (input, AO and output alike).
     pub width: u32,
