@@ -48,6 +48,10 @@ const MANIFEST: &str = "manifest.txt";
 const HASH_KEY: &str = "inputs-fnv1a64 = ";
 const COMPILER_KEY: &str = "compiler = ";
 const UPDATE_VAR: &str = "LAYERED_AO_UPDATE_SPIRV";
+/// Shaders under `shaders-glsl/testing/` are embedded only with the feature `testing`.
+const TESTING_DIR: &str = "testing/";
+/// Shaders under `shaders-glsl/examples/` are not embedded: the examples include their SPIR-V.
+const EXAMPLES_DIR: &str = "examples/";
 
 struct Shader {
     /// Path under `shaders-glsl/` with `/` separators, e.g. `roundtrip.comp`.
@@ -397,9 +401,19 @@ fn generated_rust(shaders: &[Shader], modules: &[Vec<u32>]) -> String {
     let mut table = String::from("pub static ALL: &[(&str, &[u32])] = &[\n");
     for (shader, words) in shaders.iter().zip(modules) {
         let name = &shader.name;
+        // The examples' own shaders are compiled and checked here but embedded by the examples.
+        if name.starts_with(EXAMPLES_DIR) {
+            continue;
+        }
+        // The crate's own tests' shaders are no part of what users link.
+        let cfg = if name.starts_with(TESTING_DIR) {
+            "#[cfg(feature = \"testing\")] "
+        } else {
+            ""
+        };
         let ident = const_name(name);
         let _ = writeln!(generated, "/// SPIR-V of `shaders-glsl/{name}`.");
-        let _ = write!(generated, "pub const {ident}: &[u32] = &[");
+        let _ = write!(generated, "{cfg}pub const {ident}: &[u32] = &[");
         for (i, w) in words.iter().enumerate() {
             if i % 8 == 0 {
                 generated.push_str("\n    ");
@@ -407,7 +421,7 @@ fn generated_rust(shaders: &[Shader], modules: &[Vec<u32>]) -> String {
             let _ = write!(generated, "0x{w:08x}, ");
         }
         generated.push_str("\n];\n");
-        let _ = writeln!(table, "    (\"{name}\", {ident}),");
+        let _ = writeln!(table, "    {cfg}(\"{name}\", {ident}),");
     }
     table.push_str("];\n");
     generated.push_str(&table);

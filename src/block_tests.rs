@@ -5,15 +5,9 @@
 
 use crate::vk::{check_block, reflect, BlockEntry};
 
-/// Shaders that only the crate's own tests and the example engine use; their push constants
-/// are checked by the pipelines that the tests and the example make.
-const TEST_ONLY: [&str; 5] = [
-    "busywork.comp",
-    "copyimage.comp",
-    "roundtrip.comp",
-    "integrate_depth.vert",
-    "integrate_depth.frag",
-];
+/// The crate's own tests' shaders (under `shaders-glsl/testing/`): their push constants are
+/// checked by the pipelines that the tests make.
+const TEST_ONLY_DIR: &str = "testing/";
 
 fn entries() -> Vec<BlockEntry> {
     [
@@ -64,7 +58,7 @@ fn every_host_block_matches_its_shaders() {
 fn every_shader_block_has_a_host_mirror() {
     let entries = entries();
     for (shader, words) in crate::shaders::ALL {
-        if TEST_ONLY.contains(shader) {
+        if shader.starts_with(TEST_ONLY_DIR) {
             continue;
         }
         let r = reflect(words).unwrap_or_else(|e| panic!("{shader}: {e}"));

@@ -783,8 +783,9 @@ pub(crate) fn validate(settings: &PeelSettings, width: u32, height: u32) -> Resu
     Ok(())
 }
 
-/// IEEE binary16 -> f32 (normal layers are RG16F).
-pub fn half_to_f32(h: u16) -> f32 {
+/// IEEE binary16 -> f32 (normal layers are RG16F); a few lines rather than a dependency in the
+/// core an engine links.
+pub(crate) fn half_to_f32(h: u16) -> f32 {
     let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
     let exp = ((h >> 10) & 0x1f) as i32;
     let mant = (h & 0x3ff) as f32;

@@ -33,8 +33,8 @@ use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::Camera;
 use layered_ao::engine::OutputMode;
 use layered_ao::peel::{
-    half_to_f32, DepthPeeler, GBufferView, GpuMesh, InputError, LayerData, LayeredGBuffer, MeshDraw,
-    PeelError, PeelGeometry, PeelSettings, Placement, VertexLayout,
+    DepthPeeler, GBufferView, GpuMesh, InputError, LayerData, LayeredGBuffer, MeshDraw, PeelError,
+    PeelGeometry, PeelSettings, Placement, VertexLayout,
 };
 use layered_ao::pipeline::{
     AoPipeline, EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, RecordedFrame,
@@ -201,20 +201,10 @@ fn put(vertex: &mut [u8], offset: u32, v: Vec3, encoding: Encoding) {
     }
 }
 
-/// f32 -> IEEE binary16 for values binary16 holds exactly (normal numbers and zero), else None.
+/// f32 -> IEEE binary16 for values binary16 holds exactly, else None.
 fn f16_exact(x: f32) -> Option<u16> {
-    if x == 0.0 {
-        return Some(if x.is_sign_negative() { 0x8000 } else { 0 });
-    }
-    let bits = x.to_bits();
-    let sign = ((bits >> 16) & 0x8000) as u16;
-    let exp = ((bits >> 23) & 0xff) as i32 - 127 + 15;
-    let mant = bits & 0x7f_ffff;
-    if !(1..=30).contains(&exp) || mant & 0x1fff != 0 {
-        return None;
-    }
-    let h = sign | ((exp as u16) << 10) | ((mant >> 13) as u16);
-    (layered_ao::peel::half_to_f32(h) == x).then_some(h)
+    let h = half::f16::from_f32(x);
+    (h.to_f32() == x).then_some(h.to_bits())
 }
 
 /// Runs `body` on a validated context and fails on any validation message or allocation left
@@ -1142,7 +1132,7 @@ fn a_pipeline_records_into_an_engines_command_buffers_with_two_frames_in_flight(
             .read_image_layer(&output, 0)
             .expect("read")
             .chunks_exact(2)
-            .map(|c| half_to_f32(u16::from_le_bytes([c[0], c[1]])))
+            .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
             .collect();
         let worst = a
             .iter()

@@ -73,7 +73,7 @@ fn compute_round_trip_is_exact_in_three_formats() {
     let r32 = storage_image(&v.gpu, vk::Format::R32_SFLOAT, w, h);
     let rg16 = storage_image(&v.gpu, vk::Format::R16G16_SFLOAT, w, h);
     let r8 = storage_image(&v.gpu, vk::Format::R8_UNORM, w, h);
-    let pipeline = ComputePipeline::<SizePush>::new(&v.gpu, "roundtrip.comp").expect("pipeline");
+    let pipeline = ComputePipeline::<SizePush>::new(&v.gpu, "testing/roundtrip.comp").expect("pipeline");
     let set = pipeline
         .descriptor_set(&[
             Bound::StorageImage(&r32),
@@ -120,7 +120,7 @@ fn producer_then_consumer(v: &Validated, hide_the_write: bool) {
     };
     let a = Image::new(&v.gpu, &desc, "a").expect("image a");
     let b = Image::new(&v.gpu, &desc, "b").expect("image b");
-    let pipeline = ComputePipeline::<SizePush>::new(&v.gpu, "copyimage.comp").expect("pipeline");
+    let pipeline = ComputePipeline::<SizePush>::new(&v.gpu, "testing/copyimage.comp").expect("pipeline");
     let a_to_b = pipeline
         .descriptor_set(&[Bound::StorageImage(&a), Bound::StorageImage(&b)])
         .expect("set");
@@ -175,7 +175,7 @@ fn timestamps_order_small_and_large_work() {
         "acc",
     )
     .expect("buffer");
-    let pipeline = ComputePipeline::<BusyworkPush>::new(&v.gpu, "busywork.comp").expect("pipeline");
+    let pipeline = ComputePipeline::<BusyworkPush>::new(&v.gpu, "testing/busywork.comp").expect("pipeline");
     let set = pipeline
         .descriptor_set(&[Bound::StorageBuffer(&buffer)])
         .expect("set");
@@ -335,7 +335,7 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
         "sampled only",
     )
     .expect("image");
-    let p = ComputePipeline::<SizePush>::new(&v.gpu, "roundtrip.comp").expect("pipeline");
+    let p = ComputePipeline::<SizePush>::new(&v.gpu, "testing/roundtrip.comp").expect("pipeline");
     let r = p.descriptor_set(&[
         Bound::StorageImage(&sampled_only),
         Bound::StorageImage(&sampled_only),
@@ -345,7 +345,7 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
     // A host push block that does not mirror the shader's is refused when the pipeline is
     // made: roundtrip.comp's block is an ivec2, not two uints.
     assert!(matches!(
-        ComputePipeline::<BusyworkPush>::new(&v.gpu, "roundtrip.comp"),
+        ComputePipeline::<BusyworkPush>::new(&v.gpu, "testing/roundtrip.comp"),
         Err(VkError::InvalidArgument(_))
     ));
     // The same image in three storage slots is one use with the accesses merged ...

@@ -364,6 +364,34 @@ fn bad_descriptions_are_errors_for_the_plan_too() {
 }
 
 #[test]
+fn a_callers_layers_plan_the_count_it_last_gave() {
+    let v = Validated::new();
+    let scene = builtin("nested").expect("scene");
+    let gpu_mesh = GpuMesh::upload(&v.gpu, &scene.scene.flatten()).expect("mesh");
+    let settings = PeelSettings {
+        max_layers: 3,
+        ..PeelSettings::default()
+    };
+    let g = DepthPeeler::new(&v.gpu)
+        .expect("peeler")
+        .peel(&v.gpu, &gpu_mesh, &scene.camera, SIZE.0, SIZE.1, &settings)
+        .expect("peel");
+    let view = g.view();
+    let given = view.layers.len() as u32;
+    assert!(
+        given >= 2,
+        "nested holds several layers at this camera, got {given}"
+    );
+    let ao = AoSettings::new(AoMethod::Gtao, Preset::High, scene.radius);
+    let mut p = AoPipeline::new(&v.gpu, &layers_desc(&view, &ao)).expect("pipeline");
+    // Before any frame nothing is known: every layer the input allows.
+    assert_eq!(p.plan().layers_planned, layered_ao::limits::MAX_LAYERS);
+    p.render(&FrameInputs::new(&scene.camera, Source::Layers(&view)))
+        .expect("frame");
+    assert_eq!(p.plan().layers_planned, given);
+}
+
+#[test]
 fn sky_frames_run_no_ao_work_on_a_callers_empty_gbuffer_and_probe_one_layer() {
     let v = Validated::new();
     let scene = builtin("cornell").expect("scene");

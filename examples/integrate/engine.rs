@@ -373,14 +373,18 @@ impl Engine {
     }
 
     pub fn create_depth_pass(&self, depth_format: vk::Format) -> EngineResult<DepthPass> {
-        let module = |name: &str| -> EngineResult<vk::ShaderModule> {
-            let words = layered_ao::shaders::by_name(name).ok_or("engine shader missing")?;
-            let info = vk::ShaderModuleCreateInfo::default().code(words);
-            // SAFETY: SPIR-V compiled by build.rs.
+        let module = |bytes: &[u8]| -> EngineResult<vk::ShaderModule> {
+            let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes))?;
+            let info = vk::ShaderModuleCreateInfo::default().code(&words);
+            // SAFETY: SPIR-V that the crate's build checks against shaders-glsl/examples/.
             Ok(unsafe { self.device.create_shader_module(&info, None) }?)
         };
-        let vs = module("integrate_depth.vert")?;
-        let fs = module("integrate_depth.frag")?;
+        let vs = module(include_bytes!(
+            "../../shaders-spirv/examples/integrate_depth.vert.spv"
+        ))?;
+        let fs = module(include_bytes!(
+            "../../shaders-spirv/examples/integrate_depth.frag.spv"
+        ))?;
         let push = [vk::PushConstantRange {
             stage_flags: vk::ShaderStageFlags::VERTEX,
             offset: 0,

@@ -11,7 +11,10 @@
 //! submits nothing unless asked ([`AoPipeline::render`]).
 //!
 //! Frames in flight: frame `n` may be recorded once frame `n - frames_in_flight` has finished
-//! on the GPU, and command buffers are submitted to one queue in recording order. Resources
+//! on the GPU, and command buffers are submitted to one queue in recording order. Frames
+//! recorded into one command buffer are in flight together: with a peel, recording more than
+//! `frames_in_flight` of them before a submission reads coverage the GPU has not written yet, so
+//! a peel's layer count then follows older frames. Resources
 //! that a change of plan retires (the scene lost a layer) are freed only after the frames that
 //! may use them. [`AoPipeline::resize`] and [`AoPipeline::reconfigure`] need the GPU to be done
 //! with every recorded frame, like dropping the pipeline.
@@ -452,7 +455,8 @@ struct CoverageSlot {
 struct FrameState {
     /// Frames recorded since the pipeline was made or resized.
     frames: u64,
-    /// Peel: the layers the next frame records, from the newest coverage read back.
+    /// The layers the next frame records: for a peel from the newest coverage read back, for
+    /// engine layers the last frame's count.
     layers_next: u32,
     coverage_slots: Vec<CoverageSlot>,
     /// The newest counts read back, and the frame they are of.

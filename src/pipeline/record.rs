@@ -67,7 +67,10 @@ fn layers_this_frame(
     match (&desc.input, &frame.source) {
         (InputDesc::Depth { .. }, _) => Ok(1),
         (InputDesc::Layers { .. }, Source::Layers(view)) => {
-            Ok((view.layers.len() as u32).clamp(1, MAX_LAYERS))
+            let layers = (view.layers.len() as u32).clamp(1, MAX_LAYERS);
+            // The plan of the next frame expects the engine's layer count to stay.
+            state.layers_next = layers;
+            Ok(layers)
         }
         (InputDesc::Peel { peel, .. }, _) => {
             let index = (state.frames % desc.frames_in_flight as u64) as usize;

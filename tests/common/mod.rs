@@ -45,5 +45,5 @@ impl Validated {
 
 /// IEEE half -> f32 (the tests read RG16F images back).
 pub fn f16_to_f32(h: u16) -> f32 {
-    layered_ao::peel::half_to_f32(h)
+    half::f16::from_bits(h).to_f32()
 }
