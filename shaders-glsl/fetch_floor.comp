@@ -1,5 +1,5 @@
 #version 460
-// The fetch floor (DESIGN.md §10): per pixel, the depth fetches of an AO configuration
+// The fetch floor (docs/conventions.md): per pixel, the depth fetches of an AO configuration
 // (`directions` samples x `steps`, at each sample the layers front to back up to the first
 // empty one, as the kernels walk them), at positions spread over the same projected radius,
 // with no AO math. Like the kernels it skips sky pixels and receivers whose radius is below a

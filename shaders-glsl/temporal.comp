@@ -1,5 +1,5 @@
 #version 460
-// Temporal filtering (the seed's Battlefield 3 approach): reproject last frame's filtered AO
+// Temporal filtering (as in Battlefield 3's SSAO): reproject last frame's filtered AO
 // into this frame, keep it where the surface is the same one, and blend exponentially.
 //
 // For each pixel: its layer-0 view position now -> last frame's view space (one rigid matrix,

@@ -1,4 +1,4 @@
-//! Cameras and projections, with the conventions of DESIGN.md §3.
+//! Cameras and projections, with the conventions of docs/conventions.md.
 //!
 //! - View space is right-handed: camera at the origin looking down -Z, +Y up, +X right.
 //!   View depth is `-z_view`, positive in front of the camera.
@@ -173,7 +173,7 @@ impl Camera {
     }
 
     /// The primary ray through the centre of pixel (x, y) of a `width` x `height` image, in view
-    /// space, exactly as DESIGN.md §3 states it.
+    /// space, exactly as docs/conventions.md states it.
     pub fn primary_ray_view(&self, x: u32, y: u32, width: u32, height: u32) -> Ray {
         let u = (x as f32 + 0.5) / width as f32;
         let v = (y as f32 + 0.5) / height as f32;

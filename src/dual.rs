@@ -1,4 +1,4 @@
-//! Dual resolution (DESIGN.md §5): the expensive part of AO (large radius, every layer) at half
+//! Dual resolution: the expensive part of AO (large radius, every layer) at half
 //! resolution, the near-field detail (small radius, layer 0) at full resolution, joined by a
 //! joint bilateral upsample. Shaders `downsample.comp` and `upsample.comp`.
 //!
@@ -15,7 +15,7 @@ use crate::vk::{Bound, ComputePipeline, Gpu, Image, Recorder};
 ///
 /// Measured with ssao-normal high, K = 4, 161x121, reference 256 rays (RMSE, full resolution /
 /// min / product): cornell 0.038 / 0.042 / 0.063, halo 0.011 / 0.008 / 0.008, thin 0.039 /
-/// 0.034 / 0.039. hbao high (the k_U form before issue 5), K = 4, 640x480, 256 rays (dual/full RMSE, min / product): cornell
+/// 0.034 / 0.039. hbao high (an earlier form that estimated k_U), K = 4, 640x480, 256 rays (dual/full RMSE, min / product): cornell
 /// 0.995 / 1.084, halo 0.997 / 0.997, spheres 0.971 / 0.955, thin 0.947 / 0.956. Both terms
 /// already count the near field (the large radius contains the small one), so the product
 /// counts contact occlusion twice; the minimum does not.
@@ -126,7 +126,7 @@ impl DualSettings {
 /// 640x480, 256 reference rays, 5 timed frames, 2-core lavapipe; dual/full AO time and RMSE,
 /// geometric means over cornell, halo, spheres, thin): 8 directions 0.402x the time at 0.974x
 /// the RMSE, 6 directions 0.312x at 0.977x (per scene the RMSE moved by at most +0.005 of
-/// itself). That was the k_U form of hbao; with the k_A form (issue 5) 8 directions did not
+/// itself). That was the k_U form of hbao; with the k_A form 8 directions did not
 /// bring cornell back either (dual/full RMSE 1.185 against 6 directions' 1.225 with the 2 x 2
 /// small term; the small term's directions did, see [`small_term_samples`]). The other methods
 /// keep their directions (not measured yet).

@@ -1,6 +1,6 @@
 //! Image files: one-channel 32-bit float EXR for AO and reference values, 8-bit PNG previews.
 //!
-//! All images are row-major with row 0 at the top (DESIGN.md §3), which is also the order of
+//! All images are row-major with row 0 at the top (docs/conventions.md), which is also the order of
 //! scan lines in both file formats, so no flipping happens anywhere.
 //!
 //! The EXR files hold a single channel named `Y` (OpenEXR's name for a luminance-only image),
@@ -214,7 +214,7 @@ pub fn is_empty_depth(depth: f32) -> bool {
 const FARTHEST_GREY: f32 = 0.15;
 
 /// Writes an 8-bit grey PNG preview of linear view depths: the nearest surface white, the
-/// farthest [`FARTHEST_GREY`], linear in between; empty texels (see [`is_empty_depth`]) black.
+/// farthest grey 0.15, linear in between; empty texels (see [`is_empty_depth`]) black.
 pub fn write_png_depth_preview(
     path: &Path,
     width: u32,

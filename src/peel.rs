@@ -1,4 +1,4 @@
-//! Depth peeling into a multi-layer G-buffer (DESIGN.md §4); shaders `peel.vert`, `peel.frag`
+//! Depth peeling into a multi-layer G-buffer (docs/conventions.md); shaders `peel.vert`, `peel.frag`
 //! and `peel_count.comp`.
 //!
 //! Each layer is one rasterisation of the whole mesh with culling off: the fragment shader
@@ -603,8 +603,8 @@ impl DepthPeeler {
     }
 
     /// [`DepthPeeler::peel`] of any geometry (an engine's buffers and draws), with the host
-    /// round trip per layer; an engine that peels every frame records with
-    /// [`DepthPeeler::record`] into [`PeelTargets`] instead.
+    /// round trip per layer; an engine that peels every frame records an
+    /// [`AoPipeline`](crate::pipeline::AoPipeline) made with `InputDesc::Peel` instead.
     pub fn peel_geometry(
         &self,
         gpu: &Gpu,

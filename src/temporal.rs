@@ -1,4 +1,4 @@
-//! Temporal filtering (DESIGN.md §5, the seed's Battlefield 3 approach); shader
+//! Temporal filtering (reprojection as in Battlefield 3's SSAO); shader
 //! `temporal.comp`. Last frame's filtered AO is reprojected with last frame's camera, rejected
 //! where the surface changed (disocclusion: depth or normal mismatch), and blended
 //! exponentially with this frame's AO, whose noise the kernels rotate every frame

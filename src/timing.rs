@@ -1,4 +1,4 @@
-//! Measuring GPU work the way DESIGN.md §10 asks: warm-up runs first, then the median of the
+//! Measuring GPU work: warm-up runs first, then the median of the
 //! timed runs (medians, because a shared machine's noise is one-sided and bursty).
 //!
 //! [`measure`] repeats a whole run (allocation, submission, wait) per frame; [`record_frames`]

@@ -3,7 +3,7 @@
 //! validated (synchronization validation on); any message fails them.
 //!
 //! What the peel must produce is derived here from first principles: the ray caster finds the
-//! surfaces along each pixel's primary ray (DESIGN §3); their depths are recomputed exactly
+//! surfaces along each pixel's primary ray (docs/conventions.md); their depths are recomputed exactly
 //! (f64, from the same f32 vertices and matrices the GPU gets), clipped to the camera's depth
 //! range and merged by the peel's documented rule (a surface starts a new layer only if it lies
 //! more than `max(RELATIVE_EPSILON * previous, min_separation)` behind the previous layer).
@@ -179,7 +179,7 @@ fn depth_tolerance(magnitude: f64, slope_per_px: f64, size_px: f64) -> f64 {
     DEPTH_ULPS_OF_MAGNITUDE * eps * magnitude + SCREEN_ULPS_OF_SIZE * eps * size_px * slope_per_px
 }
 
-/// The four projections of DESIGN §3 for a built-in scene's camera: its view matrix, field of
+/// The four projections (docs/conventions.md) for a built-in scene's camera: its view matrix, field of
 /// view and clip planes, with standard, reversed, reversed-infinite and orthographic depth. The
 /// orthographic view is as tall as the perspective view at the scene's centre, so it frames the
 /// same geometry.

@@ -1,5 +1,5 @@
 //! `blur` (shaders-glsl/blur.comp): the separable, depth- and normal-aware bilateral blur that
-//! finishes an AO image (DESIGN.md §5).
+//! finishes an AO image.
 //!
 //! A horizontal pass writes into a scratch R32F image, a vertical pass writes back into the AO
 //! image, so the caller's image holds the result and one extra image exists only while a blur

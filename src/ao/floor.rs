@@ -1,4 +1,4 @@
-//! The fetch floor (shaders-glsl/fetch_floor.comp, DESIGN.md §10): a kernel that makes the
+//! The fetch floor (shaders-glsl/fetch_floor.comp, docs/conventions.md): a kernel that makes the
 //! same depth fetches per pixel as an AO configuration and does no AO math. A method's AO time
 //! divided by its floor's time says how far it is from being fetch-bound.
 

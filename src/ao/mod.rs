@@ -1,4 +1,4 @@
-//! Ambient occlusion kernels over the layered G-buffer (DESIGN.md §5).
+//! Ambient occlusion kernels over the layered G-buffer (docs/methods.md).
 //!
 //! Every method writes k_A (1 = fully visible) into an R32F image, finite and in [0, 1]; sky
 //! pixels get 1. All methods share the parameter block [`AoParams`] and the multi-layer rule in
@@ -48,7 +48,7 @@ impl AoMethod {
         AoMethod::Gtao,
     ];
 
-    /// The command-line name (DESIGN.md §8).
+    /// The command-line name (`--method`, docs/cli.md).
     pub fn name(self) -> &'static str {
         match self {
             AoMethod::Ssao => "ssao",

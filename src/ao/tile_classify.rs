@@ -1,6 +1,6 @@
 //! Tile lists for the AO kernels (shaders-glsl/tile_classify.comp, include/tiles.glsl): deeper
 //! layers are read only by the 8x8 tiles whose reach holds one, so the cost of K layers follows
-//! the coverage of the deeper layers rather than the screen size (DESIGN.md §6).
+//! the coverage of the deeper layers rather than the screen size.
 //!
 //! Per frame, two dispatches of the classification (per tile: "has a second layer" and the
 //! kernel's reach; then per tile: the list it belongs to) fill a tile buffer and two

@@ -60,7 +60,7 @@ impl NormalEncoding {
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum NormalSpace {
-    /// The crate's view space (DESIGN.md §3: right-handed, looking down -Z, +Y up).
+    /// The crate's view space (docs/conventions.md: right-handed, looking down -Z, +Y up).
     View,
     /// World space; rotated into view space with the camera's `view_from_world`.
     World,

@@ -73,7 +73,7 @@ impl Instance {
             .engine_name(c"layered-ao")
             .api_version(api_version);
         // Synchronization validation is off by default in the layer; without it hazards such as
-        // a missing barrier between two dispatches go unreported (DESIGN.md §11).
+        // a missing barrier between two dispatches go unreported (verified by removing one).
         let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
         let mut features =
             vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
