@@ -1,7 +1,16 @@
 //! layered-ao: screen-space ambient occlusion from depth-peeled multi-layer G-buffers.
 //!
-//! See the README for the two commands that run the benchmark and the tests, and for the
-//! definitions and conventions everything follows.
+//! The output is k_A, the cosine-weighted fraction of the hemisphere around a surface point
+//! that no geometry blocks within a radius R (1 = fully visible, 0 = fully occluded). Start at
+//! [`pipeline::AoPipeline`], the one object that turns a frame's input (an engine's depth
+//! buffer, geometry to depth-peel into K layers, or a layered G-buffer) into that image.
+//!
+//! The crate's documentation pages, in `docs/` of the repository and the package:
+//! `conventions.md` (k_A, view space, depth, the G-buffer format, units, the reference and the
+//! error metrics), `methods.md` (what each pass computes), `engine-integration.md` (the layouts,
+//! usages and barriers an engine provides, frames in flight, timing regions), `cli.md` (the
+//! example tools and the files they write), `benchmark-record.md` and `stability.md` (what was
+//! measured). The README has the two commands that run the benchmark and the tests.
 
 pub mod ao;
 pub mod camera;
@@ -39,3 +48,8 @@ pub mod shaders {
 
 #[cfg(test)]
 mod block_tests;
+
+/// The README's Rust code, compiled by `cargo test --doc` so that it stays true to the API.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
