@@ -61,6 +61,13 @@ const REQUIRED: &[Required] = &[
         get: |f| f.core.occlusion_query_precise == vk::TRUE,
         set: |f| f.core.occlusion_query_precise = vk::TRUE,
     },
+    Required {
+        // The fragment layer generator counts and stores every fragment from the fragment
+        // stage (atomics and stores to storage buffers).
+        name: "fragmentStoresAndAtomics",
+        get: |f| f.core.fragment_stores_and_atomics == vk::TRUE,
+        set: |f| f.core.fragment_stores_and_atomics = vk::TRUE,
+    },
 ];
 
 /// The features the crate reads or enables, as plain values (the Vulkan structs with their
@@ -305,8 +312,9 @@ pub fn required_device_extensions(api_version: u32) -> Vec<&'static std::ffi::CS
 }
 
 /// Sets, in an engine's Vulkan 1.3 feature chain, every feature the crate needs:
-/// `occlusionQueryPrecise` (core), `hostQueryReset` (1.2), `synchronization2` and
-/// `dynamicRendering` (1.3). Features the engine already enabled stay enabled; nothing is
+/// `occlusionQueryPrecise` and `fragmentStoresAndAtomics` (core; the latter for the fragment
+/// layer generator, [`crate::peel::LayerGenerator::Fragments`]), `hostQueryReset` (1.2),
+/// `synchronization2` and `dynamicRendering` (1.3). Features the engine already enabled stay enabled; nothing is
 /// switched off. Check support first with [`check_device_support`].
 pub fn enable_required_features(
     core: &mut vk::PhysicalDeviceFeatures,
@@ -315,6 +323,7 @@ pub fn enable_required_features(
 ) {
     let want = wanted_features();
     core.occlusion_query_precise |= want.core.occlusion_query_precise;
+    core.fragment_stores_and_atomics |= want.core.fragment_stores_and_atomics;
     v12.host_query_reset |= want.host_query_reset as vk::Bool32;
     v13.synchronization2 |= want.synchronization2 as vk::Bool32;
     v13.dynamic_rendering |= want.dynamic_rendering as vk::Bool32;
@@ -330,6 +339,7 @@ pub fn enable_required_features_khr(
 ) {
     let want = wanted_features();
     core.occlusion_query_precise |= want.core.occlusion_query_precise;
+    core.fragment_stores_and_atomics |= want.core.fragment_stores_and_atomics;
     v12.host_query_reset |= want.host_query_reset as vk::Bool32;
     sync2.synchronization2 |= want.synchronization2 as vk::Bool32;
     dynamic_rendering.dynamic_rendering |= want.dynamic_rendering as vk::Bool32;

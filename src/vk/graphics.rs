@@ -21,6 +21,8 @@ pub struct GraphicsDesc {
     /// inside a vertex.
     pub vertex_attributes: Vec<(vk::Format, u32)>,
     pub color_formats: Vec<vk::Format>,
+    /// `UNDEFINED`: no depth attachment and no depth test (a pass whose fragments only write
+    /// storage buffers may have no attachment at all).
     pub depth_format: vk::Format,
     /// LESS for standard depth, GREATER for reversed depth.
     pub depth_compare: vk::CompareOp,
@@ -91,9 +93,10 @@ impl GraphicsPipeline {
             .line_width(1.0);
         let multisample = vk::PipelineMultisampleStateCreateInfo::default()
             .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let has_depth = desc.depth_format != vk::Format::UNDEFINED;
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(true)
-            .depth_write_enable(true)
+            .depth_test_enable(has_depth)
+            .depth_write_enable(has_depth)
             .depth_compare_op(desc.depth_compare);
         let blend_attachments: Vec<_> = desc
             .color_formats
@@ -157,7 +160,10 @@ pub struct Draw<'r> {
     pub set: &'r DescriptorSet<'r>,
     /// Colour attachments with their clear values, in the pipeline's format order.
     pub colors: &'r [(&'r Image, [f32; 4])],
-    pub depth: (&'r Image, f32),
+    /// The depth attachment and its clear value; `None` for a pipeline without one.
+    pub depth: Option<(&'r Image, f32)>,
+    /// The render area; every attachment must have this size.
+    pub extent_px: (u32, u32),
     pub vertices: &'r Buffer,
     pub indices: &'r Buffer,
     /// UINT16 or UINT32.
@@ -216,27 +222,30 @@ impl Recorder<'_> {
                 p.iface.name
             )));
         }
+        let depth_format = draw.depth.map_or(vk::Format::UNDEFINED, |(img, _)| img.format);
         if draw.colors.len() != p.desc.color_formats.len()
             || draw
                 .colors
                 .iter()
                 .zip(&p.desc.color_formats)
                 .any(|((img, _), f)| img.format != *f)
-            || draw.depth.0.format != p.desc.depth_format
+            || depth_format != p.desc.depth_format
         {
             return Err(VkError::InvalidArgument(format!(
                 "{}: attachments do not match the pipeline",
                 p.iface.name
             )));
         }
-        let (width, height) = (draw.depth.0.width, draw.depth.0.height);
-        if draw
+        let (width, height) = draw.extent_px;
+        let sizes_differ = draw
             .colors
             .iter()
-            .any(|(img, _)| img.width != width || img.height != height)
-        {
+            .map(|(img, _)| *img)
+            .chain(draw.depth.map(|(img, _)| img))
+            .any(|img| img.width != width || img.height != height);
+        if sizes_differ || width == 0 || height == 0 {
             return Err(VkError::InvalidArgument(format!(
-                "{}: attachments differ in size",
+                "{}: attachments differ from the {width}x{height} render area",
                 p.iface.name
             )));
         }
@@ -244,8 +253,10 @@ impl Recorder<'_> {
         for (img, _) in draw.colors {
             self.declare(&[Use::Image(img, Access::COLOR_ATTACHMENT_WRITE)]);
         }
+        if let Some((depth, _)) = draw.depth {
+            self.declare(&[Use::Image(depth, Access::DEPTH_ATTACHMENT_WRITE)]);
+        }
         self.declare(&[
-            Use::Image(draw.depth.0, Access::DEPTH_ATTACHMENT_WRITE),
             Use::Buffer(draw.vertices, Access::VERTEX_INPUT_READ),
             Use::Buffer(draw.indices, Access::VERTEX_INPUT_READ),
         ]);
@@ -264,26 +275,30 @@ impl Recorder<'_> {
                     })
             })
             .collect();
-        let depth_info = vk::RenderingAttachmentInfo::default()
-            .image_view(draw.depth.0.view)
-            .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::DONT_CARE)
-            .clear_value(vk::ClearValue {
-                depth_stencil: vk::ClearDepthStencilValue {
-                    depth: draw.depth.1,
-                    stencil: 0,
-                },
-            });
+        let depth_info = draw.depth.map(|(depth, clear)| {
+            vk::RenderingAttachmentInfo::default()
+                .image_view(depth.view)
+                .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .clear_value(vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: clear,
+                        stencil: 0,
+                    },
+                })
+        });
         let area = vk::Rect2D {
             offset: vk::Offset2D { x: 0, y: 0 },
             extent: vk::Extent2D { width, height },
         };
-        let rendering = vk::RenderingInfo::default()
+        let mut rendering = vk::RenderingInfo::default()
             .render_area(area)
             .layer_count(1)
-            .color_attachments(&color_infos)
-            .depth_attachment(&depth_info);
+            .color_attachments(&color_infos);
+        if let Some(info) = &depth_info {
+            rendering = rendering.depth_attachment(info);
+        }
         let viewport = vk::Viewport {
             x: 0.0,
             y: 0.0,
