@@ -24,6 +24,7 @@ fn entries() -> Vec<BlockEntry> {
         crate::temporal::BLOCKS,
         crate::engine::depth_import::BLOCKS,
         crate::peel::BLOCKS,
+        crate::peel::FRAGMENT_BLOCKS,
     ]
     .concat()
 }

@@ -21,9 +21,16 @@ use crate::vk::{
 use glam::{DMat4, Vec3};
 use std::fmt;
 
+mod fragments;
 mod geometry;
 mod record;
 
+#[cfg(test)]
+pub(crate) use fragments::BLOCKS as FRAGMENT_BLOCKS;
+pub use fragments::{
+    auto_prefers_fragments, fragment_bytes, fragment_store_bytes, FragmentDrawParams, FragmentPeeler,
+    LayerGenerator, DEFAULT_FRAGMENT_BUDGET_BYTES,
+};
 pub use geometry::{
     InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, NORMAL_FORMATS, POSITION_FORMATS,
 };
@@ -60,6 +67,13 @@ pub struct PeelSettings {
     pub min_separation: f32,
     /// Whether normal layers are written (Crytek SSAO needs none).
     pub normals: bool,
+    /// How an `AoPipeline` makes the layers: peeling, the fragment generator (the same layers
+    /// from two rasterisations), or whichever was measured faster. The host forms name theirs
+    /// ([`DepthPeeler::peel`], [`FragmentPeeler::generate`]) and ignore it.
+    pub generator: LayerGenerator,
+    /// Most bytes the fragment generator's store may take ([`fragment_bytes`] per fragment);
+    /// a frame with more fragments peels instead.
+    pub fragment_budget_bytes: u64,
 }
 
 impl Default for PeelSettings {
@@ -70,6 +84,8 @@ impl Default for PeelSettings {
             max_layers: 4,
             min_separation: 0.0,
             normals: true,
+            generator: LayerGenerator::default(),
+            fragment_budget_bytes: DEFAULT_FRAGMENT_BUDGET_BYTES,
         }
     }
 }
@@ -82,6 +98,22 @@ pub enum PeelError {
     InvalidMesh(String),
     /// Vertex/index input (an engine's buffers, layout or draws) the peel refuses.
     Input(InputError),
+    /// The fragment generator's store for `fragments` fragments (`needed_bytes`) exceeds its
+    /// budget (`PeelSettings::fragment_budget_bytes`, capped at the device's largest storage
+    /// binding); the pipeline peels such frames instead.
+    FragmentBudget {
+        fragments: u64,
+        needed_bytes: u64,
+        budget_bytes: u64,
+    },
+    /// `incomplete_px` pixels' fragments did not all reach a store of `capacity` fragments (the
+    /// frame had `fragments`); those pixels were left empty rather than resolved from part of
+    /// their fragments.
+    FragmentsIncomplete {
+        incomplete_px: u64,
+        fragments: u64,
+        capacity: u64,
+    },
     /// The requested G-buffer is larger than the device can render: `max_width_px` and
     /// `max_height_px` are the smallest of its 2D image, framebuffer and viewport limits in
     /// each direction (see [`max_size_px`]).
@@ -100,6 +132,24 @@ impl fmt::Display for PeelError {
             PeelError::InvalidSettings(m) => write!(f, "depth peeling: invalid settings: {m}"),
             PeelError::InvalidMesh(m) => write!(f, "depth peeling: invalid mesh: {m}"),
             PeelError::Input(e) => write!(f, "depth peeling: {e}"),
+            PeelError::FragmentBudget {
+                fragments,
+                needed_bytes,
+                budget_bytes,
+            } => write!(
+                f,
+                "fragment generator: {fragments} fragments need a {needed_bytes}-byte store, over \
+                 the budget of {budget_bytes} bytes"
+            ),
+            PeelError::FragmentsIncomplete {
+                incomplete_px,
+                fragments,
+                capacity,
+            } => write!(
+                f,
+                "fragment generator: {incomplete_px} pixel(s) incomplete, {fragments} fragments \
+                 for a store of {capacity}"
+            ),
             PeelError::TooLarge {
                 width_px,
                 height_px,
@@ -507,14 +557,7 @@ impl DepthPeeler {
             .into());
         }
         geometry.validate(gpu)?;
-        let reversed = matches!(
-            camera.projection,
-            Projection::Perspective {
-                depth: DepthMode::Reversed | DepthMode::ReversedInfinite,
-                ..
-            }
-        );
-        let (pipeline, z_clear) = match (settings.normals, reversed) {
+        let (pipeline, z_clear) = match (settings.normals, reversed_depth(camera)) {
             (true, false) => (&self.with_normals[0], 1.0),
             (true, true) => (&self.with_normals[1], 0.0),
             (false, false) => (&self.depth_only[0], 1.0),
@@ -686,6 +729,17 @@ impl DepthPeeler {
             gbuffer_ms,
         })
     }
+}
+
+/// Whether `camera` maps near to 1 (the depth test is GREATER, the buffer cleared to 0).
+pub(crate) fn reversed_depth(camera: &Camera) -> bool {
+    matches!(
+        camera.projection,
+        Projection::Perspective {
+            depth: DepthMode::Reversed | DepthMode::ReversedInfinite,
+            ..
+        }
+    )
 }
 
 /// Usage of every layer image: drawn into, sampled by the next layer and the kernels, read

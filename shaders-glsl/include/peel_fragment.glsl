@@ -6,6 +6,7 @@
 #define LAYERED_AO_PEEL_FRAGMENT_GLSL
 #include "gbuffer.glsl"
 #include "peel_params.glsl"
+#include "peel_surface.glsl"
 
 layout(location = 0) in vec3 view_position;
 #ifndef PEEL_DEPTH_ONLY
@@ -22,13 +23,7 @@ layout(location = 1) out vec2 out_normal;
 
 void main() {
 #ifndef PEEL_DEPTH_ONLY
-    // The face normal from the screen-space derivatives of the view position, for meshes whose
-    // vertex normals are degenerate. Computed first, in uniform control flow: derivatives are
-    // undefined after a non-uniform discard or branch. Screen x runs along view +X and screen
-    // y (rows downwards) along view -Y, so dFdy x dFdx points towards the camera on every
-    // visible surface; gl_FrontFacing turns that into the winding's normal, which is what the
-    // ray caster falls back to (`Hit::shading_normal`).
-    vec3 towards_camera = cross(dFdy(view_position), dFdx(view_position));
+    vec3 towards_camera = peel_towards_camera(view_position);
 #endif
     float d = -view_position.z;
     if (params.has_previous != 0) {
@@ -41,20 +36,7 @@ void main() {
     }
     out_depth = gl_FrontFacing ? d : -d;
 #ifndef PEEL_DEPTH_ONLY
-    vec3 n = view_normal;
-    float len = length(n);
-    if (len > 0.0 && !isnan(len) && !isinf(len)) {
-        n /= len;
-    } else {
-        // Zero-length normals (GpuMesh::upload makes NaN ones zero) fall back to the face
-        // normal, as the reference does; where the derivatives give no direction either (a
-        // sliver), to facing the camera. Either way no NaN reaches a kernel.
-        float face_len = length(towards_camera);
-        n = (face_len > 0.0 && !isnan(face_len) && !isinf(face_len))
-            ? (gl_FrontFacing ? 1.0 : -1.0) * towards_camera / face_len
-            : vec3(0.0, 0.0, 1.0);
-    }
-    out_normal = oct_encode(n);
+    out_normal = oct_encode(peel_normal(view_normal, towards_camera));
 #endif
 }
 

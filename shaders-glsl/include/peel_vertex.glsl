@@ -1,6 +1,8 @@
 // The vertex stage of depth peeling (model -> view -> Vulkan clip space), shared by peel.vert
 // (vertex normals), peel_face_normal.vert (a mesh without normals: the fragment stage falls
-// back to the face normal) and peel_depth_only.vert (no normal output at all).
+// back to the face normal) and peel_depth_only.vert (no normal output at all); with
+// PEEL_POSITION_ONLY (fragments_count.vert) only the position, for a fragment stage that reads
+// nothing but its pixel.
 #ifndef LAYERED_AO_PEEL_VERTEX_GLSL
 #define LAYERED_AO_PEEL_VERTEX_GLSL
 #include "peel_params.glsl"
@@ -10,14 +12,18 @@ layout(location = 0) in vec3 in_position_model;
 layout(location = 1) in vec3 in_normal_model;
 #endif
 
+#ifndef PEEL_POSITION_ONLY
 layout(location = 0) out vec3 view_position;
+#endif
 #ifndef PEEL_DEPTH_ONLY
 layout(location = 1) out vec3 view_normal;
 #endif
 
 void main() {
     vec4 v = params.view_from_model * vec4(in_position_model, 1.0);
+#ifndef PEEL_POSITION_ONLY
     view_position = v.xyz;
+#endif
 #if defined(PEEL_FACE_NORMAL)
     // Zero reaches the fragment stage as exactly zero, which selects its face-normal fallback.
     view_normal = vec3(0.0);
