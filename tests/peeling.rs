@@ -16,9 +16,10 @@
 
 mod common;
 
+use common::projections::projections;
 use common::Validated;
 use glam::{DMat4, DVec2, DVec3, Mat4, Vec3};
-use layered_ao::camera::{Camera, DepthMode, Projection};
+use layered_ao::camera::{Camera, Projection};
 use layered_ao::peel::{self, DepthPeeler, GpuMesh, LayerData, PeelSettings, EMPTY_DEPTH};
 use layered_ao::raycast::RayCaster;
 use layered_ao::scene::builtin::{builtin, BuiltinScene, BUILTIN_NAMES};
@@ -177,50 +178,6 @@ impl ExactDepth {
 fn depth_tolerance(magnitude: f64, slope_per_px: f64, size_px: f64) -> f64 {
     let eps = f32::EPSILON as f64;
     DEPTH_ULPS_OF_MAGNITUDE * eps * magnitude + SCREEN_ULPS_OF_SIZE * eps * size_px * slope_per_px
-}
-
-/// The four projections of DESIGN §3 for a built-in scene's camera: its view matrix, field of
-/// view and clip planes, with standard, reversed, reversed-infinite and orthographic depth. The
-/// orthographic view is as tall as the perspective view at the scene's centre, so it frames the
-/// same geometry.
-fn projections(b: &BuiltinScene) -> Vec<(&'static str, Camera)> {
-    let Projection::Perspective {
-        fov_y_rad, near, far, ..
-    } = b.camera.projection
-    else {
-        panic!("{}: built-in cameras are perspective", b.name);
-    };
-    let bounds = b.scene.bounds();
-    let centre = 0.5 * (bounds.min + bounds.max);
-    let world_from_view = b.camera.view_from_world.inverse();
-    let forward = -world_from_view.z_axis.truncate();
-    let distance = (centre - b.camera.eye()).dot(forward);
-    let with = |projection| Camera {
-        view_from_world: b.camera.view_from_world,
-        projection,
-    };
-    let perspective = |depth| Projection::Perspective {
-        fov_y_rad,
-        near,
-        far,
-        depth,
-    };
-    vec![
-        ("standard", with(perspective(DepthMode::Standard))),
-        ("reversed", with(perspective(DepthMode::Reversed))),
-        (
-            "reversed-infinite",
-            with(perspective(DepthMode::ReversedInfinite)),
-        ),
-        (
-            "ortho",
-            with(Projection::Orthographic {
-                height: 2.0 * distance * (0.5 * fov_y_rad).tan(),
-                near,
-                far,
-            }),
-        ),
-    ]
 }
 
 /// One scene on both sides: the geometry the caster and the exact depths use, and the mesh the
@@ -671,6 +628,7 @@ fn classic(max_layers: u32) -> PeelSettings {
         max_layers,
         min_separation: 0.0,
         normals: true,
+        ..PeelSettings::default()
     }
 }
 

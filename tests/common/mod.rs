@@ -3,6 +3,7 @@
 #![allow(dead_code)] // each test binary uses a different subset
 
 pub mod engine;
+pub mod projections;
 
 use layered_ao::vk::{Gpu, GpuOptions, ValidationMonitor};
 use std::sync::Arc;
