@@ -37,7 +37,6 @@ const SHARED_CONSTANTS: &[(&str, u32)] = &[
     ("MAX_LAYERS", limits::MAX_LAYERS),
     ("WORKGROUP_SIZE_PX", limits::WORKGROUP_SIZE_PX),
     ("TILE_PX", limits::TILE_PX),
-    ("FRAGMENT_SCAN_BLOCK_PX", limits::FRAGMENT_SCAN_BLOCK_PX),
 ];
 
 /// glslc's options besides stage, include paths and files; part of the manifest's hash, so a

@@ -1,18 +1,17 @@
 #version 460
 // Fragment layer generator, pass 2 of 4: the exclusive prefix sum of the per-pixel fragment
-// counts, which gives every pixel its range of the store (include/fragments.glsl). Two
+// counts, which gives every pixel its range of the store (include/fragments.glsl), in two
 // dispatches of this shader:
-// - phase 0, one workgroup per block of FRAGMENT_SCAN_BLOCK_PX pixels: each block's own
-//   exclusive prefix sum into `offsets`, its total into `blocks`;
-// - phase 1, one workgroup: the exclusive prefix sum of the block totals in place, and the
-//   frame's fragment count into `totals` (saturated at 2^32 - 1), which the host reads back to
-//   size the next frames' store.
+// - phase 0, one invocation per G-buffer row: the row's own prefix sum into `offsets`, its
+//   total into `rows`;
+// - phase 1, one invocation: the prefix sum of the row totals in place, and the frame's
+//   fragment count into `totals` (saturated at 2^32 - 1), which the host reads back to size the
+//   next frames' store.
+// Serial loops, no workgroup barriers: on lavapipe every barrier switches each subgroup's
+// coroutine, and a barrier-based block scan measured slower than the whole peel of a layer.
 #include "fragments.glsl"
 
-#define SCAN_THREADS 256u
-#define PER_THREAD (uint(FRAGMENT_SCAN_BLOCK_PX) / SCAN_THREADS)
-
-layout(local_size_x = 256) in;
+layout(local_size_x = 64) in;
 
 layout(set = 0, binding = 0, std430) readonly buffer Counts {
     uint counts[];
@@ -20,8 +19,8 @@ layout(set = 0, binding = 0, std430) readonly buffer Counts {
 layout(set = 0, binding = 1, std430) writeonly buffer Offsets {
     uint offsets[];
 };
-layout(set = 0, binding = 2, std430) buffer Blocks {
-    uint blocks[];
+layout(set = 0, binding = 2, std430) buffer Rows {
+    uint rows[];
 };
 layout(set = 0, binding = 3, std430) buffer Totals {
     // [0] fragments of the frame, [1] incomplete pixels (written by the resolve).
@@ -29,14 +28,9 @@ layout(set = 0, binding = 3, std430) buffer Totals {
 };
 
 layout(push_constant) uniform FragmentScanParams {
-    uint pixel_count;
-    uint block_count;
-    // Workgroups per row of the phase-0 grid (the grid is 2D past 65535 blocks).
-    uint groups_x;
+    ivec2 size_px;
     uint phase;
 } params;
-
-shared uint partial[SCAN_THREADS];
 
 // Saturating: a total past 2^32 - 1 fragments is over any budget, and must not wrap to a small
 // one.
@@ -45,65 +39,26 @@ uint add_sat(uint a, uint b) {
     return s < a ? 0xffffffffu : s;
 }
 
-// The exclusive prefix sum of `value` over the workgroup, and the workgroup's total.
-uint workgroup_exclusive(uint value, out uint total) {
-    uint t = gl_LocalInvocationIndex;
-    partial[t] = value;
-    barrier();
-    for (uint step = 1u; step < SCAN_THREADS; step <<= 1) {
-        uint add = t >= step ? partial[t - step] : 0u;
-        barrier();
-        partial[t] = add_sat(partial[t], add);
-        barrier();
-    }
-    total = partial[SCAN_THREADS - 1u];
-    uint inclusive = partial[t];
-    barrier();
-    return inclusive - value;
-}
-
 void main() {
-    uint t = gl_LocalInvocationIndex;
+    uint width = uint(params.size_px.x);
+    uint height = uint(params.size_px.y);
+    uint y = gl_GlobalInvocationID.x;
     if (params.phase == 0u) {
-        uint block = gl_WorkGroupID.y * params.groups_x + gl_WorkGroupID.x;
-        if (block >= params.block_count) return;
-        uint base = block * uint(FRAGMENT_SCAN_BLOCK_PX) + t * PER_THREAD;
-        uint c[PER_THREAD];
+        if (y >= height) return;
         uint sum = 0u;
-        for (uint k = 0u; k < PER_THREAD; ++k) {
-            uint i = base + k;
-            c[k] = i < params.pixel_count ? counts[i] : 0u;
-            sum = add_sat(sum, c[k]);
+        for (uint i = y * width, end = i + width; i < end; ++i) {
+            offsets[i] = sum;
+            sum = add_sat(sum, counts[i]);
         }
-        uint total;
-        uint at = workgroup_exclusive(sum, total);
-        for (uint k = 0u; k < PER_THREAD; ++k) {
-            uint i = base + k;
-            if (i < params.pixel_count) offsets[i] = at;
-            at = add_sat(at, c[k]);
-        }
-        if (t == 0u) blocks[block] = total;
+        rows[y] = sum;
         return;
     }
-    // Phase 1: one workgroup walks the block totals in chunks, carrying the running sum.
-    uint carry = 0u;
-    for (uint chunk = 0u; chunk < params.block_count; chunk += uint(FRAGMENT_SCAN_BLOCK_PX)) {
-        uint base = chunk + t * PER_THREAD;
-        uint c[PER_THREAD];
-        uint sum = 0u;
-        for (uint k = 0u; k < PER_THREAD; ++k) {
-            uint b = base + k;
-            c[k] = b < params.block_count ? blocks[b] : 0u;
-            sum = add_sat(sum, c[k]);
-        }
-        uint total;
-        uint at = add_sat(carry, workgroup_exclusive(sum, total));
-        for (uint k = 0u; k < PER_THREAD; ++k) {
-            uint b = base + k;
-            if (b < params.block_count) blocks[b] = at;
-            at = add_sat(at, c[k]);
-        }
-        carry = add_sat(carry, total);
+    if (y != 0u) return;
+    uint sum = 0u;
+    for (uint r = 0u; r < height; ++r) {
+        uint row = rows[r];
+        rows[r] = sum;
+        sum = add_sat(sum, row);
     }
-    if (t == 0u) totals[0] = carry;
+    totals[0] = sum;
 }

@@ -9,6 +9,3 @@ pub const WORKGROUP_SIZE_PX: u32 = 8;
 
 /// Edge of an AO tile-list tile: one kernel workgroup covers one tile, so it is the workgroup edge.
 pub const TILE_PX: u32 = WORKGROUP_SIZE_PX;
-
-/// Pixels per block of the fragment generator's prefix sum: 256 invocations x 4 counts each.
-pub const FRAGMENT_SCAN_BLOCK_PX: u32 = 1024;

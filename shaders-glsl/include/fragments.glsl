@@ -3,9 +3,8 @@
 //
 // Per G-buffer pixel i (row-major over the G-buffer, guard band included):
 // - counts[i]: fragments the count pass rasterised there;
-// - offsets[i]: exclusive prefix sum of counts within i's scan block of FRAGMENT_SCAN_BLOCK_PX
-//   pixels, and blocks[b]: exclusive prefix sum of the block totals, so pixel i's fragments
-//   start at offsets[i] + blocks[i / FRAGMENT_SCAN_BLOCK_PX];
+// - offsets[i]: exclusive prefix sum of counts along i's row, and rows[y]: exclusive prefix sum
+//   of the row totals, so pixel i = (x, y) has its fragments from offsets[i] + rows[y] on;
 // - cursors[i]: fragments the store pass saw there (equal to counts[i] unless the two passes
 //   rasterised differently, which the resolve treats as an incomplete pixel).
 // The fragment store holds FRAGMENT_WORDS u32 per fragment, in the order the store pass's
@@ -18,8 +17,6 @@
 //   included: lavapipe truncates, packHalf2x16 rounds to nearest) is the format's own.
 #ifndef LAYERED_AO_FRAGMENTS_GLSL
 #define LAYERED_AO_FRAGMENTS_GLSL
-#include "limits.glsl"
-
 #ifdef FRAGMENTS_DEPTH_ONLY
 #define FRAGMENT_WORDS 2u
 #else
@@ -27,7 +24,5 @@
 #endif
 
 #define FRAGMENT_BACK_FACING 0x80000000u
-
-uint scan_block(uint pixel) { return pixel / uint(FRAGMENT_SCAN_BLOCK_PX); }
 
 #endif

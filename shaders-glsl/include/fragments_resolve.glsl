@@ -16,6 +16,7 @@
 #include "common.glsl"
 #include "fragments.glsl"
 #include "gbuffer.glsl"
+#include "limits.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE_PX, local_size_y = WORKGROUP_SIZE_PX) in;
 
@@ -25,8 +26,8 @@ layout(set = 0, binding = 0, std430) readonly buffer Counts {
 layout(set = 0, binding = 1, std430) readonly buffer Offsets {
     uint offsets[];
 };
-layout(set = 0, binding = 2, std430) readonly buffer Blocks {
-    uint blocks[];
+layout(set = 0, binding = 2, std430) readonly buffer Rows {
+    uint rows[];
 };
 layout(set = 0, binding = 3, std430) readonly buffer Cursors {
     uint cursors[];
@@ -79,92 +80,96 @@ layout(push_constant) uniform FragmentResolveParams {
     float min_separation_world;
 } params;
 
-shared uint group_covered[MAX_LAYERS];
-
-// Constant indices only: dynamic indexing of image arrays is a feature lavapipe lacks.
-void store_layer(int k, ivec2 p, float depth, vec2 normal) {
-    vec4 d = vec4(depth);
-    switch (k) {
-    case 0: imageStore(layer_depth0, p, d); break;
-    case 1: imageStore(layer_depth1, p, d); break;
-    case 2: imageStore(layer_depth2, p, d); break;
-    case 3: imageStore(layer_depth3, p, d); break;
-    case 4: imageStore(layer_depth4, p, d); break;
-    case 5: imageStore(layer_depth5, p, d); break;
-    case 6: imageStore(layer_depth6, p, d); break;
-    default: imageStore(layer_depth7, p, d); break;
-    }
-#ifndef FRAGMENTS_DEPTH_ONLY
-    vec4 n = vec4(normal, 0.0, 0.0);
-    switch (k) {
-    case 0: imageStore(layer_normal0, p, n); break;
-    case 1: imageStore(layer_normal1, p, n); break;
-    case 2: imageStore(layer_normal2, p, n); break;
-    case 3: imageStore(layer_normal3, p, n); break;
-    case 4: imageStore(layer_normal4, p, n); break;
-    case 5: imageStore(layer_normal5, p, n); break;
-    case 6: imageStore(layer_normal6, p, n); break;
-    default: imageStore(layer_normal7, p, n); break;
-    }
-#endif
-}
+// Pixels of the workgroup by the number of layers they have (0..MAX_LAYERS).
+shared uint group_layers[MAX_LAYERS + 1];
 
 void main() {
     uint t = gl_LocalInvocationIndex;
-    if (t < uint(MAX_LAYERS)) group_covered[t] = 0u;
+    if (t <= uint(MAX_LAYERS)) group_layers[t] = 0u;
     barrier();
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-    if (inside(p, params.size_px)) {
-        uint i = uint(p.y * params.size_px.x + p.x);
-        uint n = counts[i];
-        uint start = offsets[i] + blocks[scan_block(i)];
-        // Every fragment stored, and as many as counted; otherwise the pixel has no layers
-        // (and the frame is reported as incomplete: never a wrong layer silently).
-        bool complete = cursors[i] == n && n <= params.capacity && start <= params.capacity - n;
-        if (!complete) {
-            n = 0u;
-            atomicAdd(totals[1], 1u);
+    bool here = inside(p, params.size_px);
+    uint i = uint(p.y * params.size_px.x + p.x);
+    uint n = here ? counts[i] : 0u;
+    uint start = here ? offsets[i] + rows[p.y] : 0u;
+    // Every fragment stored, and as many as counted; otherwise the pixel has no layers (and the
+    // frame is reported as incomplete: never a wrong layer silently).
+    bool complete = !here || (cursors[i] == n && n <= params.capacity && start <= params.capacity - n);
+    if (!complete) {
+        n = 0u;
+        atomicAdd(totals[1], 1u);
+    }
+    bool reversed = params.reversed != 0;
+    // lavapipe runs both sides of every branch and leaves a loop only when all its lanes are
+    // done, so the walk selects instead of branching, and the layers are collected here and
+    // stored once each, through constant bindings.
+    float depth_out[MAX_LAYERS];
+    vec2 normal_out[MAX_LAYERS];
+    for (int k = 0; k < MAX_LAYERS; ++k) {
+        depth_out[k] = 1.0 / 0.0;
+        normal_out[k] = vec2(0.0);
+    }
+    // The view depth a fragment must exceed to belong to layer k (the peel's `prev + gap`).
+    float threshold = 0.0;
+    int layers = 0;
+    for (int k = 0; k < params.max_layers; ++k) {
+        float best_z = reversed ? 0.0 : 1.0;
+        uint best = 0xffffffffu;
+        for (uint f = 0u; f < n; ++f) {
+            uint at = (start + f) * FRAGMENT_WORDS;
+            float z = uintBitsToFloat(words[at] & ~FRAGMENT_BACK_FACING);
+            // The peel's discard, `!(d > prev + gap)`, NaN dropped; none for layer 0.
+            bool behind = k == 0 || uintBitsToFloat(words[at + 1u]) > threshold;
+            bool nearer = reversed ? z > best_z : z < best_z;
+            bool take = behind && nearer;
+            best_z = take ? z : best_z;
+            best = take ? f : best;
         }
-        bool reversed = params.reversed != 0;
-        // Layer k - 1's stored linear depth, and the view depth a fragment must exceed.
-        float threshold = 0.0;
-        int k = 0;
-        for (; k < params.max_layers; ++k) {
-            float best_z = reversed ? 0.0 : 1.0;
-            int best = -1;
-            for (uint f = 0u; f < n; ++f) {
-                uint at = (start + f) * FRAGMENT_WORDS;
-                if (k > 0) {
-                    // The peel's discard: `!(d > prev + gap)`, NaN dropped.
-                    if (!(uintBitsToFloat(words[at + 1u]) > threshold)) continue;
-                }
-                float z = uintBitsToFloat(words[at] & ~FRAGMENT_BACK_FACING);
-                if (reversed ? z > best_z : z < best_z) {
-                    best_z = z;
-                    best = int(f);
-                }
-            }
-            if (best < 0) break;
-            uint at = (start + uint(best)) * FRAGMENT_WORDS;
-            float d = uintBitsToFloat(words[at + 1u]);
-            float stored = (words[at] & FRAGMENT_BACK_FACING) == 0u ? d : -d;
-#ifdef FRAGMENTS_DEPTH_ONLY
-            vec2 normal = vec2(0.0);
-#else
-            vec2 normal = uintBitsToFloat(uvec2(words[at + 2u], words[at + 3u]));
+        if (best == 0xffffffffu) break;
+        uint at = (start + best) * FRAGMENT_WORDS;
+        float d = uintBitsToFloat(words[at + 1u]);
+        float stored = (words[at] & FRAGMENT_BACK_FACING) == 0u ? d : -d;
+        depth_out[k] = stored;
+#ifndef FRAGMENTS_DEPTH_ONLY
+        normal_out[k] = uintBitsToFloat(uvec2(words[at + 2u], words[at + 3u]));
 #endif
-            if (k < params.layer_count) store_layer(k, p, stored, normal);
-            atomicAdd(group_covered[k], 1u);
-            float prev = linear_depth(stored);
-            float gap = max(params.relative_epsilon * prev, params.min_separation_world);
-            threshold = prev + gap;
-        }
-        // Empty texels as the peel clears them.
-        for (; k < params.layer_count; ++k) store_layer(k, p, 1.0 / 0.0, vec2(0.0));
+        layers = k + 1;
+        float prev = linear_depth(stored);
+        float gap = max(params.relative_epsilon * prev, params.min_separation_world);
+        threshold = prev + gap;
+    }
+    if (here) {
+        atomicAdd(group_layers[layers], 1u);
+        // Constant indices only: dynamic indexing of image arrays is a feature lavapipe lacks.
+        // Layers past layer_count are bound to layer 0 and not written.
+        int c = params.layer_count;
+        if (c > 0) imageStore(layer_depth0, p, vec4(depth_out[0]));
+        if (c > 1) imageStore(layer_depth1, p, vec4(depth_out[1]));
+        if (c > 2) imageStore(layer_depth2, p, vec4(depth_out[2]));
+        if (c > 3) imageStore(layer_depth3, p, vec4(depth_out[3]));
+        if (c > 4) imageStore(layer_depth4, p, vec4(depth_out[4]));
+        if (c > 5) imageStore(layer_depth5, p, vec4(depth_out[5]));
+        if (c > 6) imageStore(layer_depth6, p, vec4(depth_out[6]));
+        if (c > 7) imageStore(layer_depth7, p, vec4(depth_out[7]));
+#ifndef FRAGMENTS_DEPTH_ONLY
+        if (c > 0) imageStore(layer_normal0, p, vec4(normal_out[0], 0.0, 0.0));
+        if (c > 1) imageStore(layer_normal1, p, vec4(normal_out[1], 0.0, 0.0));
+        if (c > 2) imageStore(layer_normal2, p, vec4(normal_out[2], 0.0, 0.0));
+        if (c > 3) imageStore(layer_normal3, p, vec4(normal_out[3], 0.0, 0.0));
+        if (c > 4) imageStore(layer_normal4, p, vec4(normal_out[4], 0.0, 0.0));
+        if (c > 5) imageStore(layer_normal5, p, vec4(normal_out[5], 0.0, 0.0));
+        if (c > 6) imageStore(layer_normal6, p, vec4(normal_out[6], 0.0, 0.0));
+        if (c > 7) imageStore(layer_normal7, p, vec4(normal_out[7], 0.0, 0.0));
+#endif
     }
     barrier();
-    // One global atomic per workgroup and layer instead of one per texel.
-    if (t < uint(params.max_layers) && group_covered[t] > 0u) atomicAdd(coverage.covered_px[t], group_covered[t]);
+    // Layer k covers the pixels with more than k layers: one global atomic per workgroup and
+    // layer instead of one per texel.
+    if (t < uint(params.max_layers)) {
+        uint covered = 0u;
+        for (int j = int(t) + 1; j <= MAX_LAYERS; ++j) covered += group_layers[j];
+        if (covered > 0u) atomicAdd(coverage.covered_px[t], covered);
+    }
 }
 
 #endif

@@ -22,8 +22,8 @@ layout(set = 0, binding = 0, std430) readonly buffer Counts {
 layout(set = 0, binding = 1, std430) readonly buffer Offsets {
     uint offsets[];
 };
-layout(set = 0, binding = 2, std430) readonly buffer Blocks {
-    uint blocks[];
+layout(set = 0, binding = 2, std430) readonly buffer Rows {
+    uint rows[];
 };
 layout(set = 0, binding = 3, std430) buffer Cursors {
     uint cursors[];
@@ -39,7 +39,7 @@ void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     uint i = uint(p.y * params.size_px.x + p.x);
     uint j = atomicAdd(cursors[i], 1u);
-    uint start = offsets[i] + blocks[scan_block(i)];
+    uint start = offsets[i] + rows[p.y];
     // More fragments than counted (the passes rasterised differently) or past the store: the
     // resolve finds the pixel incomplete and says so.
     if (j >= counts[i] || start + j >= params.capacity) return;

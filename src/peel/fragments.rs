@@ -27,7 +27,6 @@ use super::{
     PeelParams, PeelSettings, VertexLayout, DEPTH_FORMAT, LAYER_USAGE, MAX_LAYERS, NORMAL_FORMAT,
 };
 use crate::camera::Camera;
-use crate::limits::FRAGMENT_SCAN_BLOCK_PX;
 use crate::vk::ash::vk;
 use crate::vk::{
     Access, Bound, Buffer, ComputePipeline, Draw, DrawItem, Gpu, GpuTimer, GraphicsDesc, GraphicsPipeline,
@@ -148,9 +147,7 @@ impl FragmentDrawParams {
 crate::vk::gpu_block! {
     /// Push constants of `fragments_scan.comp`.
     struct ScanPush {
-        pixel_count: u32,
-        block_count: u32,
-        groups_x: u32,
+        size_px: [i32; 2],
         phase: u32,
     }
 }
@@ -171,23 +168,14 @@ crate::vk::gpu_block! {
 /// Slots of the totals buffer (`fragments_scan.comp`, `fragments_resolve.comp`).
 pub(crate) const TOTALS_BYTES: u64 = 8;
 
-/// The scan's phase-0 grid stays within the 65535 workgroups every device allows per dimension.
-const SCAN_GROUPS_X: u32 = 1024;
-
-/// `local_size_x` of fragments_scan.comp: one workgroup scans one block.
-const SCAN_LOCAL_SIZE: u32 = 256;
-
-/// Scan blocks of a G-buffer of `pixels` pixels.
-pub(crate) fn scan_blocks(pixels: u64) -> u64 {
-    pixels.div_ceil(FRAGMENT_SCAN_BLOCK_PX as u64)
-}
 
 /// The buffers of one frame of the fragment generator (see include/fragments.glsl).
 #[derive(Clone, Copy)]
 pub(crate) struct FragmentTargets<'a> {
     pub counts: &'a Buffer,
     pub offsets: &'a Buffer,
-    pub blocks: &'a Buffer,
+    /// One word per G-buffer row.
+    pub rows: &'a Buffer,
     pub cursors: &'a Buffer,
     /// `None` in a frame that only counts (it peels, and sizes later frames' stores).
     pub store: Option<&'a Buffer>,
@@ -366,8 +354,12 @@ impl FragmentPeeler {
         rec.fill_buffer(t.counts, 0);
         rec.fill_buffer(t.totals, 0);
         let set = pass.count.descriptor_set(&[Bound::StorageBuffer(t.counts)])?;
+        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.begin_region(tm, "count draw")?; }
         Self::draw(rec, pass, pass.count, &set)?;
-        self.record_scan(rec, pass, t)
+        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "count draw")?; rec.begin_region(tm, "scan")?; }
+        self.record_scan(rec, pass, t)?;
+        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "scan")?; }
+        Ok(())
     }
 
     fn record_scan(
@@ -376,29 +368,19 @@ impl FragmentPeeler {
         pass: &FragmentPass<'_>,
         t: &FragmentTargets<'_>,
     ) -> Result<(), PeelError> {
-        let pixels = pass.size.0 as u64 * pass.size.1 as u64;
-        let blocks = scan_blocks(pixels) as u32;
-        let groups_x = blocks.min(SCAN_GROUPS_X);
         let set = self.scan.descriptor_set(&[
             Bound::StorageBuffer(t.counts),
             Bound::StorageBuffer(t.offsets),
-            Bound::StorageBuffer(t.blocks),
+            Bound::StorageBuffer(t.rows),
             Bound::StorageBuffer(t.totals),
         ])?;
         let push = |phase| ScanPush {
-            pixel_count: pixels as u32,
-            block_count: blocks,
-            groups_x,
+            size_px: [pass.size.0 as i32, pass.size.1 as i32],
             phase,
         };
-        // One workgroup per block, then one workgroup for the block totals.
-        rec.dispatch(
-            &self.scan,
-            &set,
-            &push(0),
-            [groups_x * SCAN_LOCAL_SIZE, blocks.div_ceil(groups_x)],
-        )?;
-        rec.dispatch(&self.scan, &set, &push(1), [SCAN_LOCAL_SIZE, 1])?;
+        // One invocation per row, then one for the row totals.
+        rec.dispatch(&self.scan, &set, &push(0), [pass.size.1, 1])?;
+        rec.dispatch(&self.scan, &set, &push(1), [1, 1])?;
         Ok(())
     }
 
@@ -431,16 +413,18 @@ impl FragmentPeeler {
         let set = pass.store.descriptor_set(&[
             Bound::StorageBuffer(t.counts),
             Bound::StorageBuffer(t.offsets),
-            Bound::StorageBuffer(t.blocks),
+            Bound::StorageBuffer(t.rows),
             Bound::StorageBuffer(t.cursors),
             Bound::StorageBuffer(store),
         ])?;
+        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.begin_region(tm, "store draw")?; }
         Self::draw(rec, pass, pass.store, &set)?;
+        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "store draw")?; rec.begin_region(tm, "resolve")?; }
 
         let mut bound = vec![
             Bound::StorageBuffer(t.counts),
             Bound::StorageBuffer(t.offsets),
-            Bound::StorageBuffer(t.blocks),
+            Bound::StorageBuffer(t.rows),
             Bound::StorageBuffer(t.cursors),
             Bound::StorageBuffer(store),
             Bound::StorageBuffer(t.coverage),
@@ -469,6 +453,7 @@ impl FragmentPeeler {
             min_separation_world: pass.settings.min_separation,
         };
         rec.dispatch(pass.resolve, &set, &push, [pass.size.0, pass.size.1])?;
+        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "resolve")?; }
         Ok(())
     }
 
@@ -509,11 +494,11 @@ impl FragmentPeeler {
             per_pixel("fragment offsets")?,
             per_pixel("fragment cursors")?,
         );
-        let blocks = buffer(
-            4 * scan_blocks(pixels),
+        let rows = buffer(
+            4 * height as u64,
             vk::BufferUsageFlags::STORAGE_BUFFER,
             MemoryLocation::GpuOnly,
-            "fragment blocks",
+            "fragment rows",
         )?;
         let readback = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let totals = buffer(
@@ -528,12 +513,13 @@ impl FragmentPeeler {
             MemoryLocation::GpuToCpu,
             "fragment coverage",
         )?;
-        let timer = GpuTimer::new(gpu, 1)?;
+        let timer = GpuTimer::new(gpu, 8)?;
+        DEBUG_TIMER.with(|d| d.set(Some(&timer as *const GpuTimer)));
         let mut gbuffer_ms = 0.0;
         let mut targets = FragmentTargets {
             counts: &counts,
             offsets: &offsets,
-            blocks: &blocks,
+            rows: &rows,
             cursors: &cursors,
             store: None,
             totals: &totals,
@@ -548,7 +534,8 @@ impl FragmentPeeler {
             rec.declare(&[Use::Buffer(&totals, Access::HOST_READ)]);
             Ok::<(), PeelError>(())
         })?;
-        gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
+        let r = timer.read()?; eprintln!("{r:?}");
+        gbuffer_ms += r.first().map_or(0.0, |t| t.ms);
         let fragments = super::read_counts(&totals, 1)?[0];
         let store_bytes = fragment_store_bytes(gpu, settings, fragments)?;
         let store = buffer(
@@ -589,7 +576,9 @@ impl FragmentPeeler {
             ]);
             Ok::<(), PeelError>(())
         })?;
-        gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
+        let r = timer.read()?; eprintln!("{r:?}");
+        gbuffer_ms += r.first().map_or(0.0, |t| t.ms);
+        DEBUG_TIMER.with(|d| d.set(None));
         let incomplete_px = super::read_counts(&totals, 2)?[1];
         if incomplete_px > 0 {
             return Err(PeelError::FragmentsIncomplete {
@@ -649,11 +638,6 @@ mod tests {
         }
         assert_eq!(LayerGenerator::parse("depth"), None);
     }
-
-    #[test]
-    fn scan_blocks_cover_every_pixel() {
-        assert_eq!(scan_blocks(1), 1);
-        assert_eq!(scan_blocks(FRAGMENT_SCAN_BLOCK_PX as u64), 1);
-        assert_eq!(scan_blocks(FRAGMENT_SCAN_BLOCK_PX as u64 + 1), 2);
-    }
 }
+
+thread_local! { static DEBUG_TIMER: std::cell::Cell<Option<*const GpuTimer>> = const { std::cell::Cell::new(None) }; }
