@@ -31,6 +31,9 @@ pub use fragments::{
     auto_prefers_fragments, fragment_bytes, fragment_store_bytes, FragmentDrawParams, FragmentPeeler,
     LayerGenerator, DEFAULT_FRAGMENT_BUDGET_BYTES,
 };
+pub(crate) use fragments::{
+    FragmentPass, FragmentTargets, FRAGMENT_LAYER_USAGE, PIXEL_BUFFER_USAGE, TOTALS_BYTES,
+};
 pub use geometry::{
     InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, NORMAL_FORMATS, POSITION_FORMATS,
 };

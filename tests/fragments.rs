@@ -9,8 +9,13 @@ mod common;
 use common::projections::projections;
 use common::Validated;
 use glam::Vec3;
-use layered_ao::camera::{Camera, DepthMode, Projection};
-use layered_ao::peel::{DepthPeeler, FragmentPeeler, GpuMesh, LayeredGBuffer, PeelSettings};
+use layered_ao::ao::{AoMethod, AoSettings, Preset};
+use layered_ao::camera::Camera;
+use layered_ao::peel::{
+    DepthPeeler, FragmentPeeler, GBufferView, GpuMesh, LayerGenerator, LayeredGBuffer, PeelError,
+    PeelSettings,
+};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, GuardBand, InputDesc, PipelineDesc, Source};
 use layered_ao::scene::builtin::{builtin, BUILTIN_NAMES};
 use layered_ao::scene::FlatMesh;
 use layered_ao::vk::Gpu;
@@ -172,14 +177,6 @@ fn z_fighting(flat: &FlatMesh, lift: f32) -> FlatMesh {
 #[test]
 fn z_fighting_copies_and_a_camera_inside_geometry_agree() {
     let rig = Rig::new();
-    let _ = (
-        DepthMode::Reversed,
-        Projection::Orthographic {
-            height: 1.0,
-            near: 0.1,
-            far: 1.0,
-        },
-    );
     for &name in ["plane", "cornell"].iter() {
         let b = builtin(name).expect("builtin");
         let mesh = GpuMesh::upload(rig.gpu(), &z_fighting(&b.scene.flatten(), 1e-5)).expect("upload");
@@ -193,32 +190,178 @@ fn z_fighting_copies_and_a_camera_inside_geometry_agree() {
     rig.finish();
 }
 
-#[test]
-#[ignore]
-fn scratch_timing() {
-    let gpu = Gpu::new(&Default::default()).expect("gpu");
-    let peeler = DepthPeeler::new(&gpu).expect("peeler");
-    let fragments = FragmentPeeler::new(&gpu).expect("fragments");
-    let (w, h) = (640, 480);
-    for k in [4u32] {
-        let only = std::env::var("SCENES").unwrap_or_default();
-        for &name in BUILTIN_NAMES.iter().filter(|n| only.is_empty() || only.contains(*n)) {
-            let b = builtin(name).expect("builtin");
-            let mesh = GpuMesh::upload(&gpu, &b.scene.flatten()).expect("upload");
-            let settings = classic(k);
-            let mut tp = Vec::new();
-            let mut tf = Vec::new();
-            let mut frags = 0;
-            for _ in 0..5 {
-                let p = peeler.peel(&gpu, &mesh, &b.camera, w, h, &settings).expect("peel");
-                tp.push(p.gbuffer_ms);
-                let f = fragments.generate(&gpu, &mesh, &b.camera, w, h, &settings).expect("frag");
-                tf.push(f.gbuffer_ms);
-                frags = f.layers_used();
-            }
-            tp.sort_by(f64::total_cmp);
-            tf.sort_by(f64::total_cmp);
-            println!("K={k} {name}: peel {:.2} ms, fragments {:.2} ms, ratio {:.2} ({frags} layers)", tp[2], tf[2], tf[2] / tp[2]);
-        }
+/// One layer's raw bits from a pipeline's G-buffer view.
+fn view_bits(gpu: &Gpu, view: &GBufferView<'_>, layers: usize) -> Vec<LayerBits> {
+    view.layers
+        .iter()
+        .take(layers)
+        .map(|l| LayerBits {
+            depth: gpu
+                .read_image_f32(l.depth, 0)
+                .expect("read depth")
+                .iter()
+                .map(|d| d.to_bits())
+                .collect(),
+            normal: l
+                .normal
+                .map(|n| gpu.read_image_layer(n, 0).expect("read normal"))
+                .unwrap_or_default(),
+        })
+        .collect()
+}
+
+/// A pipeline of `name` with `generator` and a guard band, rendered until its layer count and
+/// generator have settled (frame 0 peels every layer and counts the fragments, frame 1 uses
+/// what frame 0 read back, frame 2 repeats it).
+fn settled(gpu: &Gpu, mesh: &GpuMesh, camera: &Camera, desc: &PipelineDesc) -> AoPipeline {
+    let mut pipeline = AoPipeline::new(gpu, desc).expect("pipeline");
+    let draws = [mesh.draw()];
+    for _ in 0..3 {
+        pipeline
+            .render(&FrameInputs::new(camera, Source::Geometry(mesh.geometry(&draws))))
+            .expect("frame");
     }
+    pipeline
+}
+
+fn pipeline_desc(generator: LayerGenerator, budget_bytes: u64) -> PipelineDesc {
+    let ao = AoSettings::new(AoMethod::Gtao, Preset::Low, 1.0);
+    let mut desc = PipelineDesc {
+        guard_band: GuardBand::Px(6),
+        ..PipelineDesc::for_mesh(SIZE.0, SIZE.1, ao, 8)
+    };
+    if let InputDesc::Peel { peel, .. } = &mut desc.input {
+        peel.generator = generator;
+        peel.fragment_budget_bytes = budget_bytes;
+    }
+    desc
+}
+
+#[test]
+fn pipeline_frames_with_a_guard_band_agree_and_the_plan_names_the_generator() {
+    let v = Validated::new();
+    let gpu = &v.gpu;
+    for name in ["nested", "cornell"] {
+        let b = builtin(name).expect("builtin");
+        let mesh = GpuMesh::upload(gpu, &b.scene.flatten()).expect("upload");
+        let budget = layered_ao::peel::DEFAULT_FRAGMENT_BUDGET_BYTES;
+        let peel = settled(
+            gpu,
+            &mesh,
+            &b.camera,
+            &pipeline_desc(LayerGenerator::Peel, budget),
+        );
+        let fragments = settled(
+            gpu,
+            &mesh,
+            &b.camera,
+            &pipeline_desc(LayerGenerator::Fragments, budget),
+        );
+        let used = fragments.generator().expect("a peeled input has a generator");
+        assert_eq!(used.used, LayerGenerator::Fragments, "{name}: {}", used.why);
+        let plan = fragments.plan();
+        assert_eq!(
+            plan.generator.as_ref().map(|g| g.used),
+            Some(LayerGenerator::Fragments)
+        );
+        assert!(
+            plan.fragment_bytes() > 0,
+            "{name}: the plan lists the fragment buffers"
+        );
+        assert!(
+            plan.images.iter().all(|i| i.name != "peel z-buffer"),
+            "{name}: no z-buffer"
+        );
+        // The G-buffer is the frame and its border.
+        let view = fragments.gbuffer();
+        assert!(view.guard_px > 0);
+        assert_eq!((view.width, view.height), plan.desc.gbuffer_size());
+        // The covered layers alike; fragments count every layer up to K (the peel stops at its
+        // empty probe), and those past the scene's are empty.
+        let layers = covered(&peel);
+        assert_eq!(covered_px(&fragments), covered_px(&peel), "{name}: coverage");
+        assert!(layers >= 2, "{name}: a layered scene");
+        let differ = differing_texels(
+            &view_bits(gpu, &peel.gbuffer(), layers),
+            &view_bits(gpu, &fragments.gbuffer(), layers),
+        );
+        assert!(differ.iter().all(|&d| d == 0), "{name}: {differ:?}");
+        drop((peel, fragments, mesh));
+    }
+    v.finish();
+}
+
+/// The coverage of the layers with any, of the newest frame read back.
+fn covered_px(p: &AoPipeline) -> Vec<u64> {
+    p.coverage_px()
+        .expect("coverage read back")
+        .iter()
+        .copied()
+        .take_while(|&c| c > 0)
+        .collect()
+}
+
+fn covered(p: &AoPipeline) -> usize {
+    covered_px(p).len()
+}
+
+#[test]
+fn over_budget_fragments_are_refused_typed_and_the_pipeline_peels_instead() {
+    let v = Validated::new();
+    let gpu = &v.gpu;
+    let b = builtin("nested").expect("builtin");
+    let mesh = GpuMesh::upload(gpu, &b.scene.flatten()).expect("upload");
+    // Fewer bytes than one fragment per pixel needs.
+    let budget = (SIZE.0 * SIZE.1) as u64;
+    let settings = PeelSettings {
+        fragment_budget_bytes: budget,
+        ..classic(8)
+    };
+    let fragments = FragmentPeeler::new(gpu).expect("fragment peeler");
+    match fragments.generate(gpu, &mesh, &b.camera, SIZE.0, SIZE.1, &settings) {
+        Err(PeelError::FragmentBudget {
+            needed_bytes,
+            budget_bytes,
+            ..
+        }) => assert!(needed_bytes > budget_bytes && budget_bytes == budget),
+        other => panic!(
+            "expected a FragmentBudget refusal, got {:?}",
+            other.map(|g| g.layers_used())
+        ),
+    }
+    drop(fragments);
+    let pipeline = settled(
+        gpu,
+        &mesh,
+        &b.camera,
+        &pipeline_desc(LayerGenerator::Fragments, budget),
+    );
+    let g = pipeline.plan().generator.expect("generator");
+    assert_eq!(
+        (g.requested, g.used),
+        (LayerGenerator::Fragments, LayerGenerator::Peel)
+    );
+    assert!(g.why.contains("budget"), "{}", g.why);
+    assert!(
+        g.counts,
+        "a peel frame over budget keeps counting, to notice when the scene fits"
+    );
+    assert!(
+        pipeline
+            .plan()
+            .left_out
+            .iter()
+            .any(|l| l.what == "fragment store"),
+        "the plan says what it left out"
+    );
+    // And its layers are the peel's.
+    let peel = settled(
+        gpu,
+        &mesh,
+        &b.camera,
+        &pipeline_desc(LayerGenerator::Peel, budget),
+    );
+    assert_eq!(pipeline.coverage_px(), peel.coverage_px());
+    drop((pipeline, peel, mesh));
+    v.finish();
 }

@@ -6,7 +6,8 @@
 
 mod common;
 
-use common::engine::Engine;
+use common::engine::{Engine, ENGINE_LAYOUT};
+use common::frames::{assert_planned_is_allocated, Mesh};
 use common::Validated;
 use glam::DMat4;
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
@@ -21,16 +22,7 @@ use layered_ao::scene::builtin::builtin;
 use layered_ao::scene::FlatMesh;
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{Buffer, ExternalState, Gpu, Image, ImageDesc};
-
-/// An engine's interleaved vertex: padding, position, padding, normal (a layout unlike the
-/// crate's own, so the engine path really reads other buffers).
-const ENGINE_LAYOUT: VertexLayout = VertexLayout {
-    position_format: vk::Format::R32G32B32_SFLOAT,
-    stride_bytes: 32,
-    position_offset_bytes: 8,
-    normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
-};
+use layered_ao::vk::{Buffer, ExternalState, Image, ImageDesc};
 
 /// `flat` in [`ENGINE_LAYOUT`] with u32 indices: the same f32 values as the crate's mesh.
 fn engine_bytes(flat: &FlatMesh) -> (Vec<u8>, Vec<u8>) {
@@ -110,21 +102,9 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
     let mut engine = Engine::new(FRAMES_IN_FLIGHT);
     let monitor = engine.validation.as_ref().expect("validation").monitor().clone();
     {
-        // SAFETY: the engine's objects belong together, were made with the crate's required
-        // extensions and features, and outlive the context (dropped at the end of this block,
-        // after the idle wait); the queue is used from this thread only.
-        let gpu = unsafe {
-            Gpu::from_external(layered_ao::vk::ExternalDevice {
-                instance: engine.instance.clone(),
-                instance_api_version: vk::API_VERSION_1_3,
-                physical: engine.physical,
-                device: engine.device.clone(),
-                queue_family: engine.family,
-                queue: Some(engine.queue),
-                allocator: None,
-            })
-        }
-        .expect("context over the engine's device");
+        // SAFETY: the context and everything made with it are dropped at the end of this block,
+        // before the engine; the queue is used from this thread only.
+        let gpu = unsafe { engine.context() };
         let (v, i) = engine_bytes(&flat);
         let wrap = |raw, size: usize, usage| {
             // SAFETY: the engine made `raw` on the device the context wraps, with this size and
@@ -216,17 +196,6 @@ fn the_engine_path_with_everything_and_two_frames_in_flight_equals_the_crate_pat
     monitor.assert_clean();
 }
 
-/// The plan's bytes (texel size x extent of each resource) against what the allocator handed
-/// out: the same, but for each allocation's rounding up to its alignment (on lavapipe a 1x1
-/// placeholder image takes 256 bytes), so at most a page.
-fn assert_planned_is_allocated(plan: &layered_ao::plan::FramePlan, allocated: u64) {
-    let planned = plan.total_bytes();
-    assert!(
-        planned <= allocated && allocated - planned < 4096,
-        "planned {planned} bytes, allocated {allocated}"
-    );
-}
-
 /// A floating slab over a floor: deeper layers only under the slab.
 fn slab_scene() -> (FlatMesh, Camera, f32) {
     let halo = builtin("halo").expect("halo");
@@ -286,12 +255,12 @@ fn ten_resize_and_reconfigure_cycles_with_every_capability_toggled_leak_nothing(
         let (w, h) = sizes[cycle as usize % sizes.len()];
         let engine_output = cycle % 3 == 1;
         let mut desc = PipelineDesc {
-            resolution: if cycle % 2 == 0 {
+            resolution: if cycle.is_multiple_of(2) {
                 Resolution::Full
             } else {
                 Resolution::dual()
             },
-            temporal: (cycle % 3 != 0).then(TemporalSettings::default),
+            temporal: (!cycle.is_multiple_of(3)).then(TemporalSettings::default),
             output: match engine_output {
                 true => OutputDesc::Engine {
                     format: vk::Format::R8G8B8A8_UNORM,
@@ -500,5 +469,105 @@ fn a_plane_is_open_and_its_plan_leaves_out_what_it_does_not_need() {
     let ao = v.gpu.read_image_f32(p.ao_image(), 0).expect("read");
     assert!(ao.iter().all(|&k| k >= 0.99), "an open plane is not occluded");
     drop((p, mesh));
+    v.finish();
+}
+
+#[test]
+fn timers_get_one_region_per_stage_or_per_recorded_pass() {
+    use layered_ao::pipeline::Timing;
+    use layered_ao::vk::GpuTimer;
+    let v = Validated::new();
+    let (flat, camera, radius) = slab_scene();
+    let mesh = Mesh::upload(&v.gpu, &flat);
+    let (w, h) = (64, 48);
+    let desc = PipelineDesc {
+        output: OutputDesc::Engine {
+            format: vk::Format::R32_SFLOAT,
+            mode: OutputMode::Store,
+        },
+        ..desc_with_everything(w, h, radius, VertexLayout::CRATE, 1)
+    };
+    let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    let output = Image::new(
+        &v.gpu,
+        &ImageDesc::single_layer(
+            vk::Format::R32_SFLOAT,
+            w,
+            h,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        ),
+        "engine output",
+    )
+    .expect("output");
+    let timer = GpuTimer::new(&v.gpu, 16).expect("timer");
+    let mut regions = |timing| {
+        timer.reset();
+        let inputs = FrameInputs {
+            output: Some(EngineImage {
+                image: &output,
+                before: ExternalState::UNDEFINED,
+                after: ExternalState::UNDEFINED,
+            }),
+            timer: Some((&timer, timing)),
+            ..mesh.frame(&camera)
+        };
+        p.render(&inputs).expect("frame");
+        let times = timer.read().expect("timestamps");
+        assert!(times.iter().all(|t| t.ms.is_finite() && t.ms >= 0.0), "{times:?}");
+        times.into_iter().map(|t| t.name).collect::<Vec<_>>()
+    };
+    assert_eq!(regions(Timing::Stages), ["gbuffer", "ao", "temporal", "output"]);
+    let passes = regions(Timing::Passes);
+    // The plan lists the blur after its kernel (and a tile classification before it) as
+    // passes of their own; they are recorded by their kernel's pass and timed in its region.
+    let plan = p.plan();
+    let planned: Vec<&str> = plan
+        .passes
+        .iter()
+        .map(|pass| pass.name)
+        .filter(|name| !matches!(*name, "blur" | "tile classify"))
+        .collect();
+    assert!(plan.passes.iter().any(|pass| pass.name == "blur"), "{plan}");
+    assert_eq!(passes, planned);
+    drop((p, output, mesh, timer));
+    v.finish();
+}
+
+#[test]
+fn with_frames_in_flight_every_frame_records_what_the_plan_said() {
+    // `render` waits, so the newest counts are the last frame's; a slot of an older frame that
+    // comes round later must not overwrite them.
+    let v = Validated::new();
+    let plane = builtin("plane").expect("plane");
+    let nested = builtin("nested").expect("nested");
+    let meshes = [&plane, &nested].map(|s| GpuMesh::upload(&v.gpu, &s.scene.flatten()).expect("mesh"));
+    let draws = [[meshes[0].draw()], [meshes[1].draw()]];
+    let desc = PipelineDesc {
+        frames_in_flight: 2,
+        ..PipelineDesc::for_mesh(
+            96,
+            72,
+            AoSettings::new(AoMethod::Gtao, Preset::Low, nested.radius),
+            4,
+        )
+    };
+    let mut p = AoPipeline::new(&v.gpu, &desc).expect("pipeline");
+    let mut layers = Vec::new();
+    for (frame, s) in [0, 0, 1, 1, 1, 1, 1, 0, 0, 0].into_iter().enumerate() {
+        let camera = if s == 0 { &plane.camera } else { &nested.camera };
+        let planned = p.plan().layers_planned;
+        assert_eq!(planned, p.layers_next());
+        let recorded = p
+            .render(&FrameInputs::new(
+                camera,
+                Source::Geometry(meshes[s].geometry(&draws[s])),
+            ))
+            .expect("frame");
+        assert_eq!(recorded.layers, planned, "frame {frame}");
+        layers.push(recorded.layers);
+    }
+    // nested has six layers at its camera, plane one: grow by one a frame, shrink at once.
+    assert_eq!(layers, [4, 2, 2, 3, 4, 4, 4, 4, 2, 2]);
+    drop((p, meshes));
     v.finish();
 }

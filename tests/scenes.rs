@@ -800,10 +800,10 @@ mod gltf_tests {
     /// A GLB container around `json` and `bin` (both padded to 4 bytes).
     fn make_glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
         let (mut json, mut bin) = (json.to_vec(), bin.to_vec());
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let total = 12 + 8 + json.len() + 8 + bin.len();

@@ -168,7 +168,6 @@ crate::vk::gpu_block! {
 /// Slots of the totals buffer (`fragments_scan.comp`, `fragments_resolve.comp`).
 pub(crate) const TOTALS_BYTES: u64 = 8;
 
-
 /// The buffers of one frame of the fragment generator (see include/fragments.glsl).
 #[derive(Clone, Copy)]
 pub(crate) struct FragmentTargets<'a> {
@@ -176,9 +175,9 @@ pub(crate) struct FragmentTargets<'a> {
     pub offsets: &'a Buffer,
     /// One word per G-buffer row.
     pub rows: &'a Buffer,
-    pub cursors: &'a Buffer,
-    /// `None` in a frame that only counts (it peels, and sizes later frames' stores).
-    pub store: Option<&'a Buffer>,
+    /// The per-pixel cursors and the store; `None` in a frame that only counts (it peels, and
+    /// sizes later frames' stores).
+    pub store: Option<(&'a Buffer, &'a Buffer)>,
     /// Host-visible: [0] the frame's fragments, [1] pixels left incomplete.
     pub totals: &'a Buffer,
     /// Host-visible: covered pixels per layer, up to `max_layers`.
@@ -354,12 +353,8 @@ impl FragmentPeeler {
         rec.fill_buffer(t.counts, 0);
         rec.fill_buffer(t.totals, 0);
         let set = pass.count.descriptor_set(&[Bound::StorageBuffer(t.counts)])?;
-        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.begin_region(tm, "count draw")?; }
         Self::draw(rec, pass, pass.count, &set)?;
-        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "count draw")?; rec.begin_region(tm, "scan")?; }
-        self.record_scan(rec, pass, t)?;
-        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "scan")?; }
-        Ok(())
+        self.record_scan(rec, pass, t)
     }
 
     fn record_scan(
@@ -384,16 +379,37 @@ impl FragmentPeeler {
         Ok(())
     }
 
-    /// Passes 3 and 4: every fragment into the store, then the layers (`layers`, front to
-    /// back; every layer up to `pass.settings.max_layers` is counted into `t.coverage`).
-    pub(crate) fn record_store_resolve(
+    /// Pass 3: every fragment into the store.
+    pub(crate) fn record_store(
+        &self,
+        rec: &mut Recorder<'_>,
+        pass: &FragmentPass<'_>,
+        t: &FragmentTargets<'_>,
+    ) -> Result<(), PeelError> {
+        let (cursors, store) = t
+            .store
+            .ok_or_else(|| PeelError::InvalidSettings("the fragment store was not planned".into()))?;
+        rec.fill_buffer(cursors, 0);
+        let set = pass.store.descriptor_set(&[
+            Bound::StorageBuffer(t.counts),
+            Bound::StorageBuffer(t.offsets),
+            Bound::StorageBuffer(t.rows),
+            Bound::StorageBuffer(cursors),
+            Bound::StorageBuffer(store),
+        ])?;
+        Self::draw(rec, pass, pass.store, &set)
+    }
+
+    /// Pass 4: the layers from the stored fragments (`layers`, front to back; every layer up
+    /// to `pass.settings.max_layers` is counted into `t.coverage`, which the caller clears).
+    pub(crate) fn record_resolve(
         &self,
         rec: &mut Recorder<'_>,
         pass: &FragmentPass<'_>,
         t: &FragmentTargets<'_>,
         layers: &[LayerRef<'_>],
     ) -> Result<(), PeelError> {
-        let store = t
+        let (cursors, store) = t
             .store
             .ok_or_else(|| PeelError::InvalidSettings("the fragment store was not planned".into()))?;
         let first = layers
@@ -409,23 +425,11 @@ impl FragmentPeeler {
                 pass.settings.normals
             )));
         }
-        rec.fill_buffer(t.cursors, 0);
-        let set = pass.store.descriptor_set(&[
-            Bound::StorageBuffer(t.counts),
-            Bound::StorageBuffer(t.offsets),
-            Bound::StorageBuffer(t.rows),
-            Bound::StorageBuffer(t.cursors),
-            Bound::StorageBuffer(store),
-        ])?;
-        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.begin_region(tm, "store draw")?; }
-        Self::draw(rec, pass, pass.store, &set)?;
-        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "store draw")?; rec.begin_region(tm, "resolve")?; }
-
         let mut bound = vec![
             Bound::StorageBuffer(t.counts),
             Bound::StorageBuffer(t.offsets),
             Bound::StorageBuffer(t.rows),
-            Bound::StorageBuffer(t.cursors),
+            Bound::StorageBuffer(cursors),
             Bound::StorageBuffer(store),
             Bound::StorageBuffer(t.coverage),
             Bound::StorageBuffer(t.totals),
@@ -453,7 +457,6 @@ impl FragmentPeeler {
             min_separation_world: pass.settings.min_separation,
         };
         rec.dispatch(pass.resolve, &set, &push, [pass.size.0, pass.size.1])?;
-        if let Some(tm) = DEBUG_TIMER.with(|d| d.get()) { let tm: &GpuTimer = unsafe { &*tm }; rec.end_region(tm, "resolve")?; }
         Ok(())
     }
 
@@ -513,14 +516,12 @@ impl FragmentPeeler {
             MemoryLocation::GpuToCpu,
             "fragment coverage",
         )?;
-        let timer = GpuTimer::new(gpu, 8)?;
-        DEBUG_TIMER.with(|d| d.set(Some(&timer as *const GpuTimer)));
+        let timer = GpuTimer::new(gpu, 1)?;
         let mut gbuffer_ms = 0.0;
         let mut targets = FragmentTargets {
             counts: &counts,
             offsets: &offsets,
             rows: &rows,
-            cursors: &cursors,
             store: None,
             totals: &totals,
             coverage: &coverage,
@@ -534,8 +535,7 @@ impl FragmentPeeler {
             rec.declare(&[Use::Buffer(&totals, Access::HOST_READ)]);
             Ok::<(), PeelError>(())
         })?;
-        let r = timer.read()?; eprintln!("{r:?}");
-        gbuffer_ms += r.first().map_or(0.0, |t| t.ms);
+        gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
         let fragments = super::read_counts(&totals, 1)?[0];
         let store_bytes = fragment_store_bytes(gpu, settings, fragments)?;
         let store = buffer(
@@ -544,7 +544,7 @@ impl FragmentPeeler {
             MemoryLocation::GpuOnly,
             "fragment store",
         )?;
-        targets.store = Some(&store);
+        targets.store = Some((&cursors, &store));
         let image = |format, name: &str| {
             Image::new(
                 gpu,
@@ -568,7 +568,8 @@ impl FragmentPeeler {
             rec.fill_buffer(&coverage, 0);
             rec.begin_region(&timer, "fragment store")?;
             let refs: Vec<LayerRef> = layers.iter().map(Layer::as_ref).collect();
-            self.record_store_resolve(rec, &storing, &targets, &refs)?;
+            self.record_store(rec, &storing, &targets)?;
+            self.record_resolve(rec, &storing, &targets, &refs)?;
             rec.end_region(&timer, "fragment store")?;
             rec.declare(&[
                 Use::Buffer(&totals, Access::HOST_READ),
@@ -576,9 +577,7 @@ impl FragmentPeeler {
             ]);
             Ok::<(), PeelError>(())
         })?;
-        let r = timer.read()?; eprintln!("{r:?}");
-        gbuffer_ms += r.first().map_or(0.0, |t| t.ms);
-        DEBUG_TIMER.with(|d| d.set(None));
+        gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
         let incomplete_px = super::read_counts(&totals, 2)?[1];
         if incomplete_px > 0 {
             return Err(PeelError::FragmentsIncomplete {
@@ -639,5 +638,3 @@ mod tests {
         assert_eq!(LayerGenerator::parse("depth"), None);
     }
 }
-
-thread_local! { static DEBUG_TIMER: std::cell::Cell<Option<*const GpuTimer>> = const { std::cell::Cell::new(None) }; }

@@ -16,8 +16,8 @@ use super::graph::{Pass, PassKind, Stage};
 use super::resources::{BufferId, Declarations, Lifetime};
 use super::{InputDesc, LeftOut, PipelineDesc};
 use crate::peel::{
-    auto_prefers_fragments, fragment_bytes, scan_blocks, LayerGenerator, PeelSettings, MAX_LAYERS,
-    PIXEL_BUFFER_USAGE, TOTALS_BYTES,
+    auto_prefers_fragments, fragment_bytes, LayerGenerator, PeelSettings, MAX_LAYERS, PIXEL_BUFFER_USAGE,
+    TOTALS_BYTES,
 };
 use crate::vk::ash::vk;
 use crate::vk::MemoryLocation;
@@ -35,6 +35,7 @@ const KEEP_OVERSIZE: u64 = 2;
 
 /// What one peeled frame's layer generator is, and why.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct FrameGenerator {
     /// The setting (`PeelSettings::generator`).
     pub requested: LayerGenerator,
@@ -112,7 +113,12 @@ pub fn capacity_for(total: u64, capacity: u64, max_fragments: u64) -> Option<u64
 }
 
 /// The generator of the next frame of `desc`, which records `layers` layers.
-pub fn choose(desc: &PipelineDesc, layers: u32, state: &FragmentState, max_storage_bytes: u64) -> FrameGenerator {
+pub fn choose(
+    desc: &PipelineDesc,
+    layers: u32,
+    state: &FragmentState,
+    max_storage_bytes: u64,
+) -> FrameGenerator {
     let InputDesc::Peel { peel, .. } = &desc.input else {
         return FrameGenerator::peel(LayerGenerator::Peel, false, "the input is not peeled".into());
     };
@@ -159,7 +165,10 @@ pub fn choose(desc: &PipelineDesc, layers: u32, state: &FragmentState, max_stora
     if requested == LayerGenerator::Auto {
         why = format!("auto: measured faster than peeling {layers} layer(s) at this depth; {why}");
     }
-    if let Some(o) = state.overflow.filter(|o| o.capacity < capacity && o.fragments == total) {
+    if let Some(o) = state
+        .overflow
+        .filter(|o| o.capacity < capacity && o.fragments == total)
+    {
         why.push_str(&format!(
             " (frame {} had {} fragments for a store of {}: {} pixel(s) were left empty and reported)",
             o.frame, o.fragments, o.capacity, o.incomplete_px
@@ -181,13 +190,21 @@ fn auto_peels(layers: u32, per_px: f64, how: &str) -> String {
 /// The fragment generator's resources of one frame.
 #[derive(Clone, Debug)]
 pub struct FragmentIds {
-    pub counts: BufferId,
-    pub offsets: BufferId,
-    pub blocks: BufferId,
-    /// One per frame in flight, host-visible.
+    /// One per frame in flight, host-visible: declared whenever the setting is not peel, so a
+    /// frame's counts can be read when its slot comes round whatever later frames chose.
     pub totals: Vec<BufferId>,
+    /// A frame that counts: the per-pixel counts and offsets, and the row sums.
+    pub count: Option<CountIds>,
     /// A frame that stores: the per-pixel cursors and the store.
     pub store: Option<(BufferId, BufferId)>,
+}
+
+/// The count pass's buffers.
+#[derive(Clone, Copy, Debug)]
+pub struct CountIds {
+    pub counts: BufferId,
+    pub offsets: BufferId,
+    pub rows: BufferId,
 }
 
 /// Declares the fragment generator's part of a frame of `desc` (a `size` G-buffer), if it has
@@ -203,35 +220,6 @@ pub fn declare(
     if generator.requested == LayerGenerator::Peel {
         return None;
     }
-    if !generator.counts {
-        left_out.push(LeftOut {
-            what: "fragment count and store".into(),
-            why: generator.why.clone(),
-        });
-        return None;
-    }
-    let (gw, gh) = desc.gbuffer_size();
-    let pixels = gw as u64 * gh as u64;
-    let mut per_pixel = |name: &str| {
-        decls.buffer(
-            name,
-            4 * pixels,
-            PIXEL_BUFFER_USAGE,
-            MemoryLocation::GpuOnly,
-            "fragment count",
-            Lifetime::Frame,
-        )
-    };
-    let counts = per_pixel("fragment counts");
-    let offsets = per_pixel("fragment offsets");
-    let blocks = decls.buffer(
-        "fragment scan blocks",
-        4 * scan_blocks(pixels),
-        vk::BufferUsageFlags::STORAGE_BUFFER,
-        MemoryLocation::GpuOnly,
-        "fragment count",
-        Lifetime::Frame,
-    );
     let totals = (0..desc.frames_in_flight)
         .map(|i| {
             decls.buffer(
@@ -244,7 +232,39 @@ pub fn declare(
             )
         })
         .collect();
-    let blocks_px = scan_blocks(pixels) as u32;
+    if !generator.counts {
+        left_out.push(LeftOut {
+            what: "fragment count and store".into(),
+            why: generator.why.clone(),
+        });
+        return Some(FragmentIds {
+            totals,
+            count: None,
+            store: None,
+        });
+    }
+    let (gw, gh) = desc.gbuffer_size();
+    let pixels = gw as u64 * gh as u64;
+    let mut per_pixel = |name: &str, written_by| {
+        decls.buffer(
+            name,
+            4 * pixels,
+            PIXEL_BUFFER_USAGE,
+            MemoryLocation::GpuOnly,
+            written_by,
+            Lifetime::Frame,
+        )
+    };
+    let counts = per_pixel("fragment counts", "fragment count");
+    let offsets = per_pixel("fragment offsets", "fragment count");
+    let rows = decls.buffer(
+        "fragment row sums",
+        4 * gh as u64,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuOnly,
+        "fragment count",
+        Lifetime::Frame,
+    );
     passes.push(Pass {
         name: "fragment count",
         shaders: "fragments_count.vert/fragments_count.frag",
@@ -252,7 +272,8 @@ pub fn declare(
         repeats: 1,
         stage: Stage::GBuffer,
         kind: PassKind::FragmentCount,
-        also: vec![("fragment scan", "fragments_scan.comp", (blocks_px, 1), 2)],
+        // One invocation per row, then one over the row sums.
+        also: vec![("fragment scan", "fragments_scan.comp", (gh, 1), 2)],
     });
     let store = generator.stores().then(|| {
         let cursors = decls.buffer(
@@ -310,10 +331,12 @@ pub fn declare(
         }),
     }
     Some(FragmentIds {
-        counts,
-        offsets,
-        blocks,
         totals,
+        count: Some(CountIds {
+            counts,
+            offsets,
+            rows,
+        }),
         store,
     })
 }

@@ -17,10 +17,12 @@
 //! with every recorded frame, like dropping the pipeline.
 
 mod checks;
+pub(crate) mod generator;
 pub(crate) mod graph;
 mod record;
 mod resources;
 
+pub use generator::{FragmentOverflow, FrameGenerator};
 pub use graph::LeftOut;
 pub use resources::{BufferDecl, ImageDecl, Lifetime};
 
@@ -29,18 +31,20 @@ use crate::camera::Camera;
 use crate::dual::{DualPass, DualSettings};
 use crate::engine::{AoOutputPass, DepthImport, NormalsDesc, OutputMode};
 use crate::peel::{
-    DepthPeeler, GBufferView, PeelError, PeelGeometry, PeelSettings, VertexLayout, MAX_LAYERS,
+    DepthPeeler, FragmentPeeler, GBufferView, LayerGenerator, PeelError, PeelGeometry, PeelSettings,
+    VertexLayout, MAX_LAYERS,
 };
 use crate::plan::FramePlan;
 use crate::temporal::{TemporalPass, TemporalSettings};
 use crate::vk::ash::vk;
-use crate::vk::{ExternalState, Gpu, GpuTimer, Image, Recorder, VkError};
+use crate::vk::{Buffer, ExternalState, Gpu, GpuTimer, Image, Recorder, VkError};
 use std::fmt;
 
 /// Full resolution, or dual (the large radius at half resolution, a small radius at full).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+// `{"mode": "full"}` or `{"mode": "dual", ...its settings}`: the mode is a field like any other.
+#[cfg_attr(feature = "serde", serde(tag = "mode", rename_all = "kebab-case"))]
 pub enum Resolution {
     Full,
     Dual(DualSettings),
@@ -85,8 +89,12 @@ pub enum GuardBand {
     Auto,
 }
 
-/// The share of the image's smaller side an automatic guard band takes.
-pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.1;
+/// The share of the image's smaller side an automatic guard band takes. Measured on the
+/// corpus's tuning scenes (hbao and gtao high, K = 4, 192x144, every camera): RMSE 0.80x
+/// without a band at 0.1, 0.73x at 0.2, 0.70x at 0.3, 0.67x at 0.5, for a G-buffer 1.23x,
+/// 1.47x, 1.58x, 2.09x as costly (frame 1.04x to 1.21x); past 0.2 each step buys less error for
+/// more time and memory (see docs/guard-band.md).
+pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.2;
 
 impl GuardBand {
     /// Pixels on each side for a `width` x `height` image and these AO settings.
@@ -105,11 +113,14 @@ impl GuardBand {
 
 /// What the frames read.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "kebab-case"))]
 pub enum InputDesc {
     /// An engine's hardware depth buffer, optionally with its normals (without, they are
     /// reconstructed from depth): one layer, imported every frame.
     Depth {
         /// `D32_SFLOAT`, `D24_UNORM_S8_UINT` or `D16_UNORM`.
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
         format: vk::Format,
         normals: Option<NormalsDesc>,
     },
@@ -127,15 +138,22 @@ pub enum InputDesc {
 
 /// Where k_A goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputDesc {
     /// Only the crate's own R32F image ([`AoPipeline::ao_image`]).
     Own,
     /// Also into an engine image of `format`, stored or multiplied in.
-    Engine { format: vk::Format, mode: OutputMode },
+    Engine {
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
+        format: vk::Format,
+        mode: OutputMode,
+    },
 }
 
 /// Everything the pipeline is made for.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PipelineDesc {
     /// Size of the frame in pixels (input, AO and output alike).
     pub width: u32,
@@ -420,16 +438,19 @@ impl From<PeelError> for PipelineError {
 struct Passes {
     import: Option<DepthImport>,
     peeler: Option<DepthPeeler>,
+    fragments: Option<FragmentPeeler>,
     ao: AoPass,
     dual: Option<DualPass>,
     temporal: Option<TemporalPass>,
     output: Option<AoOutputPass>,
 }
 
-/// One coverage buffer's state: how many layers the frame that last used it recorded.
-#[derive(Clone, Copy, Debug, Default)]
+/// One coverage buffer's state: the frame that last used it and how many layers it recorded.
+#[derive(Clone, Debug, Default)]
 struct CoverageSlot {
-    recorded: Option<u32>,
+    recorded: Option<(u64, u32)>,
+    /// The layer generator of that frame (whether it counted and stored, and the capacity).
+    generator: Option<FrameGenerator>,
 }
 
 /// State carried from frame to frame.
@@ -440,7 +461,11 @@ struct FrameState {
     /// Peel: the layers the next frame records, from the newest coverage read back.
     layers_next: u32,
     coverage_slots: Vec<CoverageSlot>,
+    /// The newest counts read back, and the frame they are of.
     coverage_px: Option<Vec<u64>>,
+    coverage_frame: Option<u64>,
+    /// What the newest counts read back tell of the fragments.
+    fragments: generator::FragmentState,
     /// Temporal: the history slot the last frame wrote, and the camera it was seen with
     /// (`None`: no valid history).
     latest_slot: usize,
@@ -475,6 +500,7 @@ impl AoPipeline {
         let mut passes = Passes {
             import: None,
             peeler: None,
+            fragments: None,
             ao: AoPass::new(),
             dual: None,
             temporal: None,
@@ -486,7 +512,7 @@ impl AoPipeline {
             coverage_slots: vec![CoverageSlot::default(); desc.frames_in_flight as usize],
             ..FrameState::default()
         };
-        let graph = graph::build(desc, state.layers_next);
+        let graph = graph::build(desc, state.layers_next, &next_generator(gpu, desc, &state));
         let mut resources = resources::Resources::default();
         resources.sync(gpu, &graph.decls, 0, desc.frames_in_flight)?;
         Ok(Self {
@@ -508,7 +534,8 @@ impl AoPipeline {
     /// their bytes, and what it leaves out and why. For a peel, the layer count is the one the
     /// coverage read back so far asks for.
     pub fn plan(&self) -> FramePlan {
-        let graph = graph::build(&self.desc, self.state.layers_next);
+        let generator = next_generator(&self.gpu, &self.desc, &self.state);
+        let graph = graph::build(&self.desc, self.state.layers_next, &generator);
         FramePlan::from_graph(&self.desc, &graph)
     }
 
@@ -518,7 +545,11 @@ impl AoPipeline {
         desc.validate()?;
         Ok(FramePlan::from_graph(
             desc,
-            &graph::build(desc, desc.max_layers()),
+            &graph::build(
+                desc,
+                desc.max_layers(),
+                &generator::choose(desc, desc.max_layers(), &Default::default(), u64::MAX),
+            ),
         ))
     }
 
@@ -547,6 +578,23 @@ impl AoPipeline {
         self.state.coverage_px.as_deref()
     }
 
+    /// The newest frame read back whose fragments outgrew its store (those pixels were left
+    /// empty; [`AoPipeline::render`] records such a frame again by peeling).
+    pub fn fragment_overflow(&self) -> Option<FragmentOverflow> {
+        self.state.fragments.overflow
+    }
+
+    /// Fragments of the newest frame read back that counted them (the depth complexity the
+    /// generator's choice and the store's size follow), `None` before any did.
+    pub fn fragments_counted(&self) -> Option<u64> {
+        self.state.fragments.total
+    }
+
+    /// The layer generator of the last recorded frame, and why (`None` unless peeled).
+    pub fn generator(&self) -> Option<&FrameGenerator> {
+        self.graph.generator.as_ref()
+    }
+
     /// Layers the next frame will record (peel), as far as the coverage read back tells.
     pub fn layers_next(&self) -> u32 {
         self.state.layers_next
@@ -556,6 +604,19 @@ impl AoPipeline {
     /// a resize).
     pub fn has_history(&self) -> bool {
         self.state.history_camera.is_some()
+    }
+
+    /// The image the plan of the last recorded frame lists under `name` (a
+    /// [`PlannedImage`](crate::plan::PlannedImage)'s name, e.g. `half depth layer 0`), to read
+    /// an intermediate result back; `None` where that frame holds no such image.
+    pub fn planned_image(&self, name: &str) -> Option<&Image> {
+        self.resources.image_named(name)
+    }
+
+    /// The buffer the plan of the last recorded frame lists under `name` (e.g. `ao tile
+    /// dispatch`); `None` where that frame holds no such buffer.
+    pub fn planned_buffer(&self, name: &str) -> Option<&Buffer> {
+        self.resources.buffer_named(name)
     }
 
     /// Device memory of the resources the current frame holds.
@@ -608,8 +669,28 @@ impl AoPipeline {
     /// form for tools and tests that own the queue. Afterwards [`AoPipeline::coverage_px`]
     /// holds this frame's counts.
     pub fn render(&mut self, frame: &FrameInputs<'_>) -> Result<RecordedFrame, PipelineError> {
+        let recorded = self.render_once(frame)?;
+        if self
+            .state
+            .fragments
+            .overflow
+            .is_some_and(|o| o.frame == recorded.frame)
+        {
+            // Its fragments outgrew the store: peel it again, so what is returned is right
+            // (the next frames get a store sized from its count).
+            self.state.fragments.force_peel = true;
+            let again = self.render_once(frame);
+            self.state.fragments.force_peel = false;
+            return again;
+        }
+        Ok(recorded)
+    }
+
+    fn render_once(&mut self, frame: &FrameInputs<'_>) -> Result<RecordedFrame, PipelineError> {
         let gpu = self.gpu.clone();
         let recorded = gpu.submit_with(|rec| self.record_with(rec, frame))?;
+        // The wait covered every frame submitted before this one on the queue too.
+        self.resources.free_retired();
         record::read_finished_coverage(&self.desc, &self.graph, &self.resources, &mut self.state)?;
         Ok(recorded)
     }
@@ -667,7 +748,11 @@ impl AoPipeline {
                 ..FrameState::default()
             };
         }
-        let graph = graph::build(&desc, state.layers_next);
+        let graph = graph::build(
+            &desc,
+            state.layers_next,
+            &next_generator(&self.gpu, &desc, &state),
+        );
         if resized || input_changed {
             // Nothing of the old set survives: free it first, so the peak is one set (the GPU
             // is done with it, as the caller promised).
@@ -679,6 +764,8 @@ impl AoPipeline {
                 .sync(&self.gpu, &self.graph.decls, self.state.frames, 1)?;
             return Err(e.into());
         }
+        // The GPU is done with every recorded frame (the caller's promise).
+        self.resources.free_retired();
         if desc.temporal.is_none() || self.graph.history.is_none() {
             state.history_camera = None;
             state.history_frames = 0;
@@ -690,6 +777,12 @@ impl AoPipeline {
     }
 }
 
+/// The layer generator of the next frame of `desc`, from what `state` has read back.
+fn next_generator(gpu: &Gpu, desc: &PipelineDesc, state: &FrameState) -> FrameGenerator {
+    let range = gpu.properties().limits.max_storage_buffer_range as u64;
+    generator::choose(desc, state.layers_next, &state.fragments, range)
+}
+
 /// Makes the Vulkan pipelines `desc` needs that `passes` lacks.
 fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), PipelineError> {
     match desc.input {
@@ -698,6 +791,13 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
             passes.peeler = Some(DepthPeeler::for_layout(gpu, &layout)?)
         }
         _ => {}
+    }
+    if let InputDesc::Peel { peel, layout } = desc.input {
+        if peel.generator != LayerGenerator::Peel
+            && passes.fragments.as_ref().is_none_or(|p| *p.layout() != layout)
+        {
+            passes.fragments = Some(FragmentPeeler::for_layout(gpu, &layout)?);
+        }
     }
     // Tile lists are prepared for every layer count the frames may reach.
     let tiles = |ao: &AoSettings, w: u32, h: u32| ao.tiles.used(w, h, desc.max_layers());

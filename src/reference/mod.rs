@@ -1,5 +1,6 @@
-//! The CPU ray-traced ground truth of k_A (DESIGN.md §2), its disk cache, and the error
-//! metrics that compare a GPU result against it.
+//! The CPU ray-traced ground truth of k_A, its disk cache, and the error metrics that compare
+//! a GPU result against it; and, from the same rays, the references of bent normals and
+//! directional occlusion ([`compute_directional_reference`]).
 //!
 //! [`compute_reference`] renders the reference for a camera: for each pixel the exact primary
 //! ray through its centre finds the visible surface; N rays over the hemisphere around its
@@ -10,13 +11,22 @@
 //! count.
 
 mod cache;
+mod directional;
 mod heatmap;
 mod integrate;
 mod metrics;
-mod progress;
+pub mod progress;
+pub use progress::{RowProgress, Silent};
 mod sampling;
 
+pub use crate::lighting::{Lighting, LightingField};
 pub use cache::{CacheError, CacheKey, CacheOutcome, InvalidReason, ReferenceCache};
+pub use directional::{
+    ao_baseline, ao_baseline_radiance, bent_normal_metrics, compute_directional_reference,
+    compute_directional_reference_with_progress, compute_directional_reference_with_threads, ssdo_metrics,
+    view_to_world_directions, world_to_view_directions, BentNormalMetrics, DirectionalImage, DirectionalKey,
+    DirectionalSettings, SsdoMetrics, BENT_NORMAL_MIN_AO, DIRECTIONAL_FORMAT_VERSION,
+};
 pub use heatmap::{error_heatmap_rgba8, DEFAULT_HEATMAP_SCALE};
 pub use integrate::PixelSurface;
 pub use metrics::{error_metrics, noise_floor_warning, rmse_below_noise_floor, ErrorMetrics, MetricsError};
@@ -37,7 +47,7 @@ pub enum AoVariant {
     /// against.
     #[default]
     CosineWeighted,
-    /// k_U = (1/2pi) ∫ v_R dw, the seed material's uniform variant.
+    /// k_U = (1/2pi) ∫ v_R dw, the uniform-weighted variant older SSAO descriptions use.
     Uniform,
 }
 
@@ -112,6 +122,14 @@ pub enum ReferenceError {
     CasterMeshMismatch,
     /// The thread pool for [`compute_reference_with_threads`] could not be created.
     ThreadPool(String),
+    /// A [`Lighting`] field is negative, not finite, or (the sun direction) zero.
+    InvalidLighting {
+        field: LightingField,
+    },
+    /// A vertex albedo of the mesh is outside 0..=1 or not finite.
+    InvalidAlbedo {
+        vertex: usize,
+    },
 }
 
 impl fmt::Display for ReferenceError {
@@ -125,6 +143,14 @@ impl fmt::Display for ReferenceError {
                 write!(f, "the ray caster was built from a different mesh")
             }
             Self::ThreadPool(e) => write!(f, "cannot create the reference's thread pool: {e}"),
+            Self::InvalidLighting { field } => write!(
+                f,
+                "lighting field `{}` must be finite and non-negative (the sun direction non-zero)",
+                field.name()
+            ),
+            Self::InvalidAlbedo { vertex } => {
+                write!(f, "albedo of vertex {vertex} is not within 0..=1")
+            }
         }
     }
 }
@@ -134,7 +160,6 @@ impl std::error::Error for ReferenceError {}
 /// Computes the reference on rayon's current pool (the global one unless called inside
 /// `ThreadPool::install`). `mesh` must be the geometry `caster` was built from (checked by
 /// content hash, so a caster can never be paired with another mesh's cache key).
-/// A progress bar is drawn on stderr only when stderr is a terminal.
 pub fn compute_reference(
     mesh: &FlatMesh,
     caster: &RayCaster,
@@ -143,13 +168,26 @@ pub fn compute_reference(
     height: u32,
     settings: &ReferenceSettings,
 ) -> Result<ReferenceImage, ReferenceError> {
+    compute_reference_with_progress(mesh, caster, camera, width, height, settings, &progress::Silent)
+}
+
+/// [`compute_reference`], telling `progress` of every finished row.
+pub fn compute_reference_with_progress(
+    mesh: &FlatMesh,
+    caster: &RayCaster,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    settings: &ReferenceSettings,
+    progress: &dyn RowProgress,
+) -> Result<ReferenceImage, ReferenceError> {
     settings.validate()?;
     if caster.geometry_hash() != mesh.content_hash() {
         return Err(ReferenceError::CasterMeshMismatch);
     }
     let start = Instant::now();
     let integrator = Integrator::new(caster, camera, width, height, settings);
-    let progress = progress::Rows::new(height);
+    progress.started("reference", height);
     let rows: Vec<Vec<PixelResult>> = (0..height)
         .into_par_iter()
         .map(|y| {
@@ -158,7 +196,7 @@ pub fn compute_reference(
             row
         })
         .collect();
-    progress.finish();
+    progress.finished();
     Ok(assemble(width, height, rows, start.elapsed().as_secs_f64()))
 }
 
