@@ -78,6 +78,11 @@ struct Options {
     /// A device name substring or index [default: the best device]
     #[arg(long, value_name = "NAME|INDEX")]
     device: Option<String>,
+    /// Also print each G-buffer pass's median time (a second frame per timed frame, every pass
+    /// in a timestamp region of its own: slightly above the stage's time, each region ends in a
+    /// barrier)
+    #[arg(long)]
+    passes: bool,
     /// Vulkan validation (fails the run on any message)
     #[arg(long)]
     validation: bool,
@@ -130,6 +135,8 @@ struct Timed {
     pipeline: AoPipeline,
     gbuffer_ms: Vec<f64>,
     ao_ms: Vec<f64>,
+    /// Per G-buffer pass (by plan name): its times.
+    passes_ms: Vec<(String, Vec<f64>)>,
 }
 
 fn run(o: &Options) -> Result<(), Error> {
@@ -143,6 +150,8 @@ fn run(o: &Options) -> Result<(), Error> {
     let monitor = gpu.validation();
     let device = gpu.device_name().to_string();
     let timer = GpuTimer::new(&gpu, 4)?;
+    // Room for every pass of a frame: the G-buffer's, the kernel's and its sub-passes.
+    let pass_timer = GpuTimer::new(&gpu, 32)?;
     let mut rows = Vec::new();
     println!(
         "| scene | method | resolution | K | generator | used | layers | fragments/px | gbuffer ms | ao ms | frame ms | gbuffer / peel | fragment bytes |"
@@ -172,6 +181,7 @@ fn run(o: &Options) -> Result<(), Error> {
                     pipeline: AoPipeline::new(&gpu, &desc)?,
                     gbuffer_ms: Vec::new(),
                     ao_ms: Vec::new(),
+                    passes_ms: Vec::new(),
                 });
             }
             let total = SETTLE_FRAMES + o.warmup as usize + o.frames.max(1) as usize;
@@ -189,6 +199,20 @@ fn run(o: &Options) -> Result<(), Error> {
                             |n: &str| regions.iter().filter(|r| r.name == n).map(|r| r.ms).sum::<f64>();
                         t.gbuffer_ms.push(stage("gbuffer"));
                         t.ao_ms.push(stage("ao"));
+                        if o.passes {
+                            pass_timer.reset();
+                            let inputs = FrameInputs {
+                                timer: Some((&pass_timer, Timing::Passes)),
+                                ..FrameInputs::new(&scene.camera, Source::Geometry(mesh.geometry(&draws)))
+                            };
+                            t.pipeline.render(&inputs)?;
+                            for r in pass_timer.read()? {
+                                match t.passes_ms.iter_mut().find(|(n, _)| *n == r.name) {
+                                    Some((_, v)) => v.push(r.ms),
+                                    None => t.passes_ms.push((r.name.to_string(), vec![r.ms])),
+                                }
+                            }
+                        }
                     }
                 }
             }
@@ -249,6 +273,9 @@ fn run(o: &Options) -> Result<(), Error> {
                     peel_ms.map_or("-".into(), |p| format!("{:.3}", g_ms / p)),
                     row.fragment_bytes
                 );
+                for (pass, ms) in &t.passes_ms {
+                    println!("  {} {}: {pass} {:.3} ms", row.scene, row.generator, median(ms));
+                }
                 rows.push(row);
             }
         }

@@ -10,7 +10,7 @@ use common::projections::projections;
 use common::Validated;
 use glam::Vec3;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
-use layered_ao::camera::Camera;
+use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::peel::{
     DepthPeeler, FragmentPeeler, GBufferView, GpuMesh, LayerGenerator, LayeredGBuffer, PeelError,
     PeelSettings,
@@ -187,6 +187,32 @@ fn z_fighting_copies_and_a_camera_inside_geometry_agree() {
             assert!(differ.iter().all(|&d| d == 0), "{label}: {differ:?}");
         }
     }
+    // Inside the inner box of `nested` (half size 0.5): every ray leaves three boxes from
+    // inside, so every layer is a back face and every pixel is covered, in each depth mode.
+    let nested = builtin("nested").expect("builtin");
+    let mesh = GpuMesh::upload(rig.gpu(), &nested.scene.flatten()).expect("upload");
+    for depth in [
+        DepthMode::Standard,
+        DepthMode::Reversed,
+        DepthMode::ReversedInfinite,
+    ] {
+        let inside = Camera::look_at(
+            Vec3::new(0.1, 0.05, 0.2),
+            Vec3::new(-0.4, -0.3, -0.5),
+            Vec3::Y,
+            Projection::Perspective {
+                fov_y_rad: 70f32.to_radians(),
+                near: 0.01,
+                far: 10.0,
+                depth,
+            },
+        );
+        let label = format!("inside nested {depth:?}");
+        let differ = rig.compare(&mesh, &inside, &classic(8), &label);
+        println!("{label}: {differ:?}");
+        assert!(differ.iter().all(|&d| d == 0), "{label}: {differ:?}");
+    }
+    drop(mesh);
     rig.finish();
 }
 

@@ -82,13 +82,20 @@ pub fn fragment_bytes(normals: bool) -> u64 {
     }
 }
 
-/// Fragments per pixel below which the fragment generator was measured no faster than peeling
-/// `layers` layers on lavapipe; see docs/fragments.md for the measurement.
+/// Whether the fragment generator was measured faster than peeling `layers` recorded layers
+/// of a scene with `fragments_per_px` fragments per G-buffer pixel. Measured on the corpus's
+/// tuning scenes (lavapipe, 640x480, docs/performance.md): the peel costs about one full-screen
+/// pass per layer, fragments a near-constant two rasterisations and a resolve that costs about
+/// five; fragments were 0.94x-1.52x the peel's time at 4 recorded layers, 1.00x at 6 and
+/// 0.43x-0.85x at 7-8, up to 2.8 fragments per pixel (beyond that nothing was measured).
 pub fn auto_prefers_fragments(layers: u32, fragments_per_px: f64) -> bool {
-    // 640x480, release, lavapipe: fragments beat the peel from 2 recorded layers on (the plane:
-    // 0.74x at 2 layers) and stay ahead up to the deepest built-in scene (nested, 6.6 per px).
-    layers >= 2 && fragments_per_px <= 48.0
+    layers >= AUTO_MIN_LAYERS && fragments_per_px <= AUTO_MAX_FRAGMENTS_PER_PX
 }
+
+/// Recorded layers from which [`auto_prefers_fragments`] takes fragments (break-even at 6).
+pub const AUTO_MIN_LAYERS: u32 = 7;
+/// The most fragments per pixel measured for the rule (the tuning city scenes: 2.5-2.8).
+pub const AUTO_MAX_FRAGMENTS_PER_PX: f64 = 3.0;
 
 /// The store's size in bytes for `fragments` fragments, or the refusal when it exceeds the
 /// settings' budget (or the device's largest storage-buffer binding).
