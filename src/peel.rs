@@ -29,7 +29,7 @@ mod record;
 pub(crate) use fragments::BLOCKS as FRAGMENT_BLOCKS;
 pub use fragments::{
     auto_prefers_fragments, fragment_bytes, fragment_store_bytes, FragmentDrawParams, FragmentPeeler,
-    LayerGenerator, DEFAULT_FRAGMENT_BUDGET_BYTES,
+    LayerGenerator, AUTO_MAX_FRAGMENTS_PER_PX, AUTO_MIN_LAYERS, DEFAULT_FRAGMENT_BUDGET_BYTES,
 };
 pub(crate) use fragments::{
     FragmentPass, FragmentTargets, FRAGMENT_LAYER_USAGE, PIXEL_BUFFER_USAGE, TOTALS_BYTES,

@@ -16,8 +16,8 @@ use super::graph::{Pass, PassKind, Stage};
 use super::resources::{BufferId, Declarations, Lifetime};
 use super::{InputDesc, LeftOut, PipelineDesc};
 use crate::peel::{
-    auto_prefers_fragments, fragment_bytes, LayerGenerator, PeelSettings, MAX_LAYERS, PIXEL_BUFFER_USAGE,
-    TOTALS_BYTES,
+    auto_prefers_fragments, fragment_bytes, LayerGenerator, PeelSettings, AUTO_MAX_FRAGMENTS_PER_PX,
+    AUTO_MIN_LAYERS, MAX_LAYERS, PIXEL_BUFFER_USAGE, TOTALS_BYTES,
 };
 use crate::vk::ash::vk;
 use crate::vk::MemoryLocation;
@@ -136,9 +136,14 @@ pub fn choose(
     let budget_bytes = peel.fragment_budget_bytes.min(max_storage_bytes);
     let Some(total) = state.total else {
         // Nothing counted lately: count this frame while it peels, if fragments could win.
-        let estimate = state.coverage_estimate.unwrap_or(layers as f64);
+        // Before any peel's coverage, judged by the layer count alone.
+        let estimate = state.coverage_estimate.unwrap_or(0.0);
         if requested == LayerGenerator::Auto && !auto_prefers_fragments(layers, estimate) {
-            return FrameGenerator::peel(requested, false, auto_peels(layers, estimate, "estimated"));
+            let how = match state.coverage_estimate {
+                Some(_) => "estimated from the peel's coverage",
+                None => "nothing counted yet",
+            };
+            return FrameGenerator::peel(requested, false, auto_peels(layers, estimate, how));
         }
         let why = "no fragment count read back yet: this frame peels and counts its fragments to size the \
                    store of the next frames"
@@ -184,7 +189,10 @@ pub fn choose(
 }
 
 fn auto_peels(layers: u32, per_px: f64, how: &str) -> String {
-    format!("auto: peeling {layers} layer(s) at {per_px:.1} fragments per pixel ({how}) was measured faster")
+    format!(
+        "auto: peeling {layers} layer(s) at {per_px:.1} fragments per pixel ({how}); fragments were measured \
+         faster only from {AUTO_MIN_LAYERS} recorded layers on, up to {AUTO_MAX_FRAGMENTS_PER_PX} fragments per pixel"
+    )
 }
 
 /// The fragment generator's resources of one frame.
@@ -349,6 +357,54 @@ pub fn counted_layers(peel: &PeelSettings) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn desc(generator: LayerGenerator, layers: u32) -> PipelineDesc {
+        let ao = crate::ao::AoSettings::new(crate::ao::AoMethod::Gtao, crate::ao::Preset::Low, 1.0);
+        let mut desc = PipelineDesc::for_mesh(100, 100, ao, layers);
+        if let InputDesc::Peel { peel, .. } = &mut desc.input {
+            peel.generator = generator;
+        }
+        desc
+    }
+
+    #[test]
+    fn auto_follows_the_measured_rule_and_every_refusal_peels() {
+        let counted = |per_px: f64| FragmentState {
+            total: Some((per_px * 100.0 * 100.0) as u64),
+            ..FragmentState::default()
+        };
+        let range = u64::MAX;
+        let auto = LayerGenerator::Auto;
+        // Below the measured break-even: peel, and no count.
+        let g = choose(&desc(auto, 4), 4, &FragmentState::default(), range);
+        assert_eq!((g.used, g.counts), (LayerGenerator::Peel, false), "{}", g.why);
+        // Deep enough but nothing counted: peel and count.
+        let g = choose(&desc(auto, 8), 8, &FragmentState::default(), range);
+        assert_eq!((g.used, g.counts), (LayerGenerator::Peel, true), "{}", g.why);
+        // Counted within the measured range: fragments, with room for the count.
+        let g = choose(&desc(auto, 8), 8, &counted(1.0), range);
+        assert_eq!(g.used, LayerGenerator::Fragments, "{}", g.why);
+        assert!(g.capacity >= 10_000);
+        // Beyond the measured range: the peel.
+        let g = choose(
+            &desc(auto, 8),
+            8,
+            &counted(AUTO_MAX_FRAGMENTS_PER_PX + 1.0),
+            range,
+        );
+        assert_eq!((g.used, g.counts), (LayerGenerator::Peel, false), "{}", g.why);
+        // Fragments asked for but over the budget: peel, keep counting, say why.
+        let mut small = desc(LayerGenerator::Fragments, 4);
+        if let InputDesc::Peel { peel, .. } = &mut small.input {
+            peel.fragment_budget_bytes = 1000;
+        }
+        let g = choose(&small, 4, &counted(1.0), range);
+        assert_eq!((g.used, g.counts), (LayerGenerator::Peel, true));
+        assert!(g.why.contains("budget"), "{}", g.why);
+        // The device's storage-buffer range caps the budget too.
+        let g = choose(&desc(LayerGenerator::Fragments, 4), 4, &counted(1.0), 1000);
+        assert_eq!(g.used, LayerGenerator::Peel, "{}", g.why);
+    }
 
     #[test]
     fn the_store_keeps_its_size_while_it_fits() {
