@@ -7,7 +7,7 @@
 //! [`AoPipeline::plan_for`]: crate::pipeline::AoPipeline::plan_for
 
 use crate::pipeline::graph::FrameGraph;
-use crate::pipeline::{Lifetime, PipelineDesc};
+use crate::pipeline::{FrameGenerator, Lifetime, PipelineDesc};
 use crate::vk::ash::vk;
 use std::fmt;
 
@@ -62,6 +62,8 @@ pub struct FramePlan {
     pub images: Vec<PlannedImage>,
     pub buffers: Vec<PlannedBuffer>,
     pub left_out: Vec<LeftOut>,
+    /// A peeled frame's layer generator: the setting, what the frame runs, and why.
+    pub generator: Option<FrameGenerator>,
 }
 
 impl FramePlan {
@@ -126,7 +128,18 @@ impl FramePlan {
                 })
                 .collect(),
             left_out: graph.left_out.clone(),
+            generator: graph.generator.clone(),
         }
+    }
+
+    /// Bytes of the fragment generator's buffers (counts, offsets, row sums, cursors, store,
+    /// totals): zero for a frame that only peels.
+    pub fn fragment_bytes(&self) -> u64 {
+        self.buffers
+            .iter()
+            .filter(|b| b.written_by.starts_with("fragment"))
+            .map(|b| b.bytes)
+            .sum()
     }
 
     /// Bytes of every image and buffer the frame holds.
@@ -166,13 +179,15 @@ impl FramePlan {
 impl serde::Serialize for FramePlan {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct as _;
-        let mut plan = s.serialize_struct("FramePlan", 9)?;
+        let mut plan = s.serialize_struct("FramePlan", 11)?;
         plan.serialize_field("request", &self.desc)?;
         plan.serialize_field("layers_planned", &self.layers_planned)?;
         plan.serialize_field("passes", &self.passes)?;
         plan.serialize_field("images", &self.images)?;
         plan.serialize_field("buffers", &self.buffers)?;
         plan.serialize_field("left_out", &self.left_out)?;
+        plan.serialize_field("generator", &self.generator)?;
+        plan.serialize_field("fragment_bytes", &self.fragment_bytes())?;
         plan.serialize_field("total_bytes", &self.total_bytes())?;
         plan.serialize_field("gbuffer_bytes", &self.gbuffer_bytes())?;
         plan.serialize_field("bytes_per_pixel_per_layer", &self.bytes_per_pixel_per_layer())?;
@@ -216,6 +231,16 @@ impl fmt::Display for FramePlan {
             self.layers_planned,
             d.max_layers()
         )?;
+        if let Some(g) = &self.generator {
+            writeln!(
+                f,
+                "layer generator: {} (setting {}), fragment buffers {} bytes: {}",
+                g.used.name(),
+                g.requested.name(),
+                self.fragment_bytes(),
+                g.why
+            )?;
+        }
         writeln!(f, "passes:")?;
         for p in &self.passes {
             let times = if p.repeats > 1 {

@@ -21,6 +21,7 @@ fn peel_input(max_layers: u32, min_separation: f32) -> InputDesc {
             max_layers,
             min_separation,
             normals: true,
+            ..PeelSettings::default()
         },
         layout: VertexLayout::CRATE,
     }
@@ -48,6 +49,7 @@ fn invalid_settings_are_typed_errors() {
             max_layers: k,
             min_separation: sep,
             normals: true,
+            ..PeelSettings::default()
         };
         let r = peeler.peel(&v.gpu, &gpu_mesh, &scene.camera, w, h, &peel);
         assert!(

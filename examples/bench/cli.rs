@@ -47,6 +47,9 @@ pub struct Flags {
     /// Layer counts K, comma-separated
     #[arg(long, value_delimiter = ',', default_value = "1,2,4", value_parser = values::layers)]
     pub layers: Vec<u32>,
+    /// How the layers are made: peel, fragments or auto (see render --help)
+    #[arg(long, default_value = "peel", value_parser = values::generator())]
+    pub gbuffer_method: layered_ao::peel::LayerGenerator,
     /// Resolutions, comma-separated
     #[arg(long, value_enum, value_delimiter = ',', default_value = "full,dual")]
     pub resolutions: Vec<ResolutionName>,
@@ -95,6 +98,7 @@ pub struct BenchArgs {
     pub methods: Vec<AoMethod>,
     pub presets: Vec<Preset>,
     pub layers: Vec<u32>,
+    pub gbuffer_method: layered_ao::peel::LayerGenerator,
     /// "full" and/or "dual".
     pub resolutions: Vec<&'static str>,
     pub width: u32,
@@ -145,6 +149,7 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<BenchArgs, clap
         methods: f.methods.clone(),
         presets: f.presets.clone(),
         layers: f.layers.clone(),
+        gbuffer_method: f.gbuffer_method,
         resolutions: f.resolutions.iter().map(|r| r.name()).collect(),
         width: f.width,
         height: f.height,

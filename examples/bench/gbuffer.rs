@@ -5,7 +5,7 @@
 
 use crate::sweep::BoxError;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
-use layered_ao::peel::{GBufferView, GpuMesh};
+use layered_ao::peel::{GBufferView, GpuMesh, LayerGenerator};
 use layered_ao::pipeline::{
     AoPipeline, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, Resolution, Source, Timing,
 };
@@ -39,6 +39,7 @@ pub struct Request {
     pub size: (u32, u32),
     pub k: u32,
     pub method: AoMethod,
+    pub generator: LayerGenerator,
     pub frames: Frames,
 }
 
@@ -53,12 +54,16 @@ impl Peeled {
             size: (width, height),
             k,
             method,
+            generator,
             frames,
         } = request;
         let camera = &scene.camera;
         // The pipeline's own AO is not measured; the cheapest preset keeps it out of the way.
         let ao = AoSettings::new(method, Preset::Low, scene.radius);
-        let desc = PipelineDesc::for_mesh(width, height, ao, k);
+        let mut desc = PipelineDesc::for_mesh(width, height, ao, k);
+        if let InputDesc::Peel { peel, .. } = &mut desc.input {
+            peel.generator = generator;
+        }
         let mut pipeline = AoPipeline::new(gpu, &desc)?;
         let draws = [mesh.draw()];
         // Room for every stage a frame of this description has.
@@ -107,17 +112,23 @@ impl Peeled {
     }
 }
 
+/// Whether the pass that writes a resource makes the layers: the peel, or the fragment
+/// generator's count, store and resolve.
+fn is_gbuffer_pass(written_by: &str) -> bool {
+    written_by == PEEL_PASS || written_by.starts_with("fragment")
+}
+
 /// Bytes of the resources the peel writes in `plan`.
 fn peel_bytes(plan: &FramePlan) -> u64 {
     let images = plan
         .images
         .iter()
-        .filter(|i| i.written_by == PEEL_PASS)
+        .filter(|i| is_gbuffer_pass(i.written_by))
         .map(|i| i.bytes);
     let buffers = plan
         .buffers
         .iter()
-        .filter(|b| b.written_by == PEEL_PASS)
+        .filter(|b| is_gbuffer_pass(b.written_by))
         .map(|b| b.bytes);
     images.chain(buffers).sum()
 }

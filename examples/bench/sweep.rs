@@ -133,6 +133,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                     size: (w, h),
                     k,
                     method: first,
+                    generator: args.gbuffer_method,
                     frames: Frames {
                         warmup: args.warmup,
                         timed: args.frames,

@@ -53,6 +53,7 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
                 size: (w, h),
                 k,
                 method,
+                generator: args.gbuffer_method,
                 frames,
             };
             Peeled::new(&gpu, &scene, &mesh, request)

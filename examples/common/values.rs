@@ -23,6 +23,20 @@ pub fn preset() -> impl TypedValueParser<Value = Preset> {
         .try_map(|s| Preset::parse(&s).map_err(|e| e.to_string()))
 }
 
+/// `--gbuffer-method`: how the layers are made (`peel`, `fragments` or `auto`).
+pub fn generator() -> impl TypedValueParser<Value = layered_ao::peel::LayerGenerator> {
+    use layered_ao::peel::LayerGenerator;
+    PossibleValuesParser::new(
+        [
+            LayerGenerator::Peel,
+            LayerGenerator::Fragments,
+            LayerGenerator::Auto,
+        ]
+        .map(LayerGenerator::name),
+    )
+    .try_map(|s| LayerGenerator::parse(&s).ok_or_else(|| format!("unknown layer generator {s}")))
+}
+
 /// Full or dual resolution (`--resolution`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -128,6 +128,13 @@ pub struct Flags {
     /// Minimum distance between layers, world units (0 = classic peeling)
     #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = values::non_negative, allow_negative_numbers = true, help_heading = "Depth peeling")]
     pub min_separation: f32,
+    /// How the layers are made: peel (one rasterisation per layer, the reference), fragments
+    /// (every fragment stored in two rasterisations, then resolved into the peel's layers), or
+    /// auto (the one measured faster for K and the scene's depth complexity)
+    ///
+    /// A frame whose fragments exceed the store's budget peels instead; the plan says so.
+    #[arg(long, default_value = "peel", value_parser = values::generator(), help_heading = "Depth peeling")]
+    pub gbuffer_method: layered_ao::peel::LayerGenerator,
 
     /// AO method; ssao (Crytek) uses no normals, so none are peeled
     ///
@@ -313,6 +320,7 @@ pub struct Options {
     pub layers: u32,
     /// Deep-G-buffer minimum separation between layers, world units (0 = classic peeling).
     pub min_separation: f32,
+    pub gbuffer_method: layered_ao::peel::LayerGenerator,
     pub out_dir: PathBuf,
     pub print_plan: bool,
     pub device: DeviceChoice,
@@ -391,6 +399,7 @@ pub fn resolve(flags: Flags) -> Result<Options, String> {
         },
         layers: flags.layers,
         min_separation: flags.min_separation,
+        gbuffer_method: flags.gbuffer_method,
         out_dir: flags.out.clone(),
         print_plan: flags.print_plan,
         device: flags

@@ -148,6 +148,8 @@ fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
                 // A method without normals gets a G-buffer without them: the peel is cheaper,
                 // and that saving belongs to the method.
                 normals: config.settings.method.uses_normals(),
+                generator: options.gbuffer_method,
+                ..PeelSettings::default()
             },
             layout: VertexLayout::CRATE,
         },

@@ -3,6 +3,7 @@
 //! frame would have that this one leaves out, with the reason. `record.rs` executes exactly
 //! these passes on exactly these resources; the frame plan prints them.
 
+use super::generator::{self, FragmentIds, FrameGenerator};
 use super::resources::{BufferId, Declarations, ImageId, Lifetime};
 use super::{InputDesc, OutputDesc, PipelineDesc, Resolution};
 use crate::ao::tile_classify::{
@@ -10,7 +11,10 @@ use crate::ao::tile_classify::{
 };
 use crate::ao::{AoParams, AoSettings, TileLists, OUTPUT_USAGE, PARAMS_USAGE};
 use crate::dual::{half_size, DualSettings, HALF_USAGE};
-use crate::peel::{DEPTH_FORMAT, LAYER_USAGE, MAX_LAYERS, NORMAL_FORMAT, ZBUFFER_FORMAT};
+use crate::peel::{
+    LayerGenerator, DEPTH_FORMAT, FRAGMENT_LAYER_USAGE, LAYER_USAGE, MAX_LAYERS, NORMAL_FORMAT,
+    ZBUFFER_FORMAT,
+};
 use crate::temporal::HISTORY_USAGE;
 use crate::vk::ash::vk;
 use crate::vk::{ImageDesc, MemoryLocation};
@@ -86,6 +90,12 @@ pub enum PassKind {
     Import,
     /// Depth peeling of this frame's layers, each followed by its coverage count.
     Peel,
+    /// The fragment generator's count of every fragment per pixel and its prefix sum.
+    FragmentCount,
+    /// Every fragment into the store.
+    FragmentStore,
+    /// The peel's layers resolved per pixel from the stored fragments, with their coverage.
+    FragmentResolve,
     /// Every layer to half resolution.
     Downsample,
     /// An AO kernel (with its tile classification and blur where planned).
@@ -116,8 +126,9 @@ pub struct Pass {
 /// The peel's own resources.
 #[derive(Clone, Debug)]
 pub struct PeelIds {
-    pub zbuffer: ImageId,
-    pub placeholder: ImageId,
+    /// The peel's draws' z-buffer and layer 0's "previous layer" (none in a fragment frame).
+    pub zbuffer: Option<ImageId>,
+    pub placeholder: Option<ImageId>,
     /// One coverage buffer per frame in flight.
     pub coverage: Vec<BufferId>,
 }
@@ -151,6 +162,9 @@ pub struct FrameGraph {
     /// The crate's own layers (empty for a caller's G-buffer).
     pub gbuffer: Vec<LayerIds>,
     pub peel: Option<PeelIds>,
+    /// The layer generator of a peeled frame, and the fragment generator's resources.
+    pub generator: Option<FrameGenerator>,
+    pub fragments: Option<FragmentIds>,
     pub dual: Option<DualIds>,
     pub history: Option<[SlotIds; 2]>,
     /// The AO result before temporal filtering.
@@ -187,13 +201,14 @@ pub fn has_normals(desc: &PipelineDesc) -> bool {
     }
 }
 
-/// The frame of `desc` with `layers` G-buffer layers (1..=MAX_LAYERS).
-pub fn build(desc: &PipelineDesc, layers: u32) -> FrameGraph {
+/// The frame of `desc` with `layers` G-buffer layers (1..=MAX_LAYERS), its layers made by
+/// `generator` (a peeled input's; ignored for the others).
+pub fn build(desc: &PipelineDesc, layers: u32, generator: &FrameGenerator) -> FrameGraph {
     let (w, h) = (desc.width, desc.height);
     let layers = layers.clamp(1, MAX_LAYERS);
     let normals = has_normals(desc);
     let mut g = Builder::default();
-    input(&mut g, desc, layers, normals);
+    input(&mut g, desc, layers, normals, generator);
     guard_band(&mut g, desc);
     let ao = &desc.ao;
     let ao_image = match desc.resolution {
@@ -249,6 +264,8 @@ pub fn build(desc: &PipelineDesc, layers: u32) -> FrameGraph {
         layers,
         gbuffer: g.gbuffer,
         peel: g.peel,
+        generator: g.generator,
+        fragments: g.fragments,
         dual: g.dual,
         history: g.history,
         ao: ao_image,
@@ -263,11 +280,13 @@ struct Builder {
     left_out: Vec<LeftOut>,
     gbuffer: Vec<LayerIds>,
     peel: Option<PeelIds>,
+    generator: Option<FrameGenerator>,
+    fragments: Option<FragmentIds>,
     dual: Option<DualIds>,
     history: Option<[SlotIds; 2]>,
 }
 
-fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
+fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool, generator: &FrameGenerator) {
     let (w, h) = (desc.width, desc.height);
     // The layers cover the frame and its guard band.
     let (gw, gh) = desc.gbuffer_size();
@@ -304,36 +323,47 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
             });
         }
         InputDesc::Peel { peel, .. } => {
-            let zbuffer = g.decls.image(
-                "peel z-buffer",
-                image2d(
-                    ZBUFFER_FORMAT,
-                    gw,
-                    gh,
-                    vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-                ),
-                "peel",
-                Lifetime::Frame,
-            );
+            let stores = generator.stores();
+            let zbuffer = (!stores).then(|| {
+                g.decls.image(
+                    "peel z-buffer",
+                    image2d(
+                        ZBUFFER_FORMAT,
+                        gw,
+                        gh,
+                        vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                    ),
+                    "peel",
+                    Lifetime::Frame,
+                )
+            });
             // One texel: sampled by layer 0's draw but never read (see `peel`).
-            let placeholder = g.decls.image(
-                "peel placeholder",
-                image2d(DEPTH_FORMAT, 1, 1, PLACEHOLDER_USAGE),
-                "peel",
-                Lifetime::Frame,
-            );
+            let placeholder = (!stores).then(|| {
+                g.decls.image(
+                    "peel placeholder",
+                    image2d(DEPTH_FORMAT, 1, 1, PLACEHOLDER_USAGE),
+                    "peel",
+                    Lifetime::Frame,
+                )
+            });
+            // The same layers whichever generator a frame uses, so a switch keeps them.
+            let layer_usage = match peel.generator {
+                LayerGenerator::Peel => LAYER_USAGE,
+                _ => FRAGMENT_LAYER_USAGE,
+            };
+            let writer = if stores { "fragment resolve" } else { "peel" };
             for k in 0..layers {
                 let depth = g.decls.image(
                     format!("depth layer {k}"),
-                    image2d(DEPTH_FORMAT, gw, gh, LAYER_USAGE),
-                    "peel",
+                    image2d(DEPTH_FORMAT, gw, gh, layer_usage),
+                    writer,
                     Lifetime::Frame,
                 );
                 let normal = normals.then(|| {
                     g.decls.image(
                         format!("normal layer {k}"),
-                        image2d(NORMAL_FORMAT, gw, gh, LAYER_USAGE),
-                        "peel",
+                        image2d(NORMAL_FORMAT, gw, gh, layer_usage),
+                        writer,
                         Lifetime::Frame,
                     )
                 });
@@ -356,15 +386,26 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
                 placeholder,
                 coverage,
             });
-            g.passes.push(Pass {
-                name: "peel",
-                shaders: "peel.vert/peel.frag + peel_count.comp",
-                extent: (gw, gh),
-                repeats: layers,
-                stage: Stage::GBuffer,
-                kind: PassKind::Peel,
-                also: Vec::new(),
-            });
+            g.fragments = generator::declare(
+                &mut g.decls,
+                &mut g.passes,
+                &mut g.left_out,
+                desc,
+                &peel,
+                generator,
+            );
+            g.generator = Some(generator.clone());
+            if !stores {
+                g.passes.push(Pass {
+                    name: "peel",
+                    shaders: "peel.vert/peel.frag + peel_count.comp",
+                    extent: (gw, gh),
+                    repeats: layers,
+                    stage: Stage::GBuffer,
+                    kind: PassKind::Peel,
+                    also: Vec::new(),
+                });
+            }
             if layers < peel.max_layers {
                 g.left_out.push(LeftOut {
                     what: format!("layers {layers}..{}", peel.max_layers - 1),

@@ -20,10 +20,12 @@
 //! with every recorded frame, like dropping the pipeline.
 
 mod checks;
+pub(crate) mod generator;
 pub(crate) mod graph;
 mod record;
 mod resources;
 
+pub use generator::{FragmentOverflow, FrameGenerator};
 pub use graph::LeftOut;
 pub use resources::{BufferDecl, ImageDecl, Lifetime};
 
@@ -32,7 +34,8 @@ use crate::camera::Camera;
 use crate::dual::{DualPass, DualSettings};
 use crate::engine::{AoOutputPass, DepthImport, NormalsDesc, OutputMode};
 use crate::peel::{
-    DepthPeeler, GBufferView, PeelError, PeelGeometry, PeelSettings, VertexLayout, MAX_LAYERS,
+    DepthPeeler, FragmentPeeler, GBufferView, LayerGenerator, PeelError, PeelGeometry, PeelSettings,
+    VertexLayout, MAX_LAYERS,
 };
 use crate::plan::FramePlan;
 use crate::temporal::{TemporalPass, TemporalSettings};
@@ -438,6 +441,7 @@ impl From<PeelError> for PipelineError {
 struct Passes {
     import: Option<DepthImport>,
     peeler: Option<DepthPeeler>,
+    fragments: Option<FragmentPeeler>,
     ao: AoPass,
     dual: Option<DualPass>,
     temporal: Option<TemporalPass>,
@@ -445,9 +449,11 @@ struct Passes {
 }
 
 /// One coverage buffer's state: the frame that last used it and how many layers it recorded.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 struct CoverageSlot {
     recorded: Option<(u64, u32)>,
+    /// The layer generator of that frame (whether it counted and stored, and the capacity).
+    generator: Option<FrameGenerator>,
 }
 
 /// State carried from frame to frame.
@@ -462,6 +468,8 @@ struct FrameState {
     /// The newest counts read back, and the frame they are of.
     coverage_px: Option<Vec<u64>>,
     coverage_frame: Option<u64>,
+    /// What the newest counts read back tell of the fragments.
+    fragments: generator::FragmentState,
     /// Temporal: the history slot the last frame wrote, and the camera it was seen with
     /// (`None`: no valid history).
     latest_slot: usize,
@@ -496,6 +504,7 @@ impl AoPipeline {
         let mut passes = Passes {
             import: None,
             peeler: None,
+            fragments: None,
             ao: AoPass::new(),
             dual: None,
             temporal: None,
@@ -507,7 +516,7 @@ impl AoPipeline {
             coverage_slots: vec![CoverageSlot::default(); desc.frames_in_flight as usize],
             ..FrameState::default()
         };
-        let graph = graph::build(desc, state.layers_next);
+        let graph = graph::build(desc, state.layers_next, &next_generator(gpu, desc, &state));
         let mut resources = resources::Resources::default();
         resources.sync(gpu, &graph.decls, 0, desc.frames_in_flight)?;
         Ok(Self {
@@ -529,7 +538,8 @@ impl AoPipeline {
     /// their bytes, and what it leaves out and why. For a peel, the layer count is the one the
     /// coverage read back so far asks for.
     pub fn plan(&self) -> FramePlan {
-        let graph = graph::build(&self.desc, self.state.layers_next);
+        let generator = next_generator(&self.gpu, &self.desc, &self.state);
+        let graph = graph::build(&self.desc, self.state.layers_next, &generator);
         FramePlan::from_graph(&self.desc, &graph)
     }
 
@@ -539,7 +549,11 @@ impl AoPipeline {
         desc.validate()?;
         Ok(FramePlan::from_graph(
             desc,
-            &graph::build(desc, desc.max_layers()),
+            &graph::build(
+                desc,
+                desc.max_layers(),
+                &generator::choose(desc, desc.max_layers(), &Default::default(), u64::MAX),
+            ),
         ))
     }
 
@@ -566,6 +580,23 @@ impl AoPipeline {
     /// (`frames_in_flight` frames before the latest); `None` before any was.
     pub fn coverage_px(&self) -> Option<&[u64]> {
         self.state.coverage_px.as_deref()
+    }
+
+    /// The newest frame read back whose fragments outgrew its store (those pixels were left
+    /// empty; [`AoPipeline::render`] records such a frame again by peeling).
+    pub fn fragment_overflow(&self) -> Option<FragmentOverflow> {
+        self.state.fragments.overflow
+    }
+
+    /// Fragments of the newest frame read back that counted them (the depth complexity the
+    /// generator's choice and the store's size follow), `None` before any did.
+    pub fn fragments_counted(&self) -> Option<u64> {
+        self.state.fragments.total
+    }
+
+    /// The layer generator of the last recorded frame, and why (`None` unless peeled).
+    pub fn generator(&self) -> Option<&FrameGenerator> {
+        self.graph.generator.as_ref()
     }
 
     /// Layers the next frame will record (peel), as far as the coverage read back tells.
@@ -642,6 +673,24 @@ impl AoPipeline {
     /// form for tools and tests that own the queue. Afterwards [`AoPipeline::coverage_px`]
     /// holds this frame's counts.
     pub fn render(&mut self, frame: &FrameInputs<'_>) -> Result<RecordedFrame, PipelineError> {
+        let recorded = self.render_once(frame)?;
+        if self
+            .state
+            .fragments
+            .overflow
+            .is_some_and(|o| o.frame == recorded.frame)
+        {
+            // Its fragments outgrew the store: peel it again, so what is returned is right
+            // (the next frames get a store sized from its count).
+            self.state.fragments.force_peel = true;
+            let again = self.render_once(frame);
+            self.state.fragments.force_peel = false;
+            return again;
+        }
+        Ok(recorded)
+    }
+
+    fn render_once(&mut self, frame: &FrameInputs<'_>) -> Result<RecordedFrame, PipelineError> {
         let gpu = self.gpu.clone();
         let recorded = gpu.submit_with(|rec| self.record_with(rec, frame))?;
         // The wait covered every frame submitted before this one on the queue too.
@@ -703,7 +752,11 @@ impl AoPipeline {
                 ..FrameState::default()
             };
         }
-        let graph = graph::build(&desc, state.layers_next);
+        let graph = graph::build(
+            &desc,
+            state.layers_next,
+            &next_generator(&self.gpu, &desc, &state),
+        );
         if resized || input_changed {
             // Nothing of the old set survives: free it first, so the peak is one set (the GPU
             // is done with it, as the caller promised).
@@ -728,6 +781,12 @@ impl AoPipeline {
     }
 }
 
+/// The layer generator of the next frame of `desc`, from what `state` has read back.
+fn next_generator(gpu: &Gpu, desc: &PipelineDesc, state: &FrameState) -> FrameGenerator {
+    let range = gpu.properties().limits.max_storage_buffer_range as u64;
+    generator::choose(desc, state.layers_next, &state.fragments, range)
+}
+
 /// Makes the Vulkan pipelines `desc` needs that `passes` lacks.
 fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), PipelineError> {
     match desc.input {
@@ -736,6 +795,13 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
             passes.peeler = Some(DepthPeeler::for_layout(gpu, &layout)?)
         }
         _ => {}
+    }
+    if let InputDesc::Peel { peel, layout } = desc.input {
+        if peel.generator != LayerGenerator::Peel
+            && passes.fragments.as_ref().is_none_or(|p| *p.layout() != layout)
+        {
+            passes.fragments = Some(FragmentPeeler::for_layout(gpu, &layout)?);
+        }
     }
     // Tile lists are prepared for every layer count the frames may reach.
     let tiles = |ao: &AoSettings, w: u32, h: u32| ao.tiles.used(w, h, desc.max_layers());

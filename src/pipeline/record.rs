@@ -1,5 +1,6 @@
 //! Recording one frame: the passes of the frame's graph, in order, on its resources.
 
+use super::generator::{self, FragmentOverflow, FrameGenerator};
 use super::graph::{self, FrameGraph, LayerIds, PassKind, Stage, TermIds, TermKind};
 use super::resources::{ImageId, Resources};
 use super::{
@@ -7,7 +8,9 @@ use super::{
     Source, Timing,
 };
 use crate::ao::{AoSettings, TermTargets, TileTargets};
-use crate::peel::{next_layer_count, read_counts, GBufferView, LayerRef, MAX_LAYERS};
+use crate::peel::{
+    next_layer_count, read_counts, FragmentPass, FragmentTargets, GBufferView, LayerRef, MAX_LAYERS,
+};
 use crate::temporal::{accumulating_settings, HistorySlot};
 use crate::vk::{Access, Gpu, Recorder, Use};
 
@@ -72,11 +75,9 @@ fn layers_this_frame(
             state.layers_next = layers;
             Ok(layers)
         }
-        (InputDesc::Peel { peel, .. }, _) => {
+        (InputDesc::Peel { .. }, _) => {
             let index = (state.frames % desc.frames_in_flight as u64) as usize;
-            if let Some(peel_ids) = &graph.peel {
-                read_slot(peel.max_layers, res, peel_ids, index, state)?;
-            }
+            read_slot(desc, res, graph, index, state)?;
             Ok(state.layers_next)
         }
         _ => Err(PipelineError::InvalidInput(
@@ -93,35 +94,72 @@ pub(super) fn read_finished_coverage(
     res: &Resources,
     state: &mut FrameState,
 ) -> Result<(), PipelineError> {
-    let (InputDesc::Peel { peel, .. }, Some(ids), Some(last)) =
-        (&desc.input, &graph.peel, state.frames.checked_sub(1))
-    else {
+    let (InputDesc::Peel { .. }, Some(last)) = (&desc.input, state.frames.checked_sub(1)) else {
         return Ok(());
     };
     let index = (last % desc.frames_in_flight as u64) as usize;
-    read_slot(peel.max_layers, res, ids, index, state)
+    read_slot(desc, res, graph, index, state)
 }
 
 /// Reads coverage slot `index` (its frame must have finished) unless newer counts were read
 /// already (after `render` waited, the slot of an older frame comes round later), and sets
 /// the layer count of the next frame from it.
 fn read_slot(
-    max_layers: u32,
+    desc: &PipelineDesc,
     res: &Resources,
-    ids: &graph::PeelIds,
+    graph: &FrameGraph,
     index: usize,
     state: &mut FrameState,
 ) -> Result<(), PipelineError> {
-    let Some((frame, recorded)) = state.coverage_slots[index].recorded else {
+    let (InputDesc::Peel { peel, .. }, Some(ids)) = (&desc.input, &graph.peel) else {
+        return Ok(());
+    };
+    let slot = &state.coverage_slots[index];
+    let Some((frame, recorded)) = slot.recorded else {
         return Ok(());
     };
     if state.coverage_frame.is_some_and(|newest| newest >= frame) {
         return Ok(());
     }
+    let generator = slot.generator.clone();
     let counts = read_counts(res.buffer(ids.coverage[index]), recorded as usize)?;
-    state.layers_next = next_layer_count(&counts, max_layers);
+    state.layers_next = next_layer_count(&counts, peel.max_layers);
+    let (gw, gh) = desc.gbuffer_size();
+    let pixels = (gw as u64 * gh as u64).max(1);
+    // Layered surfaces per pixel: what the fragments are at least (merged coincident
+    // surfaces aside), for a choice before any count.
+    state.fragments.coverage_estimate = Some(counts.iter().sum::<u64>() as f64 / pixels as f64);
     state.coverage_px = Some(counts);
     state.coverage_frame = Some(frame);
+    read_fragment_totals(res, graph, index, frame, generator.as_ref(), state)
+}
+
+/// The fragment count and incomplete pixels of the frame of slot `index`, where it counted.
+fn read_fragment_totals(
+    res: &Resources,
+    graph: &FrameGraph,
+    index: usize,
+    frame: u64,
+    generator: Option<&FrameGenerator>,
+    state: &mut FrameState,
+) -> Result<(), PipelineError> {
+    let (Some(g), Some(ids)) = (generator, &graph.fragments) else {
+        return Ok(());
+    };
+    if !g.counts {
+        state.fragments.total = None;
+        return Ok(());
+    }
+    let totals = read_counts(res.buffer(ids.totals[index]), 2)?;
+    state.fragments.total = Some(totals[0]);
+    if g.stores() && totals[1] > 0 {
+        state.fragments.overflow = Some(FragmentOverflow {
+            frame,
+            fragments: totals[0],
+            capacity: g.capacity,
+            incomplete_px: totals[1],
+        });
+    }
     Ok(())
 }
 
@@ -150,7 +188,9 @@ pub(super) fn record_frame(
 ) -> Result<RecordedFrame, PipelineError> {
     let mut next = state.clone();
     let layers = layers_this_frame(desc, graph, res, &mut next, frame)?;
-    let new_graph = graph::build(desc, layers);
+    let range = gpu.properties().limits.max_storage_buffer_range as u64;
+    let chosen = generator::choose(desc, layers, &next.fragments, range);
+    let new_graph = graph::build(desc, layers, &chosen);
     res.sync(gpu, &new_graph.decls, next.frames, desc.frames_in_flight)?;
     *graph = new_graph;
     if frame.camera_cut {
@@ -166,13 +206,15 @@ pub(super) fn record_frame(
             .peel
             .as_ref()
             .ok_or_else(|| PipelineError::InvalidInput("peel resources missing".into()))?;
-        peeler.pass(
-            gpu,
-            geometry,
-            &peel_camera(desc, frame.camera),
-            peel,
-            res.image(ids.zbuffer),
-        )?;
+        let camera = peel_camera(desc, frame.camera);
+        match ids.zbuffer {
+            Some(zbuffer) => {
+                peeler.pass(gpu, geometry, &camera, peel, res.image(zbuffer))?;
+            }
+            None => {
+                fragment_pass(gpu, desc, passes, graph, geometry, frame)?;
+            }
+        }
     }
     let engine_images = [
         match &frame.source {
@@ -222,10 +264,22 @@ pub(super) fn record_frame(
         rec.release(e.image, e.after);
     }
     // The frame is recorded: carry its state to the next one.
-    if let (InputDesc::Peel { .. }, Some(ids)) = (&desc.input, &graph.peel) {
+    if let (InputDesc::Peel { peel, .. }, Some(ids)) = (&desc.input, &graph.peel) {
         let index = (next.frames % desc.frames_in_flight as u64) as usize;
         rec.declare(&[Use::Buffer(res.buffer(ids.coverage[index]), Access::HOST_READ)]);
-        next.coverage_slots[index].recorded = Some((next.frames, layers));
+        // A fragment frame counts every layer the settings allow; a peel, its recorded ones.
+        let counted = match chosen.stores() {
+            true => generator::counted_layers(peel),
+            false => layers,
+        };
+        next.coverage_slots[index].recorded = Some((next.frames, counted));
+        if let (true, Some(f)) = (chosen.counts, &graph.fragments) {
+            rec.declare(&[Use::Buffer(res.buffer(f.totals[index]), Access::HOST_READ)]);
+        }
+        if chosen.stores() {
+            next.fragments.capacity = chosen.capacity;
+        }
+        next.coverage_slots[index].generator = Some(chosen);
     }
     if graph.history.is_some() {
         next.latest_slot = 1 - next.latest_slot;
@@ -292,16 +346,19 @@ fn record_pass(
                 .peel
                 .as_ref()
                 .ok_or_else(|| missing("the peel's resources"))?;
+            let (Some(zbuffer), Some(placeholder)) = (ids.zbuffer, ids.placeholder) else {
+                return Err(missing("the peel's z-buffer"));
+            };
             let pass = peeler.pass(
                 gpu,
                 geometry,
                 &peel_camera(desc, frame.camera),
                 peel,
-                res.image(ids.zbuffer),
+                res.image(zbuffer),
             )?;
             let index = (state.frames % desc.frames_in_flight as u64) as usize;
             let coverage = res.buffer(ids.coverage[index]);
-            let placeholder = res.image(ids.placeholder);
+            let placeholder = res.image(placeholder);
             rec.clear_color(placeholder, [0.0; 4]);
             rec.fill_buffer(coverage, 0);
             for (k, layer) in full.layers.iter().enumerate() {
@@ -310,6 +367,29 @@ fn record_pass(
                     _ => full.layers[k - 1].depth,
                 };
                 peeler.record_layer(rec, &pass, k as u32, previous, *layer, (coverage, k as u32))?;
+            }
+        }
+        PassKind::FragmentCount | PassKind::FragmentStore | PassKind::FragmentResolve => {
+            let Source::Geometry(geometry) = &frame.source else {
+                return Err(PipelineError::InvalidInput(
+                    "the fragment generator needs geometry".into(),
+                ));
+            };
+            let fragments = passes
+                .fragments
+                .as_ref()
+                .ok_or_else(|| missing("the fragment generator"))?;
+            let pass = fragment_pass(gpu, desc, passes, graph, geometry, frame)?;
+            let index = (state.frames % desc.frames_in_flight as u64) as usize;
+            let targets =
+                fragment_targets(res, graph, index).ok_or_else(|| missing("the fragment buffers"))?;
+            match kind {
+                PassKind::FragmentCount => fragments.record_count(rec, &pass, &targets)?,
+                PassKind::FragmentStore => fragments.record_store(rec, &pass, &targets)?,
+                _ => {
+                    rec.fill_buffer(targets.coverage, 0);
+                    fragments.record_resolve(rec, &pass, &targets, &full.layers)?;
+                }
             }
         }
         PassKind::Downsample => {
@@ -466,6 +546,46 @@ fn half_view<'a>(
 }
 
 /// The camera the peel renders with: the frame's, widened over the guard band.
+/// What the fragment generator's passes of this frame share (checks the geometry).
+fn fragment_pass<'a>(
+    gpu: &Gpu,
+    desc: &PipelineDesc,
+    passes: &'a Passes,
+    graph: &FrameGraph,
+    geometry: &'a crate::peel::PeelGeometry<'a>,
+    frame: &FrameInputs<'_>,
+) -> Result<FragmentPass<'a>, PipelineError> {
+    let (InputDesc::Peel { peel, .. }, Some(fragments), Some(generator)) =
+        (&desc.input, &passes.fragments, &graph.generator)
+    else {
+        return Err(PipelineError::InvalidInput(
+            "the fragment generator was not prepared".into(),
+        ));
+    };
+    Ok(fragments.pass(
+        gpu,
+        geometry,
+        &peel_camera(desc, frame.camera),
+        peel,
+        desc.gbuffer_size(),
+        generator.capacity,
+    )?)
+}
+
+/// The fragment generator's buffers of this frame (slot `index` of the host-read ones).
+fn fragment_targets<'a>(res: &'a Resources, graph: &FrameGraph, index: usize) -> Option<FragmentTargets<'a>> {
+    let ids = graph.fragments.as_ref()?;
+    let count = ids.count?;
+    Some(FragmentTargets {
+        counts: res.buffer(count.counts),
+        offsets: res.buffer(count.offsets),
+        rows: res.buffer(count.rows),
+        store: ids.store.map(|(c, s)| (res.buffer(c), res.buffer(s))),
+        totals: res.buffer(ids.totals[index]),
+        coverage: res.buffer(graph.peel.as_ref()?.coverage[index]),
+    })
+}
+
 fn peel_camera(desc: &PipelineDesc, camera: &crate::camera::Camera) -> crate::camera::Camera {
     camera.with_guard_band(desc.guard_px(), desc.height)
 }

@@ -4,6 +4,7 @@
 
 pub mod engine;
 pub mod frames;
+pub mod projections;
 
 use layered_ao::vk::{Gpu, GpuOptions, ValidationMonitor};
 use std::sync::Arc;
