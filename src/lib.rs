@@ -20,7 +20,6 @@ pub mod raycast;
 #[cfg(feature = "reference")]
 pub mod reference;
 #[cfg(feature = "images")]
-pub mod report;
 pub mod scene;
 pub mod temporal;
 pub mod timing;

@@ -2,8 +2,54 @@
 //! configuration and the JSON the same rows with the run's provenance and configuration, and
 //! the pictures are valid PNGs of the expected size. Timings are not checked.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// Runs the bench example with `args`, validated, into `out` (references cached under it).
+fn bench(out: &Path, args: &[&str]) {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    // The same profile as the tests, so the library build is reused.
+    let status = Command::new(cargo)
+        .args(["run", "--quiet", "--all-features", "--example", "bench", "--"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .arg("--cache")
+        .arg(out.join("cache"))
+        .env("LAYERED_AO_VALIDATION", "1")
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "bench {args:?} failed: {status}");
+}
+
+/// The CSV's header and rows.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<csv::StringRecord>) {
+    let mut csv = csv::Reader::from_path(path).expect("results.csv");
+    let header: Vec<String> = csv.headers().expect("header").iter().map(String::from).collect();
+    let rows: Vec<csv::StringRecord> = csv.records().map(|r| r.expect("a CSV row")).collect();
+    (header, rows)
+}
+
+fn column<'r>(header: &[String], rows: &'r [csv::StringRecord], name: &str) -> Vec<&'r str> {
+    let col = header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("column {name}"));
+    rows.iter().map(|r| &r[col]).collect()
+}
+
+/// An SVG file that plotters finished: one root element, closed, with text in it.
+fn assert_svg(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let body = text.trim();
+    assert!(
+        body.starts_with("<svg") && body.ends_with("</svg>"),
+        "{}: not one closed <svg> element",
+        path.display()
+    );
+    assert_eq!(body.matches("<svg").count(), 1, "{}", path.display());
+    assert!(body.contains("<text"), "{}: no text (labels)", path.display());
+}
 
 #[test]
 fn bench_quick_produces_every_output() {
@@ -13,33 +59,11 @@ fn bench_quick_produces_every_output() {
         .tempdir()
         .expect("temporary folder");
     let out = tmp.path().to_path_buf();
-    let cache = out.join("cache");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    // The same profile as the tests, so the library build is reused.
-    let status = Command::new(cargo)
-        .args([
-            "run",
-            "--quiet",
-            "--all-features",
-            "--example",
-            "bench",
-            "--",
-            "--quick",
-            "--out",
-        ])
-        .arg(&out)
-        .arg("--cache")
-        .arg(&cache)
-        .env("LAYERED_AO_VALIDATION", "1")
-        .status()
-        .expect("cargo runs");
-    assert!(status.success(), "bench --quick failed: {status}");
+    bench(&out, &["--quick"]);
 
-    let mut csv = csv::Reader::from_path(out.join("results.csv")).expect("results.csv");
-    let header: Vec<String> = csv.headers().expect("header").iter().map(String::from).collect();
-    let rows: Vec<csv::StringRecord> = csv.records().map(|r| r.expect("a CSV row")).collect();
-    // Quick mode: 2 scenes x 4 methods x 2 presets x 3 layer counts x 2 resolutions.
-    assert_eq!(rows.len(), 2 * 4 * 2 * 3 * 2, "one row per configuration");
+    let (header, rows) = read_csv(&out.join("results.csv"));
+    // Quick mode: 2 scenes x 4 methods x 2 presets x 2 layer counts x 2 resolutions.
+    assert_eq!(rows.len(), 2 * 4 * 2 * 2 * 2, "one row per configuration");
     for name in [
         "gbuffer_ms",
         "ao_ms",
@@ -49,18 +73,20 @@ fn bench_quick_produces_every_output() {
         "mae",
         "p95",
         "memory_bytes",
+        "near",
+        "far",
     ] {
-        let col = header
-            .iter()
-            .position(|h| h == name)
-            .unwrap_or_else(|| panic!("column {name}"));
-        for r in &rows {
-            let v: f64 = r[col].parse().unwrap_or(f64::NAN);
-            assert!(v.is_finite() && v >= 0.0, "{name} = {:?} in {r:?}", &r[col]);
+        for (v, r) in column(&header, &rows, name).iter().zip(&rows) {
+            let v: f64 = v.parse().unwrap_or(f64::NAN);
+            assert!(v.is_finite() && v >= 0.0, "{name} = {v:?} in {r:?}");
         }
     }
+    assert!(column(&header, &rows, "set").iter().all(|s| *s == "builtin"));
+    assert!(column(&header, &rows, "family").iter().all(|s| *s == "builtin"));
+    // The automatic guard band at 48x36: a fifth of 36 px, rounded up to an even count.
+    assert!(column(&header, &rows, "guard_band_px").iter().all(|s| *s == "8"));
     for (file, size) in [
-        ("plot.png", Some((1200, 800))),
+        ("plot_builtin.png", Some((1200, 800))),
         ("plot_halo.png", Some((1200, 800))),
         ("plot_plane.png", Some((1200, 800))),
         ("sheet_halo.png", None),
@@ -81,6 +107,9 @@ fn bench_quick_produces_every_output() {
             );
         }
     }
+    for file in ["plot_builtin.svg", "plot_halo.svg", "plot_plane.svg"] {
+        assert_svg(&out.join(file));
+    }
     let json = std::fs::read_to_string(out.join("results.json")).expect("results.json");
     let json: serde_json::Value = serde_json::from_str(&json).expect("results.json is JSON");
     let json_rows = json["rows"].as_array().expect("rows");
@@ -94,6 +123,11 @@ fn bench_quick_produces_every_output() {
         "driver",
         "date",
         "frames_timed",
+        "corpus",
+        "guard_band",
+        "estimated_s",
+        "wall_s",
+        "views",
         "config",
     ] {
         assert!(json.get(key).is_some(), "results.json has no {key}");
@@ -103,8 +137,95 @@ fn bench_quick_produces_every_output() {
         "the configuration that ran, for --config"
     );
     let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
-    assert!(md.contains("## halo") && md.contains("Dual over full"));
+    assert!(md.contains("## Set `builtin`: 2 views") && md.contains("### Family `builtin`"));
+    assert!(md.contains("#### halo") && md.contains("Dual over full"));
     // The summary states both targets from the run's own numbers.
-    assert!(md.contains("## Means over the") && md.contains("Pareto front of the means, fastest first"));
+    assert!(
+        md.contains("### Means over the 2 views") && md.contains("Pareto front of the means, fastest first")
+    );
     assert!(md.contains("of the fetch floor") && md.contains("from the cheapest multi-layer configuration"));
+}
+
+/// `--corpus held-out` on one scene of each of two families, one configuration: every row is
+/// in the held-out set with its scene's family, every camera of each scene is a view, and the
+/// report has a table per family and the set's plot.
+#[test]
+fn bench_held_out_reports_per_family() {
+    use layered_ao::scene::corpus::{specs, Split};
+    let held_out: Vec<_> = specs().iter().filter(|s| s.split() == Split::HeldOut).collect();
+    let first = held_out[0];
+    let second = held_out
+        .iter()
+        .find(|s| s.family != first.family)
+        .expect("held-out scenes of two families");
+    let tmp = tempfile::Builder::new()
+        .prefix("layered-ao-bench-held-out-")
+        .tempdir()
+        .expect("temporary folder");
+    let out = tmp.path().to_path_buf();
+    let scenes = format!("{},{}", first.name, second.name);
+    bench(
+        &out,
+        &[
+            "--corpus",
+            "held-out",
+            "--scenes",
+            &scenes,
+            "--methods",
+            "hbao",
+            "--presets",
+            "low",
+            "--layers",
+            "2",
+            "--resolutions",
+            "full",
+            "--width",
+            "40",
+            "--height",
+            "30",
+            "--reference",
+            "16",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+        ],
+    );
+    let (header, rows) = read_csv(&out.join("results.csv"));
+    let cameras = |name: &str| {
+        layered_ao::scene::corpus::by_name(name)
+            .expect("a corpus scene")
+            .cameras
+            .len()
+    };
+    assert_eq!(
+        rows.len(),
+        cameras(first.name) + cameras(second.name),
+        "one row per view"
+    );
+    assert!(column(&header, &rows, "set").iter().all(|s| *s == "held-out"));
+    for (scene, family) in column(&header, &rows, "scene")
+        .iter()
+        .zip(column(&header, &rows, "family"))
+    {
+        let spec = if scene.starts_with(first.name) {
+            first
+        } else {
+            second
+        };
+        assert!(scene.starts_with(&format!("{}/", spec.name)), "{scene}");
+        assert_eq!(family, spec.family.name(), "{scene}");
+    }
+    let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
+    assert!(md.contains("## Set `held-out`"), "{md}");
+    assert!(!md.contains("## Set `builtin`") && !md.contains("## Set `tuning`"));
+    for spec in [first, second] {
+        assert!(
+            md.contains(&format!("### Family `{}`", spec.family.name())),
+            "{md}"
+        );
+    }
+    let img = image::open(out.join("plot_held-out.png")).expect("plot_held-out.png");
+    assert_eq!((img.width(), img.height()), (1200, 800));
+    assert_svg(&out.join("plot_held-out.svg"));
 }

@@ -1,83 +1,121 @@
-//! The benchmark's command line. Everything has a default, so `cargo run --release --example
-//! bench` with no arguments runs the full sweep; `--quick` shrinks whatever was not given;
-//! `--config results.json` runs a saved sweep again.
+//! The benchmark's command line. Everything has a default: `cargo run --release --example
+//! bench` with no arguments runs the main job (what tells a user most, in minutes on two CPU
+//! cores); `--full` sweeps every preset and layer count; `--quick` shrinks whatever was not
+//! given for tests; `--config results.json` runs a saved sweep again.
 
 use crate::common::config;
-use crate::common::values::{self, ResolutionName};
-use clap::Parser;
+use crate::common::values::{self, GuardBandFlag, ResolutionName};
+use crate::scenes;
+use clap::{CommandFactory, Parser};
 use layered_ao::ao::{AoMethod, Preset};
+use layered_ao::pipeline::GuardBand;
+use layered_ao::scene::corpus::Corpus;
 use layered_ao::vk::DeviceChoice;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::ffi::OsString;
 use std::path::PathBuf;
 
-const ABOUT: &str = "Error against GPU time for every method, preset, layer count and resolution on the \
-built-in scenes.";
+const ABOUT: &str = "Error against GPU time for every method, preset, layer count and resolution, on the \
+built-in scenes or the scene corpus.";
 
 const LONG_ABOUT: &str = "\
-Error against GPU time for every method, preset, layer count and resolution on the built-in
-scenes. Writes results.csv, results.json (with the flags under \"config\": --config
-results.json runs the same sweep again), results.md (a table per scene, the ratios and the
-targets), plot.png (RMSE against GPU time over all scenes), and per scene plot_<scene>.png
-and sheet_<scene>.png (reference, AO and error heat maps). References are cached, so a second
-run only measures the GPU.";
+Error against GPU time for every method, preset, layer count and resolution, on the built-in
+scenes (default) or the generated corpus's tuning or held-out scenes. Writes results.csv,
+results.json (with the flags under \"config\": --config results.json runs the same sweep
+again), results.md (per set: a table per family, geometric means per family, the ratios and
+the targets), plot_<set>.png/.svg (RMSE against GPU time, each configuration's mean over the
+set's views), and per view plot_<view>.png and sheet_<view>.png (reference, AO and error heat
+maps). References are cached, so a second run only measures the GPU.";
+
+/// Which scenes run (`--corpus`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CorpusName {
+    /// The eight built-in scenes (where the crate's parameters were chosen).
+    Builtin,
+    /// The generated corpus's tuning scenes, every camera.
+    Tuning,
+    /// The generated corpus's held-out scenes, every camera (measured on, never tuned on).
+    HeldOut,
+    /// The built-in scenes and the whole corpus, each set reported apart.
+    All,
+}
+
+impl CorpusName {
+    pub fn corpus(self) -> Corpus {
+        match self {
+            CorpusName::Builtin => Corpus::Builtin,
+            CorpusName::Tuning => Corpus::Tuning,
+            CorpusName::HeldOut => Corpus::HeldOut,
+            CorpusName::All => Corpus::All,
+        }
+    }
+}
 
 /// The flags as given (clap) and as saved under `"config"` in results.json (serde).
 #[derive(Clone, Debug, PartialEq, Parser, Serialize)]
 #[command(name = "bench", version, about = ABOUT, long_about = LONG_ABOUT)]
 pub struct Flags {
-    /// For tests: 48x36, halo and plane, low and high presets, 1 warm-up and 3 timed frames,
-    /// 64 rays (what is given explicitly is kept); its timings are not medians of 20 and are
-    /// marked as such
-    #[arg(long)]
+    /// For tests: 48x36, halo and plane (or the set's first two scenes), 1 warm-up and 3 timed
+    /// frames, 64 rays (what is given explicitly is kept); its timings are not medians of 20
+    /// and are marked as such
+    #[arg(long, conflicts_with = "full")]
     pub quick: bool,
+    /// The full sweep: every preset, K = 1, 2 and 4, 160x120, 20 timed frames (what is given
+    /// explicitly is kept); it prints its estimated time before it starts
+    #[arg(long)]
+    pub full: bool,
     /// Instead of the sweep, K = 4 against K = 1 AO time with and without tile lists on `plane`
     /// with a small floating box (writes tiles.md)
     #[arg(long)]
     pub tiles: bool,
-    /// Built-in scenes, comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "cornell,halo,nested,thin,stairs,spheres,plane,grazing", value_parser = values::builtin_scene)]
-    pub scenes: Vec<String>,
+    /// The scene set: the built-in scenes, the corpus's tuning or held-out scenes, or all
+    #[arg(long, value_enum, default_value = "builtin")]
+    pub corpus: CorpusName,
+    /// Scenes of the set, comma-separated [default: every scene of the set]
+    #[arg(long, value_delimiter = ',', value_parser = known_scene)]
+    pub scenes: Option<Vec<String>>,
     /// Methods, comma-separated
     #[arg(long, value_delimiter = ',', default_value = "ssao,ssao-normal,hbao,gtao", value_parser = values::method())]
     pub methods: Vec<AoMethod>,
     /// Presets, comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "low,medium,high,ultra", value_parser = values::preset())]
+    #[arg(long, value_delimiter = ',', default_value = "low,high", value_parser = values::preset())]
     pub presets: Vec<Preset>,
     /// Layer counts K, comma-separated
-    #[arg(long, value_delimiter = ',', default_value = "1,2,4", value_parser = values::layers)]
+    #[arg(long, value_delimiter = ',', default_value = "1,4", value_parser = values::layers)]
     pub layers: Vec<u32>,
     /// Resolutions, comma-separated
     #[arg(long, value_enum, value_delimiter = ',', default_value = "full,dual")]
     pub resolutions: Vec<ResolutionName>,
     /// Image width in pixels
     ///
-    /// 160 x 120 by default: the full sweep (8 scenes x 4 methods x 4 presets x 3 layer counts
-    /// x 2 resolutions) stays within a few minutes on two CPU cores under lavapipe, while
-    /// creases, contacts and silhouettes still span several pixels.
-    #[arg(long, value_name = "W", default_value_t = 160, value_parser = values::side_px, allow_negative_numbers = true)]
+    /// 320 x 240 by default: the half-resolution grid of dual resolution still resolves the
+    /// scenes' small occluders there (at 160 x 120 it does not), and the main job stays within
+    /// five minutes on two CPU cores under lavapipe.
+    #[arg(long, value_name = "W", default_value_t = DEFAULT_SIZE_PX.0, value_parser = values::side_px, allow_negative_numbers = true)]
     pub width: u32,
     /// Image height in pixels
-    #[arg(long, value_name = "H", default_value_t = 120, value_parser = values::side_px, allow_negative_numbers = true)]
+    #[arg(long, value_name = "H", default_value_t = DEFAULT_SIZE_PX.1, value_parser = values::side_px, allow_negative_numbers = true)]
     pub height: u32,
-    /// Timed frames per configuration; the median is reported (20 is stable to a few percent
-    /// on a two-core machine)
-    #[arg(long, value_name = "N", default_value_t = layered_ao::timing::TIMED_FRAMES as u32, value_parser = values::count, allow_negative_numbers = true)]
+    /// The G-buffer's border beyond the frame, so that occluders just off screen count: pixels,
+    /// `auto` (a fifth of the smaller side, at most the kernels' radius) or `off`
+    #[arg(long, value_name = "PX|auto|off", default_value = "auto", value_parser = values::guard_band)]
+    pub guard_band: GuardBandFlag,
+    /// Timed frames per configuration; the median is reported
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES, value_parser = values::count, allow_negative_numbers = true)]
     pub frames: u32,
     /// Untimed frames first (the first frames pay for compilation and cold caches)
-    #[arg(long, value_name = "N", default_value_t = layered_ao::timing::WARMUP_FRAMES as u32, allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_WARMUP, allow_negative_numbers = true)]
     pub warmup: u32,
-    /// Rays per pixel of the ray-traced reference
-    ///
-    /// 512 by default: a mean standard error around 0.01 on the built-in scenes, below the
-    /// error of every configuration, in seconds per scene (then cached).
-    #[arg(long, value_name = "N", default_value_t = 512, value_parser = values::count, allow_negative_numbers = true)]
+    /// Rays per pixel of the ray-traced reference (its standard error falls as 1/sqrt(N); the
+    /// report states it per view)
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_REFERENCE_RAYS, value_parser = values::count, allow_negative_numbers = true)]
     pub reference: u32,
     /// Output directory
     #[arg(long, value_name = "DIR", default_value = "out/bench", value_parser = values::path)]
     pub out: PathBuf,
     /// Reference cache directory (shared with render)
-    #[arg(long, value_name = "DIR", default_value = "out/cache", value_parser = values::path)]
+    #[arg(long, visible_alias = "cache-dir", value_name = "DIR", default_value = "out/cache", value_parser = values::path)]
     pub cache: PathBuf,
     /// A device name substring or index [default: the best device]
     #[arg(long, value_name = "NAME|INDEX")]
@@ -88,10 +126,28 @@ pub struct Flags {
     pub config: Option<PathBuf>,
 }
 
+/// The main job's image size, frames and reference rays (see `--width`).
+pub const DEFAULT_SIZE_PX: (u32, u32) = (320, 240);
+pub const DEFAULT_FRAMES: u32 = 10;
+pub const DEFAULT_WARMUP: u32 = 2;
+pub const DEFAULT_REFERENCE_RAYS: u32 = 256;
+
+fn known_scene(s: &str) -> Result<String, String> {
+    match scenes::is_known(s) {
+        true => Ok(s.to_string()),
+        false => Err(format!(
+            "not a scene; built-in scenes: {} (corpus scenes: see --corpus)",
+            scenes::builtin_list()
+        )),
+    }
+}
+
 /// The benchmark's configuration, resolved.
 #[derive(Clone, Debug)]
 pub struct BenchArgs {
-    pub scenes: Vec<String>,
+    pub corpus: Corpus,
+    /// Scenes of the set to keep; `None`: all of them.
+    pub scenes: Option<Vec<String>>,
     pub methods: Vec<AoMethod>,
     pub presets: Vec<Preset>,
     pub layers: Vec<u32>,
@@ -99,6 +155,7 @@ pub struct BenchArgs {
     pub resolutions: Vec<&'static str>,
     pub width: u32,
     pub height: u32,
+    pub guard_band: GuardBand,
     pub warmup: usize,
     pub frames: usize,
     pub reference_rays: u32,
@@ -107,17 +164,18 @@ pub struct BenchArgs {
     pub device: DeviceChoice,
     pub quick: bool,
     pub tiles: bool,
-    /// The flags after `--quick` and `--config`, for results.json's `"config"`.
+    /// The flags after `--quick`/`--full` and `--config`, for results.json's `"config"`.
     pub flags: Flags,
 }
 
 /// Parses the command line (the program name first), with `--config`'s saved flags where
-/// given; `--quick` then shrinks what neither gave.
+/// given; `--quick` or `--full` then set what neither gave.
 pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<BenchArgs, clap::Error> {
     let parsed = config::parse::<Flags>(args, |f| f.config.as_deref())?;
     let mut f = parsed.flags;
+    let free = |id: &str| !parsed.given.contains(id);
+    let corpus = f.corpus.corpus();
     if f.quick {
-        let free = |id: &str| !parsed.given.contains(id);
         if free("width") {
             f.width = 48;
         }
@@ -125,10 +183,14 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<BenchArgs, clap
             f.height = 36;
         }
         if free("scenes") {
-            f.scenes = vec!["halo".into(), "plane".into()];
-        }
-        if free("presets") {
-            f.presets = vec![Preset::Low, Preset::High];
+            f.scenes = Some(match corpus {
+                Corpus::Builtin => vec!["halo".into(), "plane".into()],
+                _ => scenes::names(corpus)
+                    .iter()
+                    .take(2)
+                    .map(|s| s.to_string())
+                    .collect(),
+            });
         }
         if free("frames") {
             f.frames = 3;
@@ -140,7 +202,44 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<BenchArgs, clap
             f.reference = 64;
         }
     }
+    if f.full {
+        if free("presets") {
+            f.presets = Preset::ALL.to_vec();
+        }
+        if free("layers") {
+            f.layers = vec![1, 2, 4];
+        }
+        if free("width") {
+            f.width = 160;
+        }
+        if free("height") {
+            f.height = 120;
+        }
+        if free("frames") {
+            f.frames = layered_ao::timing::TIMED_FRAMES as u32;
+        }
+        if free("warmup") {
+            f.warmup = layered_ao::timing::WARMUP_FRAMES as u32;
+        }
+        if free("reference") {
+            f.reference = 512;
+        }
+    }
+    if let Some(names) = &f.scenes {
+        let members = scenes::names(corpus);
+        if let Some(bad) = names.iter().find(|n| !members.contains(&n.as_str())) {
+            return Err(Flags::command().error(
+                clap::error::ErrorKind::ValueValidation,
+                format!(
+                    "--scenes: `{bad}` is not in the set `{}` (its scenes: {})",
+                    corpus.name(),
+                    members.join(", ")
+                ),
+            ));
+        }
+    }
     Ok(BenchArgs {
+        corpus,
         scenes: f.scenes.clone(),
         methods: f.methods.clone(),
         presets: f.presets.clone(),
@@ -148,6 +247,7 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<BenchArgs, clap
         resolutions: f.resolutions.iter().map(|r| r.name()).collect(),
         width: f.width,
         height: f.height,
+        guard_band: f.guard_band.band(),
         warmup: f.warmup as usize,
         frames: f.frames as usize,
         reference_rays: f.reference,
@@ -176,16 +276,29 @@ mod tests {
     }
 
     #[test]
-    fn defaults_sweep_everything_and_quick_shrinks_what_was_not_given() {
+    fn defaults_are_the_main_job_and_quick_and_full_set_what_was_not_given() {
         let a = run(&[]).unwrap();
         assert_eq!(
-            (a.width, a.height, a.frames, a.warmup, a.reference_rays),
-            (160, 120, 20, 3, 512)
+            (
+                a.width,
+                a.height,
+                a.frames as u32,
+                a.warmup as u32,
+                a.reference_rays
+            ),
+            (
+                DEFAULT_SIZE_PX.0,
+                DEFAULT_SIZE_PX.1,
+                DEFAULT_FRAMES,
+                DEFAULT_WARMUP,
+                DEFAULT_REFERENCE_RAYS
+            )
         );
-        assert_eq!(a.scenes.len(), layered_ao::scene::builtin::BUILTIN_NAMES.len());
+        assert_eq!((a.corpus, a.scenes.clone()), (Corpus::Builtin, None));
+        assert_eq!(a.guard_band, GuardBand::Auto);
         assert_eq!(
-            (a.methods.len(), a.presets.len(), a.layers.clone()),
-            (4, 4, vec![1, 2, 4])
+            (a.methods.len(), a.presets.clone(), a.layers.clone()),
+            (4, vec![Preset::Low, Preset::High], vec![1, 4])
         );
         assert_eq!(a.resolutions, ["full", "dual"]);
         let q = run(&["--quick", "--width", "64", "--methods", "hbao,gtao"]).unwrap();
@@ -193,9 +306,26 @@ mod tests {
             (q.width, q.height, q.frames, q.warmup, q.reference_rays),
             (64, 36, 3, 1, 64)
         );
-        assert_eq!(q.scenes, ["halo", "plane"]);
+        assert_eq!(q.scenes, Some(vec!["halo".to_string(), "plane".to_string()]));
         assert_eq!(q.methods, [AoMethod::Hbao, AoMethod::Gtao]);
-        assert_eq!(q.presets, [Preset::Low, Preset::High]);
+        let f = run(&["--full", "--frames", "7"]).unwrap();
+        assert_eq!(
+            (f.width, f.height, f.frames, f.reference_rays),
+            (160, 120, 7, 512)
+        );
+        assert_eq!((f.presets.len(), f.layers.clone()), (4, vec![1, 2, 4]));
+    }
+
+    #[test]
+    fn corpus_and_guard_band_parse() {
+        let h = run(&["--corpus", "held-out", "--guard-band", "12"]).unwrap();
+        assert_eq!((h.corpus, h.guard_band), (Corpus::HeldOut, GuardBand::Px(12)));
+        assert_eq!(run(&["--guard-band", "off"]).unwrap().guard_band, GuardBand::Off);
+        let q = run(&["--corpus", "tuning", "--quick"]).unwrap();
+        let names = q.scenes.unwrap();
+        assert_eq!(names.len(), 2);
+        assert!(names.iter().all(|n| layered_ao::scene::corpus::spec(n)
+            .is_some_and(|s| s.split() == layered_ao::scene::corpus::Split::Tuning)));
     }
 
     #[test]
@@ -208,6 +338,11 @@ mod tests {
             (&["--resolutions", "half"], "--resolutions"),
             (&["--frames", "0"], "--frames"),
             (&["--size", "48x36"], "--size"),
+            (&["--corpus", "heldout"], "--corpus"),
+            (&["--guard-band", "wide"], "--guard-band"),
+            // A built-in scene is not in the held-out set.
+            (&["--corpus", "held-out", "--scenes", "cornell"], "--scenes"),
+            (&["--quick", "--full"], "--full"),
         ] {
             let e = run(args).unwrap_err();
             assert_eq!(e.exit_code(), 2, "{args:?}");
@@ -240,6 +375,6 @@ mod tests {
             (changed.frames, changed.width, changed.layers.clone()),
             (5, 48, vec![1, 4])
         );
-        assert_eq!(changed.scenes, ["cornell"]);
+        assert_eq!(changed.scenes, Some(vec!["cornell".to_string()]));
     }
 }

@@ -5,12 +5,12 @@
 
 use crate::sweep::BoxError;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
+use layered_ao::camera::Camera;
 use layered_ao::peel::{GBufferView, GpuMesh};
 use layered_ao::pipeline::{
     AoPipeline, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, Resolution, Source, Timing,
 };
 use layered_ao::plan::FramePlan;
-use layered_ao::scene::builtin::BuiltinScene;
 use layered_ao::timing::median;
 use layered_ao::vk::{Gpu, GpuTimer};
 
@@ -33,32 +33,43 @@ pub struct Frames {
     pub timed: usize,
 }
 
-/// What to peel: size in pixels, layers asked for, the method whose normals decide the peel's.
+/// What to peel: size in pixels, layers asked for, the method whose normals decide the peel's,
+/// the border beyond the frame.
 #[derive(Clone, Copy, Debug)]
 pub struct Request {
     pub size: (u32, u32),
     pub k: u32,
     pub method: AoMethod,
     pub frames: Frames,
+    pub guard_band: GuardBand,
 }
 
 impl Peeled {
-    /// Peels `mesh` (the scene's) seen by the scene's camera into up to `k` layers, with
+    /// Peels `mesh` seen by `camera` into up to `k` layers (`radius`: the scene's AO radius), with
     /// normals where `method` reads them (a method without normals gets a cheaper peel, and that saving is its own). One
     /// frame settles the layer count (the first frame peels all `k`; every later one the
     /// scene's layers plus the empty probe), then `frames.warmup` untimed and `frames.timed`
     /// timed frames, each submitted and waited for.
-    pub fn new(gpu: &Gpu, scene: &BuiltinScene, mesh: &GpuMesh, request: Request) -> Result<Self, BoxError> {
+    pub fn new(
+        gpu: &Gpu,
+        camera: &Camera,
+        radius: f32,
+        mesh: &GpuMesh,
+        request: Request,
+    ) -> Result<Self, BoxError> {
         let Request {
             size: (width, height),
             k,
             method,
             frames,
+            guard_band,
         } = request;
-        let camera = &scene.camera;
         // The pipeline's own AO is not measured; the cheapest preset keeps it out of the way.
-        let ao = AoSettings::new(method, Preset::Low, scene.radius);
-        let desc = PipelineDesc::for_mesh(width, height, ao, k);
+        let ao = AoSettings::new(method, Preset::Low, radius);
+        let desc = PipelineDesc {
+            guard_band,
+            ..PipelineDesc::for_mesh(width, height, ao, k)
+        };
         let mut pipeline = AoPipeline::new(gpu, &desc)?;
         let draws = [mesh.draw()];
         // Room for every stage a frame of this description has.

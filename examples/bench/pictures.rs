@@ -1,16 +1,18 @@
-//! The benchmark's pictures: error-against-time plots (all scenes and per scene) and a contact
-//! sheet per scene.
+//! The benchmark's pictures: per set, each configuration's mean over the set's views (RMSE
+//! against GPU time, PNG and SVG); per view, its configurations' plot and a contact sheet.
 
 use crate::output::pareto_flags;
+use crate::plot::{self, PlotPoint};
+use crate::scenes::file_stem;
+use crate::sheet::{self, Tile};
 use crate::summary::scene_means;
-use crate::sweep::{BoxError, Results, Row};
+use crate::sweep::{BoxError, Results, Row, SceneResult};
+use crate::tables::SETS;
 use layered_ao::reference::{error_heatmap_rgba8, DEFAULT_HEATMAP_SCALE};
-use layered_ao::report::plot::{plot_error_vs_time, PlotPoint};
-use layered_ao::report::sheet::{contact_sheet_scaled, SheetTile, TilePixels};
 use std::path::Path;
 
-/// Plot size: wide enough for the legend beside the data, labels legible at scale 2.
-const PLOT_SIZE_PX: (u32, u32) = (1200, 800);
+/// Plot size: wide enough for the legend beside the data, labels legible.
+pub const PLOT_SIZE_PX: (u32, u32) = (1200, 800);
 
 fn series(r: &Row) -> String {
     if r.resolution == "dual" {
@@ -20,12 +22,8 @@ fn series(r: &Row) -> String {
     }
 }
 
-fn label(r: &Row) -> String {
-    format!("{} {} K{}", r.method.name(), r.preset.name(), r.layers_requested)
-}
-
 pub fn write_pictures(dir: &Path, results: &Results) -> Result<(), BoxError> {
-    // Per scene: every configuration, with the per-scene Pareto front.
+    // Per view: every configuration, with the view's Pareto front.
     let pareto = pareto_flags(&results.rows);
     for scene in &results.scenes {
         let points: Vec<PlotPoint> = results
@@ -35,65 +33,55 @@ pub fn write_pictures(dir: &Path, results: &Results) -> Result<(), BoxError> {
             .filter(|(r, _)| r.scene == scene.name)
             .map(|(r, p)| PlotPoint {
                 series: series(r),
-                marker: r.layers_requested,
-                label: label(r),
+                layers: r.layers_requested,
                 x_ms: r.total_ms(),
                 y_rmse: r.metrics.rmse,
                 pareto: *p,
             })
             .collect();
-        let title = format!("{}: RMSE against GPU time", scene.name);
-        plot_error_vs_time(&points, &title, PLOT_SIZE_PX.0, PLOT_SIZE_PX.1)
-            .save_png(&dir.join(format!("plot_{}.png", scene.name)))?;
+        let title = format!("{} ({}): RMSE against GPU time", scene.name, scene.set);
+        let stem = dir.join(format!("plot_{}", file_stem(&scene.name)));
+        plot::write(&points, &title, &stem, PLOT_SIZE_PX)?;
         write_sheet(dir, scene)?;
     }
-    // All scenes: each configuration's mean time and mean RMSE over the scenes.
-    let points: Vec<PlotPoint> = scene_means(&results.rows)
-        .iter()
-        .map(|m| PlotPoint {
-            series: series(m.row),
-            marker: m.row.layers_requested,
-            label: label(m.row),
-            x_ms: m.total_ms,
-            y_rmse: m.rmse,
-            pareto: m.on_front,
-        })
-        .collect();
-    let title = format!("Mean over {} scenes: RMSE against GPU time", results.scenes.len());
-    plot_error_vs_time(&points, &title, PLOT_SIZE_PX.0, PLOT_SIZE_PX.1).save_png(&dir.join("plot.png"))?;
+    // Per set: each configuration's mean time and mean RMSE over the set's views.
+    for set in SETS {
+        let rows: Vec<Row> = results.rows.iter().filter(|r| r.set == set).cloned().collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let views = results.scenes.iter().filter(|s| s.set == set).count();
+        let points: Vec<PlotPoint> = scene_means(&rows)
+            .iter()
+            .map(|m| PlotPoint {
+                series: series(m.row),
+                layers: m.row.layers_requested,
+                x_ms: m.total_ms,
+                y_rmse: m.rmse,
+                pareto: m.on_front,
+            })
+            .collect();
+        let title = format!("Set {set}, mean over {views} views: RMSE against GPU time");
+        plot::write(&points, &title, &dir.join(format!("plot_{set}")), PLOT_SIZE_PX)?;
+    }
     Ok(())
 }
 
-fn write_sheet(dir: &Path, scene: &crate::sweep::SceneResult) -> Result<(), BoxError> {
+fn write_sheet(dir: &Path, scene: &SceneResult) -> Result<(), BoxError> {
     let r = &scene.reference;
-    let mut tiles = vec![SheetTile {
-        label: "reference".into(),
-        pixels: TilePixels::Gray(r.ao.clone()),
-        width: r.width,
-        height: r.height,
-    }];
+    let (w, h) = (r.width, r.height);
+    let mut tiles = vec![Tile::gray("reference".into(), &r.ao, w, h)?];
     for (name, ao) in &scene.images {
-        tiles.push(SheetTile {
-            label: name.clone(),
-            pixels: TilePixels::Gray(ao.clone()),
-            width: r.width,
-            height: r.height,
-        });
+        tiles.push(Tile::gray(name.clone(), ao, w, h)?);
         let heat = error_heatmap_rgba8(ao, r, DEFAULT_HEATMAP_SCALE)?;
-        tiles.push(SheetTile {
-            label: format!("error {name}"),
-            pixels: TilePixels::Rgba(heat),
-            width: r.width,
-            height: r.height,
-        });
+        tiles.push(Tile::rgba(format!("error {name}"), &heat, w, h)?);
     }
     let title = format!(
         "{}: reference, AO, error (red too dark, blue too bright, +-{})",
         scene.name, DEFAULT_HEATMAP_SCALE
     );
     // Small benchmark sizes are scaled up so that captions fit and details are visible.
-    let scale = (320 / r.width.max(1)).clamp(1, 8);
-    contact_sheet_scaled(&title, &tiles, 4, scale)
-        .save_png(&dir.join(format!("sheet_{}.png", scene.name)))?;
-    Ok(())
+    let scale = (320 / w.max(1)).clamp(1, 8);
+    let path = dir.join(format!("sheet_{}.png", file_stem(&scene.name)));
+    sheet::write(&path, &title, &tiles, 4, scale)
 }

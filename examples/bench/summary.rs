@@ -1,11 +1,21 @@
-//! The run's summary: each configuration's mean over the scenes, the Pareto front of those
+//! The summary of a set: each configuration's mean over the set's views, the Pareto front of those
 //! means, and the benchmark's two targets checked on this run's numbers (so the report states
 //! them, not a person reading the tables).
 
-use crate::sweep::{Results, Row};
+use crate::sweep::Row;
 use layered_ao::ao::AoMethod;
-use layered_ao::report::plot::pareto_front;
 use std::fmt::Write as _;
+
+/// Which of `points` (time, error) no other point dominates (at least as fast and as accurate,
+/// strictly better in one). Quadratic: a sweep has a few hundred configurations.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let dominates = |a: &(f64, f64), b: &(f64, f64)| a.0 <= b.0 && a.1 <= b.1 && (a.0 < b.0 || a.1 < b.1);
+    points
+        .iter()
+        .map(|p| finite(p) && !points.iter().any(|q| finite(q) && dominates(q, p)))
+        .collect()
+}
 
 /// The fetch-floor target: each method's AO time at most this multiple of its floor.
 const FLOOR_TARGET: f64 = 1.5;
@@ -77,12 +87,9 @@ pub fn scene_means(rows: &[Row]) -> Vec<MeanConfig<'_>> {
 }
 
 /// The Markdown of the summary: the table of means, the front, and the targets.
-pub fn markdown(results: &Results, geo_mean: impl Fn(&[f64]) -> Option<f64>) -> String {
-    let means = scene_means(&results.rows);
-    let mut md = format!(
-        "## Means over the {} scenes (`*` = on the Pareto front of the means)\n\n",
-        results.scenes.len()
-    );
+pub fn markdown(rows: &[Row], views: usize, geo_mean: impl Fn(&[f64]) -> Option<f64>) -> String {
+    let means = scene_means(rows);
+    let mut md = format!("### Means over the {views} views (`*` = on the Pareto front of the means)\n\n");
     let _ = writeln!(
         md,
         "| method | preset | K | res | G-buffer ms | AO ms | total ms | RMSE | edge RMSE |"
@@ -116,18 +123,18 @@ pub fn markdown(results: &Results, geo_mean: impl Fn(&[f64]) -> Option<f64>) -> 
         "\nPareto front of the means, fastest first: {}.\n",
         listed.join("; ")
     );
-    md.push_str(&targets(results, &means, &front, geo_mean));
+    md.push_str(&targets(rows, &means, &front, geo_mean));
     md
 }
 
 /// The benchmark's targets, as this run measured them.
 fn targets(
-    results: &Results,
+    rows: &[Row],
     means: &[MeanConfig<'_>],
     front: &[&MeanConfig<'_>],
     geo_mean: impl Fn(&[f64]) -> Option<f64>,
 ) -> String {
-    let mut md = String::from("## Targets, from this run\n\n");
+    let mut md = String::from("### Targets, from this run\n\n");
     // The fetch floor, per method: the geometric mean over the full-resolution configurations
     // and the worst. The floor is the full-resolution kernel's (sweep.rs); a dual configuration's
     // AO time is its whole chain (downsample, two kernels, upsample), which says how dual
@@ -136,8 +143,7 @@ fn targets(
     let mut floor_cells = Vec::new();
     let mut floor_met = true;
     for m in AoMethod::ALL {
-        let ratios: Vec<f64> = results
-            .rows
+        let ratios: Vec<f64> = rows
             .iter()
             .filter(|r| r.method == m && r.resolution == "full")
             .map(|r| r.ao_ms / r.floor_ms)

@@ -12,6 +12,8 @@
 use crate::cli::BenchArgs;
 use crate::common::Provenance;
 use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
+use crate::progress::{self, Progress};
+use crate::scenes::{self, View};
 use layered_ao::ao::floor::{FetchFloor, FloorTargets};
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::peel::GpuMesh;
@@ -21,18 +23,21 @@ use layered_ao::reference::{
     compute_reference, error_metrics, CacheKey, CacheOutcome, ErrorMetrics, ReferenceCache, ReferenceImage,
     ReferenceSettings,
 };
-use layered_ao::scene::builtin::{builtin, BuiltinScene};
+use layered_ao::scene::FlatMesh;
 use layered_ao::timing::record_frames;
 use layered_ao::vk::{Gpu, GpuOptions};
 use std::error::Error;
-use std::io::IsTerminal;
 
 pub type BoxError = Box<dyn Error>;
 
 /// One measured configuration.
 #[derive(Clone, Debug)]
 pub struct Row {
+    /// The view: a built-in scene, or a corpus scene and its camera.
     pub scene: String,
+    /// `builtin`, `tuning` or `held-out`.
+    pub set: &'static str,
+    pub family: &'static str,
     pub method: AoMethod,
     pub preset: Preset,
     pub layers_requested: u32,
@@ -40,6 +45,11 @@ pub struct Row {
     pub resolution: &'static str,
     pub width: u32,
     pub height: u32,
+    /// The G-buffer's border beyond the frame on each side.
+    pub guard_band_px: u32,
+    /// The camera's clip planes, world units (far: infinite for a reversed-infinite projection).
+    pub near: f32,
+    pub far: f32,
     pub directions: u32,
     pub steps: u32,
     pub gbuffer_ms: f64,
@@ -55,9 +65,11 @@ impl Row {
     }
 }
 
-/// What a scene contributes to the report besides its rows.
+/// What a view contributes to the report besides its rows.
 pub struct SceneResult {
     pub name: String,
+    pub set: &'static str,
+    pub family: &'static str,
     pub reference: ReferenceImage,
     /// AO images kept for the contact sheet: (label, values).
     pub images: Vec<(String, Vec<f32>)>,
@@ -71,6 +83,18 @@ pub struct Results {
     pub reference_rays: u32,
     /// Validation messages when run validated (LAYERED_AO_VALIDATION=1), else None.
     pub validation_messages: Option<u64>,
+    /// The sweep's estimated and measured wall-clock seconds.
+    pub estimate_s: f64,
+    pub wall_s: f64,
+}
+
+/// A view made ready: its mesh on the host, its reference's key and whether it is cached.
+struct Prepared {
+    view: View,
+    flat: FlatMesh,
+    settings: ReferenceSettings,
+    key: CacheKey,
+    cached: bool,
 }
 
 pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
@@ -86,39 +110,75 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         gpu: gpu.clone(),
     };
     let cache = ReferenceCache::new(&args.cache);
-    let total = (args.scenes.len()
-        * args.layers.len()
-        * args.methods.len()
-        * args.presets.len()
-        * args.resolutions.len()) as u64;
-    let progress = progress_bar(total);
+    let views = scenes::views(args.corpus, args.scenes.as_deref())?;
+    if views.is_empty() {
+        return Err("no scene to run".into());
+    }
+    let prepared: Vec<Prepared> = views
+        .into_iter()
+        .map(|view| {
+            let flat = view.scene.flatten();
+            let settings = ReferenceSettings::new(view.radius, args.reference_rays);
+            let key = CacheKey::new(&flat, &view.camera, w, h, &settings);
+            let cached = cache.path_for(&key).exists();
+            Prepared {
+                view,
+                flat,
+                settings,
+                key,
+                cached,
+            }
+        })
+        .collect();
+    let per_view =
+        (args.layers.len() * args.methods.len() * args.presets.len() * args.resolutions.len()) as u64;
+    let total = prepared.len() as u64 * per_view;
+    let pixels = u64::from(w) * u64::from(h);
+    let config_s = progress::config_s(pixels, args.warmup + args.frames);
+    let reference_s = progress::reference_s(pixels, args.reference_rays);
+    let to_compute = prepared.iter().filter(|p| !p.cached).count();
+    let estimate_s = total as f64 * config_s + to_compute as f64 * reference_s;
     eprintln!(
-        "bench: {} on {} configurations at {w}x{h}",
+        "bench: {} views of the {} set, {total} configurations at {w}x{h} on {}; {} of {} references \
+         to compute ({} rays per pixel). Estimated time: {} (a model measured on two CPU cores under \
+         lavapipe; a GPU is faster)",
+        prepared.len(),
+        args.corpus.name(),
         gpu.device_name(),
-        total
+        to_compute,
+        prepared.len(),
+        args.reference_rays,
+        progress::duration(estimate_s),
     );
+    let mut progress = Progress::new(estimate_s, total);
 
     let mut rows = Vec::new();
     let mut scenes = Vec::new();
-    for name in &args.scenes {
-        let scene = builtin(name).ok_or_else(|| format!("unknown scene {name}"))?;
-        let flat = scene.scene.flatten();
-        let mesh = GpuMesh::upload(&gpu, &flat)?;
-        let settings = ReferenceSettings::new(scene.radius, args.reference_rays);
-        let key = CacheKey::new(&flat, &scene.camera, w, h, &settings);
-        let (reference, outcome) = cache.get_or_compute(&key, || {
-            let caster = RayCaster::new(&flat);
-            compute_reference(&flat, &caster, &scene.camera, w, h, &settings)
+    for p in &prepared {
+        let view = &p.view;
+        progress.working_on(&format!("reference {}", view.name));
+        let (reference, outcome) = cache.get_or_compute(&p.key, || {
+            let caster = RayCaster::new(&p.flat);
+            compute_reference(&p.flat, &caster, &view.camera, w, h, &p.settings)
         })?;
         if !matches!(outcome, CacheOutcome::Hit) {
-            eprintln!(
-                "bench: {name}: reference {:.1} Mrays/s, mean standard error {:.4}",
-                reference.rays_per_second * 1e-6,
-                reference.mean_stderr
-            );
+            progress.advance(reference_s, false);
+            if !progress.is_live() {
+                eprintln!(
+                    "bench: {}: reference {:.1} s, {:.1} Mrays/s, mean standard error {:.4}",
+                    view.name,
+                    reference.seconds,
+                    reference.rays_per_second * 1e-6,
+                    reference.mean_stderr
+                );
+            }
         }
+        progress.working_on(&view.name);
+        let mesh = GpuMesh::upload(&gpu, &p.flat)?;
         let mut result = SceneResult {
-            name: name.clone(),
+            name: view.name.clone(),
+            set: view.set,
+            family: view.family,
             reference,
             images: Vec::new(),
         };
@@ -137,20 +197,25 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
                         warmup: args.warmup,
                         timed: args.frames,
                     },
+                    guard_band: args.guard_band,
                 };
-                peels.push((normals, Peeled::new(&gpu, &scene, &mesh, request)?));
+                peels.push((
+                    normals,
+                    Peeled::new(&gpu, &view.camera, view.radius, &mesh, request)?,
+                ));
             }
             for &method in &args.methods {
                 if let Some((_, peeled)) = peels.iter().find(|(n, _)| *n == method.uses_normals()) {
-                    rows.extend(sweep.method(&scene, peeled, method, k, &mut result, progress.as_ref())?);
+                    let measured = sweep.method(view, peeled, method, k, &mut result, &mut || {
+                        progress.advance(config_s, true)
+                    })?;
+                    rows.extend(measured);
                 }
             }
         }
         scenes.push(result);
     }
-    if let Some(p) = progress {
-        p.finish_and_clear();
-    }
+    let wall_s = progress.finish();
     let provenance = Provenance::new(&gpu);
     let monitor = gpu.validation();
     drop(sweep);
@@ -168,6 +233,8 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         scenes,
         reference_rays: args.reference_rays,
         validation_messages,
+        estimate_s,
+        wall_s,
     })
 }
 
@@ -185,12 +252,12 @@ impl Sweep<'_> {
     /// `scene_result`.
     fn method(
         &self,
-        scene: &BuiltinScene,
+        scene: &View,
         peeled: &Peeled,
         method: AoMethod,
         k: u32,
         scene_result: &mut SceneResult,
-        progress: Option<&indicatif::ProgressBar>,
+        done: &mut dyn FnMut(),
     ) -> Result<Vec<Row>, BoxError> {
         let args = self.args;
         let view = peeled.view();
@@ -227,8 +294,10 @@ impl Sweep<'_> {
                 })?;
                 let ao = self.gpu.read_image_f32(pipeline.ao_image(), 0)?;
                 let metrics = error_metrics(&ao, &scene_result.reference)?;
-                rows.push(Row {
+                let row = Row {
                     scene: scene_result.name.clone(),
+                    set: scene.set,
+                    family: scene.family,
                     method,
                     preset,
                     layers_requested: k,
@@ -236,6 +305,9 @@ impl Sweep<'_> {
                     resolution,
                     width: args.width,
                     height: args.height,
+                    guard_band_px: view.guard_px,
+                    near: scene.camera.near(),
+                    far: scene.camera.far(),
                     directions: ao_settings.directions,
                     steps: ao_settings.steps,
                     gbuffer_ms: peeled.gbuffer_ms,
@@ -245,13 +317,12 @@ impl Sweep<'_> {
                     // peel's resources and the AO's.
                     memory_bytes: peeled.plan_bytes() + pipeline.plan().total_bytes(),
                     metrics,
-                });
+                };
+                done();
+                rows.push(row);
                 if k == sheet_k && preset == sheet_preset {
                     let label = format!("{} {} K={k} {resolution}", method.name(), preset.name());
                     scene_result.images.push((label, ao));
-                }
-                if let Some(p) = progress {
-                    p.inc(1);
                 }
             }
         }
@@ -265,17 +336,4 @@ fn resolution_of(name: &str) -> Resolution {
         "dual" => Resolution::dual(),
         _ => Resolution::Full,
     }
-}
-
-fn progress_bar(total: u64) -> Option<indicatif::ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let bar = indicatif::ProgressBar::new(total);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} configurations, {eta} left")
-    {
-        bar.set_style(style);
-    }
-    Some(bar)
 }

@@ -10,7 +10,7 @@ use crate::sweep::BoxError;
 use layered_ao::ao::tile_classify::{read_dispatch, tile_grid};
 use layered_ao::ao::{AoSettings, Preset, TileLists};
 use layered_ao::peel::{GBufferView, GpuMesh};
-use layered_ao::pipeline::{AoPipeline, FrameInputs, Resolution, Source};
+use layered_ao::pipeline::{AoPipeline, FrameInputs, GuardBand, Resolution, Source};
 use layered_ao::scene::builtin::plane_with_floating_box;
 use layered_ao::timing::median;
 use layered_ao::vk::{Gpu, GpuOptions, GpuTimer};
@@ -54,8 +54,10 @@ pub fn run(args: &BenchArgs) -> Result<(), BoxError> {
                 k,
                 method,
                 frames,
+                // Tile lists are about the visible pixels; a border would only add to both.
+                guard_band: GuardBand::Off,
             };
-            Peeled::new(&gpu, &scene, &mesh, request)
+            Peeled::new(&gpu, &scene.camera, scene.radius, &mesh, request)
         };
         let (g1, g4) = (peel(1)?, peel(4)?);
         let (v1, v4) = (g1.view(), g4.view());

@@ -139,3 +139,45 @@ pub fn samples(s: &str) -> Result<(u32, u32), String> {
     let (d, st) = s.split_once('x').ok_or_else(bad)?;
     Ok((count(d).map_err(|_| bad())?, count(st).map_err(|_| bad())?))
 }
+
+/// `--guard-band PX|auto|off`: the G-buffer's border beyond the frame, saved as it is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GuardBandFlag(pub layered_ao::pipeline::GuardBand);
+
+impl GuardBandFlag {
+    pub fn band(self) -> layered_ao::pipeline::GuardBand {
+        self.0
+    }
+}
+
+impl std::fmt::Display for GuardBandFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use layered_ao::pipeline::GuardBand;
+        match self.0 {
+            GuardBand::Off => f.write_str("off"),
+            GuardBand::Auto => f.write_str("auto"),
+            GuardBand::Px(px) => write!(f, "{px}"),
+        }
+    }
+}
+
+impl Serialize for GuardBandFlag {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// Parses `--guard-band`: a pixel count (0 is off), `auto` or `off`.
+pub fn guard_band(s: &str) -> Result<GuardBandFlag, String> {
+    use layered_ao::pipeline::GuardBand;
+    match s.trim() {
+        "auto" => Ok(GuardBandFlag(GuardBand::Auto)),
+        "off" | "0" => Ok(GuardBandFlag(GuardBand::Off)),
+        px => match px.parse::<u32>() {
+            Ok(n) if n <= MAX_SIDE_PX => Ok(GuardBandFlag(GuardBand::Px(n))),
+            _ => Err(format!(
+                "expected a border in pixels (0 to {MAX_SIDE_PX}), `auto` or `off`"
+            )),
+        },
+    }
+}

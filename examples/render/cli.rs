@@ -128,6 +128,11 @@ pub struct Flags {
     /// Minimum distance between layers, world units (0 = classic peeling)
     #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = values::non_negative, allow_negative_numbers = true, help_heading = "Depth peeling")]
     pub min_separation: f32,
+    /// The G-buffer's border beyond the frame, so that occluders just off screen count: pixels,
+    /// `auto` (a fifth of the smaller side, at most the kernels' radius) or `off`; the files
+    /// written keep the visible size
+    #[arg(long, value_name = "PX|auto|off", default_value = "auto", value_parser = values::guard_band, help_heading = "Depth peeling")]
+    pub guard_band: values::GuardBandFlag,
 
     /// AO method; ssao (Crytek) uses no normals, so none are peeled
     ///
@@ -313,6 +318,7 @@ pub struct Options {
     pub layers: u32,
     /// Deep-G-buffer minimum separation between layers, world units (0 = classic peeling).
     pub min_separation: f32,
+    pub guard_band: layered_ao::pipeline::GuardBand,
     pub out_dir: PathBuf,
     pub print_plan: bool,
     pub device: DeviceChoice,
@@ -391,6 +397,7 @@ pub fn resolve(flags: Flags) -> Result<Options, String> {
         },
         layers: flags.layers,
         min_separation: flags.min_separation,
+        guard_band: flags.guard_band.band(),
         out_dir: flags.out.clone(),
         print_plan: flags.print_plan,
         device: flags

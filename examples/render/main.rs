@@ -107,6 +107,8 @@ pub struct Measured {
     pub timing: Timing,
     /// The last frame's layers and coverage.
     pub layers_used: u32,
+    /// The G-buffer's border beyond the frame on each side.
+    pub guard_band_px: u32,
     /// Covered pixels per peeled layer, the empty probe included.
     pub coverage_px: Vec<u64>,
     /// `None` when the run was not validated.
@@ -156,7 +158,7 @@ fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
         temporal: options.ao.temporal.filter(|_| options.ao.frames > 1),
         output: OutputDesc::Own,
         frames_in_flight: 1,
-        guard_band: layered_ao::pipeline::GuardBand::Off,
+        guard_band: options.guard_band,
     }
 }
 
@@ -194,32 +196,61 @@ impl BytesCheck {
 /// The last frame's G-buffer read back to the host: the layers that had coverage, and the
 /// coverage of every recorded layer (the empty probe included).
 pub struct Peeled {
+    /// The visible size: the layers are cropped to it (the guard band is not written out).
     pub width: u32,
     pub height: u32,
+    /// The border the G-buffer had beyond the frame on each side.
+    pub guard_px: u32,
     pub has_normals: bool,
+    /// Covered texels per layer over the whole G-buffer, guard band included.
     pub coverage_px: Vec<u64>,
     pub layers: Vec<LayerData>,
 }
 
 impl Peeled {
-    /// Reads the layers of `view` that `coverage_px` counts as covered.
+    /// Reads the layers of `view` that `coverage_px` counts as covered, cropped to the
+    /// visible frame.
     pub fn read(gpu: &Gpu, view: &GBufferView<'_>, coverage_px: &[u64]) -> Result<Self, RenderError> {
         let used = coverage_px.iter().take_while(|&&c| c > 0).count() as u32;
+        let (width, height) = view.image_size();
         let layers = (0..used.min(view.layers.len() as u32))
-            .map(|k| view.read_layer(gpu, k))
+            .map(|k| view.read_layer(gpu, k).map(|l| crop(&l, view, (width, height))))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
-            width: view.width,
-            height: view.height,
+            width,
+            height,
+            guard_px: view.guard_px,
             has_normals: view.has_normals(),
             coverage_px: coverage_px.to_vec(),
             layers,
         })
     }
 
+    /// Texels of the G-buffer the coverage counts are out of (guard band included).
+    pub fn gbuffer_px(&self) -> u64 {
+        let g = u64::from(2 * self.guard_px);
+        (u64::from(self.width) + g) * (u64::from(self.height) + g)
+    }
+
     /// Layers with coverage.
     pub fn layers_used(&self) -> u32 {
         self.layers.len() as u32
+    }
+}
+
+/// The visible `size` of a layer read from `view` (which has a guard band around it).
+fn crop(layer: &LayerData, view: &GBufferView<'_>, size: (u32, u32)) -> LayerData {
+    let (g, stride) = (view.guard_px as usize, view.width as usize);
+    let (w, h) = (size.0 as usize, size.1 as usize);
+    fn rows<T: Copy>(v: &[T], g: usize, stride: usize, (w, h): (usize, usize)) -> Vec<T> {
+        (0..h)
+            .flat_map(|y| v[(y + g) * stride + g..][..w].iter().copied())
+            .collect()
+    }
+    LayerData {
+        depth: rows(&layer.depth, g, stride, (w, h)),
+        normal: rows(&layer.normal, g, stride, (w, h)),
+        front_facing: rows(&layer.front_facing, g, stride, (w, h)),
     }
 }
 
@@ -339,6 +370,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
     write_json(&dir.join("plan.json"), &plan)?;
     let layers_used = g.layers_used();
     let coverage_px = g.coverage_px.clone();
+    let guard_band_px = g.guard_px;
     drop(rendered.gbuffer);
     drop(gpu);
     let validation_messages = monitor.as_ref().map(|m| m.counts().total());
@@ -369,6 +401,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
         temporal_ms: rendered.temporal_ms,
         timing: rendered.timing,
         layers_used,
+        guard_band_px,
         coverage_px,
         validation_messages,
     };

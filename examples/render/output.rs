@@ -148,8 +148,9 @@ pub fn export_geometry(flat: &FlatMesh, path: &Path) -> Result<(), RenderError> 
     Ok(())
 }
 
+/// Texels the coverage counts are out of: the G-buffer, guard band included.
 fn pixels(g: &Peeled) -> u64 {
-    u64::from(g.width) * u64::from(g.height)
+    g.gbuffer_px()
 }
 
 /// How the GPU times were taken.

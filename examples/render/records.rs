@@ -87,7 +87,7 @@ pub struct CoverageRecord {
 impl CoverageRecord {
     fn of(g: &Peeled, frame: u32) -> Self {
         let used = g.layers_used();
-        let total_px = (u64::from(g.width) * u64::from(g.height)).max(1);
+        let total_px = g.gbuffer_px().max(1);
         Self {
             frame,
             layers_used: used,
@@ -263,6 +263,9 @@ pub struct MetricsFile<'a> {
     pub near: f32,
     pub far: Option<f32>,
     pub min_separation: f32,
+    /// The G-buffer's border beyond the frame on each side (0: none).
+    pub guard_band_px: u32,
+    /// Covered texels per layer, over the G-buffer with its guard band.
     pub coverage_px: &'a [u64],
     #[serde(flatten)]
     pub provenance: &'a Provenance,
@@ -326,6 +329,7 @@ impl<'a> MetricsFile<'a> {
             near: projection.near,
             far: projection.far,
             min_separation: options.min_separation,
+            guard_band_px: measured.guard_band_px,
             coverage_px: &measured.coverage_px,
             provenance: &measured.provenance,
             timings_ms: Timings {

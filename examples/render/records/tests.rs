@@ -26,6 +26,7 @@ fn measured() -> Measured {
             warmup_frames: 3,
         },
         layers_used: 2,
+        guard_band_px: 0,
         coverage_px: vec![10, 5, 0],
         validation_messages: Some(0),
     }
