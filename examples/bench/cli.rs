@@ -102,6 +102,9 @@ pub struct Flags {
     #[arg(long, value_name = "PX|auto|off", default_value = "auto", value_parser = values::guard_band)]
     pub guard_band: GuardBandFlag,
     /// Timed frames per configuration; the median is reported
+    ///
+    /// 5 by default (after 1 warm-up), so the main job fits its five minutes on two CPU cores;
+    /// `--full` takes 20 after 3.
     #[arg(long, value_name = "N", default_value_t = DEFAULT_FRAMES, value_parser = values::count, allow_negative_numbers = true)]
     pub frames: u32,
     /// Untimed frames first (the first frames pay for compilation and cold caches)
@@ -109,6 +112,9 @@ pub struct Flags {
     pub warmup: u32,
     /// Rays per pixel of the ray-traced reference (its standard error falls as 1/sqrt(N); the
     /// report states it per view)
+    ///
+    /// 256 by default: a mean standard error of about 0.0125 on the built-in scenes at 320 x
+    /// 240, below the error of every configuration; `--full` takes 512.
     #[arg(long, value_name = "N", default_value_t = DEFAULT_REFERENCE_RAYS, value_parser = values::count, allow_negative_numbers = true)]
     pub reference: u32,
     /// Output directory
@@ -128,8 +134,8 @@ pub struct Flags {
 
 /// The main job's image size, frames and reference rays (see `--width`).
 pub const DEFAULT_SIZE_PX: (u32, u32) = (320, 240);
-pub const DEFAULT_FRAMES: u32 = 10;
-pub const DEFAULT_WARMUP: u32 = 2;
+pub const DEFAULT_FRAMES: u32 = 5;
+pub const DEFAULT_WARMUP: u32 = 1;
 pub const DEFAULT_REFERENCE_RAYS: u32 = 256;
 
 fn known_scene(s: &str) -> Result<String, String> {

@@ -28,22 +28,48 @@ pub fn ensure() -> Result<(), String> {
 }
 
 fn load() -> Result<PathBuf, String> {
-    let candidates: Vec<PathBuf> = std::env::var_os("LAYERED_AO_FONT")
-        .map(PathBuf::from)
-        .into_iter()
-        .chain(SYSTEM_FONTS.iter().map(PathBuf::from))
-        .collect();
-    let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
-        format!(
-            "no font for the plots' text: install fonts-dejavu-core (scripts/setup does) or set \
-             LAYERED_AO_FONT to a .ttf file (looked for {})",
-            SYSTEM_FONTS.join(", ")
-        )
-    })?;
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read the font {}: {e}", path.display()))?;
+    let path = find(std::env::var_os("LAYERED_AO_FONT").map(PathBuf::from))?;
+    let bytes = std::fs::read(&path).map_err(|e| format!("cannot read the font {}: {e}", path.display()))?;
     // plotters keeps fonts for the whole run: the bytes live as long as the program.
     let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
     plotters::style::register_font(FAMILY, plotters::style::FontStyle::Normal, bytes)
         .map_err(|_| format!("{} is not a TrueType or OpenType font", path.display()))?;
-    Ok(path.clone())
+    Ok(path)
+}
+
+/// The font file: `chosen` (from `LAYERED_AO_FONT`) when given, else the first system font
+/// that exists.
+fn find(chosen: Option<PathBuf>) -> Result<PathBuf, String> {
+    if let Some(path) = chosen {
+        return match path.is_file() {
+            true => Ok(path),
+            false => Err(format!("LAYERED_AO_FONT: no font file {}", path.display())),
+        };
+    }
+    SYSTEM_FONTS
+        .iter()
+        .map(PathBuf::from)
+        .find(|p| p.is_file())
+        .ok_or_else(|| {
+            format!(
+                "no font for the plots' text: install fonts-dejavu-core (scripts/setup does) or set \
+                 LAYERED_AO_FONT to a .ttf file (looked for {})",
+                SYSTEM_FONTS.join(", ")
+            )
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_missing_font_is_named() {
+        let missing = std::env::temp_dir().join("layered-ao-no-such-font.ttf");
+        let e = find(Some(missing.clone())).unwrap_err();
+        assert!(
+            e.contains("LAYERED_AO_FONT") && e.contains(&missing.display().to_string()),
+            "{e}"
+        );
+    }
 }

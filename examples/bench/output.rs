@@ -30,6 +30,7 @@ pub fn write_all(args: &BenchArgs, results: &Results) -> Result<(), BoxError> {
         guard_band: args.flags.guard_band.to_string(),
         estimated_s: results.estimate_s,
         wall_s: results.wall_s,
+        cost_model: results.cost_model,
         views,
         frames_timed: args.frames,
         warmup_frames: args.warmup,
@@ -133,6 +134,7 @@ struct ResultsFile<'r> {
     /// The sweep's wall-clock seconds, estimated before it started and measured.
     estimated_s: f64,
     wall_s: f64,
+    cost_model: crate::progress::CostModel,
     views: Vec<ViewRecord<'r>>,
     frames_timed: usize,
     warmup_frames: usize,

@@ -1,33 +1,80 @@
 //! How long the sweep will take, said before it starts, and its progress while it runs: one
 //! live bar on a terminal, a plain line every [`LINE_EVERY`] otherwise (a log).
 //!
-//! Work is counted in estimated seconds (references and configurations by the cost model
-//! below), so the remaining time follows how fast the estimate is being worked off: a slower
-//! or faster machine than the model's corrects it within the first items.
+//! Work is counted in estimated seconds (references and configurations by the [`CostModel`]:
+//! the previous run's measured costs, else the dev machine's), so the remaining time follows
+//! how fast the estimate is being worked off: a slower or faster machine than the model's
+//! corrects it within the first items.
 
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
-/// Seconds of the cost model, measured with the main job on the 2-core dev machine under
-/// lavapipe (`bench` with its defaults, cold cache): a reference costs this per ray cast...
-pub const REFERENCE_S_PER_RAY: f64 = 1.0 / 9.0e6;
-/// ...and a configuration this much per pixel and frame (its AO frames and its floor's)...
-pub const CONFIG_S_PER_PIXEL_FRAME: f64 = 2.0e-8;
-/// ...plus this once (pipeline creation, readback, error metrics).
-pub const CONFIG_S_FIXED: f64 = 0.05;
+/// What the sweep's time is estimated from: seconds per ray of a reference and per pixel
+/// and frame of a configuration (its AO frames, its share of the floor's and the peel's).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CostModel {
+    pub s_per_ray: f64,
+    pub s_per_pixel_frame: f64,
+    /// Where the numbers come from: `previous run` or `built in`.
+    #[serde(skip_deserializing, default = "built_in")]
+    pub source: &'static str,
+}
+
+fn built_in() -> &'static str {
+    "built in"
+}
+
+impl CostModel {
+    /// Measured by the main job on the 2-core dev machine under lavapipe (`bench` with its
+    /// defaults, cold cache: 8 references in 20.3 s, 256 configurations of 6 frames at 320x240
+    /// in 720 s), while other builds shared the machine (load average 17 to 21); an idle
+    /// machine is faster, and the next run in the same output directory estimates from its
+    /// predecessor's own costs.
+    pub const BUILT_IN: CostModel = CostModel {
+        s_per_ray: 1.29e-7,
+        s_per_pixel_frame: 6.1e-6,
+        source: "built in",
+    };
+
+    /// The costs measured by the run whose results.json is in `out`, else [`Self::BUILT_IN`].
+    pub fn previous_or_built_in(out: &std::path::Path) -> CostModel {
+        let read = || -> Option<CostModel> {
+            let text = std::fs::read_to_string(out.join("results.json")).ok()?;
+            let value: serde_json::Value = serde_json::from_str(&text).ok()?;
+            let model: CostModel = serde_json::from_value(value.get("cost_model")?.clone()).ok()?;
+            let sane = |x: f64| x.is_finite() && x > 0.0;
+            (sane(model.s_per_ray) && sane(model.s_per_pixel_frame)).then_some(CostModel {
+                source: "previous run",
+                ..model
+            })
+        };
+        read().unwrap_or(Self::BUILT_IN)
+    }
+
+    /// Estimated seconds of one reference of `pixels` pixels and `rays` rays each.
+    pub fn reference_s(&self, pixels: u64, rays: u32) -> f64 {
+        pixels as f64 * f64::from(1 + rays) * self.s_per_ray
+    }
+
+    /// Estimated seconds of one configuration at `pixels` pixels with `frames` frames in all.
+    pub fn config_s(&self, pixels: u64, frames: usize) -> f64 {
+        pixels as f64 * frames as f64 * self.s_per_pixel_frame
+    }
+
+    /// This run's own costs: `reference_s` seconds for `rays` rays, `configs_s` for
+    /// `pixel_frames` pixels times frames over all configurations.
+    pub fn measured(reference: Option<(f64, f64)>, configs: (f64, f64), fallback: &CostModel) -> CostModel {
+        let per = |(s, n): (f64, f64)| (n > 0.0 && s > 0.0).then(|| s / n);
+        CostModel {
+            s_per_ray: reference.and_then(per).unwrap_or(fallback.s_per_ray),
+            s_per_pixel_frame: per(configs).unwrap_or(fallback.s_per_pixel_frame),
+            source: "this run",
+        }
+    }
+}
 
 /// How often a log gets a progress line.
 pub const LINE_EVERY: Duration = Duration::from_secs(10);
-
-/// Estimated seconds of one reference of `pixels` pixels and `rays` rays each.
-pub fn reference_s(pixels: u64, rays: u32) -> f64 {
-    pixels as f64 * (1 + rays) as f64 * REFERENCE_S_PER_RAY
-}
-
-/// Estimated seconds of one configuration at `pixels` pixels with `frames` frames in all.
-pub fn config_s(pixels: u64, frames: usize) -> f64 {
-    CONFIG_S_FIXED + pixels as f64 * frames as f64 * 2.0 * CONFIG_S_PER_PIXEL_FRAME
-}
 
 /// `1m05s`, `42s`.
 pub fn duration(seconds: f64) -> String {

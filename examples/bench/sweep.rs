@@ -12,7 +12,7 @@
 use crate::cli::BenchArgs;
 use crate::common::Provenance;
 use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
-use crate::progress::{self, Progress};
+use crate::progress::{self, CostModel, Progress};
 use crate::scenes::{self, View};
 use layered_ao::ao::floor::{FetchFloor, FloorTargets};
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
@@ -86,6 +86,8 @@ pub struct Results {
     /// The sweep's estimated and measured wall-clock seconds.
     pub estimate_s: f64,
     pub wall_s: f64,
+    /// This run's costs, which the next run in the same output directory estimates from.
+    pub cost_model: CostModel,
 }
 
 /// A view made ready: its mesh on the host, its reference's key and whether it is cached.
@@ -134,14 +136,15 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         (args.layers.len() * args.methods.len() * args.presets.len() * args.resolutions.len()) as u64;
     let total = prepared.len() as u64 * per_view;
     let pixels = u64::from(w) * u64::from(h);
-    let config_s = progress::config_s(pixels, args.warmup + args.frames);
-    let reference_s = progress::reference_s(pixels, args.reference_rays);
+    let frames = args.warmup + args.frames;
+    let model = CostModel::previous_or_built_in(&args.out);
+    let config_s = model.config_s(pixels, frames);
+    let reference_s = model.reference_s(pixels, args.reference_rays);
     let to_compute = prepared.iter().filter(|p| !p.cached).count();
     let estimate_s = total as f64 * config_s + to_compute as f64 * reference_s;
     eprintln!(
         "bench: {} views of the {} set, {total} configurations at {w}x{h} on {}; {} of {} references \
-         to compute ({} rays per pixel). Estimated time: {} (a model measured on two CPU cores under \
-         lavapipe; a GPU is faster)",
+         to compute ({} rays per pixel). Estimated time: {} (costs: {})",
         prepared.len(),
         args.corpus.name(),
         gpu.device_name(),
@@ -149,11 +152,17 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         prepared.len(),
         args.reference_rays,
         progress::duration(estimate_s),
+        match model.source {
+            "previous run" => "measured by the previous run in the output directory",
+            _ => "measured on the 2-core dev machine under lavapipe; a GPU is far faster",
+        },
     );
     let mut progress = Progress::new(estimate_s, total);
 
     let mut rows = Vec::new();
     let mut scenes = Vec::new();
+    // Wall-clock seconds and rays of the references computed here, for the next estimate.
+    let (mut reference_wall_s, mut rays_cast) = (0.0, 0.0);
     for p in &prepared {
         let view = &p.view;
         progress.working_on(&format!("reference {}", view.name));
@@ -162,6 +171,9 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
             compute_reference(&p.flat, &caster, &view.camera, w, h, &p.settings)
         })?;
         if !matches!(outcome, CacheOutcome::Hit) {
+            reference_wall_s += reference.seconds;
+            // In the model's unit (every pixel's rays, sky or not), so that estimates match.
+            rays_cast += pixels as f64 * f64::from(1 + args.reference_rays);
             progress.advance(reference_s, false);
             if !progress.is_live() {
                 eprintln!(
@@ -216,6 +228,12 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         scenes.push(result);
     }
     let wall_s = progress.finish();
+    let pixel_frames = (total * pixels) as f64 * frames as f64;
+    let cost_model = CostModel::measured(
+        (rays_cast > 0.0).then_some((reference_wall_s, rays_cast)),
+        (wall_s - reference_wall_s, pixel_frames),
+        &model,
+    );
     let provenance = Provenance::new(&gpu);
     let monitor = gpu.validation();
     drop(sweep);
@@ -235,6 +253,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         validation_messages,
         estimate_s,
         wall_s,
+        cost_model,
     })
 }
 

@@ -50,8 +50,9 @@ fn set_markdown(set: &str, rows: &[Row], views: &[&SceneResult]) -> String {
     let stderr: Vec<f64> = views.iter().map(|v| f64::from(v.reference.mean_stderr)).collect();
     let mut md = format!(
         "## Set `{set}`: {} views\n\nReference mean standard error: {:.4} (mean over the views; worst \
-         {:.4}). Within a family, each configuration's time and RMSE are geometric means over the \
-         family's views.\n\n",
+         {:.4}). Within a family, each configuration's times are geometric means over the \
+         family's views; RMSE is given as the mean and the geometric mean (which views with \
+         almost no error, such as `plane` for gtao, pull far down).\n\n",
         views.len(),
         stderr.iter().sum::<f64>() / stderr.len().max(1) as f64,
         stderr.iter().copied().fold(0.0, f64::max),
@@ -84,9 +85,9 @@ fn family_table(family: &str, rows: &[Row], views: &[&SceneResult]) -> String {
     );
     let _ = writeln!(
         md,
-        "| method | preset | K | res | G-buffer ms | AO ms | total ms | RMSE | PSNR dB | bias |"
+        "| method | preset | K | res | G-buffer ms | AO ms | total ms | RMSE mean | RMSE geo. mean | PSNR dB | bias |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     let in_family: Vec<&Row> = rows
         .iter()
         .filter(|r| names.contains(&r.scene.as_str()))
@@ -102,11 +103,12 @@ fn family_table(family: &str, rows: &[Row], views: &[&SceneResult]) -> String {
             let v: Vec<f64> = group.iter().map(|o| f(o)).collect();
             geo_mean(&v).unwrap_or(f64::NAN)
         };
-        let rmse = g(&|o| o.metrics.rmse);
-        let bias = group.iter().map(|o| o.metrics.bias).sum::<f64>() / group.len() as f64;
+        let n = group.len() as f64;
+        let rmse = group.iter().map(|o| o.metrics.rmse).sum::<f64>() / n;
+        let bias = group.iter().map(|o| o.metrics.bias).sum::<f64>() / n;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {:.1} | {:+.4} |",
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.4} | {:.4} | {:.1} | {:+.4} |",
             r.method.name(),
             r.preset.name(),
             r.layers_requested,
@@ -115,7 +117,8 @@ fn family_table(family: &str, rows: &[Row], views: &[&SceneResult]) -> String {
             g(&|o| o.ao_ms),
             g(&|o| o.total_ms()),
             rmse,
-            // PSNR of the geometric-mean RMSE (k_A spans 0..1).
+            g(&|o| o.metrics.rmse),
+            // PSNR of the mean RMSE (k_A spans 0..1).
             -20.0 * rmse.log10(),
             bias
         );
@@ -127,7 +130,8 @@ fn family_table(family: &str, rows: &[Row], views: &[&SceneResult]) -> String {
 /// A table per view: every configuration, `*` on the view's Pareto front.
 fn view_tables(rows: &[Row], views: &[&SceneResult]) -> String {
     let pareto = pareto_flags(rows);
-    let mut md = String::from("### Views\n\n`*` marks the Pareto front (per view, total time vs RMSE).\n\n");
+    let mut md =
+        String::from("\n### Views\n\n`*` marks the Pareto front (per view, total time vs RMSE).\n\n");
     for scene in views {
         let _ = writeln!(
             md,
