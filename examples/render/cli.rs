@@ -135,6 +135,11 @@ pub struct Flags {
     /// A frame whose fragments exceed the store's budget peels instead; the plan says so.
     #[arg(long, default_value = "peel", value_parser = values::generator(), help_heading = "Depth peeling")]
     pub gbuffer_method: layered_ao::peel::LayerGenerator,
+    /// The G-buffer's border beyond the frame, so that occluders just off screen count: pixels,
+    /// `auto` (a fifth of the smaller side, at most the kernels' radius) or `off`; the files
+    /// written keep the visible size
+    #[arg(long, value_name = "PX|auto|off", default_value = "auto", value_parser = values::guard_band, help_heading = "Depth peeling")]
+    pub guard_band: values::GuardBandFlag,
 
     /// AO method; ssao (Crytek) uses no normals, so none are peeled
     ///
@@ -321,6 +326,7 @@ pub struct Options {
     /// Deep-G-buffer minimum separation between layers, world units (0 = classic peeling).
     pub min_separation: f32,
     pub gbuffer_method: layered_ao::peel::LayerGenerator,
+    pub guard_band: layered_ao::pipeline::GuardBand,
     pub out_dir: PathBuf,
     pub print_plan: bool,
     pub device: DeviceChoice,
@@ -400,6 +406,7 @@ pub fn resolve(flags: Flags) -> Result<Options, String> {
         layers: flags.layers,
         min_separation: flags.min_separation,
         gbuffer_method: flags.gbuffer_method,
+        guard_band: flags.guard_band.band(),
         out_dir: flags.out.clone(),
         print_plan: flags.print_plan,
         device: flags
