@@ -28,7 +28,6 @@ pub mod plan;
 pub mod raycast;
 #[cfg(feature = "reference")]
 pub mod reference;
-#[cfg(feature = "images")]
 pub mod scene;
 pub mod temporal;
 pub mod timing;

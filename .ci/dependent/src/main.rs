@@ -1,10 +1,14 @@
-//! One validated frame through layered-ao's public API, built as a dependency: peel a built-in
-//! scene, run GTAO on it, read the AO back, and fail on any validation message or leaked
+//! Validated frames through layered-ao's public API, built as a dependency: an `AoPipeline`
+//! peels a built-in scene into two layers and runs GTAO at dual resolution with the temporal
+//! filter, twice; the AO is read back and the run fails on any validation message or leaked
 //! allocation. Uses only what the crate offers without its default features.
 
-use layered_ao::ao::{AoMethod, AoPass, AoSettings, Preset};
-use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings};
+use layered_ao::ao::{AoMethod, AoSettings, Preset};
+use layered_ao::dual::DualSettings;
+use layered_ao::pipeline::{AoPipeline, FrameInputs, PipelineDesc, Resolution, Source};
 use layered_ao::scene::builtin::builtin;
+use layered_ao::temporal::TemporalSettings;
+use layered_ao::peel::GpuMesh;
 use layered_ao::vk::{Gpu, GpuOptions};
 use std::process::ExitCode;
 
@@ -27,16 +31,20 @@ fn frame() -> Result<(), Box<dyn std::error::Error>> {
     let scene = builtin("cornell").ok_or("no built-in scene `cornell`")?;
     let (width, height) = (64, 48);
     let mesh = GpuMesh::upload(&gpu, &scene.scene.flatten())?;
-    let peeler = DepthPeeler::new(&gpu)?;
-    let settings = PeelSettings {
-        max_layers: 2,
-        ..Default::default()
-    };
-    let gbuffer = peeler.peel(&gpu, &mesh, &scene.camera, width, height, &settings)?;
-    let pass = AoPass::new(&gpu)?;
+    let draws = [mesh.draw()];
     let ao_settings = AoSettings::new(AoMethod::Gtao, Preset::Low, scene.radius);
-    let output = pass.run(&gpu, &gbuffer, &scene.camera, &ao_settings)?;
-    let ao = gpu.read_image_f32(&output.image, 0)?;
+    let desc = PipelineDesc {
+        resolution: Resolution::Dual(DualSettings::default()),
+        temporal: Some(TemporalSettings::default()),
+        ..PipelineDesc::for_mesh(width, height, ao_settings, 2)
+    };
+    let mut pipeline = AoPipeline::new(&gpu, &desc)?;
+    let mut layers = 0;
+    for _ in 0..2 {
+        let frame = FrameInputs::new(&scene.camera, Source::Geometry(mesh.geometry(&draws)));
+        layers = pipeline.render(&frame)?.layers;
+    }
+    let ao = gpu.read_image_f32(pipeline.ao_image(), 0)?;
 
     // k_A is in [0, 1]; a room with blocks has open floor (near 1) and creases (clearly below).
     if ao.len() != (width * height) as usize || !ao.iter().all(|k| (0.0..=1.0).contains(k)) {
@@ -47,13 +55,13 @@ fn frame() -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("{occluded} of {} pixels below 0.9: not an AO image", ao.len()).into());
     }
     println!(
-        "dependent: {width}x{height} GTAO on {} ({} layers): {occluded} pixels below 0.9, mean {:.3}",
+        "dependent: {width}x{height} dual-resolution temporal GTAO on {} ({} layers): {occluded} pixels below 0.9, mean {:.3}",
         gpu.device_name(),
-        gbuffer.layers.len(),
+        layers,
         ao.iter().sum::<f32>() / ao.len() as f32
     );
 
-    drop((output, pass, gbuffer, peeler, mesh));
+    drop((pipeline, mesh));
     let live = gpu.live_allocations();
     // Dropping the device is when the layer reports objects still alive.
     drop(gpu);
