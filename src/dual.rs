@@ -29,6 +29,50 @@ pub enum Combine {
     Min,
 }
 
+/// How the two terms' bent normals and SSDO join into one (dual resolution with
+/// [`crate::pipeline::Outputs`]). Both terms estimate the same integrals, the large one over
+/// R at half resolution, the small one over R/4 at full resolution, and the AO takes their
+/// minimum ([`Combine`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum DirectionalCombine {
+    /// The large-radius term alone (upsampled).
+    Large,
+    /// The term with the smaller k_A gives everything (the minimum's choice).
+    Darker,
+    /// The large term, with the directions the AO combination takes away from its visible
+    /// ones (`k_large - k`) moved from the sky to what the small term finds blocking them: the
+    /// sky is scaled by `k / k_large`, the small term's mean blocked light and direction come
+    /// in for that share.
+    Blend,
+}
+
+impl DirectionalCombine {
+    pub const ALL: [DirectionalCombine; 3] = [
+        DirectionalCombine::Large,
+        DirectionalCombine::Darker,
+        DirectionalCombine::Blend,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DirectionalCombine::Large => "large",
+            DirectionalCombine::Darker => "darker",
+            DirectionalCombine::Blend => "blend",
+        }
+    }
+
+    /// The shader's rule number (upsample.glsl).
+    fn rule(self) -> i32 {
+        match self {
+            DirectionalCombine::Large => 0,
+            DirectionalCombine::Darker => 1,
+            DirectionalCombine::Blend => 2,
+        }
+    }
+}
+
 /// Settings of the dual-resolution mode, on top of the method's [`AoSettings`] (whose radius
 /// is the large radius).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,6 +99,8 @@ pub struct DualSettings {
     /// [`large_term_directions`] and the method's steps.
     pub large_directions: Option<u32>,
     pub large_steps: Option<u32>,
+    /// How bent normals and SSDO join (see [`DirectionalCombine`] for the measurement).
+    pub directional_combine: DirectionalCombine,
 }
 
 impl Default for DualSettings {
@@ -69,6 +115,7 @@ impl Default for DualSettings {
             small_steps: None,
             large_directions: None,
             large_steps: None,
+            directional_combine: DirectionalCombine::Blend,
         }
     }
 }
@@ -189,10 +236,56 @@ crate::vk::gpu_block! {
     }
 }
 
+crate::vk::gpu_block! {
+    /// Host mirror of upsample_directional.comp's push constants: upsample.comp's, then the
+    /// directional outputs' flags, the projection and the sun.
+    struct UpsampleDirectionalPush {
+        full_size_px: [i32; 2],
+        half_size_px: [i32; 2],
+        depth_tolerance: f32,
+        normal_power: f32,
+        combine_min: i32,
+        has_normals: i32,
+        full_origin_px: [i32; 2],
+        half_origin_px: [i32; 2],
+        directional_flags: [i32; 4],
+        half_extent: [f32; 4],
+        sun_view: [f32; 4],
+        sun_irradiance: [f32; 4],
+    }
+}
+
+/// What the directional upsample reads and writes besides the AO's images: the two terms'
+/// bent normals and irradiances (placeholders where not asked for, never read), layer 0's
+/// albedo and an engine's direct light, and the full-resolution outputs.
+pub struct DirectionalUpsample<'a> {
+    pub half_bent: &'a Image,
+    pub small_bent: &'a Image,
+    pub half_sky: &'a Image,
+    pub half_bounce: &'a Image,
+    pub small_sky: &'a Image,
+    pub small_bounce: &'a Image,
+    pub albedo: &'a Image,
+    pub direct0: &'a Image,
+    pub out_bent: &'a Image,
+    pub out_ssdo: &'a Image,
+    pub out_direct: &'a Image,
+    /// Write bent normals, write SSDO and direct light, layer 0's direct light from `direct0`.
+    pub write_bent: bool,
+    pub write_ssdo: bool,
+    pub direct_from_image: bool,
+    /// The camera and its lighting in view space (src/ao/directional.rs).
+    pub projection: [f32; 4],
+    pub sun_view: [f32; 4],
+    pub sun_irradiance: [f32; 4],
+}
+
 /// The downsample and upsample pipelines.
 pub struct DualPass {
     downsample: ComputePipeline<DownsamplePush>,
     upsample: ComputePipeline<UpsamplePush>,
+    /// The upsample of bent normals and SSDO too, made by [`DualPass::prepare_directional`].
+    upsample_directional: Option<ComputePipeline<UpsampleDirectionalPush>>,
 }
 
 /// Storage bindings of downsample.comp for the half-resolution depth layers.
@@ -216,7 +309,16 @@ impl DualPass {
         Ok(Self {
             downsample: ComputePipeline::new(gpu, "downsample.comp")?,
             upsample: ComputePipeline::new(gpu, "upsample.comp")?,
+            upsample_directional: None,
         })
+    }
+
+    /// Makes the directional upsample unless it exists.
+    pub fn prepare_directional(&mut self, gpu: &Gpu) -> Result<(), AoError> {
+        if self.upsample_directional.is_none() {
+            self.upsample_directional = Some(ComputePipeline::new(gpu, "upsample_directional.comp")?);
+        }
+        Ok(())
     }
 
     /// Records the downsample of every layer of `gbuffer` into `half` (one dispatch; layers
@@ -270,7 +372,8 @@ impl DualPass {
     }
 
     /// Records the joint bilateral upsample of `half_ao` (guided by layer 0 at both
-    /// resolutions) combined with `small_ao` into `out`. The G-buffers extend `guard_px` (an
+    /// resolutions) combined with `small_ao` into `out`, and with `directional` the same for
+    /// the terms' bent normals and SSDO. The G-buffers extend `guard_px` (an
     /// even count) beyond the image at full resolution, half of it at half resolution.
     #[allow(clippy::too_many_arguments)]
     pub fn record_upsample(
@@ -283,6 +386,7 @@ impl DualPass {
         small_ao: &Image,
         out: &Image,
         dual: &DualSettings,
+        directional: Option<&DirectionalUpsample<'_>>,
     ) -> Result<(), AoError> {
         let (fw, fh) = (out.width, out.height);
         let (hw, hh) = (half_size(fw), half_size(fh));
@@ -300,7 +404,7 @@ impl DualPass {
         let has_normals = first.normal.is_some() && half.normal.is_some();
         let full_normal = first.normal.unwrap_or(first.depth);
         let half_normal = half.normal.unwrap_or(half.depth);
-        let set = self.upsample.descriptor_set(&[
+        let mut bound = vec![
             Bound::SampledImage(first.depth),
             Bound::SampledImage(full_normal),
             Bound::SampledImage(half.depth),
@@ -308,7 +412,49 @@ impl DualPass {
             Bound::SampledImage(half_ao),
             Bound::SampledImage(small_ao),
             Bound::StorageImage(out),
-        ])?;
+        ];
+        if let Some(d) = directional {
+            let pipeline = self
+                .upsample_directional
+                .as_ref()
+                .ok_or_else(|| AoError::InvalidSettings("the directional upsample was not prepared".into()))?;
+            bound.extend([
+                Bound::SampledImage(d.half_bent),
+                Bound::SampledImage(d.small_bent),
+                Bound::SampledImage(d.half_sky),
+                Bound::SampledImage(d.half_bounce),
+                Bound::SampledImage(d.small_sky),
+                Bound::SampledImage(d.small_bounce),
+                Bound::SampledImage(d.albedo),
+                Bound::SampledImage(d.direct0),
+                Bound::StorageImage(d.out_bent),
+                Bound::StorageImage(d.out_ssdo),
+                Bound::StorageImage(d.out_direct),
+            ]);
+            let set = pipeline.descriptor_set(&bound)?;
+            let push = UpsampleDirectionalPush {
+                full_size_px: [fw as i32, fh as i32],
+                half_size_px: [hw as i32, hh as i32],
+                depth_tolerance: dual.depth_tolerance,
+                normal_power: dual.normal_power,
+                combine_min: (dual.combine == Combine::Min) as i32,
+                has_normals: has_normals as i32,
+                full_origin_px: [g as i32; 2],
+                half_origin_px: [(g / 2) as i32; 2],
+                directional_flags: [
+                    d.write_bent as i32,
+                    d.write_ssdo as i32,
+                    d.direct_from_image as i32,
+                    dual.directional_combine.rule(),
+                ],
+                half_extent: d.projection,
+                sun_view: d.sun_view,
+                sun_irradiance: d.sun_irradiance,
+            };
+            rec.dispatch(pipeline, &set, &push, [fw, fh])?;
+            return Ok(());
+        }
+        let set = self.upsample.descriptor_set(&bound)?;
         let push = UpsamplePush {
             full_size_px: [fw as i32, fh as i32],
             half_size_px: [hw as i32, hh as i32],
@@ -328,5 +474,6 @@ impl DualPass {
 #[cfg(test)]
 pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[
     crate::vk::BlockEntry::push::<UpsamplePush>("UpsamplePush", &["upsample.comp"]),
+    crate::vk::BlockEntry::push::<UpsampleDirectionalPush>("UpsampleDirectionalPush", &["upsample_directional.comp"]),
     crate::vk::BlockEntry::push::<DownsamplePush>("DownsamplePush", &["downsample.comp"]),
 ];

@@ -25,7 +25,8 @@ mod geometry;
 mod record;
 
 pub use geometry::{
-    InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, NORMAL_FORMATS, POSITION_FORMATS,
+    InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, ALBEDO_FORMATS, NORMAL_FORMATS,
+    POSITION_FORMATS,
 };
 pub use record::next_layer_count;
 
@@ -129,8 +130,8 @@ impl From<VkError> for PeelError {
     }
 }
 
-/// A mesh on the GPU: interleaved world-space position and normal (2 x vec3 per vertex) and
-/// u32 indices.
+/// A mesh on the GPU: interleaved world-space position, normal and albedo (3 x vec3 per
+/// vertex, [`VertexLayout::CRATE`]) and u32 indices.
 pub struct GpuMesh {
     vertices: Buffer,
     indices: Buffer,
@@ -167,12 +168,15 @@ impl GpuMesh {
         }
         let index_count = u32::try_from(mesh.indices.len())
             .map_err(|_| PeelError::InvalidMesh("more than 2^32 indices".into()))?;
-        let mut vertex_bytes = Vec::with_capacity(mesh.positions.len() * 24);
-        for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
+        let mut vertex_bytes = Vec::with_capacity(mesh.positions.len() * 36);
+        for (i, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
             // A degenerate normal is replaced in the fragment shader; NaN is made zero here so
             // it cannot survive interpolation.
             let n = if n.is_finite() { *n } else { Vec3::ZERO };
-            for c in p.to_array().into_iter().chain(n.to_array()) {
+            // The reference reads albedo through the same accessor.
+            let albedo = mesh.albedo_at(i);
+            let albedo = if albedo.is_finite() { albedo.clamp(Vec3::ZERO, Vec3::ONE) } else { Vec3::ZERO };
+            for c in p.to_array().into_iter().chain(n.to_array()).chain(albedo.to_array()) {
                 vertex_bytes.extend_from_slice(&c.to_le_bytes());
             }
         }
@@ -277,6 +281,9 @@ pub struct Layer {
 pub struct LayerRef<'a> {
     pub depth: &'a Image,
     pub normal: Option<&'a Image>,
+    /// Linear-RGB albedo ([`crate::ao::directional::ALBEDO_FORMAT`] when the crate peels it),
+    /// read by SSDO only; `None` elsewhere.
+    pub albedo: Option<&'a Image>,
 }
 
 impl Layer {
@@ -284,6 +291,7 @@ impl Layer {
         LayerRef {
             depth: &self.depth,
             normal: self.normal.as_ref(),
+            albedo: None,
         }
     }
 }
@@ -411,6 +419,8 @@ pub struct DepthPeeler {
     layout: VertexLayout,
     with_normals: [GraphicsPipeline; 2],
     depth_only: [GraphicsPipeline; 2],
+    /// Depth, normal and albedo (SSDO), made by [`DepthPeeler::prepare_albedo`].
+    with_albedo: Option<[GraphicsPipeline; 2]>,
     count: ComputePipeline<CountPush>,
 }
 
@@ -443,33 +453,7 @@ impl DepthPeeler {
     /// Pipelines that read vertices laid out as `layout` (an engine's vertex buffers).
     pub fn for_layout(gpu: &Gpu, layout: &VertexLayout) -> Result<Self, PeelError> {
         layout.validate(gpu)?;
-        let make = |normals: bool, compare| {
-            let mut colors = vec![DEPTH_FORMAT];
-            if normals {
-                colors.push(NORMAL_FORMAT);
-            }
-            let vertex_shader = match (normals, layout.normal.is_some()) {
-                (false, _) => "peel_depth_only.vert",
-                (true, true) => "peel.vert",
-                (true, false) => "peel_face_normal.vert",
-            };
-            GraphicsPipeline::new::<PeelParams>(
-                gpu,
-                &GraphicsDesc {
-                    vertex_shader,
-                    fragment_shader: if normals {
-                        "peel.frag"
-                    } else {
-                        "peel_depth_only.frag"
-                    },
-                    vertex_stride_bytes: layout.stride_bytes,
-                    vertex_attributes: layout.attributes(normals),
-                    color_formats: colors,
-                    depth_format: ZBUFFER_FORMAT,
-                    depth_compare: compare,
-                },
-            )
-        };
+        let make = |normals: bool, compare| peel_pipeline(gpu, layout, normals, false, compare);
         Ok(Self {
             layout: *layout,
             with_normals: [
@@ -480,8 +464,30 @@ impl DepthPeeler {
                 make(false, vk::CompareOp::LESS)?,
                 make(false, vk::CompareOp::GREATER)?,
             ],
+            with_albedo: None,
             count: ComputePipeline::new(gpu, "peel_count.comp")?,
         })
+    }
+
+    /// Makes the pipelines that also peel the vertex albedo (for SSDO), unless they exist;
+    /// refuses a layout without albedo.
+    pub fn prepare_albedo(&mut self, gpu: &Gpu) -> Result<(), PeelError> {
+        if self.with_albedo.is_some() {
+            return Ok(());
+        }
+        if self.layout.albedo.is_none() {
+            return Err(PeelError::InvalidSettings(
+                "SSDO needs the vertex albedo, and the vertex layout has none".into(),
+            ));
+        }
+        let make = |compare| peel_pipeline(gpu, &self.layout, true, true, compare);
+        self.with_albedo = Some([make(vk::CompareOp::LESS)?, make(vk::CompareOp::GREATER)?]);
+        Ok(())
+    }
+
+    /// Whether [`DepthPeeler::prepare_albedo`] has made its pipelines.
+    pub fn has_albedo(&self) -> bool {
+        self.with_albedo.is_some()
     }
 
     /// The vertex layout the pipelines read.
@@ -497,6 +503,7 @@ impl DepthPeeler {
         geometry: &'a PeelGeometry<'a>,
         camera: &Camera,
         settings: &PeelSettings,
+        albedo: bool,
         zbuffer: &'a Image,
     ) -> Result<PeelPass<'a>, PeelError> {
         if geometry.layout != self.layout {
@@ -514,11 +521,21 @@ impl DepthPeeler {
                 ..
             }
         );
-        let (pipeline, z_clear) = match (settings.normals, reversed) {
-            (true, false) => (&self.with_normals[0], 1.0),
-            (true, true) => (&self.with_normals[1], 0.0),
-            (false, false) => (&self.depth_only[0], 1.0),
-            (false, true) => (&self.depth_only[1], 0.0),
+        let pipelines = match (albedo, settings.normals) {
+            (true, true) => self.with_albedo.as_ref().ok_or_else(|| {
+                PeelError::InvalidSettings("the albedo peel was not prepared".into())
+            })?,
+            (true, false) => {
+                return Err(PeelError::InvalidSettings(
+                    "an albedo peel needs normals (SSDO reads both)".into(),
+                ))
+            }
+            (false, true) => &self.with_normals,
+            (false, false) => &self.depth_only,
+        };
+        let (pipeline, z_clear) = match reversed {
+            false => (&pipelines[0], 1.0),
+            true => (&pipelines[1], 0.0),
         };
         let (width, height) = (zbuffer.width, zbuffer.height);
         let aspect = width as f32 / height as f32;
@@ -554,6 +571,9 @@ impl DepthPeeler {
         let mut colors = vec![(layer.depth, [EMPTY_DEPTH; 4])];
         if let Some(n) = layer.normal {
             colors.push((n, [0.0; 4]));
+        }
+        if let Some(a) = layer.albedo {
+            colors.push((a, [0.0; 4]));
         }
         let later = (k > 0) as usize;
         let items: Vec<DrawItem> = pass
@@ -633,7 +653,7 @@ impl DepthPeeler {
             vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
             "peel z-buffer",
         )?;
-        let pass = self.pass(gpu, geometry, camera, settings, &zbuffer)?;
+        let pass = self.pass(gpu, geometry, camera, settings, false, &zbuffer)?;
         let placeholder = placeholder_image(gpu)?;
         let counter = Buffer::new(
             gpu,
@@ -685,6 +705,47 @@ impl DepthPeeler {
             gbuffer_ms,
         })
     }
+}
+
+/// A peel pipeline for `layout`: depth, plus normals, plus albedo (which needs normals).
+fn peel_pipeline(
+    gpu: &Gpu,
+    layout: &VertexLayout,
+    normals: bool,
+    albedo: bool,
+    compare: vk::CompareOp,
+) -> Result<GraphicsPipeline, PeelError> {
+    let mut colors = vec![DEPTH_FORMAT];
+    if normals {
+        colors.push(NORMAL_FORMAT);
+    }
+    if albedo {
+        colors.push(crate::ao::directional::ALBEDO_FORMAT);
+    }
+    let vertex_shader = match (normals, layout.normal.is_some(), albedo) {
+        (false, _, _) => "peel_depth_only.vert",
+        (true, true, false) => "peel.vert",
+        (true, false, false) => "peel_face_normal.vert",
+        (true, true, true) => "peel_albedo.vert",
+        (true, false, true) => "peel_face_normal_albedo.vert",
+    };
+    let fragment_shader = match (normals, albedo) {
+        (false, _) => "peel_depth_only.frag",
+        (true, false) => "peel.frag",
+        (true, true) => "peel_albedo.frag",
+    };
+    Ok(GraphicsPipeline::new::<PeelParams>(
+        gpu,
+        &GraphicsDesc {
+            vertex_shader,
+            fragment_shader,
+            vertex_stride_bytes: layout.stride_bytes,
+            vertex_attributes: layout.attributes(normals, albedo),
+            color_formats: colors,
+            depth_format: ZBUFFER_FORMAT,
+            depth_compare: compare,
+        },
+    )?)
 }
 
 /// Usage of every layer image: drawn into, sampled by the next layer and the kernels, read
@@ -816,8 +877,11 @@ pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[
             "peel.vert",
             "peel_face_normal.vert",
             "peel_depth_only.vert",
+            "peel_albedo.vert",
+            "peel_face_normal_albedo.vert",
             "peel.frag",
             "peel_depth_only.frag",
+            "peel_albedo.frag",
         ],
     ),
     crate::vk::BlockEntry::push::<CountPush>("CountPush", &["peel_count.comp"]),

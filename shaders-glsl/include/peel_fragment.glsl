@@ -1,5 +1,6 @@
-// The fragment stage of depth peeling, shared by peel.frag (depth + normal) and
-// peel_depth_only.frag (methods that need no normals get no normal buffer at all).
+// The fragment stage of depth peeling, shared by peel.frag (depth + normal),
+// peel_depth_only.frag (methods that need no normals get no normal buffer at all) and
+// peel_albedo.frag (depth, normal and the albedo SSDO reads).
 // The depth test keeps the nearest fragment that survives the discard below, so layer k is the
 // nearest surface strictly behind layer k-1.
 #ifndef LAYERED_AO_PEEL_FRAGMENT_GLSL
@@ -11,6 +12,9 @@ layout(location = 0) in vec3 view_position;
 #ifndef PEEL_DEPTH_ONLY
 layout(location = 1) in vec3 view_normal;
 #endif
+#ifdef PEEL_ALBEDO
+layout(location = 2) in vec3 vertex_albedo;
+#endif
 
 // Layer k-1's stored depth (unused for the first layer).
 layout(set = 0, binding = 0) uniform sampler2D previous_depth;
@@ -18,6 +22,10 @@ layout(set = 0, binding = 0) uniform sampler2D previous_depth;
 layout(location = 0) out float out_depth;
 #ifndef PEEL_DEPTH_ONLY
 layout(location = 1) out vec2 out_normal;
+#endif
+#ifdef PEEL_ALBEDO
+// Linear RGB in an RGBA8 UNORM attachment; alpha 1 marks a surface (empty texels are 0).
+layout(location = 2) out vec4 out_albedo;
 #endif
 
 void main() {
@@ -55,6 +63,9 @@ void main() {
             : vec3(0.0, 0.0, 1.0);
     }
     out_normal = oct_encode(n);
+#endif
+#ifdef PEEL_ALBEDO
+    out_albedo = vec4(clamp(vertex_albedo, 0.0, 1.0), 1.0);
 #endif
 }
 

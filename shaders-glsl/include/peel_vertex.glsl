@@ -1,6 +1,8 @@
 // The vertex stage of depth peeling (model -> view -> Vulkan clip space), shared by peel.vert
 // (vertex normals), peel_face_normal.vert (a mesh without normals: the fragment stage falls
-// back to the face normal) and peel_depth_only.vert (no normal output at all).
+// back to the face normal) and peel_depth_only.vert (no normal output at all); with
+// PEEL_ALBEDO (peel_albedo.vert, peel_face_normal_albedo.vert) also the vertex albedo, the
+// attribute after the position and the normal (PEEL_ALBEDO_LOCATION).
 #ifndef LAYERED_AO_PEEL_VERTEX_GLSL
 #define LAYERED_AO_PEEL_VERTEX_GLSL
 #include "peel_params.glsl"
@@ -10,14 +12,24 @@ layout(location = 0) in vec3 in_position_model;
 layout(location = 1) in vec3 in_normal_model;
 #endif
 
+#ifdef PEEL_ALBEDO
+layout(location = PEEL_ALBEDO_LOCATION) in vec3 in_albedo;
+#endif
+
 layout(location = 0) out vec3 view_position;
 #ifndef PEEL_DEPTH_ONLY
 layout(location = 1) out vec3 view_normal;
+#endif
+#ifdef PEEL_ALBEDO
+layout(location = 2) out vec3 vertex_albedo;
 #endif
 
 void main() {
     vec4 v = params.view_from_model * vec4(in_position_model, 1.0);
     view_position = v.xyz;
+#ifdef PEEL_ALBEDO
+    vertex_albedo = in_albedo;
+#endif
 #if defined(PEEL_FACE_NORMAL)
     // Zero reaches the fragment stage as exactly zero, which selects its face-normal fallback.
     view_normal = vec3(0.0);

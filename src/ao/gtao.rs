@@ -7,6 +7,9 @@
 use super::{MethodDefaults, Preset};
 
 pub const SHADER: &str = "gtao.comp";
+/// The kernel with bent normals, and with SSDO (src/ao/directional.rs).
+pub const SHADER_BENT: &str = "gtao_bent.comp";
+pub const SHADER_SSDO: &str = "gtao_ssdo.comp";
 pub const USES_NORMALS: bool = true;
 
 /// Sample counts per preset: `directions` slices, each marched `steps` steps to both sides, so

@@ -11,6 +11,9 @@
 use super::{MethodDefaults, Preset};
 
 pub const SHADER: &str = "hbao.comp";
+/// The kernel with bent normals, and with SSDO (src/ao/directional.rs).
+pub const SHADER_BENT: &str = "hbao_bent.comp";
+pub const SHADER_SSDO: &str = "hbao_ssdo.comp";
 pub const USES_NORMALS: bool = true;
 
 /// Sample counts per preset: `directions x steps` pixel visits, each fetching the layers until

@@ -7,6 +7,7 @@
 //! peeled; behind an exit is free space.
 
 pub mod blur;
+pub mod directional;
 pub mod floor;
 pub mod gtao;
 pub mod hbao;
@@ -16,6 +17,7 @@ pub mod ssao_normal;
 pub mod tile_classify;
 
 pub use blur::BlurSettings;
+pub use directional::{DirectionalTargets, SsdoTargets, Variant};
 pub use params::AoParams;
 pub use tile_classify::{TileLists, TilePass, TileTargets};
 
@@ -82,6 +84,26 @@ impl AoMethod {
             AoMethod::Hbao => hbao::SHADER,
             AoMethod::Gtao => gtao::SHADER,
         }
+    }
+
+    /// The shader of `variant`; `None` where the method has none (ssao reads no normals, so it
+    /// has no hemisphere to take directions from).
+    pub fn variant_shader(self, variant: Variant) -> Option<&'static str> {
+        match (self, variant) {
+            (_, Variant::Ao) => Some(self.shader()),
+            (AoMethod::Ssao, _) => None,
+            (AoMethod::SsaoNormal, Variant::BentNormals) => Some(ssao_normal::SHADER_BENT),
+            (AoMethod::SsaoNormal, Variant::Ssdo) => Some(ssao_normal::SHADER_SSDO),
+            (AoMethod::Hbao, Variant::BentNormals) => Some(hbao::SHADER_BENT),
+            (AoMethod::Hbao, Variant::Ssdo) => Some(hbao::SHADER_SSDO),
+            (AoMethod::Gtao, Variant::BentNormals) => Some(gtao::SHADER_BENT),
+            (AoMethod::Gtao, Variant::Ssdo) => Some(gtao::SHADER_SSDO),
+        }
+    }
+
+    /// Whether the method gives bent normals and SSDO.
+    pub fn has_directional(self) -> bool {
+        self.variant_shader(Variant::BentNormals).is_some()
     }
 
     fn defaults(self, preset: Preset) -> MethodDefaults {
@@ -297,19 +319,22 @@ pub const PARAMS_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
 );
 
 /// What one AO term (one kernel run over one G-buffer) writes: the R32F output, its parameter
-/// block, and where configured the blur's ping-pong partner and the tile lists. The frame's
-/// resources own them; a term borrows them for one record.
+/// block, and where configured the blur's ping-pong partner, the tile lists and the
+/// directional outputs. The frame's resources own them; a term borrows them for one record.
 pub struct TermTargets<'a> {
     pub image: &'a Image,
     pub params: &'a Buffer,
     pub blur_scratch: Option<&'a Image>,
     pub tiles: Option<TileTargets<'a>>,
+    /// Bent normals and SSDO: the kernel's `_bent` or `_ssdo` variant runs.
+    pub directional: Option<DirectionalTargets<'a>>,
 }
 
-/// The AO kernels (each created the first time a frame asks for its method), the blur and
-/// the tile classification (created when first needed).
+/// The AO kernels (each created the first time a frame asks for its method and variant), the
+/// blur and the tile classification (created when first needed).
 pub struct AoPass {
     pipelines: Vec<(AoMethod, ComputePipeline)>,
+    directional: Vec<(AoMethod, Variant, ComputePipeline<directional::DirectionalPush>)>,
     blur: Option<blur::BlurPass>,
     tiles: Option<TilePass>,
 }
@@ -319,6 +344,7 @@ impl AoPass {
     pub fn new() -> Self {
         Self {
             pipelines: Vec::new(),
+            directional: Vec::new(),
             blur: None,
             tiles: None,
         }
@@ -327,9 +353,33 @@ impl AoPass {
     /// Creates the pipelines `settings` need that do not exist yet: the method's kernel, the
     /// blur when one is configured, the tile classification when `tiles` says it runs.
     pub fn prepare(&mut self, gpu: &Gpu, settings: &AoSettings, tiles: bool) -> Result<(), AoError> {
-        if !self.pipelines.iter().any(|(m, _)| *m == settings.method) {
-            let pipeline = ComputePipeline::new(gpu, settings.method.shader())?;
-            self.pipelines.push((settings.method, pipeline));
+        self.prepare_variant(gpu, settings, tiles, Variant::Ao)
+    }
+
+    /// [`AoPass::prepare`] for a kernel variant (bent normals, SSDO); a method without the
+    /// variant is refused.
+    pub fn prepare_variant(
+        &mut self,
+        gpu: &Gpu,
+        settings: &AoSettings,
+        tiles: bool,
+        variant: Variant,
+    ) -> Result<(), AoError> {
+        let method = settings.method;
+        match variant {
+            Variant::Ao if !self.pipelines.iter().any(|(m, _)| *m == method) => {
+                let pipeline = ComputePipeline::new(gpu, method.shader())?;
+                self.pipelines.push((method, pipeline));
+            }
+            Variant::Ao => {}
+            _ if !self.directional.iter().any(|(m, v, _)| (*m, *v) == (method, variant)) => {
+                let shader = method.variant_shader(variant).ok_or_else(|| {
+                    AoError::InvalidSettings(format!("{} gives no bent normals or SSDO", method.name()))
+                })?;
+                let pipeline = ComputePipeline::new(gpu, shader)?;
+                self.directional.push((method, variant, pipeline));
+            }
+            _ => {}
         }
         if settings.blur.is_some() && self.blur.is_none() {
             self.blur = Some(blur::BlurPass::new(gpu)?);
@@ -370,15 +420,13 @@ impl AoPass {
                 ))
             }
         };
-        let pipeline = self
-            .pipelines
-            .iter()
-            .find(|(m, _)| *m == settings.method)
-            .map(|(_, p)| p)
-            .ok_or_else(|| AoError::InvalidSettings(format!("{} not prepared", settings.method.name())))?;
         let Some(first) = gbuffer.layers.first() else {
-            // Nothing was peeled: the whole frame is sky, AO 1, and no kernel runs.
+            // Nothing was peeled: the whole frame is sky, AO 1 (directional outputs 0), and no
+            // kernel runs.
             rec.clear_color(targets.image, [1.0; 4]);
+            for image in targets.directional.iter().flat_map(|d| d.written()) {
+                rec.clear_color(image, [0.0; 4]);
+            }
             return Ok(());
         };
         let normal = if settings.method.uses_normals() {
@@ -392,8 +440,7 @@ impl AoPass {
             None
         };
         let layer_count = (gbuffer.layers.len() as u32).min(max_layers.max(1));
-        let mut params =
-            AoParams::for_frame(camera, width, height, layer_count, settings).in_gbuffer(gbuffer);
+        let params = AoParams::for_frame(camera, width, height, layer_count, settings).in_gbuffer(gbuffer);
         let depths = layer_depth_slots(gbuffer).unwrap_or_default();
         // Tile lists only pay where there are deeper layers to leave out.
         let tiles = targets
@@ -401,31 +448,39 @@ impl AoPass {
             .as_ref()
             .filter(|_| settings.tiles.used(width, height, layer_count))
             .zip(self.tiles.as_ref());
-        match tiles {
+        let kernel = Kernel {
+            params,
+            targets,
+            depths: &depths,
+            normal,
+            size: [width, height],
+        };
+        let not_prepared = || AoError::InvalidSettings(format!("{} not prepared", settings.method.name()));
+        match &targets.directional {
             None => {
-                rec.update_buffer(targets.params, params.to_bytes())?;
-                let set = kernel_set(pipeline, targets.params, targets, &depths, normal, targets.params)?;
-                rec.dispatch(pipeline, &set, &(), [width, height])?;
+                let pipeline = self
+                    .pipelines
+                    .iter()
+                    .find(|(m, _)| *m == settings.method)
+                    .map(|(_, p)| p)
+                    .ok_or_else(not_prepared)?;
+                kernel.dispatch(rec, pipeline, &(), tiles)?;
             }
-            Some((tiles, classify)) => {
-                let count = tiles.tile_count() as i32;
-                // Tile buffer words: classification [0, n), single-layer list [n, 2n),
-                // multi-layer list [2n, 3n) (src/ao/tile_classify.rs).
-                params.tile_list_offset = 2 * count;
-                let mut single = params;
-                single.layer_count = 1;
-                single.deeper_layers_empty = 1;
-                single.tile_list_offset = count;
-                rec.update_buffer(targets.params, params.to_bytes())?;
-                rec.update_buffer(tiles.single_params, single.to_bytes())?;
-                classify.record(rec, targets.params, targets.image, &depths, tiles)?;
-                for (ubo, offset) in [
-                    (tiles.single_params, tile_classify::DISPATCH_OFFSETS_BYTES[0]),
-                    (targets.params, tile_classify::DISPATCH_OFFSETS_BYTES[1]),
-                ] {
-                    let set = kernel_set(pipeline, ubo, targets, &depths, normal, tiles.tiles)?;
-                    rec.dispatch_indirect(pipeline, &set, &(), tiles.dispatch, offset)?;
+            Some(d) => {
+                let variant = d.variant();
+                let pipeline = self
+                    .directional
+                    .iter()
+                    .find(|(m, v, _)| (*m, *v) == (settings.method, variant))
+                    .map(|(_, _, p)| p)
+                    .ok_or_else(not_prepared)?;
+                if tiles.is_some() {
+                    // Sky-only tiles are in no tile list: their directional values must be 0.
+                    for image in d.written() {
+                        rec.clear_color(image, [0.0; 4]);
+                    }
                 }
+                kernel.dispatch(rec, pipeline, &d.push, tiles)?;
             }
         }
         if let Some((b, scratch, pass)) = blur {
@@ -450,26 +505,79 @@ impl Default for AoPass {
     }
 }
 
-/// The kernel's bindings: parameters, output, layers, layer 0's normal (methods that read it)
-/// and the tile list.
-fn kernel_set<'r>(
-    pipeline: &ComputePipeline,
-    params: &'r Buffer,
-    targets: &TermTargets<'r>,
-    depths: &'r [&'r Image],
-    normal: Option<&'r Image>,
-    tile_list: &'r Buffer,
-) -> Result<crate::vk::DescriptorSet<'r>, AoError> {
-    let mut resources = vec![
-        Bound::UniformBuffer(params),
-        Bound::StorageImage(targets.image),
-        Bound::SampledImages(depths),
-    ];
-    if let Some(n) = normal {
-        resources.push(Bound::SampledImage(n));
+/// One kernel dispatch's inputs: the parameter block, the targets, the layers.
+struct Kernel<'k, 'a> {
+    params: AoParams,
+    targets: &'k TermTargets<'a>,
+    depths: &'k [&'a Image],
+    normal: Option<&'a Image>,
+    size: [u32; 2],
+}
+
+impl Kernel<'_, '_> {
+    /// Records the kernel over the whole image, or over the two tile lists after their
+    /// classification.
+    fn dispatch<P: crate::vk::GpuBlock>(
+        &self,
+        rec: &mut Recorder<'_>,
+        pipeline: &ComputePipeline<P>,
+        push: &P,
+        tiles: Option<(&TileTargets<'_>, &TilePass)>,
+    ) -> Result<(), AoError> {
+        let targets = self.targets;
+        match tiles {
+            None => {
+                rec.update_buffer(targets.params, self.params.to_bytes())?;
+                let set = self.set(pipeline, targets.params, targets.params)?;
+                rec.dispatch(pipeline, &set, push, self.size)?;
+            }
+            Some((tiles, classify)) => {
+                let count = tiles.tile_count() as i32;
+                // Tile buffer words: classification [0, n), single-layer list [n, 2n),
+                // multi-layer list [2n, 3n) (src/ao/tile_classify.rs).
+                let mut params = self.params;
+                params.tile_list_offset = 2 * count;
+                let mut single = params;
+                single.layer_count = 1;
+                single.deeper_layers_empty = 1;
+                single.tile_list_offset = count;
+                rec.update_buffer(targets.params, params.to_bytes())?;
+                rec.update_buffer(tiles.single_params, single.to_bytes())?;
+                classify.record(rec, targets.params, targets.image, self.depths, tiles)?;
+                for (ubo, offset) in [
+                    (tiles.single_params, tile_classify::DISPATCH_OFFSETS_BYTES[0]),
+                    (targets.params, tile_classify::DISPATCH_OFFSETS_BYTES[1]),
+                ] {
+                    let set = self.set(pipeline, ubo, tiles.tiles)?;
+                    rec.dispatch_indirect(pipeline, &set, push, tiles.dispatch, offset)?;
+                }
+            }
+        }
+        Ok(())
     }
-    resources.push(Bound::StorageBuffer(tile_list));
-    Ok(pipeline.descriptor_set(&resources)?)
+
+    /// The kernel's bindings: parameters, output, layers, layer 0's normal (methods that read
+    /// it), the tile list, then the directional variant's.
+    fn set<'r, P: crate::vk::GpuBlock>(
+        &'r self,
+        pipeline: &ComputePipeline<P>,
+        params: &'r Buffer,
+        tile_list: &'r Buffer,
+    ) -> Result<crate::vk::DescriptorSet<'r>, AoError> {
+        let mut resources = vec![
+            Bound::UniformBuffer(params),
+            Bound::StorageImage(self.targets.image),
+            Bound::SampledImages(self.depths),
+        ];
+        if let Some(n) = self.normal {
+            resources.push(Bound::SampledImage(n));
+        }
+        resources.push(Bound::StorageBuffer(tile_list));
+        if let Some(d) = &self.targets.directional {
+            d.bindings(&mut resources);
+        }
+        Ok(pipeline.descriptor_set(&resources)?)
+    }
 }
 
 /// The G-buffer's depth layers for the kernels' `layer_depth[MAX_LAYERS]` array: slots past

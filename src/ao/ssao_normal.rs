@@ -7,6 +7,9 @@
 use super::{MethodDefaults, Preset};
 
 pub const SHADER: &str = "ssao_normal.comp";
+/// The kernel with bent normals, and with SSDO (src/ao/directional.rs).
+pub const SHADER_BENT: &str = "ssao_normal_bent.comp";
+pub const SHADER_SSDO: &str = "ssao_normal_ssdo.comp";
 pub const USES_NORMALS: bool = true;
 
 /// Sample counts per preset: directions x steps fetches of every layer.

@@ -24,6 +24,10 @@ pub struct VertexLayout {
     /// `None`: the peel stores each triangle's face normal, oriented by its winding (the
     /// convention of the crate's own meshes without normals and of the ray caster).
     pub normal: Option<(vk::Format, u32)>,
+    /// The vertex albedo's format (one of [`ALBEDO_FORMATS`], linear RGB in 0..=1, any alpha
+    /// ignored) and byte offset: what SSDO reflects, peeled into every layer when SSDO is
+    /// asked for. `None`: the geometry has none, and a pipeline asked for SSDO refuses it.
+    pub albedo: Option<(vk::Format, u32)>,
 }
 
 /// Position formats the peel reads: 32-bit floats, and half floats for compact meshes (exact
@@ -33,6 +37,14 @@ pub const POSITION_FORMATS: [vk::Format; 3] = [
     vk::Format::R32G32B32_SFLOAT,
     vk::Format::R32G32B32A32_SFLOAT,
     vk::Format::R16G16B16A16_SFLOAT,
+];
+
+/// Albedo formats the peel reads (linear values: an UNORM colour is not sRGB-decoded).
+pub const ALBEDO_FORMATS: [vk::Format; 4] = [
+    vk::Format::R32G32B32_SFLOAT,
+    vk::Format::R32G32B32A32_SFLOAT,
+    vk::Format::R16G16B16A16_SFLOAT,
+    vk::Format::R8G8B8A8_UNORM,
 ];
 
 /// Normal formats the peel reads; the snorm ones are the common compact engine encodings.
@@ -45,19 +57,25 @@ pub const NORMAL_FORMATS: [vk::Format; 5] = [
 ];
 
 impl VertexLayout {
-    /// The layout of [`super::GpuMesh`]: position and normal as consecutive f32 vec3s.
+    /// The layout of [`super::GpuMesh`]: position, normal and albedo as consecutive f32
+    /// vec3s (the albedo is read only by a peel for SSDO).
     pub const CRATE: VertexLayout = VertexLayout {
         position_format: vk::Format::R32G32B32_SFLOAT,
-        stride_bytes: 24,
+        stride_bytes: 36,
         position_offset_bytes: 0,
         normal: Some((vk::Format::R32G32B32_SFLOAT, 12)),
+        albedo: Some((vk::Format::R32G32B32_SFLOAT, 24)),
     };
 
-    /// The attribute list of the peel's pipelines: position at location 0, the normal at 1.
-    pub(crate) fn attributes(&self, with_normal: bool) -> Vec<(vk::Format, u32)> {
+    /// The attribute list of the peel's pipelines: position at location 0, then the normal
+    /// and the albedo where they are read, in that order.
+    pub(crate) fn attributes(&self, with_normal: bool, with_albedo: bool) -> Vec<(vk::Format, u32)> {
         let mut a = vec![(self.position_format, self.position_offset_bytes)];
         if let (true, Some(n)) = (with_normal, self.normal) {
             a.push(n);
+        }
+        if let (true, Some(c)) = (with_albedo, self.albedo) {
+            a.push(c);
         }
         a
     }
@@ -84,6 +102,16 @@ impl VertexLayout {
             }
             attributes.push(("normal", format, offset));
         }
+        if let Some((format, offset)) = self.albedo {
+            if !ALBEDO_FORMATS.contains(&format) {
+                return Err(InputError::UnsupportedFormat {
+                    attribute: "albedo",
+                    format,
+                }
+                .into());
+            }
+            attributes.push(("albedo", format, offset));
+        }
         for (attribute, format, offset) in attributes {
             if !vertex_format_supported(gpu, format) {
                 return Err(InputError::UnsupportedFormat { attribute, format }.into());
@@ -107,7 +135,7 @@ impl VertexLayout {
     /// bytes up to the end of its last attribute).
     pub fn vertex_count(&self, size_bytes: u64) -> u64 {
         let end = self
-            .attributes(true)
+            .attributes(true, true)
             .iter()
             .map(|&(f, o)| o as u64 + format_bytes(f).0 as u64)
             .max()
@@ -126,7 +154,7 @@ fn format_bytes(format: vk::Format) -> (u32, u32) {
         vk::Format::R32G32B32_SFLOAT => (12, 4),
         vk::Format::R32G32B32A32_SFLOAT => (16, 4),
         vk::Format::R16G16B16A16_SFLOAT | vk::Format::R16G16B16A16_SNORM => (8, 2),
-        vk::Format::R8G8B8A8_SNORM => (4, 1),
+        vk::Format::R8G8B8A8_SNORM | vk::Format::R8G8B8A8_UNORM => (4, 1),
         // Not reached: `validate` refuses every other format first; a size nothing fits in.
         _ => (u32::MAX, 1),
     }
