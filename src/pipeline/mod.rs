@@ -40,7 +40,8 @@ use std::fmt;
 /// Full resolution, or dual (the large radius at half resolution, a small radius at full).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+// `{"mode": "full"}` or `{"mode": "dual", ...its settings}`: the mode is a field like any other.
+#[cfg_attr(feature = "serde", serde(tag = "mode", rename_all = "kebab-case"))]
 pub enum Resolution {
     Full,
     Dual(DualSettings),
@@ -85,8 +86,12 @@ pub enum GuardBand {
     Auto,
 }
 
-/// The share of the image's smaller side an automatic guard band takes.
-pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.1;
+/// The share of the image's smaller side an automatic guard band takes. Measured on the
+/// corpus's tuning scenes (hbao and gtao high, K = 4, 192x144, every camera): RMSE 0.80x
+/// without a band at 0.1, 0.73x at 0.2, 0.70x at 0.3, 0.67x at 0.5, for a G-buffer 1.23x,
+/// 1.47x, 1.58x, 2.09x as costly (frame 1.04x to 1.21x); past 0.2 each step buys less error for
+/// more time and memory (see docs/guard-band.md).
+pub const GUARD_BAND_AUTO_FRACTION: f32 = 0.2;
 
 impl GuardBand {
     /// Pixels on each side for a `width` x `height` image and these AO settings.
@@ -105,11 +110,14 @@ impl GuardBand {
 
 /// What the frames read.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "kebab-case"))]
 pub enum InputDesc {
     /// An engine's hardware depth buffer, optionally with its normals (without, they are
     /// reconstructed from depth): one layer, imported every frame.
     Depth {
         /// `D32_SFLOAT`, `D24_UNORM_S8_UINT` or `D16_UNORM`.
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
         format: vk::Format,
         normals: Option<NormalsDesc>,
     },
@@ -127,15 +135,22 @@ pub enum InputDesc {
 
 /// Where k_A goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputDesc {
     /// Only the crate's own R32F image ([`AoPipeline::ao_image`]).
     Own,
     /// Also into an engine image of `format`, stored or multiplied in.
-    Engine { format: vk::Format, mode: OutputMode },
+    Engine {
+        #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
+        format: vk::Format,
+        mode: OutputMode,
+    },
 }
 
 /// Everything the pipeline is made for.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PipelineDesc {
     /// Size of the frame in pixels (input, AO and output alike).
     pub width: u32,
