@@ -414,10 +414,9 @@ impl DualPass {
             Bound::StorageImage(out),
         ];
         if let Some(d) = directional {
-            let pipeline = self
-                .upsample_directional
-                .as_ref()
-                .ok_or_else(|| AoError::InvalidSettings("the directional upsample was not prepared".into()))?;
+            let pipeline = self.upsample_directional.as_ref().ok_or_else(|| {
+                AoError::InvalidSettings("the directional upsample was not prepared".into())
+            })?;
             bound.extend([
                 Bound::SampledImage(d.half_bent),
                 Bound::SampledImage(d.small_bent),
@@ -474,6 +473,9 @@ impl DualPass {
 #[cfg(test)]
 pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[
     crate::vk::BlockEntry::push::<UpsamplePush>("UpsamplePush", &["upsample.comp"]),
-    crate::vk::BlockEntry::push::<UpsampleDirectionalPush>("UpsampleDirectionalPush", &["upsample_directional.comp"]),
+    crate::vk::BlockEntry::push::<UpsampleDirectionalPush>(
+        "UpsampleDirectionalPush",
+        &["upsample_directional.comp"],
+    ),
     crate::vk::BlockEntry::push::<DownsamplePush>("DownsamplePush", &["downsample.comp"]),
 ];

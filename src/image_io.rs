@@ -123,6 +123,39 @@ pub fn write_exr_gray_f32(path: &Path, width: u32, height: u32, values: &[f32]) 
         .map_err(|e| exr_error(path, e, true))
 }
 
+/// Writes a three-channel (R, G, B) 32-bit float EXR of `values` (row-major, row 0 at the
+/// top), bit-exactly: bent normals, radiance.
+pub fn write_exr_rgb_f32(
+    path: &Path,
+    width: u32,
+    height: u32,
+    values: &[[f32; 3]],
+) -> Result<(), ImageIoError> {
+    use exr::prelude::*;
+    check_size(path, width, height, values.len())?;
+    let channel =
+        |name: &str, c: usize| AnyChannel::new(name, FlatSamples::F32(values.iter().map(|v| v[c]).collect()));
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::default(),
+        encoding,
+        AnyChannels::sort(SmallVec::from_vec(vec![
+            channel("R", 0),
+            channel("G", 1),
+            channel("B", 2),
+        ])),
+    );
+    Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .map_err(|e| exr_error(path, e, true))
+}
+
 /// Reads a one-channel EXR written by [`write_exr_gray_f32`] (or any EXR whose first layer
 /// has a `Y` channel, or exactly one channel): `(width, height, values)`, row 0 at the top.
 pub fn read_exr_gray_f32(path: &Path) -> Result<(u32, u32, Vec<f32>), ImageIoError> {

@@ -34,6 +34,7 @@ use std::f32::consts::PI;
 /// under them open ground gets about as much light from the sky as from the sun, so both
 /// the sky term and bounced sunlight are visible.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Lighting {
     /// `L_h`, sky radiance at and below the horizon (`w_y <= 0`), linear RGB, >= 0.
     /// Default (0.2, 0.2, 0.2): a neutral haze, so that surfaces facing down still get light.

@@ -175,8 +175,17 @@ impl GpuMesh {
             let n = if n.is_finite() { *n } else { Vec3::ZERO };
             // The reference reads albedo through the same accessor.
             let albedo = mesh.albedo_at(i);
-            let albedo = if albedo.is_finite() { albedo.clamp(Vec3::ZERO, Vec3::ONE) } else { Vec3::ZERO };
-            for c in p.to_array().into_iter().chain(n.to_array()).chain(albedo.to_array()) {
+            let albedo = if albedo.is_finite() {
+                albedo.clamp(Vec3::ZERO, Vec3::ONE)
+            } else {
+                Vec3::ZERO
+            };
+            for c in p
+                .to_array()
+                .into_iter()
+                .chain(n.to_array())
+                .chain(albedo.to_array())
+            {
                 vertex_bytes.extend_from_slice(&c.to_le_bytes());
             }
         }
@@ -522,9 +531,10 @@ impl DepthPeeler {
             }
         );
         let pipelines = match (albedo, settings.normals) {
-            (true, true) => self.with_albedo.as_ref().ok_or_else(|| {
-                PeelError::InvalidSettings("the albedo peel was not prepared".into())
-            })?,
+            (true, true) => self
+                .with_albedo
+                .as_ref()
+                .ok_or_else(|| PeelError::InvalidSettings("the albedo peel was not prepared".into()))?,
             (true, false) => {
                 return Err(PeelError::InvalidSettings(
                     "an albedo peel needs normals (SSDO reads both)".into(),

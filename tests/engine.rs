@@ -254,6 +254,7 @@ fn desc(
         frames_in_flight: 1,
         // A depth buffer has no pixels beyond the frame.
         guard_band: GuardBand::Off,
+        outputs: Default::default(),
     }
 }
 

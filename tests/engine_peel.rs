@@ -456,6 +456,7 @@ fn half_float_positions_and_face_normals() {
             stride_bytes: 24,
             position_offset_bytes: 0,
             normal: Some((vk::Format::R32G32B32_SFLOAT, 8)),
+            albedo: None,
         };
         let engine = engine_mesh(gpu, &flat, half, Encoding::F16);
         assert_engine_layers(gpu, &engine, &flat, &scene.camera, assert_same_layer);

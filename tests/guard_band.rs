@@ -63,6 +63,7 @@ fn with_nothing_off_screen_the_guard_band_changes_no_pixel() {
                 &plane.camera,
                 &PipelineDesc {
                     guard_band: GuardBand::Px(12),
+                    outputs: Default::default(),
                     ..base
                 },
             );
@@ -175,6 +176,7 @@ fn a_guard_band_sees_the_occluder_beyond_the_edge() {
             &camera,
             &PipelineDesc {
                 guard_band: GuardBand::Px(12),
+                outputs: Default::default(),
                 ..base
             },
         );

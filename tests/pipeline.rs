@@ -89,6 +89,7 @@ fn desc_with_everything(
         output: OutputDesc::Own,
         frames_in_flight: fif,
         guard_band: GuardBand::Px(8),
+        outputs: Default::default(),
     }
 }
 

@@ -143,5 +143,6 @@ pub fn layers_desc(view: &GBufferView<'_>, ao: AoSettings, resolution: Resolutio
             0 => GuardBand::Off,
             px => GuardBand::Px(px),
         },
+        outputs: Default::default(),
     }
 }

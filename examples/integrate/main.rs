@@ -100,6 +100,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
         },
         frames_in_flight: o.frames_in_flight,
         guard_band: GuardBand::Off,
+        outputs: Default::default(),
     }
 }
 

@@ -9,6 +9,7 @@ use clap::error::ErrorKind;
 use clap::{CommandFactory, Parser};
 use glam::Vec3;
 use layered_ao::ao::{AoMethod, Preset};
+use layered_ao::pipeline::Outputs;
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::DeviceChoice;
 use serde::Serialize;
@@ -152,6 +153,14 @@ pub struct Flags {
     /// resolution.
     #[arg(long, value_enum, default_value_t = ResolutionName::Full, help_heading = "Ambient occlusion")]
     pub resolution: ResolutionName,
+    /// What to compute and write: a comma-separated list of ao, bent-normals, ssdo (ao is
+    /// always written)
+    ///
+    /// bent-normals writes bent_normal.exr (world-space unit vectors); ssdo writes ssdo.exr
+    /// (indirect radiance under the default sky and sun) and direct.exr (layer 0's unshadowed
+    /// sunlight); with --reference also their references and the AO-only baseline.
+    #[arg(long, value_name = "LIST", default_value = "ao", value_parser = outputs_list, help_heading = "Ambient occlusion")]
+    pub outputs: String,
 
     /// Frames to render; above 1 the camera moves along --path, the kernels' noise rotates
     /// every frame and a temporal filter blends the frames (each frame timed once)
@@ -216,6 +225,11 @@ pub struct Flags {
     #[arg(long, value_name = "FILE", help_heading = "Output and device")]
     #[serde(skip)]
     pub config: Option<PathBuf>,
+}
+
+fn outputs_list(s: &str) -> Result<String, String> {
+    Outputs::parse(s).map_err(|e| e.to_string())?;
+    Ok(s.to_string())
 }
 
 fn fov_deg(s: &str) -> Result<f32, String> {
@@ -300,6 +314,8 @@ pub struct AoArgs {
     pub path: CameraPath,
     /// The temporal filter of a multi-frame run; `None` for one frame or `--no-temporal`.
     pub temporal: Option<TemporalSettings>,
+    /// Bent normals and SSDO besides k_A.
+    pub outputs: Outputs,
 }
 
 /// Everything one run needs, checked.
@@ -369,6 +385,17 @@ pub fn resolve(flags: Flags) -> Result<Options, String> {
     if flags.no_temporal && flags.temporal_weight.is_some() {
         return Err("--temporal-weight and --no-temporal contradict each other".into());
     }
+    let outputs = Outputs::parse(&flags.outputs).map_err(|e| e.to_string())?;
+    if outputs.any() && !flags.method.has_directional() {
+        return Err(format!(
+            "--outputs {}: {} reads no normals, so it has no directions for bent normals or SSDO",
+            flags.outputs,
+            flags.method.name()
+        ));
+    }
+    if outputs.any() && flags.frames > 1 {
+        return Err("--outputs bent-normals/ssdo are written for one frame; drop --frames".into());
+    }
     let temporal = (flags.frames > 1 && !flags.no_temporal).then(|| TemporalSettings {
         history_weight: flags
             .temporal_weight
@@ -409,6 +436,7 @@ pub fn resolve(flags: Flags) -> Result<Options, String> {
             frames: flags.frames,
             path,
             temporal,
+            outputs,
         },
         flags,
     })

@@ -30,6 +30,7 @@
 mod cli;
 #[path = "../common/mod.rs"]
 mod common;
+mod directional;
 mod error;
 mod output;
 mod path;
@@ -157,6 +158,7 @@ fn pipeline_desc(options: &Options, config: &AoConfig) -> PipelineDesc {
         output: OutputDesc::Own,
         frames_in_flight: 1,
         guard_band: layered_ao::pipeline::GuardBand::Off,
+        outputs: options.ao.outputs,
     }
 }
 
@@ -264,6 +266,8 @@ struct Rendered {
     check: BytesCheck,
     /// Every frame of a sequence; empty for a single frame.
     frames: Vec<FrameRun>,
+    /// Bent normals and SSDO where `--outputs` asked for them (single frames only).
+    directional: Option<directional::GpuDirectional>,
 }
 
 fn run(options: &Options) -> Result<(), RenderError> {
@@ -308,6 +312,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
             next_plan: s.next_plan,
             check: s.check,
             frames: s.frames,
+            directional: None,
         }
     } else {
         render_timed(&gpu, &setup, &desc)?
@@ -319,6 +324,10 @@ fn run(options: &Options) -> Result<(), RenderError> {
     let g = &rendered.gbuffer;
     let mut files_written = output::write_layers(g, dir)?.files_written;
     files_written += output::write_ao(dir, g.width, g.height, &rendered.ao)?.files_written;
+    output::remove_stale_files(dir, &directional::FILES)?;
+    if let Some(d) = &rendered.directional {
+        files_written += d.write(dir)?;
+    }
     if options.print_plan {
         say(&output::plan_text(
             options,
@@ -346,6 +355,15 @@ fn run(options: &Options) -> Result<(), RenderError> {
     // The CPU ground truth runs after the GPU context is gone: it needs none, and the device
     // is not held through a computation that can take minutes.
     let radius = config.settings.radius;
+    // First, so that the k_A reference of the same rays, which it stores, is a cache hit.
+    output::remove_stale_files(dir, &directional::REFERENCE_FILES)?;
+    let directional_truth = match &rendered.directional {
+        Some(d) => directional::reference(&setup, options, radius, &rendered.camera, &rendered.ao, d)?,
+        None => None,
+    };
+    if directional_truth.is_some() {
+        files_written += directional::REFERENCE_FILES.len();
+    }
     let reference = if rendered.frames.is_empty() {
         truth::single(&setup, options, radius, &rendered.camera, &rendered.ao)?
     } else {
@@ -379,6 +397,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
         measured: &measured,
         reference: reference.as_ref(),
         frames: &rendered.frames,
+        directional: directional_truth.as_ref(),
     });
     write_json(&dir.join("metrics.json"), &metrics)?;
     files_written += 2;
@@ -390,6 +409,9 @@ fn run(options: &Options) -> Result<(), RenderError> {
         reference.as_ref(),
         &rendered.frames,
     ));
+    if let Some(d) = &directional_truth {
+        say(&directional_text(d));
+    }
     say(&format!("wrote {files_written} files to {}\n", dir.display()));
     match (validation_messages, &monitor) {
         (Some(count), Some(m)) if count > 0 => Err(RenderError::Validation {
@@ -420,6 +442,7 @@ fn render_timed(gpu: &Gpu, setup: &Setup, desc: &PipelineDesc) -> Result<Rendere
         }
     }
     let values = gpu.read_image_f32(pipeline.ao_image(), 0)?;
+    let directional = directional::GpuDirectional::read(gpu, &pipeline, camera)?;
     let coverage = pipeline.coverage_px().unwrap_or_default().to_vec();
     let gbuffer = Peeled::read(gpu, &pipeline.gbuffer(), &coverage)?;
     let next_plan = pipeline.plan();
@@ -441,5 +464,28 @@ fn render_timed(gpu: &Gpu, setup: &Setup, desc: &PipelineDesc) -> Result<Rendere
         next_plan,
         check,
         frames: Vec::new(),
+        directional,
     })
+}
+
+/// The summary lines of the directional errors.
+fn directional_text(d: &directional::DirectionalSummary) -> String {
+    let mut text = format!(
+        "directional reference: {} rays per pixel, cache {}\n",
+        d.rays_per_pixel, d.cache
+    );
+    if let Some((mean, p95, pixels)) = d.bent_normal {
+        text += &format!(
+            "bent normal: mean {mean:.2} deg, p95 {p95:.2} deg over {pixels} px (reference stderr {:.2} deg)\n",
+            d.mean_bent_normal_stderr_deg
+        );
+    }
+    if let Some((rmse, psnr, rmse_baseline, psnr_baseline)) = d.ssdo {
+        text += &format!(
+            "ssdo: rmse {rmse:.4} (psnr {psnr:.1} dB), AO-only baseline rmse {rmse_baseline:.4} ({psnr_baseline:.1} dB), ratio {:.3} (reference stderr {:.4})\n",
+            rmse / rmse_baseline,
+            d.mean_ssdo_stderr
+        );
+    }
+    text
 }

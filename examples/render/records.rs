@@ -4,6 +4,7 @@
 use crate::cli::{CameraPath, Flags, Options, ProjectionKind};
 use crate::common::values::ResolutionName;
 use crate::common::Provenance;
+use crate::directional::DirectionalSummary;
 use crate::output::{FrameErrors, ReferenceSummary, Timing};
 use crate::sequence::FrameRun;
 use crate::setup::{projection_info, Setup};
@@ -193,6 +194,35 @@ pub struct ErrorRecord<'a> {
     /// |AO - reference| at which error.png saturates.
     pub heatmap_scale: f32,
     pub noise_floor_warning: Option<&'a str>,
+    /// The bent normals' angle against the directional reference (`--outputs bent-normals`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bent_normal: Option<BentNormalRecord>,
+    /// SSDO radiance and the AO-only baseline against it (`--outputs ssdo`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ssdo: Option<SsdoRecord>,
+}
+
+/// `error.bent_normal`: degrees, over the non-sky pixels whose reference k_A is at least 0.02.
+#[derive(Serialize)]
+pub struct BentNormalRecord {
+    pub mean_deg: f64,
+    pub p95_deg: f64,
+    pub pixels: usize,
+    /// The reference's own mean angular standard error, degrees.
+    pub reference_stderr_deg: f32,
+}
+
+/// `error.ssdo`: linear-RGB radiance over the non-sky pixels (PSNR's peak the reference's
+/// largest channel); the baseline is this run's k_A times the open sky, no bounce.
+#[derive(Serialize)]
+pub struct SsdoRecord {
+    pub rmse: f64,
+    pub psnr: f64,
+    pub rmse_baseline: f64,
+    pub psnr_baseline: f64,
+    pub reference_stderr: f32,
+    /// Pixels with a surface in the reference but none in layer 0 (edges), counted as 0.
+    pub sky_mismatch_px: usize,
 }
 
 /// One frame of a sequence: a row of `frames.csv` and an entry of `metrics.json`'s `frames`.
@@ -292,6 +322,7 @@ pub struct Run<'a> {
     pub measured: &'a Measured,
     pub reference: Option<&'a ReferenceSummary>,
     pub frames: &'a [FrameRun],
+    pub directional: Option<&'a DirectionalSummary>,
 }
 
 impl<'a> MetricsFile<'a> {
@@ -303,6 +334,7 @@ impl<'a> MetricsFile<'a> {
             measured,
             reference,
             frames,
+            directional,
         } = *run;
         let s = &config.settings;
         let projection = projection_info(&setup.camera);
@@ -360,6 +392,25 @@ impl<'a> MetricsFile<'a> {
                 edge_pixels: r.edge_pixels,
                 heatmap_scale: r.heatmap_scale,
                 noise_floor_warning: r.noise_floor_warning.as_deref(),
+                bent_normal: directional.and_then(|d| {
+                    d.bent_normal.map(|(mean_deg, p95_deg, pixels)| BentNormalRecord {
+                        mean_deg,
+                        p95_deg,
+                        pixels,
+                        reference_stderr_deg: d.mean_bent_normal_stderr_deg,
+                    })
+                }),
+                ssdo: directional.and_then(|d| {
+                    d.ssdo
+                        .map(|(rmse, psnr, rmse_baseline, psnr_baseline)| SsdoRecord {
+                            rmse,
+                            psnr,
+                            rmse_baseline,
+                            psnr_baseline,
+                            reference_stderr: d.mean_ssdo_stderr,
+                            sky_mismatch_px: d.sky_mismatch_px,
+                        })
+                }),
             }),
             frames: frames.iter().map(FrameRecord::of).collect(),
             config: &options.flags,

@@ -372,7 +372,11 @@ impl AoPass {
                 self.pipelines.push((method, pipeline));
             }
             Variant::Ao => {}
-            _ if !self.directional.iter().any(|(m, v, _)| (*m, *v) == (method, variant)) => {
+            _ if !self
+                .directional
+                .iter()
+                .any(|(m, v, _)| (*m, *v) == (method, variant)) =>
+            {
                 let shader = method.variant_shader(variant).ok_or_else(|| {
                     AoError::InvalidSettings(format!("{} gives no bent normals or SSDO", method.name()))
                 })?;

@@ -30,6 +30,7 @@ pub struct VertexLayout {
     /// The vertex albedo's format (one of [`ALBEDO_FORMATS`], linear RGB in 0..=1, any alpha
     /// ignored) and byte offset: what SSDO reflects, peeled into every layer when SSDO is
     /// asked for. `None`: the geometry has none, and a pipeline asked for SSDO refuses it.
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format_at"))]
     pub albedo: Option<(vk::Format, u32)>,
 }
 

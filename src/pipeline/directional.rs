@@ -11,12 +11,13 @@ use super::graph::{LeftOut, TermKind};
 use super::resources::{Declarations, ImageId, Lifetime};
 use super::{InputDesc, PipelineDesc};
 use crate::ao::directional::{DIRECTIONAL_FORMAT, DIRECTIONAL_USAGE};
+use crate::lighting::Lighting;
 use crate::vk::ImageDesc;
 use std::fmt;
 
 /// Which quantities the frames compute besides k_A (always computed).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Outputs {
     /// Bent normals: an RGBA16F image of view-space unit vectors
     /// ([`super::AoPipeline::bent_normal_image`]).
@@ -25,6 +26,8 @@ pub struct Outputs {
     /// ([`super::AoPipeline::ssdo_image`], [`super::AoPipeline::direct_light_image`]), lit by
     /// [`super::PipelineDesc::lighting`]. A peel then also writes every layer's albedo.
     pub ssdo: bool,
+    /// The sky and sun SSDO is lit by (and the direct light it writes).
+    pub lighting: Lighting,
 }
 
 /// A list that [`Outputs::parse`] refuses.
@@ -44,17 +47,14 @@ impl fmt::Display for UnknownOutput {
 impl std::error::Error for UnknownOutput {}
 
 impl Outputs {
-    /// k_A alone.
-    pub const AO: Outputs = Outputs {
-        bent_normals: false,
-        ssdo: false,
-    };
-
-    /// Everything.
-    pub const ALL: Outputs = Outputs {
-        bent_normals: true,
-        ssdo: true,
-    };
+    /// Everything, under the default lighting.
+    pub fn all() -> Outputs {
+        Outputs {
+            bent_normals: true,
+            ssdo: true,
+            lighting: Lighting::default(),
+        }
+    }
 
     /// Whether anything besides k_A is asked for.
     pub fn any(&self) -> bool {
@@ -64,7 +64,7 @@ impl Outputs {
     /// The command line's spelling: a comma-separated list of `ao`, `bent-normals`, `ssdo`
     /// (`ao` is always computed and may be left out of the list).
     pub fn parse(list: &str) -> Result<Outputs, UnknownOutput> {
-        let mut out = Outputs::AO;
+        let mut out = Outputs::default();
         for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             match item {
                 "ao" => {}

@@ -3,6 +3,7 @@
 //! frame would have that this one leaves out, with the reason. `record.rs` executes exactly
 //! these passes on exactly these resources; the frame plan prints them.
 
+use super::directional::{self as dir, FrameImages, TermImages};
 use super::resources::{BufferId, Declarations, ImageId, Lifetime};
 use super::{InputDesc, OutputDesc, PipelineDesc, Resolution};
 use crate::ao::tile_classify::{
@@ -48,6 +49,8 @@ impl Stage {
 pub struct LayerIds {
     pub depth: ImageId,
     pub normal: Option<ImageId>,
+    /// The peel's albedo of the layer (SSDO only).
+    pub albedo: Option<ImageId>,
 }
 
 /// The tile lists of one AO term.
@@ -66,6 +69,8 @@ pub struct TermIds {
     pub params: BufferId,
     pub blur_scratch: Option<ImageId>,
     pub tiles: Option<TileIds>,
+    /// Bent normals and SSDO where the frame computes them.
+    pub directional: Option<TermImages>,
 }
 
 /// Which G-buffer a term reads and with which settings.
@@ -155,6 +160,8 @@ pub struct FrameGraph {
     pub history: Option<[SlotIds; 2]>,
     /// The AO result before temporal filtering.
     pub ao: ImageId,
+    /// The frame's bent normals, SSDO radiance and direct light, those it computes.
+    pub directional: FrameImages,
 }
 
 /// Usage of the imported layer 0: written by the import, read by the kernels and the blur,
@@ -196,9 +203,10 @@ pub fn build(desc: &PipelineDesc, layers: u32) -> FrameGraph {
     input(&mut g, desc, layers, normals);
     guard_band(&mut g, desc);
     let ao = &desc.ao;
-    let ao_image = match desc.resolution {
+    let (ao_image, directional) = match desc.resolution {
         Resolution::Full => {
-            let term = term(&mut g, "ao", "", (w, h), ao, layers, ao.blur.is_some());
+            let mut term = term(&mut g, "ao", "", (w, h), ao, layers, ao.blur.is_some());
+            term.directional = dir::term_images(&mut g.decls, desc, TermKind::Full, "", (w, h));
             g.passes.push(term_pass(
                 "ao",
                 ao,
@@ -210,10 +218,11 @@ pub fn build(desc: &PipelineDesc, layers: u32) -> FrameGraph {
                 what: "half-resolution targets".into(),
                 why: "dual resolution is off".into(),
             });
-            term.image
+            (term.image, dir::frame_images(desc, term.directional))
         }
         Resolution::Dual(d) => dual(&mut g, desc, &d, layers, normals),
     };
+    dir::left_out(desc, &mut g.left_out);
     if ao.blur.is_none() {
         g.left_out.push(LeftOut {
             what: "blur targets".into(),
@@ -252,6 +261,7 @@ pub fn build(desc: &PipelineDesc, layers: u32) -> FrameGraph {
         dual: g.dual,
         history: g.history,
         ao: ao_image,
+        directional,
     }
 }
 
@@ -288,6 +298,7 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
             g.gbuffer.push(LayerIds {
                 depth,
                 normal: Some(normal),
+                albedo: None,
             });
             g.passes.push(Pass {
                 name: "depth import",
@@ -337,7 +348,19 @@ fn input(g: &mut Builder, desc: &PipelineDesc, layers: u32, normals: bool) {
                         Lifetime::Frame,
                     )
                 });
-                g.gbuffer.push(LayerIds { depth, normal });
+                let albedo = dir::ssdo_active(desc).then(|| {
+                    g.decls.image(
+                        format!("albedo layer {k}"),
+                        image2d(crate::ao::directional::ALBEDO_FORMAT, gw, gh, LAYER_USAGE),
+                        "peel",
+                        Lifetime::Frame,
+                    )
+                });
+                g.gbuffer.push(LayerIds {
+                    depth,
+                    normal,
+                    albedo,
+                });
             }
             let coverage = (0..desc.frames_in_flight)
                 .map(|i| {
@@ -419,9 +442,14 @@ fn term_pass(name: &'static str, ao: &AoSettings, extent: (u32, u32), stage: Sta
     if ids.blur_scratch.is_some() {
         also.push(("blur", "blur.comp", extent, 2));
     }
+    let variant = match ids.directional {
+        None => crate::ao::Variant::Ao,
+        Some(TermImages { ssdo: None, .. }) => crate::ao::Variant::BentNormals,
+        Some(_) => crate::ao::Variant::Ssdo,
+    };
     Pass {
         name,
-        shaders: ao.method.shader(),
+        shaders: ao.method.variant_shader(variant).unwrap_or(ao.method.shader()),
         extent,
         repeats: 1 + ids.tiles.is_some() as u32,
         stage,
@@ -469,6 +497,7 @@ fn term(
         params,
         blur_scratch,
         tiles,
+        directional: None,
     }
 }
 
@@ -543,7 +572,13 @@ fn tiles(g: &mut Builder, label: &str, (w, h): (u32, u32), rule: TileLists, laye
     })
 }
 
-fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, normals: bool) -> ImageId {
+fn dual(
+    g: &mut Builder,
+    desc: &PipelineDesc,
+    d: &DualSettings,
+    layers: u32,
+    normals: bool,
+) -> (ImageId, FrameImages) {
     let (w, h) = (desc.width, desc.height);
     let (hw, hh) = (half_size(w), half_size(h));
     // The half-resolution layers keep half the guard band (an even count of pixels).
@@ -558,6 +593,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
                 Lifetime::Frame,
             ),
             normal: None,
+            albedo: None,
         })
         .collect();
     // Only layer 0's normal is read (by the kernels and the upsample); without normals the
@@ -587,7 +623,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
     });
     let ao = &desc.ao;
     let large_settings = d.large_settings(ao);
-    let large = term(
+    let mut large = term(
         g,
         "half ao",
         " (half resolution)",
@@ -595,6 +631,13 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
         &large_settings,
         layers,
         ao.blur.is_some(),
+    );
+    large.directional = dir::term_images(
+        &mut g.decls,
+        desc,
+        TermKind::Large,
+        " (half resolution)",
+        (hw, hh),
     );
     g.passes.push(term_pass(
         "ao (large radius, half resolution)",
@@ -605,7 +648,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
     ));
     let small_settings = d.small_settings(ao);
     let small_layers = layers.min(d.small_layers.max(1));
-    let small = term(
+    let mut small = term(
         g,
         "small-radius ao",
         " (full resolution)",
@@ -614,6 +657,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
         small_layers,
         false,
     );
+    small.directional = dir::term_images(&mut g.decls, desc, TermKind::Small, " (full resolution)", (w, h));
     g.passes.push(term_pass(
         "ao (small radius, full resolution)",
         &small_settings,
@@ -627,9 +671,13 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
         "upsample",
         Lifetime::Frame,
     );
+    let directional = dir::upsample_images(&mut g.decls, desc);
     g.passes.push(Pass {
         name: "upsample",
-        shaders: "upsample.comp",
+        shaders: match dir::active(desc) {
+            true => "upsample_directional.comp",
+            false => "upsample.comp",
+        },
         extent: (w, h),
         repeats: 1,
         stage: Stage::Ao,
@@ -641,7 +689,7 @@ fn dual(g: &mut Builder, desc: &PipelineDesc, d: &DualSettings, layers: u32, nor
         half_normal,
         out,
     });
-    out
+    (out, directional)
 }
 
 fn temporal(g: &mut Builder, w: u32, h: u32, normals: bool) {

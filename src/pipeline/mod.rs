@@ -17,10 +17,12 @@
 //! with every recorded frame, like dropping the pipeline.
 
 mod checks;
+mod directional;
 pub(crate) mod graph;
 mod record;
 mod resources;
 
+pub use directional::{Outputs, UnknownOutput};
 pub use graph::LeftOut;
 pub use resources::{BufferDecl, ImageDecl, Lifetime};
 
@@ -167,6 +169,8 @@ pub struct PipelineDesc {
     /// The G-buffer's border beyond the frame (none for an engine depth buffer, which has no
     /// pixels beyond it).
     pub guard_band: GuardBand,
+    /// Bent normals and SSDO besides k_A, and the lighting of SSDO.
+    pub outputs: Outputs,
 }
 
 /// The most frames in flight: beyond this an engine has a queue far deeper than the usual 2-3
@@ -197,6 +201,7 @@ impl PipelineDesc {
             output: OutputDesc::Own,
             frames_in_flight: 1,
             guard_band: GuardBand::Off,
+            outputs: Outputs::default(),
         }
     }
 
@@ -260,6 +265,20 @@ impl PipelineDesc {
         if let InputDesc::Peel { peel, .. } = &self.input {
             let (w, h) = self.gbuffer_size();
             crate::peel::validate(peel, w, h)?;
+        }
+        if directional::ssdo_active(self) {
+            match self.input {
+                InputDesc::Peel { layout, .. } if layout.albedo.is_some() => {}
+                _ => {
+                    return bad(
+                        "SSDO reads every layer's albedo, which only a peel of vertices with albedo writes"
+                            .into(),
+                    )
+                }
+            }
+            if let Err(field) = self.outputs.lighting.validate() {
+                return bad(format!("lighting: {} is unusable", field.name()));
+            }
         }
         Ok(())
     }
@@ -546,6 +565,24 @@ impl AoPipeline {
         self.resources.image(record::final_ao(&self.graph, &self.state))
     }
 
+    /// The view-space bent normals of the last recorded frame (RGBA16F: xyz the unit vector,
+    /// w the length of the mean unoccluded direction; sky 0), where [`Outputs`] asks for them
+    /// and the method gives them.
+    pub fn bent_normal_image(&self) -> Option<&Image> {
+        self.graph.directional.bent.map(|id| self.resources.image(id))
+    }
+
+    /// The SSDO radiance `L_ssdo` of the last recorded frame (RGBA16F, rgb linear; sky 0).
+    pub fn ssdo_image(&self) -> Option<&Image> {
+        self.graph.directional.ssdo.map(|id| self.resources.image(id))
+    }
+
+    /// Layer 0's unshadowed direct light of the last recorded frame (RGBA16F; sky 0), written
+    /// with SSDO.
+    pub fn direct_light_image(&self) -> Option<&Image> {
+        self.graph.directional.direct.map(|id| self.resources.image(id))
+    }
+
     /// The AO of the last recorded frame before the temporal filter (the same image as
     /// [`AoPipeline::ao_image`] without one).
     pub fn unfiltered_ao_image(&self) -> &Image {
@@ -733,11 +770,22 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
         }
         _ => {}
     }
+    let ssdo = directional::ssdo_active(desc);
+    if ssdo {
+        if let Some(peeler) = passes.peeler.as_mut() {
+            peeler.prepare_albedo(gpu)?;
+        }
+    }
+    let variant = match (directional::active(desc), ssdo) {
+        (false, _) => crate::ao::Variant::Ao,
+        (true, false) => crate::ao::Variant::BentNormals,
+        (true, true) => crate::ao::Variant::Ssdo,
+    };
     // Tile lists are prepared for every layer count the frames may reach.
     let tiles = |ao: &AoSettings, w: u32, h: u32| ao.tiles.used(w, h, desc.max_layers());
     passes
         .ao
-        .prepare(gpu, &desc.ao, tiles(&desc.ao, desc.width, desc.height))?;
+        .prepare_variant(gpu, &desc.ao, tiles(&desc.ao, desc.width, desc.height), variant)?;
     if let Resolution::Dual(d) = &desc.resolution {
         let (hw, hh) = (
             crate::dual::half_size(desc.width),
@@ -745,14 +793,18 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
         );
         passes
             .ao
-            .prepare(gpu, &d.large_settings(&desc.ao), tiles(&desc.ao, hw, hh))?;
-        passes.ao.prepare(
+            .prepare_variant(gpu, &d.large_settings(&desc.ao), tiles(&desc.ao, hw, hh), variant)?;
+        passes.ao.prepare_variant(
             gpu,
             &d.small_settings(&desc.ao),
             tiles(&desc.ao, desc.width, desc.height),
+            variant,
         )?;
         if passes.dual.is_none() {
             passes.dual = Some(DualPass::new(gpu)?);
+        }
+        if let (true, Some(dual)) = (directional::active(desc), passes.dual.as_mut()) {
+            dual.prepare_directional(gpu)?;
         }
     }
     if desc.temporal.is_some() && passes.temporal.is_none() {

@@ -6,7 +6,9 @@ use super::{
     FrameInputs, FrameState, InputDesc, Passes, PipelineDesc, PipelineError, RecordedFrame, Resolution,
     Source, Timing,
 };
-use crate::ao::{AoSettings, TermTargets, TileTargets};
+use crate::ao::directional::{layer_slots, DirectionalPush};
+use crate::ao::{AoSettings, DirectionalTargets, SsdoTargets, TermTargets, TileTargets};
+use crate::dual::DirectionalUpsample;
 use crate::peel::{next_layer_count, read_counts, GBufferView, LayerRef, MAX_LAYERS};
 use crate::temporal::{accumulating_settings, HistorySlot};
 use crate::vk::{Access, Gpu, Recorder, Use};
@@ -23,6 +25,7 @@ fn layer_view<'a>(res: &'a Resources, ids: &LayerIds) -> LayerRef<'a> {
     LayerRef {
         depth: res.image(ids.depth),
         normal: ids.normal.map(|n| res.image(n)),
+        albedo: ids.albedo.map(|a| res.image(a)),
     }
 }
 
@@ -41,7 +44,12 @@ pub(super) fn gbuffer_view<'a>(
     }
 }
 
-fn term_targets<'a>(res: &'a Resources, ids: &TermIds) -> TermTargets<'a> {
+/// A term's targets; `directional` its bent normals and SSDO targets where it computes them.
+fn term_targets<'a>(
+    res: &'a Resources,
+    ids: &TermIds,
+    directional: Option<DirectionalTargets<'a>>,
+) -> TermTargets<'a> {
     TermTargets {
         image: res.image(ids.image),
         params: res.buffer(ids.params),
@@ -52,7 +60,64 @@ fn term_targets<'a>(res: &'a Resources, ids: &TermIds) -> TermTargets<'a> {
             single_params: res.buffer(t.single_params),
             grid: t.grid,
         }),
+        directional,
     }
+}
+
+/// The directional targets of a term of `kind`: its own images, and for SSDO every layer's
+/// normal and albedo at full resolution (the half-resolution term reads them at twice its
+/// texel coordinates).
+fn directional_targets<'a>(
+    desc: &PipelineDesc,
+    res: &'a Resources,
+    ids: &TermIds,
+    kind: TermKind,
+    full: &GBufferView<'a>,
+    camera: &crate::camera::Camera,
+) -> Result<Option<DirectionalTargets<'a>>, PipelineError> {
+    let Some(images) = ids.directional else {
+        return Ok(None);
+    };
+    let mut push = DirectionalPush::new(camera, &desc.outputs.lighting);
+    let compose = kind == TermKind::Full;
+    push.flags = [
+        desc.outputs.bent_normals as i32,
+        compose as i32,
+        0,
+        if kind == TermKind::Large { 2 } else { 1 },
+    ];
+    push.surface_size_px = [full.width as i32, full.height as i32];
+    let ssdo = match images.ssdo {
+        None => None,
+        Some((ssdo, aux)) => {
+            let missing = || PipelineError::InvalidInput("SSDO needs every layer's normal and albedo".into());
+            let normals: Option<Vec<_>> = full.layers.iter().map(|l| l.normal).collect();
+            let albedo: Option<Vec<_>> = full.layers.iter().map(|l| l.albedo).collect();
+            let (normals, albedo) = (normals.ok_or_else(missing)?, albedo.ok_or_else(missing)?);
+            match (layer_slots(&normals), layer_slots(&albedo)) {
+                (Some(normals), Some(albedo)) => Some(SsdoTargets {
+                    ssdo: res.image(ssdo),
+                    aux: res.image(aux),
+                    direct0: albedo[0],
+                    normals,
+                    albedo,
+                }),
+                // No layer: the kernel clears its outputs without binding anything.
+                _ => Some(SsdoTargets {
+                    ssdo: res.image(ssdo),
+                    aux: res.image(aux),
+                    direct0: res.image(ssdo),
+                    normals: Vec::new(),
+                    albedo: Vec::new(),
+                }),
+            }
+        }
+    };
+    Ok(Some(DirectionalTargets {
+        bent: res.image(images.bent),
+        ssdo,
+        push,
+    }))
 }
 
 /// Reads the coverage of the slot this frame reuses (written `frames_in_flight` frames ago)
@@ -168,6 +233,7 @@ pub(super) fn record_frame(
             geometry,
             &peel_camera(desc, frame.camera),
             peel,
+            graph.gbuffer.iter().any(|l| l.albedo.is_some()),
             res.image(ids.zbuffer),
         )?;
     }
@@ -294,6 +360,7 @@ fn record_pass(
                 geometry,
                 &peel_camera(desc, frame.camera),
                 peel,
+                graph.gbuffer.iter().any(|l| l.albedo.is_some()),
                 res.image(ids.zbuffer),
             )?;
             let index = (state.frames % desc.frames_in_flight as u64) as usize;
@@ -322,7 +389,8 @@ fn record_pass(
             dual.record_downsample(rec, full, &half, res.image(ids.half_normal))?;
         }
         PassKind::Term(term, ids) => {
-            let targets = term_targets(res, ids);
+            let directional = directional_targets(desc, res, ids, *term, full, frame.camera)?;
+            let targets = term_targets(res, ids, directional);
             match (term, &desc.resolution) {
                 (TermKind::Full, _) => {
                     passes
@@ -383,6 +451,7 @@ fn record_pass(
                 return Ok(());
             };
             let (large, small) = dual_terms(graph).ok_or_else(|| missing("the dual terms"))?;
+            let directional = upsample_directional(desc, res, graph, &large, &small, first, frame.camera);
             dual.record_upsample(
                 rec,
                 *first,
@@ -392,6 +461,7 @@ fn record_pass(
                 res.image(small.image),
                 out,
                 d,
+                directional.as_ref(),
             )?;
         }
         PassKind::Temporal => {
@@ -457,6 +527,7 @@ fn half_view<'a>(
             .map(|(k, l)| LayerRef {
                 depth: res.image(l.depth),
                 normal: (k == 0 && normals && with_normal).then(|| res.image(ids.half_normal)),
+                albedo: None,
             })
             .collect(),
     }
@@ -476,4 +547,53 @@ fn dual_terms(graph: &FrameGraph) -> Option<(TermIds, TermIds)> {
         })
     };
     Some((find(TermKind::Large)?, find(TermKind::Small)?))
+}
+
+/// What the directional upsample of dual resolution reads and writes, where the frame
+/// computes bent normals or SSDO (placeholders stand in for what it does not write or read).
+fn upsample_directional<'a>(
+    desc: &PipelineDesc,
+    res: &'a Resources,
+    graph: &FrameGraph,
+    large: &TermIds,
+    small: &TermIds,
+    first: &LayerRef<'a>,
+    camera: &crate::camera::Camera,
+) -> Option<DirectionalUpsample<'a>> {
+    let (l, s) = (large.directional?, small.directional?);
+    let out = &graph.directional;
+    let any = res.image(l.bent);
+    let image = |id: Option<ImageId>| id.map(|i| res.image(i)).unwrap_or(any);
+    let (half_sky, half_bounce) = l
+        .ssdo
+        .map(|(a, b)| (res.image(a), res.image(b)))
+        .unwrap_or((any, any));
+    let (small_sky, small_bounce) = s
+        .ssdo
+        .map(|(a, b)| (res.image(a), res.image(b)))
+        .unwrap_or((any, any));
+    let albedo = first.albedo.unwrap_or(any);
+    let push = DirectionalPush::new(camera, &desc.outputs.lighting);
+    let params = crate::ao::AoParams::for_frame(camera, desc.width, desc.height, 1, &desc.ao);
+    let [px, py] = params.half_extent_per_depth;
+    let [cx, cy] = params.half_extent_const;
+    Some(DirectionalUpsample {
+        half_bent: res.image(l.bent),
+        small_bent: res.image(s.bent),
+        half_sky,
+        half_bounce,
+        small_sky,
+        small_bounce,
+        albedo,
+        direct0: albedo,
+        out_bent: image(out.bent),
+        out_ssdo: image(out.ssdo),
+        out_direct: image(out.direct),
+        write_bent: out.bent.is_some(),
+        write_ssdo: out.ssdo.is_some(),
+        direct_from_image: false,
+        projection: [px, py, cx, cy],
+        sun_view: push.sun_view,
+        sun_irradiance: push.sun_irradiance,
+    })
 }

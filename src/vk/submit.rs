@@ -148,6 +148,22 @@ impl Gpu {
             .collect())
     }
 
+    /// Reads an R16G16B16A16_SFLOAT layer (the bent-normal and SSDO images) as f32 RGBA.
+    pub fn read_image_rgba16f(&self, image: &Image, layer: u32) -> VkResult<Vec<[f32; 4]>> {
+        if image.format != vk::Format::R16G16B16A16_SFLOAT {
+            return Err(VkError::InvalidArgument(format!(
+                "{:?} is not R16G16B16A16_SFLOAT",
+                image.format
+            )));
+        }
+        let bytes = self.read_image_layer(image, layer)?;
+        let half = |c: &[u8]| crate::peel::half_to_f32(u16::from_le_bytes([c[0], c[1]]));
+        Ok(bytes
+            .chunks_exact(8)
+            .map(|t| [half(&t[0..2]), half(&t[2..4]), half(&t[4..6]), half(&t[6..8])])
+            .collect())
+    }
+
     /// Creates an R32_SFLOAT image holding `values` (row 0 first), with `usage` plus
     /// TRANSFER_DST.
     pub fn upload_image_f32(

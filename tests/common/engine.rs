@@ -16,6 +16,7 @@ pub const ENGINE_LAYOUT: VertexLayout = VertexLayout {
     stride_bytes: 32,
     position_offset_bytes: 8,
     normal: Some((vk::Format::R32G32B32_SFLOAT, 20)),
+    albedo: None,
 };
 
 pub struct Engine {

@@ -29,6 +29,7 @@ pub fn layers_desc(view: &GBufferView<'_>, ao: &AoSettings) -> PipelineDesc {
         frames_in_flight: 1,
         // The caller's layers are the frame's size: no border beyond it.
         guard_band: GuardBand::Off,
+        outputs: Default::default(),
     }
 }
 

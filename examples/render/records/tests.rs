@@ -62,6 +62,7 @@ fn metrics(
         measured: m,
         reference,
         frames,
+        directional: None,
     };
     serde_json::to_value(MetricsFile::new(&run)).unwrap()
 }
