@@ -20,6 +20,7 @@ fn entries() -> Vec<BlockEntry> {
         crate::ao::params::BLOCKS,
         crate::ao::blur::BLOCKS,
         crate::ao::tile_classify::BLOCKS,
+        crate::ao::directional::BLOCKS,
         crate::dual::BLOCKS,
         crate::temporal::BLOCKS,
         crate::engine::depth_import::BLOCKS,

@@ -32,6 +32,9 @@ occlusion k_A (1 = fully visible) from it, and writes into the output directory 
 (32-bit float, one channel), ao.png, depth_layer{k}.exr/.png for every layer used,
 normal_layer0.png (methods that use normals), plan.json and metrics.json; with --reference
 also reference.exr and error.png (red: too dark, blue: too bright, saturated at 0.25).
+--outputs bent-normals,ssdo adds bent_normal.exr, ssdo.exr and direct.exr (RGB float; with
+--reference also bent_normal_reference.exr, ssdo_reference.exr, ssdo_baseline.exr and the
+errors under error.bent_normal and error.ssdo in metrics.json).
 Peel and AO are each timed as the median GPU time of 20 frames after 3 warm-up frames;
 with --frames N > 1 every frame is timed once and frames.csv lists them. metrics.json
 records the flags under \"config\": --config metrics.json runs the same configuration again.";
@@ -77,8 +80,8 @@ pub enum PathKind {
 #[command(name = "render", version, about = ABOUT, long_about = LONG_ABOUT)]
 #[command(after_help = "Exit status: 0 success, 1 failure while rendering, 2 bad command line.")]
 pub struct Flags {
-    /// A built-in scene (cornell halo nested thin stairs spheres plane grazing) or a .gltf/.glb
-    /// file
+    /// A built-in scene (cornell halo nested thin stairs spheres plane grazing), a corpus scene
+    /// (NAME or NAME/CAMERA, e.g. interior-s3/detail) or a .gltf/.glb file
     #[arg(long, value_name = "NAME|PATH", default_value = "cornell", value_parser = clap::builder::NonEmptyStringValueParser::new(), help_heading = "Scene and image")]
     pub scene: String,
     /// Image width in pixels

@@ -6,6 +6,7 @@ use crate::error::RenderError;
 use glam::Vec3;
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::scene::builtin::{builtin, BUILTIN_NAMES};
+use layered_ao::scene::corpus;
 use layered_ao::scene::{gltf_io, ClipPlanes, FlatMesh, Scene};
 use std::path::Path;
 
@@ -82,9 +83,35 @@ pub fn ao_radius(setup: &Setup, flag: Option<f32>) -> Result<(f32, RadiusSource)
     Ok((radius, source))
 }
 
+/// A corpus scene named `NAME` (its first camera) or `NAME/CAMERA`; `None` when `NAME` is no
+/// corpus scene.
+fn corpus_scene(arg: &str) -> Result<Option<(corpus::CorpusScene, Camera)>, RenderError> {
+    let (name, camera_name) = match arg.split_once('/') {
+        Some((n, c)) => (n, Some(c)),
+        None => (arg, None),
+    };
+    let Some(scene) = corpus::by_name(name) else {
+        return Ok(None);
+    };
+    let camera = match camera_name {
+        None => scene.cameras.first(),
+        Some(c) => scene.cameras.iter().find(|k| k.name == c),
+    };
+    let Some(camera) = camera.map(|c| c.camera) else {
+        let names: Vec<_> = scene.cameras.iter().map(|c| c.name).collect();
+        return Err(RenderError::usage(
+            "--scene",
+            format!("{arg:?}: {name} has the cameras {}", names.join(", ")),
+        ));
+    };
+    Ok(Some((scene, camera)))
+}
+
 pub fn load(scene_arg: &str, camera_args: &CameraArgs, aspect: f32) -> Result<Setup, RenderError> {
     let (scene_name, scene, default_camera, scene_radius) = if let Some(b) = builtin(scene_arg) {
         (b.name.to_string(), b.scene, Some(b.camera), Some(b.radius))
+    } else if let Some((c, camera)) = corpus_scene(scene_arg)? {
+        (scene_arg.to_string(), c.scene, Some(camera), Some(c.radius_world))
     } else {
         let path = Path::new(scene_arg);
         let is_gltf = path

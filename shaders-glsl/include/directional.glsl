@@ -69,10 +69,23 @@ vec2 slice_direction_integral(float theta, vec2 cos_sin_gamma) {
     return theta < 0.0 ? -f : f;
 }
 
-// The bent normal from the sum B of w cos over the unoccluded directions (any positive scale)
-// and the scale that makes it Integral v_R w cos dw / pi: b = normalize(B), or n where nothing
-// is unoccluded.
-vec4 bent_normal_value(vec3 bent_sum, float to_unit, vec3 n) {
+// x turned by the rotation that takes the unit vector `from` onto the unit vector `to`
+// (Rodrigues, with a = from x to: x + a x x + a x (a x x) / (1 + from . to)).
+vec3 rotate_onto(vec3 x, vec3 from, vec3 to) {
+    vec3 a = cross(from, to);
+    float c = dot(from, to);
+    return c > -0.999 ? x + cross(a, x) + cross(a, cross(a, x)) / (1.0 + c) : x;
+}
+
+// The bent normal from the sum B of w cos over the unoccluded directions (any positive scale),
+// the same sum B_open over every direction the pixel's slices or rays cover, and the scale
+// that makes B Integral v_R w cos dw / pi: b = normalize(R B), or n where nothing is
+// unoccluded. A few slices or rays cover the hemisphere unevenly, so B_open leans off n by
+// up to several degrees; R, the rotation taking B_open onto n, takes that lean out of B
+// (exact on an open surface at any sample count, as the k_A ratio is).
+vec4 bent_normal_value(vec3 bent_sum, vec3 open_sum, float to_unit, vec3 n) {
+    float open_len = length(open_sum);
+    if (open_len > 1e-6 && !isnan(open_len) && !isinf(open_len)) bent_sum = rotate_onto(bent_sum, open_sum / open_len, n);
     float len = length(bent_sum);
     bool usable = len > 1e-6 && !isnan(len) && !isinf(len);
     vec3 b = usable ? bent_sum / len : n;

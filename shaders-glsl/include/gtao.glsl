@@ -196,6 +196,7 @@ void main() {
 #ifdef AO_BENT_NORMALS
     // Integral v_R w cos dw over the slices, each weighted as its k_A share is.
     vec3 bent_sum = vec3(0.0);
+    vec3 bent_open = vec3(0.0);
 #endif
 #ifdef AO_SSDO
     // The sky gradient's integrand max(0, w . up) cos over the unoccluded and over all
@@ -351,6 +352,10 @@ void main() {
         }
         visible_sum += n_len * visible;
         open_sum += n_len * (cos_sin_gamma.x + gamma * cos_sin_gamma.y);
+#ifdef AO_BENT_NORMALS
+        vec2 open_direction = slice_direction_integral(sector_origin + PI, cos_sin_gamma) - slice_direction_integral(sector_origin, cos_sin_gamma);
+        bent_open += n_len * (open_direction.x * v + open_direction.y * e);
+#endif
 #ifdef AO_SSDO
         gradient_open += n_len * slice_sky_integral(sector_origin, sector_origin + PI, up_ve, cos_sin_gamma);
         bounce_sum += n_len * bounce;
@@ -360,7 +365,7 @@ void main() {
 #ifdef AO_BENT_NORMALS
     // The same ratio as k_A: open_sum estimates the hemisphere's Integral cos dw / pi.
     float to_unit = open_sum > 1e-6 ? 1.0 / open_sum : 0.0;
-    vec4 bent = bent_normal_value(bent_sum, to_unit, n);
+    vec4 bent = bent_normal_value(bent_sum, bent_open, to_unit, n);
 #ifdef AO_SSDO
     float k = open_sum > 1e-6 ? clamp(visible_sum / open_sum, 0.0, 1.0) : 1.0;
     store_directional(p, bent, sky_irradiance(k, gradient_visible, gradient_open, n), PI * bounce_sum * to_unit, n);

@@ -220,6 +220,7 @@ void main() {
     // which weighs k_A alone: the directional outputs follow the bitmask, the reference's hard
     // cut at R).
     vec3 bent_sum = vec3(0.0);
+    vec3 bent_open = vec3(0.0);
     float free_sum = 0.0;
 #endif
 #ifdef AO_SSDO
@@ -358,6 +359,8 @@ void main() {
         bounce_sum += n_len * open_measure / float(SECTORS) * bounce_sectors;
 #endif
         free_sum += n_len * open_measure * float(SECTORS - bitCount(marked)) / float(SECTORS);
+        vec2 open_direction = slice_direction_integral(delta_max_rad, cos_sin_gamma) - slice_direction_integral(0.0, cos_sin_gamma);
+        bent_open += n_len * (open_direction.x * v + open_direction.y * e);
         int at = 0;
         while (at < SECTORS && open_measure > 0.0) {
             int run_start = findLSB(~marked & (~0u << uint(at)));
@@ -378,7 +381,7 @@ void main() {
     store_ao(p, hemisphere > 1e-6 ? 1.0 - occlusion / hemisphere : 1.0);
 #ifdef AO_BENT_NORMALS
     float to_unit = hemisphere > 1e-6 ? 1.0 / hemisphere : 0.0;
-    vec4 bent = bent_normal_value(bent_sum, to_unit, n);
+    vec4 bent = bent_normal_value(bent_sum, bent_open, to_unit, n);
 #ifdef AO_SSDO
     float k = hemisphere > 1e-6 ? clamp(free_sum / hemisphere, 0.0, 1.0) : 1.0;
     store_directional(p, bent, sky_irradiance(k, gradient_visible, gradient_open, n), PI * bounce_sum * to_unit, n);

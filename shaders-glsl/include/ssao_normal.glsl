@@ -104,6 +104,7 @@ void main() {
     // Over the unblocked rays: their directions, and the sky gradient's max(0, w . up) over the
     // unblocked and over all rays; the blocked rays' blockers' direct light.
     vec3 bent_sum = vec3(0.0);
+    vec3 bent_open = vec3(0.0);
 #endif
 #ifdef AO_SSDO
     float gradient_visible = 0.0;
@@ -175,6 +176,7 @@ void main() {
         } while (++j < steps);
 #ifdef AO_BENT_NORMALS
         bent_sum += ray_blocked ? vec3(0.0) : dir;
+        bent_open += dir;
 #endif
 #ifdef AO_SSDO
         float gradient = max(dot(dir, directional.up_view.xyz), 0.0);
@@ -197,7 +199,7 @@ void main() {
     } while (++i < dirs);
     store_ao(p, 1.0 - float(blocked) / float(dirs));
 #ifdef AO_BENT_NORMALS
-    vec4 bent = bent_normal_value(bent_sum, 1.0 / float(dirs), n);
+    vec4 bent = bent_normal_value(bent_sum, bent_open, 1.0 / float(dirs), n);
 #ifdef AO_SSDO
     float k = 1.0 - float(blocked) / float(dirs);
     store_directional(p, bent, sky_irradiance(k, gradient_visible, gradient_open, n),
