@@ -1,5 +1,5 @@
 // Ground-truth-based AO (Jimenez et al. 2016) with a visibility bitmask per slice (Therrien et
-// al. 2023), estimating the reference's k_A (DESIGN.md §2).
+// al. 2023), estimating the reference's cosine-weighted k_A.
 //
 // Slices: `directions` screen directions over the half circle (rotated by per-pixel noise),
 // each marched both ways. A slice is the plane through the receiver P that holds the view

@@ -9,8 +9,8 @@
 // the tangent plane lies at the tangent angle t. The horizon occludes the directions between t
 // and its elevation h.
 //
-// The quantity is the reference's cosine-weighted k_A (DESIGN.md section 2), not the uniformly
-// weighted k_U of the seed slides' (sin h - sin t) form: each half slice's directions are
+// The quantity is the reference's cosine-weighted k_A, not the uniformly
+// weighted k_U of the classic (sin h - sin t) form: each half slice's directions are
 // measured with the cosine-weighted slice integral of gtao.comp (cosine_measure below), and a
 // direction counts with its projected normal's length, so that without falloff the estimate
 // is GTAO's. Measured at the benchmark size (160x120, high, reference 1024 rays), both forms
