@@ -2,7 +2,8 @@
 // (vertex normals), peel_face_normal.vert (a mesh without normals: the fragment stage falls
 // back to the face normal) and peel_depth_only.vert (no normal output at all); with
 // PEEL_POSITION_ONLY (fragments_count.vert) only the position, for a fragment stage that reads
-// nothing but its pixel.
+// nothing but its pixel; with PEEL_ALBEDO (peel_albedo.vert, peel_face_normal_albedo.vert) also
+// the vertex albedo, the attribute after the position and the normal (PEEL_ALBEDO_LOCATION).
 #ifndef LAYERED_AO_PEEL_VERTEX_GLSL
 #define LAYERED_AO_PEEL_VERTEX_GLSL
 #include "peel_params.glsl"
@@ -11,6 +12,9 @@ layout(location = 0) in vec3 in_position_model;
 #if !defined(PEEL_DEPTH_ONLY) && !defined(PEEL_FACE_NORMAL)
 layout(location = 1) in vec3 in_normal_model;
 #endif
+#ifdef PEEL_ALBEDO
+layout(location = PEEL_ALBEDO_LOCATION) in vec3 in_albedo;
+#endif
 
 #ifndef PEEL_POSITION_ONLY
 layout(location = 0) out vec3 view_position;
@@ -18,11 +22,17 @@ layout(location = 0) out vec3 view_position;
 #ifndef PEEL_DEPTH_ONLY
 layout(location = 1) out vec3 view_normal;
 #endif
+#ifdef PEEL_ALBEDO
+layout(location = 2) out vec3 vertex_albedo;
+#endif
 
 void main() {
     vec4 v = params.view_from_model * vec4(in_position_model, 1.0);
 #ifndef PEEL_POSITION_ONLY
     view_position = v.xyz;
+#endif
+#ifdef PEEL_ALBEDO
+    vertex_albedo = in_albedo;
 #endif
 #if defined(PEEL_FACE_NORMAL)
     // Zero reaches the fragment stage as exactly zero, which selects its face-normal fallback.

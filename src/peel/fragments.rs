@@ -240,7 +240,7 @@ impl FragmentPeeler {
                     vertex_shader,
                     fragment_shader,
                     vertex_stride_bytes: layout.stride_bytes,
-                    vertex_attributes: layout.attributes(normals),
+                    vertex_attributes: layout.attributes(normals, false),
                     color_formats: Vec::new(),
                     depth_format: vk::Format::UNDEFINED,
                     depth_compare: vk::CompareOp::ALWAYS,

@@ -126,6 +126,10 @@ pub fn choose(
     if requested == LayerGenerator::Peel {
         return FrameGenerator::peel(requested, false, "the setting is peel".into());
     }
+    if super::directional::ssdo_active(desc) {
+        let why = "SSDO reads each layer's albedo, which only the peel writes".into();
+        return FrameGenerator::peel(requested, false, why);
+    }
     if state.force_peel {
         let why = "the frame is recorded again by peeling: its fragments overflowed the store".into();
         return FrameGenerator::peel(requested, true, why);

@@ -63,6 +63,7 @@ fn metrics(
         measured: m,
         reference,
         frames,
+        directional: None,
     };
     serde_json::to_value(MetricsFile::new(&run)).unwrap()
 }
