@@ -133,8 +133,13 @@ bool is_entry_layer(int k, float stored) {
 // identical output. Wrapping a loop in `if (ao.layer_count > 1)` measured no faster; with one
 // layer the remaining step still costs (removing it: AO over floor 1.3-2.0 -> 0.4-1.1 at K =
 // 1), which only a shader specialised on the layer count could save.
-bool solid_entry(ivec2 q, float s0, float d, out float entry) {
+//
+// `closed_exit` is the view depth of the deepest peeled exit in front of d whose interval does
+// not hold d (-1 if there is none): where d is free, the nearest matter in front of it at q
+// ends there, which a kernel can compare with the receiver's depth.
+bool solid_entry(ivec2 q, float s0, float d, out float entry, out float closed_exit) {
     entry = 0.0;
+    closed_exit = -1.0;
     bool inside = false;
     // Layer k - 1's stored depth; the walk goes on while it is present and not behind d.
     float s = s0;
@@ -148,12 +153,18 @@ bool solid_entry(ivec2 q, float s0, float d, out float entry) {
             bool peeled_exit = !is_empty_depth(next) && !is_front_facing(next);
             float exit_depth = peeled_exit ? linear_depth(next) : z + ao.thickness_world;
             inside = inside || d <= exit_depth;
+            closed_exit = peeled_exit && d > exit_depth ? exit_depth : closed_exit;
         }
         s = next;
         walking = walking && !is_empty_depth(s) && linear_depth(s) <= d;
         ++k;
     } while (walking && k <= ao.layer_count);
     return inside;
+}
+
+bool solid_entry(ivec2 q, float s0, float d, out float entry) {
+    float closed_exit;
+    return solid_entry(q, s0, d, entry, closed_exit);
 }
 
 bool inside_solid(ivec2 q, float s0, float d) {
