@@ -16,7 +16,7 @@
 // - Occupancy is the multi-layer rule (include/ao_common.glsl; solid_entry applies it in the
 //   same walk that finds the entry depth): with one layer and infinite thickness this is the
 //   classic "sample behind the depth buffer" test; with layers, free space behind an object's
-//   exit does not occlude.
+//   exit does not occlude where the receiver can see it (sample_occlusion).
 // - The occlusion of a sample inside solid matter is a function of its depth delta, the view
 //   depth by which it lies behind the surface where that solid begins at its pixel:
 //     delta <= eps           -> 0  (not behind it: in front, or within f32 rounding; plus the
@@ -100,35 +100,54 @@ struct ReceiverPlane {
 // floor stands out by far more).
 const float OWN_PLANE_TOLERANCE = 1e-3;
 
+// The range check and bias shared by every depth test: the occlusion of a point that lies
+// `delta` behind the entry of the solid holding it, ignoring deltas up to `eps`.
+float range_occlusion(float delta, float eps, float radius) {
+    return delta <= eps ? 0.0 : 1.0 - smoothstep(2.0 * radius, 4.0 * radius, delta);
+}
+
+// A point's depth as judged at the centre of its pixel q. The point is looked up at the centre
+// of the pixel it projects into, up to half a pixel from where it really is. On a sloped surface
+// that shift alone changes the depth comparison by half a pixel's worth of slope, which is
+// enough to put both points of a pair that lie close to the receiver's own surface inside it (a
+// flat wall would darken). So where the stored depth at that pixel is the receiver's own plane,
+// the point's depth is moved by the plane's depth difference between its exact position and the
+// pixel centre: judged against its own plane the test is then exact, and every other surface is
+// judged as stored. `at_sample` is the plane's depth at the point's exact position.
+float depth_at_centre(float ds, ivec2 q, vec2 f, float first, float d, ReceiverPlane plane,
+                      out float at_sample) {
+    float at_centre = from_affine(plane.affine_depth + dot(plane.gradient, vec2(q) + 0.5 - plane.centre_px));
+    at_sample = from_affine(plane.affine_depth + dot(plane.gradient, f - plane.centre_px));
+    float stored = is_empty_depth(first) ? 1.0 / 0.0 : linear_depth(first);
+    bool own_plane = abs(stored - at_centre) <= OWN_PLANE_TOLERANCE * d && !isinf(at_sample);
+    return own_plane ? ds + (stored - at_sample) : ds;
+}
+
 // Occlusion of one sample point s (view space), projecting to fractional pixel f, for a
-// receiver at view depth d.
+// receiver at view depth d; `below` says whether s lies behind the receiver's plane.
 //
-// The sample is looked up at the centre of the pixel it projects into, up to half a pixel from
-// where it really is. On a sloped surface that shift alone changes the depth comparison by
-// half a pixel's worth of slope, which is enough to put both points of a pair that lie close
-// to the receiver's own surface inside it (a flat wall would darken). So where the stored depth
-// at that pixel is the receiver's own plane, the sample's depth is moved by the plane's depth
-// difference between the sample's exact position and the pixel centre: judged against its own
-// plane the test is then exact, and every other surface is judged as stored.
-float sample_occlusion(vec3 s, vec2 f, float d, float radius, ReceiverPlane plane) {
+// The layers' free space counts only where the receiver could see it: where they call s free
+// and the single-layer rule (everything behind layer 0 is solid) does not, the single-layer
+// answer stands when s lies below the receiver's plane (it balances its partner, and free space
+// behind a receiver thinner than R is below its horizon anyway), or when the matter in front of
+// s ends behind the receiver's depth (the segment from the receiver to s crosses it there).
+float sample_occlusion(vec3 s, vec2 f, float d, float radius, ReceiverPlane plane, out bool below) {
+    below = false;
     float ds = -s.z;
     // Behind the camera (perspective): in front of every surface, never occluded.
     if (ds <= 0.0) return 0.0;
     ivec2 q = ivec2(floor(f));
-    float at_centre = from_affine(plane.affine_depth + dot(plane.gradient, vec2(q) + 0.5 - plane.centre_px));
-    float at_sample = from_affine(plane.affine_depth + dot(plane.gradient, f - plane.centre_px));
     float first = stored_depth(0, q);
-    float stored = is_empty_depth(first) ? 1.0 / 0.0 : linear_depth(first);
-    if (abs(stored - at_centre) <= OWN_PLANE_TOLERANCE * d && !isinf(at_sample)) {
-        ds += stored - at_sample;
-    }
-    float entry;
-    if (!solid_entry(q, first, ds, entry)) return 0.0;
-    float delta = ds - entry;
+    float at_sample;
+    ds = depth_at_centre(ds, q, f, first, d, plane, at_sample);
+    below = !isinf(at_sample) && -s.z > at_sample;
     // f32 rounding of the depths (a few ulps; 1e-5 relative is ample) and the configured bias.
     float eps = 1e-5 * ds + max(ao.bias, 0.0) * radius;
-    if (delta <= eps) return 0.0;
-    return 1.0 - smoothstep(2.0 * radius, 4.0 * radius, delta);
+    float entry, closed_exit;
+    if (solid_entry(q, first, ds, entry, closed_exit)) return range_occlusion(ds - entry, eps, radius);
+    bool hidden = below || closed_exit > d;
+    bool behind_first = !is_empty_depth(first) && linear_depth(first) <= ds;
+    return hidden && behind_first ? range_occlusion(ds - linear_depth(first), eps, radius) : 0.0;
 }
 
 // Whether a view-space point s, projecting to fractional pixel f, lies inside the image (points
@@ -211,8 +230,9 @@ void main() {
         vec2 ahead_px = project_px(ahead);
         vec2 behind_px = project_px(behind);
         if (!on_screen(ahead, ahead_px) || !on_screen(behind, behind_px)) continue;
-        float pair_occlusion = sample_occlusion(ahead, ahead_px, depth, radius, plane)
-            + sample_occlusion(behind, behind_px, depth, radius, plane);
+        bool ahead_below, behind_below;
+        float pair_occlusion = sample_occlusion(ahead, ahead_px, depth, radius, plane, ahead_below)
+            + sample_occlusion(behind, behind_px, depth, radius, plane, behind_below);
         visible += clamp(2.0 - pair_occlusion, 0.0, 1.0);
         ++used;
     } while (++i < pairs);
