@@ -16,7 +16,7 @@
 // - Occupancy is the multi-layer rule (include/ao_common.glsl; solid_entry applies it in the
 //   same walk that finds the entry depth): with one layer and infinite thickness this is the
 //   classic "sample behind the depth buffer" test; with layers, free space behind an object's
-//   exit does not occlude where the receiver can see it (sample_occlusion).
+//   exit does not occlude where the receiver can see it (sample_occlusion, midpoint_occlusion).
 // - The occlusion of a sample inside solid matter is a function of its depth delta, the view
 //   depth by which it lies behind the surface where that solid begins at its pixel:
 //     delta <= eps           -> 0  (not behind it: in front, or within f32 rounding; plus the
@@ -150,6 +150,35 @@ float sample_occlusion(vec3 s, vec2 f, float d, float radius, ReceiverPlane plan
     return hidden && behind_first ? range_occlusion(ds - linear_depth(first), eps, radius) : 0.0;
 }
 
+// Occlusion of the midpoint m of the segment from the receiver to a sample above its plane:
+// when matter holds m, the sample is hidden from the receiver however free its own point is
+// (occupancy alone counts a thin occluder by its volume, not by its shadow). Only the first
+// interval at m's pixel is read (layers 0 and 1, fixed bindings: no layer walk). m counts only
+// deeper inside than the receiver's plane's depth change over two pixels: the lookup at the
+// pixel centre, on a surface that may curve away from that plane, cannot tell nearer points.
+float midpoint_occlusion(vec3 m, float d, float radius, ReceiverPlane plane) {
+    float ds = -m.z;
+    if (ds <= 0.0) return 0.0;
+    vec2 f = project_px(m);
+    ivec2 q = ivec2(floor(f));
+    float first = stored_depth(0, q);
+    if (is_empty_depth(first)) return 0.0;
+    float at_sample;
+    ds = depth_at_centre(ds, q, f, first, d, plane, at_sample);
+    float entry = linear_depth(first);
+    if (ds < entry) return 0.0;
+    // Layer 1's binding holds layer 0 when there is one layer (a single-layer tile's deeper
+    // layers are known empty).
+    float next = ao.layer_count > 1 ? stored_depth(1, q) : 1.0 / 0.0;
+    bool peeled_exit = !is_empty_depth(next) && !is_front_facing(next);
+    float exit_depth = peeled_exit ? linear_depth(next) : entry + ao.thickness_world;
+    if (ds > exit_depth) return 0.0;
+    // d(depth) / d(affine depth) is depth^2 in perspective, 1 in orthographic.
+    float two_px = isinf(at_sample) ? 0.0
+                 : 2.0 * (orthographic() ? 1.0 : at_sample * at_sample) * (abs(plane.gradient.x) + abs(plane.gradient.y));
+    return range_occlusion(ds - entry, 1e-5 * ds + max(ao.bias, 0.0) * radius + two_px, radius);
+}
+
 // Whether a view-space point s, projecting to fractional pixel f, lies inside the image (points
 // behind a perspective camera count as on screen: sample_occlusion treats them as unoccluded,
 // which they are). The caller projects once for this test and the lookup.
@@ -195,6 +224,10 @@ void main() {
     vec3 axis = vec3(sin_theta * cos(phi_axis), sin_theta * sin(phi_axis), cos_theta);
     float stratum_offset = hash_unit(3u * tile + 2u);
 
+    // The midpoint test needs matter of known thickness: with one layer "behind layer 0" is the
+    // camera's shadow, not matter. "K > 1" is the peel's: a single-layer tile of a deeper peel
+    // (deeper_layers_empty) must read like the whole-image kernel (src/ao/tile_classify.rs).
+    bool visibility = ao.layer_count > 1 || ao.deeper_layers_empty != 0;
     // ceil(directions / 2) pairs: an odd count is rounded up so that every sample has its
     // antithetic partner.
     int pairs = max((ao.directions + 1) / 2, 1);
@@ -231,8 +264,17 @@ void main() {
         vec2 behind_px = project_px(behind);
         if (!on_screen(ahead, ahead_px) || !on_screen(behind, behind_px)) continue;
         bool ahead_below, behind_below;
-        float pair_occlusion = sample_occlusion(ahead, ahead_px, depth, radius, plane, ahead_below)
-            + sample_occlusion(behind, behind_px, depth, radius, plane, behind_below);
+        float occlusion_ahead = sample_occlusion(ahead, ahead_px, depth, radius, plane, ahead_below);
+        float occlusion_behind = sample_occlusion(behind, behind_px, depth, radius, plane, behind_below);
+        if (visibility) {
+            // One midpoint per pair, for its point above the receiver's plane.
+            bool test_ahead = !ahead_below;
+            vec3 midpoint = position + 0.5 * (test_ahead ? offset : -offset);
+            float hidden = midpoint_occlusion(midpoint, depth, radius, plane);
+            occlusion_ahead = test_ahead ? max(occlusion_ahead, hidden) : occlusion_ahead;
+            occlusion_behind = test_ahead ? occlusion_behind : max(occlusion_behind, hidden);
+        }
+        float pair_occlusion = occlusion_ahead + occlusion_behind;
         visible += clamp(2.0 - pair_occlusion, 0.0, 1.0);
         ++used;
     } while (++i < pairs);
