@@ -7,6 +7,13 @@
 //! falling to 0 at 4R). k_A = mean over pairs of clamp(2 - occluded points of the pair, 0, 1),
 //! which is exactly 1 on a plane. No normals are read; `steps` is unused (one point per
 //! sample); `bias` is a depth tolerance as a fraction of R.
+//!
+//! The layers' free space counts only where the receiver can see it: a point below the
+//! receiver's plane (fitted from the depth), or behind matter that ends behind the receiver's
+//! depth, keeps the single-layer answer, and with K > 1 a point whose segment from the receiver
+//! has its midpoint inside matter is occluded. Without these, K = 4 was less accurate than
+//! K = 1 on 9 of the 44 tuning and built-in cameras (320x240, preset high: corridor-narrow-s2
+//! along RMSE 0.157 against 0.138), with them on 1 (0.135), for 10-25% more AO time on lavapipe.
 
 use super::{MethodDefaults, Preset};
 
@@ -16,9 +23,10 @@ pub const USES_NORMALS: bool = false;
 /// Points per pixel per preset (each tests every layer at its pixel): 8, 16, 32, 64.
 ///
 /// The seed's 16 is `medium`. Measured RMSE against the reference (96 x 72, four layers, no
-/// blur), low / medium / high / ultra: `cornell` 0.142 / 0.121 / 0.113 / 0.111, `spheres`
-/// 0.094 / 0.088 / 0.082 / 0.082. Past 32 points the estimator's own bias (the volume fraction
-/// of a ball is not the visibility of rays) dominates, and more samples mostly buy smoothness.
+/// blur, 512 rays), low / medium / high / ultra: `cornell` 0.143 / 0.114 / 0.102 / 0.096,
+/// `spheres` 0.089 / 0.081 / 0.074 / 0.073. Past 32 points the estimator's own bias (the volume
+/// fraction of a ball is not the visibility of rays) dominates, and more samples mostly buy
+/// smoothness.
 pub fn defaults(preset: Preset) -> MethodDefaults {
     let samples = match preset {
         Preset::Low => 8,
