@@ -1,5 +1,5 @@
 #version 460
-// Crytek-style SSAO (Mittring 2007, the seed slides): no normals. `directions` points in a sphere
+// Crytek-style SSAO (Mittring 2007): no normals. `directions` points in a sphere
 // of radius R around the receiver's view position are tested against the depth layers; twice
 // the unoccluded fraction, clamped to 1, is k_A, because on a flat surface half of any sphere
 // around the point lies inside the surface.
@@ -33,7 +33,7 @@
 //   preset high: RMSE 0.136 against 0.128). The smooth fall-off avoids a visible contour
 //   where a depth crosses 4R.
 // - k_A per pair is clamp(2 - occlusion(s) - occlusion(-s), 0, 1), the mean over pairs the
-//   result: on a plane that is 1, and it is the seed's clamp(2 x unoccluded fraction) applied
+//   result: on a plane that is 1, and it is the classic clamp(2 x unoccluded fraction) applied
 //   per pair instead of over the whole sphere. The whole-sphere clamp lets a convex edge within
 //   R (free space on both sides of a pair) cancel a crease's occlusion (measured: a box face
 //   stayed at 1 next to the floor it stands on; cornell, one layer, 96 x 72, preset high:

@@ -76,7 +76,7 @@ float stored_depth(int k, ivec2 q) {
 }
 
 // View-space position of the point at view depth d on the primary ray through `pixel`
-// (fractional pixel coordinates; pixel centres at +0.5), DESIGN.md §3.
+// (fractional pixel coordinates; pixel centres at +0.5, row 0 at the top of the image).
 vec3 view_position(vec2 pixel, float d) {
     vec2 uv = pixel * ao.inv_size_px;
     vec2 ndc = vec2(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);

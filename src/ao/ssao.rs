@@ -1,4 +1,4 @@
-//! `ssao` (shaders-glsl/ssao.comp): Crytek-style sphere sampling as the seed describes it.
+//! `ssao` (shaders-glsl/ssao.comp): Crytek-style sphere sampling (Mittring 2007).
 //!
 //! `directions` points in the ball of radius R around the receiver (uniform in its volume),
 //! as `ceil(directions / 2)` antithetic pairs (s, -s), rotated by a tiled 4 x 4 random
@@ -22,7 +22,7 @@ pub const USES_NORMALS: bool = false;
 
 /// Points per pixel per preset (each tests every layer at its pixel): 8, 16, 32, 64.
 ///
-/// The seed's 16 is `medium`. Measured RMSE against the reference (96 x 72, four layers, no
+/// The classic 16 is `medium`. Measured RMSE against the reference (96 x 72, four layers, no
 /// blur, 512 rays), low / medium / high / ultra: `cornell` 0.143 / 0.114 / 0.102 / 0.096,
 /// `spheres` 0.089 / 0.081 / 0.074 / 0.073. Past 32 points the estimator's own bias (the volume
 /// fraction of a ball is not the visibility of rays) dominates, and more samples mostly buy
