@@ -1,7 +1,7 @@
 //! layered-ao: screen-space ambient occlusion from depth-peeled multi-layer G-buffers.
 //!
-//! See the README for the two commands that run the benchmark and the tests, and DESIGN.md
-//! (in the project's shared folder) for the definitions and conventions everything follows.
+//! See the README for the two commands that run the benchmark and the tests, and for the
+//! definitions and conventions everything follows.
 
 pub mod ao;
 pub mod camera;
@@ -9,8 +9,11 @@ pub mod dual;
 pub mod engine;
 #[cfg(feature = "images")]
 pub mod image_io;
-pub mod json;
+pub mod lighting;
+/// Limits and sizes the host code and the shaders share (build.rs hands them to GLSL).
+pub mod limits;
 pub mod peel;
+pub mod pipeline;
 pub mod plan;
 #[cfg(feature = "reference")]
 pub mod raycast;
@@ -23,7 +26,8 @@ pub mod temporal;
 pub mod timing;
 pub mod vk;
 
-/// The SPIR-V of every shader in `shaders-glsl/`, compiled by build.rs.
+/// The SPIR-V of every shader in `shaders-glsl/`: the committed `shaders-spirv/`, or with the
+/// feature `compile-shaders` a fresh compile that build.rs checks against it.
 pub mod shaders {
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));
 
@@ -32,3 +36,6 @@ pub mod shaders {
         ALL.iter().find(|(n, _)| *n == name).map(|(_, words)| *words)
     }
 }
+
+#[cfg(test)]
+mod block_tests;

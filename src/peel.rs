@@ -15,10 +15,10 @@ use crate::camera::{Camera, DepthMode, Projection};
 use crate::scene::FlatMesh;
 use crate::vk::ash::vk;
 use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Draw, DrawItem, Gpu, GpuTimer, GraphicsDesc,
-    GraphicsPipeline, Image, ImageDesc, MemoryLocation, Recorder, Use, VkError,
+    Access, Bound, Buffer, ComputePipeline, Draw, DrawItem, Gpu, GpuTimer, GraphicsDesc, GraphicsPipeline,
+    Image, ImageDesc, MemoryLocation, Recorder, Use, VkError,
 };
-use glam::{DMat4, Mat4, Vec3};
+use glam::{DMat4, Vec3};
 use std::fmt;
 
 mod geometry;
@@ -27,7 +27,7 @@ mod record;
 pub use geometry::{
     InputError, MeshDraw, PeelGeometry, Placement, VertexLayout, NORMAL_FORMATS, POSITION_FORMATS,
 };
-pub use record::{PeelTargets, RecordedPeel};
+pub use record::next_layer_count;
 
 /// Sentinel view depth of an empty texel: +infinity sorts behind every surface, so it never
 /// occludes and never needs a special case in a depth comparison.
@@ -40,9 +40,8 @@ pub const EMPTY_DEPTH: f32 = f32::INFINITY;
 /// their depth would count as one layer here and two there.
 pub const RELATIVE_EPSILON: f32 = 1e-4;
 
-/// Upper bound on the layers one peel may produce; beyond this the cost of a peel pass per
-/// layer outweighs any AO benefit, and kernels bind at most this many layers.
-pub const MAX_LAYERS: u32 = 8;
+/// Upper bound on the layers one peel may produce (kernels bind at most this many layers).
+pub use crate::limits::MAX_LAYERS;
 
 /// Formats of one layer: 4 bytes of signed linear depth + 4 bytes of octahedral normal.
 pub const DEPTH_FORMAT: vk::Format = vk::Format::R32_SFLOAT;
@@ -52,6 +51,7 @@ pub const ZBUFFER_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
 /// What to peel.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PeelSettings {
     /// At most this many layers, 1..=MAX_LAYERS.
     pub max_layers: u32,
@@ -75,6 +75,7 @@ impl Default for PeelSettings {
 }
 
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum PeelError {
     Vk(VkError),
     InvalidSettings(String),
@@ -152,7 +153,7 @@ impl GpuMesh {
                 "vertex {i} has a non-finite position"
             )));
         }
-        if mesh.indices.len() % 3 != 0 {
+        if !mesh.indices.len().is_multiple_of(3) {
             return Err(PeelError::InvalidMesh(format!(
                 "{} indices is not a triangle list",
                 mesh.indices.len()
@@ -227,64 +228,40 @@ impl GpuMesh {
     }
 }
 
-/// Host mirror of the GLSL `PeelParams` push-constant block (include/peel_params.glsl).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PeelParams {
-    pub view_from_model: Mat4,
-    pub clip_scale: [f32; 4],
-    pub clip_w: [f32; 2],
-    pub relative_epsilon: f32,
-    pub min_separation_world: f32,
-    pub has_previous: i32,
-    /// 1 where `view_from_model` is not a similarity and normals need its inverse transpose.
-    pub normal_cofactor: i32,
+crate::vk::gpu_block! {
+    /// Host mirror of the GLSL `PeelParams` push-constant block (include/peel_params.glsl).
+    pub struct PeelParams {
+        pub view_from_model: [[f32; 4]; 4],
+        pub clip_scale: [f32; 4],
+        pub clip_w: [f32; 2],
+        pub relative_epsilon: f32,
+        pub min_separation_world: f32,
+        pub has_previous: i32,
+        /// 1 where `view_from_model` is not a similarity and normals need its inverse transpose.
+        pub normal_cofactor: i32,
+        /// Up to the block's 16-byte alignment.
+        pub _pad: [i32; 2],
+    }
 }
 
 impl PeelParams {
-    /// Byte offset of each member in std430/push-constant layout, in declaration order; the
-    /// layout test compares these against the SPIR-V of `peel.vert`.
-    pub const OFFSETS: [(&'static str, u32); 7] = [
-        ("view_from_model", 0),
-        ("clip_scale", 64),
-        ("clip_w", 80),
-        ("relative_epsilon", 88),
-        ("min_separation_world", 92),
-        ("has_previous", 96),
-        ("normal_cofactor", 100),
-    ];
-    /// Size rounded up to 16 bytes, the block's alignment; within the 128 bytes of push
-    /// constants every Vulkan device offers.
-    pub const SIZE_BYTES: u32 = 112;
+    /// Within the 128 bytes of push constants every Vulkan device offers.
+    pub const SIZE_BYTES: u32 = std::mem::size_of::<PeelParams>() as u32;
 
     /// The block for a world-space mesh; per-draw placements replace `view_from_model` and
     /// `normal_cofactor` (`PeelGeometry::push_constants`).
     fn new(camera: &Camera, aspect: f32, settings: &PeelSettings, has_previous: bool) -> Self {
         let m = camera.clip_from_view(aspect);
         Self {
-            view_from_model: camera.view_from_world,
+            view_from_model: camera.view_from_world.to_cols_array_2d(),
             clip_scale: [m.x_axis.x, m.y_axis.y, m.z_axis.z, m.w_axis.z],
             clip_w: [m.z_axis.w, m.w_axis.w],
             relative_epsilon: RELATIVE_EPSILON,
             min_separation_world: settings.min_separation,
             has_previous: has_previous as i32,
             normal_cofactor: 0,
+            _pad: [0; 2],
         }
-    }
-
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut b = Vec::with_capacity(Self::SIZE_BYTES as usize);
-        for c in self.view_from_model.to_cols_array() {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-        for c in self.clip_scale.iter().chain(&self.clip_w) {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-        b.extend_from_slice(&self.relative_epsilon.to_le_bytes());
-        b.extend_from_slice(&self.min_separation_world.to_le_bytes());
-        b.extend_from_slice(&self.has_previous.to_le_bytes());
-        b.extend_from_slice(&self.normal_cofactor.to_le_bytes());
-        b.resize(Self::SIZE_BYTES as usize, 0);
-        b
     }
 }
 
@@ -293,6 +270,50 @@ pub struct Layer {
     pub depth: Image,
     /// `None` when the peel was asked for no normals.
     pub normal: Option<Image>,
+}
+
+/// One layer by reference: what every pass after the peel reads.
+#[derive(Clone, Copy)]
+pub struct LayerRef<'a> {
+    pub depth: &'a Image,
+    pub normal: Option<&'a Image>,
+}
+
+impl Layer {
+    pub fn as_ref(&self) -> LayerRef<'_> {
+        LayerRef {
+            depth: &self.depth,
+            normal: self.normal.as_ref(),
+        }
+    }
+}
+
+/// A G-buffer's layers by reference, front to back (layer 0 is the visible surface): the
+/// crate's own layers of a frame, or a caller's.
+#[derive(Clone)]
+pub struct GBufferView<'a> {
+    /// Size of the layers in texels: the image and its guard band on every side.
+    pub width: u32,
+    pub height: u32,
+    /// Texels beyond the image on each side (0: the layers are the image).
+    pub guard_px: u32,
+    pub layers: Vec<LayerRef<'a>>,
+}
+
+impl GBufferView<'_> {
+    /// The image's size in pixels: the layers without their guard band.
+    pub fn image_size(&self) -> (u32, u32) {
+        (
+            self.width.saturating_sub(2 * self.guard_px),
+            self.height.saturating_sub(2 * self.guard_px),
+        )
+    }
+
+    /// Whether layer 0 carries normals (an empty G-buffer counts as having them: nothing reads
+    /// them).
+    pub fn has_normals(&self) -> bool {
+        self.layers.first().is_none_or(|l| l.normal.is_some())
+    }
 }
 
 /// The result of a peel: the layers that have coverage, and what it cost.
@@ -318,6 +339,16 @@ pub struct LayerData {
 }
 
 impl LayeredGBuffer {
+    /// The layers by reference, for the passes that read them.
+    pub fn view(&self) -> GBufferView<'_> {
+        GBufferView {
+            width: self.width,
+            height: self.height,
+            guard_px: 0,
+            layers: self.layers.iter().map(Layer::as_ref).collect(),
+        }
+    }
+
     pub fn layers_used(&self) -> u32 {
         self.layers.len() as u32
     }
@@ -330,13 +361,21 @@ impl LayeredGBuffer {
             .sum()
     }
 
+    /// Layer `k` read back to the host.
+    pub fn read_layer(&self, gpu: &Gpu, k: u32) -> Result<LayerData, PeelError> {
+        self.view().read_layer(gpu, k)
+    }
+}
+
+impl GBufferView<'_> {
+    /// Layer `k` read back to the host.
     pub fn read_layer(&self, gpu: &Gpu, k: u32) -> Result<LayerData, PeelError> {
         let layer = self
             .layers
             .get(k as usize)
             .ok_or_else(|| PeelError::InvalidSettings(format!("layer {k} of {}", self.layers.len())))?;
-        let stored = gpu.read_image_f32(&layer.depth, 0)?;
-        let normal = match &layer.normal {
+        let stored = gpu.read_image_f32(layer.depth, 0)?;
+        let normal = match layer.normal {
             Some(img) => {
                 let bytes = gpu.read_image_layer(img, 0)?;
                 bytes
@@ -372,15 +411,15 @@ pub struct DepthPeeler {
     layout: VertexLayout,
     with_normals: [GraphicsPipeline; 2],
     depth_only: [GraphicsPipeline; 2],
-    count: ComputePipeline,
+    count: ComputePipeline<CountPush>,
 }
 
-/// Push constants of `peel_count.comp`: size in pixels and the coverage slot.
-fn count_push(width: u32, height: u32, layer: u32) -> Vec<u8> {
-    [width as i32, height as i32, layer as i32]
-        .iter()
-        .flat_map(|v| v.to_le_bytes())
-        .collect()
+crate::vk::gpu_block! {
+    /// Push constants of `peel_count.comp`: size in pixels and the coverage slot.
+    struct CountPush {
+        size_px: [i32; 2],
+        layer: i32,
+    }
 }
 
 /// What every layer of one peel shares.
@@ -389,7 +428,7 @@ pub(crate) struct PeelPass<'a> {
     z_clear: f32,
     geometry: &'a PeelGeometry<'a>,
     /// Per draw: the push constants of the first layer and of every later one.
-    pushes: Vec<[Vec<u8>; 2]>,
+    pushes: Vec<[PeelParams; 2]>,
     zbuffer: &'a Image,
     width: u32,
     height: u32,
@@ -414,7 +453,7 @@ impl DepthPeeler {
                 (true, true) => "peel.vert",
                 (true, false) => "peel_face_normal.vert",
             };
-            GraphicsPipeline::new(
+            GraphicsPipeline::new::<PeelParams>(
                 gpu,
                 &GraphicsDesc {
                     vertex_shader,
@@ -428,8 +467,6 @@ impl DepthPeeler {
                     color_formats: colors,
                     depth_format: ZBUFFER_FORMAT,
                     depth_compare: compare,
-                    bindings: vec![BindingKind::SampledImage],
-                    push_constant_bytes: PeelParams::SIZE_BYTES,
                 },
             )
         };
@@ -443,12 +480,7 @@ impl DepthPeeler {
                 make(false, vk::CompareOp::LESS)?,
                 make(false, vk::CompareOp::GREATER)?,
             ],
-            count: ComputePipeline::new(
-                gpu,
-                "peel_count.comp",
-                &[BindingKind::SampledImage, BindingKind::StorageBuffer],
-                12,
-            )?,
+            count: ComputePipeline::new(gpu, "peel_count.comp")?,
         })
     }
 
@@ -496,11 +528,7 @@ impl DepthPeeler {
             pipeline,
             z_clear,
             geometry,
-            pushes: first
-                .iter()
-                .zip(&later)
-                .map(|(a, b)| [a.to_bytes(), b.to_bytes()])
-                .collect(),
+            pushes: first.iter().zip(&later).map(|(a, b)| [*a, *b]).collect(),
             zbuffer,
             width,
             height,
@@ -516,15 +544,15 @@ impl DepthPeeler {
         pass: &PeelPass<'_>,
         k: u32,
         previous: &Image,
-        layer: &Layer,
+        layer: LayerRef<'_>,
         (coverage, slot): (&Buffer, u32),
     ) -> Result<(), PeelError> {
         let set = pass.pipeline.descriptor_set(&[Bound::SampledImage(previous)])?;
         let count_set = self
             .count
-            .descriptor_set(&[Bound::SampledImage(&layer.depth), Bound::StorageBuffer(coverage)])?;
-        let mut colors = vec![(&layer.depth, [EMPTY_DEPTH; 4])];
-        if let Some(n) = &layer.normal {
+            .descriptor_set(&[Bound::SampledImage(layer.depth), Bound::StorageBuffer(coverage)])?;
+        let mut colors = vec![(layer.depth, [EMPTY_DEPTH; 4])];
+        if let Some(n) = layer.normal {
             colors.push((n, [0.0; 4]));
         }
         let later = (k > 0) as usize;
@@ -534,13 +562,12 @@ impl DepthPeeler {
             .iter()
             .zip(&pass.pushes)
             .map(|(d, push)| DrawItem {
-                push: &push[later],
+                push: bytemuck::bytes_of(&push[later]),
                 first_index: d.first_index,
                 index_count: d.index_count,
                 vertex_offset: d.vertex_offset,
             })
             .collect();
-        rec.declare(&[Use::Image(previous, Access::FRAGMENT_SAMPLED_READ)]);
         rec.draw_indexed(&Draw {
             pipeline: pass.pipeline,
             set: &set,
@@ -551,17 +578,11 @@ impl DepthPeeler {
             index_type: pass.geometry.index_type,
             items: &items,
         })?;
-        rec.declare(&[
-            Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ),
-            Use::Buffer(coverage, Access::COMPUTE_STORAGE_READ_WRITE),
-        ]);
-        let groups = [pass.width.div_ceil(8), pass.height.div_ceil(8), 1];
-        rec.dispatch(
-            &self.count,
-            &count_set,
-            &count_push(pass.width, pass.height, slot),
-            groups,
-        )?;
+        let push = CountPush {
+            size_px: [pass.width as i32, pass.height as i32],
+            layer: slot as i32,
+        };
+        rec.dispatch(&self.count, &count_set, &push, [pass.width, pass.height])?;
         Ok(())
     }
 
@@ -636,25 +657,17 @@ impl DepthPeeler {
             };
             let previous = layers.last().map_or(&placeholder, |l| &l.depth);
             timer.reset();
-            let mut refused = None;
-            gpu.submit_once(|rec| {
+            gpu.submit_with(|rec| {
                 if k == 0 {
                     rec.clear_color(&placeholder, [0.0; 4]);
                 }
                 rec.fill_buffer(&counter, 0);
                 rec.begin_region(&timer, "peel")?;
-                match self.record_layer(rec, &pass, k, previous, &layer, (&counter, 0)) {
-                    Err(PeelError::Vk(e)) => return Err(e),
-                    Err(other) => refused = Some(other),
-                    Ok(()) => {}
-                }
+                self.record_layer(rec, &pass, k, previous, layer.as_ref(), (&counter, 0))?;
                 rec.end_region(&timer, "peel")?;
                 rec.declare(&[Use::Buffer(&counter, Access::HOST_READ)]);
-                Ok(())
+                Ok::<(), PeelError>(())
             })?;
-            if let Some(e) = refused {
-                return Err(e);
-            }
             gbuffer_ms += timer.read()?.first().map_or(0.0, |t| t.ms);
             let covered = read_counts(&counter, 1)?[0];
             coverage_px.push(covered);
@@ -751,7 +764,7 @@ pub fn max_size_px(gpu: &Gpu) -> (u32, u32) {
     )
 }
 
-fn validate(settings: &PeelSettings, width: u32, height: u32) -> Result<(), PeelError> {
+pub(crate) fn validate(settings: &PeelSettings, width: u32, height: u32) -> Result<(), PeelError> {
     if !(1..=MAX_LAYERS).contains(&settings.max_layers) {
         return Err(PeelError::InvalidSettings(format!(
             "max_layers {} outside 1..={MAX_LAYERS}",
@@ -794,74 +807,25 @@ fn oct_decode(x: f32, y: f32) -> Vec3 {
     n.normalize_or_zero()
 }
 
+/// The blocks' places in their shaders, for the crate's block test.
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::vk::push_constant_members;
-
-    #[test]
-    fn peel_params_match_the_glsl_block() {
-        for shader in [
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[
+    crate::vk::BlockEntry::push::<PeelParams>(
+        "PeelParams",
+        &[
             "peel.vert",
             "peel_face_normal.vert",
             "peel_depth_only.vert",
             "peel.frag",
             "peel_depth_only.frag",
-        ] {
-            let words = crate::shaders::by_name(shader).expect("compiled");
-            let members = push_constant_members(words).expect("a push-constant block");
-            let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
-            // The optimiser drops members a stage does not read; what remains must sit where
-            // the host writes it.
-            for m in &members {
-                let host = PeelParams::OFFSETS.iter().find(|(n, _)| *n == m.name);
-                match host {
-                    Some((_, off)) => assert_eq!(*off, m.offset_bytes, "{shader}: {}", m.name),
-                    None => assert!(
-                        m.name.is_empty(),
-                        "{shader}: member {} unknown to the host",
-                        m.name
-                    ),
-                }
-            }
-            if members.iter().all(|m| m.name.is_empty()) {
-                let host: Vec<u32> = PeelParams::OFFSETS.iter().map(|(_, o)| *o).collect();
-                assert_eq!(offsets, host[..offsets.len()], "{shader}");
-            }
-        }
-        assert_eq!(
-            PeelParams::new(&test_camera(), 1.0, &PeelSettings::default(), true)
-                .to_bytes()
-                .len(),
-            112
-        );
-    }
+        ],
+    ),
+    crate::vk::BlockEntry::push::<CountPush>("CountPush", &["peel_count.comp"]),
+];
 
-    #[test]
-    fn peel_count_params_match_the_glsl_block() {
-        let words = crate::shaders::by_name("peel_count.comp").expect("compiled");
-        let members = push_constant_members(words).expect("a push-constant block");
-        // size_px at 0, layer at 8, as `count_push` writes them (names may be stripped).
-        let offsets: Vec<u32> = members.iter().map(|m| m.offset_bytes).collect();
-        assert_eq!(offsets, [0, 8]);
-        for (m, name) in members.iter().zip(["size_px", "layer"]) {
-            assert!(m.name.is_empty() || m.name == name, "{}", m.name);
-        }
-        assert_eq!(count_push(3, 4, 5).len(), 12);
-    }
-
-    fn test_camera() -> Camera {
-        Camera::look_at(
-            Vec3::new(0.0, 0.0, 3.0),
-            Vec3::ZERO,
-            Vec3::Y,
-            Projection::Orthographic {
-                height: 2.0,
-                near: 0.1,
-                far: 10.0,
-            },
-        )
-    }
+#[cfg(test)]
+mod tests {
+    use super::*;
 
     #[test]
     fn oct_decode_inverts_the_glsl_encoding() {

@@ -15,15 +15,12 @@
 //! says so (`deeper_layers_empty`), so the kernels treat a missing exit as an open surface as
 //! they do after reading the empty layer. The output is the same, bit for bit (tests/plan.rs).
 
-use super::{AoError, AoParams};
-use crate::peel::{LayeredGBuffer, MAX_LAYERS};
+use super::AoError;
 use crate::vk::ash::vk;
-use crate::vk::{
-    Access, BindingKind, Bound, Buffer, ComputePipeline, Gpu, Image, MemoryLocation, Recorder, Use,
-};
+use crate::vk::{Bound, Buffer, ComputePipeline, Gpu, Image, Recorder};
 
-/// Tile edge in pixels: the kernels' workgroup is 8x8, one workgroup per tile.
-pub const TILE_PX: u32 = 8;
+/// Tile edge in pixels: one kernel workgroup per tile.
+pub use crate::limits::TILE_PX;
 /// The dispatch buffer: the single-layer list's command at byte 0, the multi-layer list's at
 /// byte 16 (commands are 12 bytes; 16 keeps each on its own 16-byte boundary).
 pub const DISPATCH_OFFSETS_BYTES: [u64; 2] = [0, 16];
@@ -31,10 +28,20 @@ pub const DISPATCH_BUFFER_BYTES: u64 = 32;
 /// Words per tile in the tile buffer: its classification, its slot in the single-layer list and
 /// its slot in the multi-layer list (a tile lands in one list, but either may hold every tile).
 pub const WORDS_PER_TILE: u64 = 3;
-const PUSH_BYTES: u32 = 16;
+
+crate::vk::gpu_block! {
+    /// Host mirror of tile_classify.comp's push constants.
+    struct ClassifyPush {
+        tiles: [i32; 2],
+        stage: i32,
+        pad: i32,
+    }
+}
 
 /// When the AO kernels run over tile lists instead of over the whole image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum TileLists {
     /// Never: every kernel dispatch covers the whole image.
     Off,
@@ -84,86 +91,53 @@ pub fn tile_buffer_bytes(width: u32, height: u32) -> u64 {
     WORDS_PER_TILE * 4 * tx as u64 * ty as u64
 }
 
-/// The buffers of the tile lists for one image size, created once and rewritten every frame.
-pub struct TileTargets {
-    pub(crate) tiles: Buffer,
-    pub(crate) dispatch: Buffer,
-    /// The single-layer list's parameter block (the multi-layer list uses the AO targets' own).
-    pub(crate) single_params: Buffer,
-    grid: (u32, u32),
+/// Usage of the tile buffer: written by the classification, read by the kernels.
+pub const TILES_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::STORAGE_BUFFER;
+/// Usage of the dispatch buffer: reset by an update, written by the classification, read by
+/// the indirect dispatches and, in tests, read back.
+pub const DISPATCH_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
+    vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
+        | vk::BufferUsageFlags::INDIRECT_BUFFER.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_DST.as_raw()
+        | vk::BufferUsageFlags::TRANSFER_SRC.as_raw(),
+);
+
+/// The buffers of one image's tile lists, rewritten every frame: the tile buffer, the two
+/// indirect commands, and the single-layer list's parameter block (the multi-layer list uses
+/// the term's own).
+#[derive(Clone, Copy)]
+pub struct TileTargets<'a> {
+    pub tiles: &'a Buffer,
+    pub dispatch: &'a Buffer,
+    pub single_params: &'a Buffer,
+    /// The tile grid of the image.
+    pub grid: (u32, u32),
 }
 
-impl TileTargets {
-    pub fn new(gpu: &Gpu, width: u32, height: u32) -> Result<Self, AoError> {
-        let grid = tile_grid(width, height);
-        let tiles = Buffer::new(
-            gpu,
-            tile_buffer_bytes(width, height),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::GpuOnly,
-            "ao tile lists",
-        )?;
-        let dispatch = Buffer::new(
-            gpu,
-            DISPATCH_BUFFER_BYTES,
-            vk::BufferUsageFlags::STORAGE_BUFFER
-                | vk::BufferUsageFlags::INDIRECT_BUFFER
-                | vk::BufferUsageFlags::TRANSFER_DST
-                | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-            "ao tile dispatch",
-        )?;
-        let single_params = Buffer::new(
-            gpu,
-            AoParams::SIZE_BYTES as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuOnly,
-            "ao params (single-layer tiles)",
-        )?;
-        Ok(Self {
-            tiles,
-            dispatch,
-            single_params,
-            grid,
-        })
-    }
-
+impl TileTargets<'_> {
     pub fn tile_count(&self) -> u32 {
         self.grid.0 * self.grid.1
     }
+}
 
-    /// Bytes of the three buffers (what the frame plan lists).
-    pub fn bytes(&self) -> u64 {
-        self.tiles.size_bytes() + self.dispatch.size_bytes() + self.single_params.size_bytes()
-    }
-
-    /// The two indirect commands of the last frame, read back (tests: how many tiles each list
-    /// got). Each is (x, y, z) workgroups.
-    pub fn read_dispatch(&self, gpu: &Gpu) -> Result<[[u32; 3]; 2], AoError> {
-        let bytes = gpu.read_buffer(&self.dispatch)?;
-        let word = |i: usize| {
-            u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]])
-        };
-        Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
-    }
+/// The two indirect commands of the last frame in a dispatch buffer read back (tests: how
+/// many tiles each list got). Each is (x, y, z) workgroups.
+pub fn read_dispatch(gpu: &Gpu, dispatch: &Buffer) -> Result<[[u32; 3]; 2], AoError> {
+    let bytes = gpu.read_buffer(dispatch)?;
+    let word =
+        |i: usize| u32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]]);
+    Ok([[word(0), word(1), word(2)], [word(4), word(5), word(6)]])
 }
 
 /// The classification pipeline.
 pub struct TilePass {
-    pipeline: ComputePipeline,
+    pipeline: ComputePipeline<ClassifyPush>,
 }
 
 impl TilePass {
     pub fn new(gpu: &Gpu) -> Result<Self, AoError> {
-        let bindings = [
-            BindingKind::UniformBuffer,
-            BindingKind::StorageImage,
-            BindingKind::SampledImageArray(MAX_LAYERS),
-            BindingKind::StorageBuffer,
-            BindingKind::StorageBuffer,
-        ];
         Ok(Self {
-            pipeline: ComputePipeline::new(gpu, "tile_classify.comp", &bindings, PUSH_BYTES)?,
+            pipeline: ComputePipeline::new(gpu, "tile_classify.comp")?,
         })
     }
 
@@ -176,43 +150,39 @@ impl TilePass {
         rec: &mut Recorder<'_>,
         params: &Buffer,
         ao_image: &Image,
-        gbuffer: &LayeredGBuffer,
         depths: &[&Image],
-        tiles: &TileTargets,
+        tiles: &TileTargets<'_>,
     ) -> Result<(), AoError> {
         // Both lists start empty; y and z of each command are 1.
         let mut reset = Vec::with_capacity(DISPATCH_BUFFER_BYTES as usize);
         for word in [0u32, 1, 1, 0, 0, 1, 1, 0] {
             reset.extend_from_slice(&word.to_le_bytes());
         }
-        rec.update_buffer(&tiles.dispatch, &reset)?;
+        rec.update_buffer(tiles.dispatch, &reset)?;
         let set = self.pipeline.descriptor_set(&[
             Bound::UniformBuffer(params),
             Bound::StorageImage(ao_image),
             Bound::SampledImages(depths),
-            Bound::StorageBuffer(&tiles.tiles),
-            Bound::StorageBuffer(&tiles.dispatch),
+            Bound::StorageBuffer(tiles.tiles),
+            Bound::StorageBuffer(tiles.dispatch),
         ])?;
         let (tx, ty) = tiles.grid;
         for stage in 0..2i32 {
-            let mut push = Vec::with_capacity(PUSH_BYTES as usize);
-            for v in [tx as i32, ty as i32, stage, 0] {
-                push.extend_from_slice(&v.to_le_bytes());
-            }
-            rec.declare(&[Use::Buffer(params, Access::COMPUTE_UNIFORM_READ)]);
-            for layer in &gbuffer.layers {
-                rec.declare(&[Use::Image(&layer.depth, Access::COMPUTE_SAMPLED_READ)]);
-            }
-            // Stage 0 writes the sky-only tiles' AO.
-            rec.declare(&[
-                Use::Image(ao_image, Access::COMPUTE_STORAGE_WRITE),
-                Use::Buffer(&tiles.tiles, Access::COMPUTE_STORAGE_READ_WRITE),
-                Use::Buffer(&tiles.dispatch, Access::COMPUTE_STORAGE_READ_WRITE),
-            ]);
-            // Both stages: one invocation per tile.
-            let groups = [tx.div_ceil(8), ty.div_ceil(8), 1];
-            rec.dispatch(&self.pipeline, &set, &push, groups)?;
+            let push = ClassifyPush {
+                tiles: [tx as i32, ty as i32],
+                stage,
+                pad: 0,
+            };
+            // Both stages: one invocation per tile; stage 0 writes the sky-only tiles' AO.
+            rec.dispatch(&self.pipeline, &set, &push, [tx, ty])?;
         }
         Ok(())
     }
 }
+
+/// The block's place in its shader, for the crate's block test.
+#[cfg(test)]
+pub(crate) const BLOCKS: &[crate::vk::BlockEntry] = &[crate::vk::BlockEntry::push::<ClassifyPush>(
+    "ClassifyPush",
+    &["tile_classify.comp"],
+)];

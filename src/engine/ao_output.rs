@@ -7,10 +7,7 @@
 //! blending.
 
 use crate::vk::ash::vk;
-use crate::vk::{
-    format_features, Access, BindingKind, Blend, Bound, FullscreenPipeline, Gpu, Image, Recorder, Use,
-    VkError, VkResult,
-};
+use crate::vk::{format_features, Blend, Bound, FullscreenPipeline, Gpu, Image, Recorder, VkError, VkResult};
 
 /// The pass's shaders under `shaders-glsl/`.
 pub const VERTEX_SHADER: &str = "ao_output.vert";
@@ -26,6 +23,8 @@ pub const STORE_FORMATS: [vk::Format; 3] = [
 
 /// What happens to the engine's output image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputMode {
     /// The image gets k_A (in the red channel; R8_UNORM, R16_SFLOAT or R32_SFLOAT).
     Store,
@@ -49,14 +48,7 @@ impl AoOutputPass {
             OutputMode::Store => Blend::Replace,
             OutputMode::Multiply => Blend::Multiply,
         };
-        let pipeline = FullscreenPipeline::new(
-            gpu,
-            VERTEX_SHADER,
-            FRAGMENT_SHADER,
-            &[BindingKind::SampledImage],
-            format,
-            blend,
-        )?;
+        let pipeline = FullscreenPipeline::new(gpu, VERTEX_SHADER, FRAGMENT_SHADER, format, blend)?;
         Ok(Self { pipeline, mode })
     }
 
@@ -79,7 +71,6 @@ impl AoOutputPass {
             )));
         }
         let set = self.pipeline.descriptor_set(&[Bound::SampledImage(ao)])?;
-        rec.declare(&[Use::Image(ao, Access::FRAGMENT_SAMPLED_READ)]);
         rec.draw_fullscreen(&self.pipeline, &set, target)
     }
 }

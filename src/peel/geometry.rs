@@ -13,8 +13,10 @@ use std::fmt;
 
 /// Where a vertex's position (and optionally its normal) sits inside the vertex buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct VertexLayout {
     /// One of [`POSITION_FORMATS`]; the shader reads x, y, z.
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
     pub position_format: vk::Format,
     /// Bytes from one vertex to the next.
     pub stride_bytes: u32,
@@ -23,6 +25,7 @@ pub struct VertexLayout {
     /// The vertex normal's format (one of [`NORMAL_FORMATS`]) and byte offset, in model space.
     /// `None`: the peel stores each triangle's face normal, oriented by its winding (the
     /// convention of the crate's own meshes without normals and of the ray caster).
+    #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format_at"))]
     pub normal: Option<(vk::Format, u32)>,
 }
 
@@ -90,7 +93,7 @@ impl VertexLayout {
             }
             let (size, component) = format_bytes(format);
             let fits = offset as u64 + size as u64 <= self.stride_bytes as u64;
-            if !fits || offset % component != 0 || self.stride_bytes % component != 0 {
+            if !fits || offset % component != 0 || !self.stride_bytes.is_multiple_of(component) {
                 return Err(InputError::Layout(format!(
                     "{attribute} ({format:?}, {size} bytes) at offset {offset} in a \
                      {}-byte vertex: it must lie inside the vertex, offset and stride \
@@ -240,7 +243,7 @@ impl PeelGeometry<'_> {
                     Placement::ViewFromModel(m) => m,
                 };
                 PeelParams {
-                    view_from_model: view_from_model.as_mat4(),
+                    view_from_model: view_from_model.as_mat4().to_cols_array_2d(),
                     normal_cofactor: !is_similarity(&DMat3::from_mat4(view_from_model)) as i32,
                     ..*base
                 }
@@ -261,6 +264,7 @@ fn is_similarity(m: &DMat3) -> bool {
 
 /// Engine input the peel refuses, found before anything is recorded.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum InputError {
     /// A buffer lacks the usage its role needs.
     BufferUsage {
