@@ -7,7 +7,7 @@
 //! [`AoPipeline::plan_for`]: crate::pipeline::AoPipeline::plan_for
 
 use crate::pipeline::graph::FrameGraph;
-use crate::pipeline::{Lifetime, PipelineDesc};
+use crate::pipeline::{Lifetime, PipelineDesc, Resolution};
 use crate::vk::ash::vk;
 use std::fmt;
 
@@ -202,6 +202,14 @@ fn lifetime_name(l: Lifetime) -> &'static str {
     }
 }
 
+/// `full` or `dual`, and for an automatic choice what it resolved to (`auto: dual`).
+fn resolution_label(d: &crate::pipeline::PipelineDesc) -> String {
+    match d.resolution {
+        Resolution::Auto(_) => format!("auto: {}", d.resolved_resolution().name()),
+        r => r.name().to_string(),
+    }
+}
+
 impl fmt::Display for FramePlan {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let d = &self.desc;
@@ -212,7 +220,7 @@ impl fmt::Display for FramePlan {
             d.height,
             d.ao.method.name(),
             d.ao.preset.name(),
-            d.resolution.name(),
+            resolution_label(d),
             self.layers_planned,
             d.max_layers()
         )?;

@@ -13,7 +13,7 @@ use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset, TileLists};
 use layered_ao::camera::Camera;
 use layered_ao::peel::{DepthPeeler, GpuMesh, PeelSettings, VertexLayout};
 use layered_ao::pipeline::{
-    AoPipeline, FrameInputs, InputDesc, PipelineDesc, PipelineError, Resolution, Source,
+    AoPipeline, FrameInputs, InputDesc, PipelineDesc, PipelineError, Resolution, Source, DUAL_MIN_SIDE_PX,
 };
 use layered_ao::plan::FramePlan;
 use layered_ao::scene::builtin::{builtin, plane_with_floating_box, BUILTIN_NAMES};
@@ -224,6 +224,45 @@ fn dual_plans_half_resolution_targets_rounded_up_and_allocates_them() {
     );
     drop(p);
     v.finish();
+}
+
+/// Automatic resolution: full below the size at which dual stops paying, with the reason in the
+/// plan; dual from that size on, planned exactly as an explicit dual request; an explicit dual
+/// request honoured below it.
+#[test]
+fn auto_resolution_leaves_dual_out_below_its_size_and_says_why() {
+    let at = |side: u32, resolution: Resolution| {
+        let desc = PipelineDesc {
+            width: side * 4 / 3,
+            height: side,
+            ..plain_desc(AoMethod::Hbao, 4, resolution)
+        };
+        (desc, AoPipeline::plan_for(&desc).expect("plan"))
+    };
+    let has_half = |plan: &FramePlan| plan.images.iter().any(|i| i.name == "half ao");
+    let small = DUAL_MIN_SIDE_PX - 2;
+    let (desc, plan) = at(small, Resolution::auto());
+    assert_eq!(desc.resolved_resolution(), Resolution::Full);
+    assert!(!has_half(&plan), "{plan}");
+    let why = &plan
+        .left_out
+        .iter()
+        .find(|l| l.what == "half-resolution targets")
+        .expect("dual left out")
+        .why;
+    assert!(
+        why.contains("automatic") && why.contains(&format!("{DUAL_MIN_SIDE_PX} px")),
+        "{why}"
+    );
+    assert!(plan.to_string().contains("auto: full"), "{plan}");
+    let (_, plan) = at(small, Resolution::dual());
+    assert!(has_half(&plan), "an explicit dual request stays dual: {plan}");
+    let (desc, plan) = at(DUAL_MIN_SIDE_PX, Resolution::auto());
+    assert_eq!(desc.resolved_resolution(), Resolution::dual());
+    let (_, dual) = at(DUAL_MIN_SIDE_PX, Resolution::dual());
+    assert_eq!(plan.images, dual.images);
+    assert_eq!(plan.total_bytes(), dual.total_bytes());
+    assert!(plan.to_string().contains("auto: dual"), "{plan}");
 }
 
 /// The value under `key` of a JSON object.

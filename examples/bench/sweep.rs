@@ -263,6 +263,7 @@ impl Sweep<'_> {
 fn resolution_of(name: &str) -> Resolution {
     match name {
         "dual" => Resolution::dual(),
+        "auto" => Resolution::auto(),
         _ => Resolution::Full,
     }
 }

@@ -32,6 +32,8 @@ pub enum ResolutionName {
     /// Large radius on every layer at half resolution, small radius at full resolution,
     /// joined by a bilateral upsample.
     Dual,
+    /// Dual where the image is large enough for it to pay, full below (the plan says which).
+    Auto,
 }
 
 impl ResolutionName {
@@ -39,14 +41,16 @@ impl ResolutionName {
         match self {
             ResolutionName::Full => "full",
             ResolutionName::Dual => "dual",
+            ResolutionName::Auto => "auto",
         }
     }
 
-    /// The pipeline's resolution: dual with the crate's defaults.
+    /// The pipeline's resolution: dual (or auto) with the crate's defaults.
     pub fn resolution(self) -> layered_ao::pipeline::Resolution {
         match self {
             ResolutionName::Full => layered_ao::pipeline::Resolution::Full,
             ResolutionName::Dual => layered_ao::pipeline::Resolution::dual(),
+            ResolutionName::Auto => layered_ao::pipeline::Resolution::auto(),
         }
     }
 }

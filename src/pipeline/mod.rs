@@ -45,7 +45,20 @@ use std::fmt;
 pub enum Resolution {
     Full,
     Dual(DualSettings),
+    /// Dual resolution where it pays, full resolution elsewhere: dual when the image's smaller
+    /// side is at least [`DUAL_MIN_SIDE_PX`] (see [`Resolution::resolve`]). The plan shows which
+    /// one the frame runs and, for full, why dual was left out.
+    Auto(DualSettings),
 }
+
+/// The smallest image side at which [`Resolution::Auto`] picks dual resolution. Below it the
+/// half-resolution grid no longer resolves the small occluders within the radius. Measured on
+/// the corpus's tuning scenes (preset high, K = 4, 512-ray reference; dual/full RMSE, geometric
+/// mean over cameras, and the worst family): hbao 1.23 / 1.14 / 1.02 at 160x120 / 320x240 /
+/// 640x480 (worst family clutter 1.58, city 1.34, clutter 1.04), gtao 1.21 / 1.10 / 0.97,
+/// ssao-normal 1.16 / 1.06 / 0.93; 480 px is the smallest measured side where dual stays
+/// within 10% (see docs/accuracy.md).
+pub const DUAL_MIN_SIDE_PX: u32 = 480;
 
 impl Resolution {
     /// Dual resolution with the crate's defaults, whose combination rule was chosen by measured
@@ -54,16 +67,34 @@ impl Resolution {
         Resolution::Dual(DualSettings::default())
     }
 
-    /// The command-line name: `full` or `dual`.
+    /// Dual resolution with the crate's defaults where it pays ([`Resolution::Auto`]).
+    pub fn auto() -> Self {
+        Resolution::Auto(DualSettings::default())
+    }
+
+    /// The command-line name: `full`, `dual` or `auto`.
     pub fn name(&self) -> &'static str {
         match self {
             Resolution::Full => "full",
             Resolution::Dual(_) => "dual",
+            Resolution::Auto(_) => "auto",
         }
     }
 
+    /// Whether this is an explicit dual request (what `Auto` runs depends on the size: see
+    /// [`Resolution::resolve`]).
     pub fn is_dual(&self) -> bool {
         matches!(self, Resolution::Dual(_))
+    }
+
+    /// What a `width` x `height` frame runs: `Full` and `Dual` as asked (an explicit request
+    /// is honoured at any size), `Auto` as dual from [`DUAL_MIN_SIDE_PX`] up, full below.
+    pub fn resolve(&self, width: u32, height: u32) -> Resolution {
+        match *self {
+            Resolution::Auto(d) if width.min(height) >= DUAL_MIN_SIDE_PX => Resolution::Dual(d),
+            Resolution::Auto(_) => Resolution::Full,
+            other => other,
+        }
     }
 }
 
@@ -200,6 +231,11 @@ impl PipelineDesc {
         }
     }
 
+    /// The resolution the frames run: [`Resolution::resolve`] at this size.
+    pub fn resolved_resolution(&self) -> Resolution {
+        self.resolution.resolve(self.width, self.height)
+    }
+
     /// Pixels of G-buffer beyond the frame on each side.
     pub fn guard_px(&self) -> u32 {
         match self.input {
@@ -234,7 +270,7 @@ impl PipelineDesc {
             ));
         }
         self.ao.validate()?;
-        if let Resolution::Dual(d) = &self.resolution {
+        if let Resolution::Dual(d) | Resolution::Auto(d) = &self.resolution {
             d.validate()?;
             d.large_settings(&self.ao).validate()?;
             d.small_settings(&self.ao).validate()?;
@@ -738,7 +774,7 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
     passes
         .ao
         .prepare(gpu, &desc.ao, tiles(&desc.ao, desc.width, desc.height))?;
-    if let Resolution::Dual(d) = &desc.resolution {
+    if let Resolution::Dual(d) = desc.resolved_resolution() {
         let (hw, hh) = (
             crate::dual::half_size(desc.width),
             crate::dual::half_size(desc.height),

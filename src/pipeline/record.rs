@@ -323,7 +323,7 @@ fn record_pass(
         }
         PassKind::Term(term, ids) => {
             let targets = term_targets(res, ids);
-            match (term, &desc.resolution) {
+            match (term, &desc.resolved_resolution()) {
                 (TermKind::Full, _) => {
                     passes
                         .ao
@@ -365,7 +365,7 @@ fn record_pass(
         PassKind::Upsample => {
             let (dual, Resolution::Dual(d)) = (
                 passes.dual.as_ref().ok_or_else(|| missing("dual resolution"))?,
-                &desc.resolution,
+                &desc.resolved_resolution(),
             ) else {
                 return Err(missing("dual resolution"));
             };
