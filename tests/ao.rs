@@ -236,11 +236,11 @@ fn rmse_bound(scene: &str, method: AoMethod) -> f64 {
     match (scene, method) {
         // Crytek SSAO estimates the fraction of a ball inside matter, not the visibility of
         // rays: the least accurate method by construction.
-        ("spheres", AoMethod::Ssao) => 0.11,        // measured 0.0871
+        ("spheres", AoMethod::Ssao) => 0.10,        // measured 0.0810
         ("spheres", AoMethod::SsaoNormal) => 0.037, // measured 0.0304
         ("spheres", AoMethod::Hbao) => 0.044,       // measured 0.0352
         ("spheres", AoMethod::Gtao) => 0.042,       // measured 0.0331
-        ("cornell", AoMethod::Ssao) => 0.155,       // measured 0.1224
+        ("cornell", AoMethod::Ssao) => 0.15,        // measured 0.1192
         ("cornell", AoMethod::SsaoNormal) => 0.061, // measured 0.0483
         ("cornell", AoMethod::Hbao) => 0.067,       // measured 0.0532
         ("cornell", AoMethod::Gtao) => 0.065,       // measured 0.0515
