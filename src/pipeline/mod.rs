@@ -54,10 +54,12 @@ pub enum Resolution {
 /// The smallest image side at which [`Resolution::Auto`] picks dual resolution. Below it the
 /// half-resolution grid no longer resolves the small occluders within the radius. Measured on
 /// the corpus's tuning scenes (preset high, K = 4, 512-ray reference; dual/full RMSE, geometric
-/// mean over cameras, and the worst family): hbao 1.23 / 1.14 / 1.02 at 160x120 / 320x240 /
-/// 640x480 (worst family clutter 1.58, city 1.34, clutter 1.04), gtao 1.21 / 1.10 / 0.97,
-/// ssao-normal 1.16 / 1.06 / 0.93; 480 px is the smallest measured side where dual stays
-/// within 10% (see docs/accuracy.md).
+/// mean over cameras, and the worst family): hbao 1.23 / 1.14 at 160x120 / 320x240 (worst
+/// family clutter 1.58, city 1.28), 1.03 at 640x480 on the clutter, interior and terrain
+/// scenes measured before the choice (worst 1.06); gtao 1.21 / 1.10 / 0.97, ssao-normal
+/// 1.16 / 1.06 / 0.93. The tuning city scenes, measured at 640x480 after it, lose 1.29x
+/// there: a rule on the image side is too permissive for wide views of large blocks (see
+/// docs/accuracy.md).
 pub const DUAL_MIN_SIDE_PX: u32 = 480;
 
 impl Resolution {
