@@ -25,14 +25,14 @@ fn built_in() -> &'static str {
 }
 
 impl CostModel {
-    /// Measured by the main job on the 2-core dev machine under lavapipe (`bench` with its
-    /// defaults, cold cache: 8 references in 20.3 s, 256 configurations of 6 frames at 320x240
-    /// in 720 s), while other builds shared the machine (load average 17 to 21); an idle
-    /// machine is faster, and the next run in the same output directory estimates from its
-    /// predecessor's own costs.
+    /// Measured by the main job on the 2-core dev machine under lavapipe (`bash scripts/run`
+    /// with its defaults from a fresh clone, cold cache, otherwise idle: 8 references of 256
+    /// rays and 256 configurations of 6 frames at 320x240 in 2 min 20 s). A loaded machine is
+    /// slower (the same run took 12 min 22 s at load average 17 to 21), and the next run in
+    /// the same output directory estimates from its predecessor's own costs.
     pub const BUILT_IN: CostModel = CostModel {
-        s_per_ray: 1.29e-7,
-        s_per_pixel_frame: 6.1e-6,
+        s_per_ray: 2.08e-8,
+        s_per_pixel_frame: 1.16e-6,
         source: "built in",
     };
 
