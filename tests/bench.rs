@@ -81,6 +81,10 @@ fn bench_quick_produces_every_output() {
             assert!(v.is_finite() && v >= 0.0, "{name} = {v:?} in {r:?}");
         }
     }
+    // Without `--outputs` the directional columns are not there.
+    assert!(!header
+        .iter()
+        .any(|h| h.starts_with("ssdo") || h.starts_with("bent_normal")));
     assert!(column(&header, &rows, "set").iter().all(|s| *s == "builtin"));
     assert!(column(&header, &rows, "family").iter().all(|s| *s == "builtin"));
     // The automatic guard band at 48x36: a fifth of 36 px, rounded up to an even count.
@@ -228,4 +232,108 @@ fn bench_held_out_reports_per_family() {
     let img = image::open(out.join("plot_held-out.png")).expect("plot_held-out.png");
     assert_eq!((img.width(), img.height()), (1200, 800));
     assert_svg(&out.join("plot_held-out.svg"));
+}
+
+/// `--outputs ao,bent-normals,ssdo` on `cornell`, quick-sized (48x36, 64 reference rays), gtao
+/// and ssao at high, full resolution, K = 1 and 4: gtao's rows have finite bent-normal and SSDO
+/// columns and beat the AO-only baseline, ssao's are empty (it reads no normals), and the SSDO
+/// sheet exists.
+#[test]
+fn bench_reports_bent_normals_and_ssdo() {
+    let tmp = tempfile::Builder::new()
+        .prefix("layered-ao-bench-ssdo-")
+        .tempdir()
+        .expect("temporary folder");
+    let out = tmp.path().to_path_buf();
+    bench(
+        &out,
+        &[
+            "--quick",
+            "--scenes",
+            "cornell",
+            "--methods",
+            "gtao,ssao",
+            "--presets",
+            "high",
+            "--resolutions",
+            "full",
+            "--outputs",
+            "ao,bent-normals,ssdo",
+        ],
+    );
+    let (header, rows) = read_csv(&out.join("results.csv"));
+    assert_eq!(rows.len(), 2 * 2, "2 methods x 2 layer counts");
+    let num = |name: &str| -> Vec<f64> {
+        column(&header, &rows, name)
+            .iter()
+            .map(|v| v.parse().unwrap_or(f64::NAN))
+            .collect()
+    };
+    let methods = column(&header, &rows, "method");
+    let layers = num("layers_requested");
+    let (mean, p95) = (num("bent_normal_mean_deg"), num("bent_normal_p95_deg"));
+    let (rmse, psnr, baseline) = (num("ssdo_rmse"), num("ssdo_psnr"), num("ssdo_baseline_rmse"));
+    let time = num("directional_ao_ms");
+    for i in 0..rows.len() {
+        if methods[i] == "ssao" {
+            for name in [
+                "directional_ao_ms",
+                "bent_normal_mean_deg",
+                "ssdo_rmse",
+                "ssdo_baseline_rmse",
+            ] {
+                assert_eq!(column(&header, &rows, name)[i], "", "ssao has no {name}");
+            }
+            continue;
+        }
+        for (name, v) in [
+            ("directional_ao_ms", time[i]),
+            ("bent_normal_mean_deg", mean[i]),
+            ("bent_normal_p95_deg", p95[i]),
+            ("ssdo_rmse", rmse[i]),
+            ("ssdo_psnr", psnr[i]),
+            ("ssdo_baseline_rmse", baseline[i]),
+        ] {
+            assert!(v.is_finite() && v >= 0.0, "{name} = {v} in {:?}", rows[i]);
+        }
+        assert!(
+            mean[i] <= 180.0 && p95[i] <= 180.0,
+            "angles in degrees: {:?}",
+            rows[i]
+        );
+        // docs/ssdo.md: on cornell at 320x240 gtao's SSDO is 0.25x (K = 4) and 0.30x (K = 1)
+        // the baseline's RMSE, and at 64x48 it stays below 0.8x for K = 4 (tests/directional.rs).
+        // At 48x36 with 64 rays (this run) it measured 0.55x (K = 4) and 0.75x (K = 1): SSDO
+        // must beat the baseline at both, and K = 4 keep the 64x48 bound of 0.8x.
+        let bound = if layers[i] == 4.0 { 0.8 } else { 1.0 };
+        assert!(
+            rmse[i] < bound * baseline[i],
+            "gtao K = {}: SSDO RMSE {} not below {bound} x the baseline's {}",
+            layers[i],
+            rmse[i],
+            baseline[i]
+        );
+    }
+    // Three tiles (SSDO, reference, baseline) at 48x36 scaled by 6 in one row.
+    let img = image::open(out.join("ssdo_cornell.png")).expect("ssdo_cornell.png");
+    assert!(
+        img.width() >= 3 * 48 * 6 && img.height() >= 36 * 6,
+        "{}x{}",
+        img.width(),
+        img.height()
+    );
+    let json = std::fs::read_to_string(out.join("results.json")).expect("results.json");
+    let json: serde_json::Value = serde_json::from_str(&json).expect("results.json is JSON");
+    assert_eq!(json["outputs"], serde_json::json!(["ao", "bent-normals", "ssdo"]));
+    let gtao = json["rows"]
+        .as_array()
+        .expect("rows")
+        .iter()
+        .find(|r| r["method"] == "gtao")
+        .expect("a gtao row");
+    // A gtao row's fields are the CSV's columns.
+    let fields: Vec<&String> = gtao.as_object().expect("a row").keys().collect();
+    assert_eq!(fields, header.iter().collect::<Vec<_>>());
+    let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
+    assert!(md.contains("### Bent normals and SSDO") && md.contains("none (reads no normals)"));
 }

@@ -8,7 +8,7 @@ use crate::common::values::{self, GuardBandFlag, ResolutionName};
 use crate::scenes;
 use clap::{CommandFactory, Parser};
 use layered_ao::ao::{AoMethod, Preset};
-use layered_ao::pipeline::GuardBand;
+use layered_ao::pipeline::{GuardBand, Outputs};
 use layered_ao::scene::corpus::Corpus;
 use layered_ao::vk::DeviceChoice;
 use serde::{Deserialize, Serialize};
@@ -90,6 +90,16 @@ pub struct Flags {
     /// Resolutions, comma-separated
     #[arg(long, value_enum, value_delimiter = ',', default_value = "full,dual")]
     pub resolutions: Vec<ResolutionName>,
+    /// What each configuration computes besides its timing and k_A error: a comma-separated list
+    /// of ao, bent-normals, ssdo
+    ///
+    /// With bent normals or SSDO, each configuration of gtao, hbao and ssao-normal also runs one
+    /// frame of a peel pipeline with those outputs and reports their error against the
+    /// directional reference (bent-normal mean and p95 angle, SSDO RMSE and PSNR, the AO-only
+    /// baseline's RMSE) and that frame's AO time; ssao reads no normals and has neither. Each
+    /// view then also gets ssdo_<view>.png.
+    #[arg(long, value_name = "LIST", default_value = "ao", value_parser = values::outputs_list)]
+    pub outputs: String,
     /// Image width in pixels
     ///
     /// 320 x 240 by default: the half-resolution grid of dual resolution still resolves the
@@ -174,6 +184,8 @@ pub struct BenchArgs {
     pub device: DeviceChoice,
     pub quick: bool,
     pub tiles: bool,
+    /// Bent normals and SSDO where `--outputs` asks for them.
+    pub outputs: Outputs,
     /// The flags after `--quick`/`--full` and `--config`, for results.json's `"config"`.
     pub flags: Flags,
 }
@@ -270,6 +282,8 @@ pub fn parse(args: impl IntoIterator<Item = OsString>) -> Result<BenchArgs, clap
             .map_or(DeviceChoice::Auto, DeviceChoice::parse),
         quick: f.quick,
         tiles: f.tiles,
+        // Checked by the flag's parser.
+        outputs: Outputs::parse(&f.outputs).unwrap_or_default(),
         flags: f,
     })
 }
@@ -354,6 +368,7 @@ mod tests {
             // A built-in scene is not in the held-out set.
             (&["--corpus", "held-out", "--scenes", "cornell"], "--scenes"),
             (&["--quick", "--full"], "--full"),
+            (&["--outputs", "ao,shadows"], "--outputs"),
         ] {
             let e = run(args).unwrap_err();
             assert_eq!(e.exit_code(), 2, "{args:?}");

@@ -4,6 +4,7 @@
 use crate::cli::{BenchArgs, Flags};
 use crate::common::files::{write_csv, write_json};
 use crate::common::Provenance;
+use crate::directional::DirectionalRow;
 use crate::sweep::{BoxError, Results, Row};
 use layered_ao::ao::{AoMethod, Preset};
 use serde::Serialize;
@@ -12,7 +13,17 @@ pub fn write_all(args: &BenchArgs, results: &Results) -> Result<(), BoxError> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let pareto = pareto_flags(&results.rows);
     let records = || results.rows.iter().zip(&pareto).map(|(r, &p)| Record::of(r, p));
-    write_csv(&args.out.join("results.csv"), records())?;
+    let csv = args.out.join("results.csv");
+    match args.outputs.any() {
+        // The directional columns after the others, empty for a method without them.
+        true => write_csv(
+            &csv,
+            records()
+                .map(|r| (DirectionalColumns::of(r.row), r))
+                .map(|(d, r)| (r, d)),
+        )?,
+        false => write_csv(&csv, records())?,
+    }
     let views = results
         .scenes
         .iter()
@@ -37,7 +48,13 @@ pub fn write_all(args: &BenchArgs, results: &Results) -> Result<(), BoxError> {
         reference_rays_per_pixel: results.reference_rays,
         quick: args.quick,
         validation_messages: results.validation_messages,
-        rows: records().collect(),
+        outputs: args.outputs.names(),
+        rows: records()
+            .map(|r| JsonRow {
+                directional: r.row.directional,
+                record: r,
+            })
+            .collect(),
         config: &args.flags,
     };
     write_json(&args.out.join("results.json"), &file)?;
@@ -84,6 +101,45 @@ pub struct Record<'r> {
     pub p95: f64,
     pub edge_rmse: Option<f64>,
     pub pareto: bool,
+    #[serde(skip)]
+    pub row: &'r Row,
+}
+
+/// The directional columns of results.csv, all present with `--outputs bent-normals|ssdo`
+/// (empty where the method has none or the quantity was not asked for).
+#[derive(Serialize)]
+struct DirectionalColumns {
+    directional_ao_ms: Option<f64>,
+    bent_normal_mean_deg: Option<f64>,
+    bent_normal_p95_deg: Option<f64>,
+    ssdo_rmse: Option<f64>,
+    ssdo_psnr: Option<f64>,
+    ssdo_baseline_rmse: Option<f64>,
+    ssdo_baseline_psnr: Option<f64>,
+}
+
+impl DirectionalColumns {
+    fn of(r: &Row) -> Self {
+        let d = r.directional;
+        Self {
+            directional_ao_ms: d.map(|d| d.directional_ao_ms),
+            bent_normal_mean_deg: d.and_then(|d| d.bent_normal_mean_deg),
+            bent_normal_p95_deg: d.and_then(|d| d.bent_normal_p95_deg),
+            ssdo_rmse: d.and_then(|d| d.ssdo_rmse),
+            ssdo_psnr: d.and_then(|d| d.ssdo_psnr),
+            ssdo_baseline_rmse: d.and_then(|d| d.ssdo_baseline_rmse),
+            ssdo_baseline_psnr: d.and_then(|d| d.ssdo_baseline_psnr),
+        }
+    }
+}
+
+/// A row of results.json: the record and, where computed, its directional fields.
+#[derive(Serialize)]
+struct JsonRow<'r> {
+    #[serde(flatten)]
+    record: Record<'r>,
+    #[serde(flatten)]
+    directional: Option<DirectionalRow>,
 }
 
 impl<'r> Record<'r> {
@@ -118,6 +174,7 @@ impl<'r> Record<'r> {
             p95: m.p95,
             edge_rmse: m.edge_rmse,
             pareto,
+            row: r,
         }
     }
 }
@@ -141,7 +198,9 @@ struct ResultsFile<'r> {
     reference_rays_per_pixel: u32,
     quick: bool,
     validation_messages: Option<u64>,
-    rows: Vec<Record<'r>>,
+    /// What each configuration computed (`--outputs`): `ao`, and `bent-normals`, `ssdo`.
+    outputs: Vec<&'static str>,
+    rows: Vec<JsonRow<'r>>,
     config: &'r Flags,
 }
 

@@ -1,6 +1,7 @@
 //! The benchmark's pictures: per set, each configuration's mean over the set's views (RMSE
 //! against GPU time, PNG and SVG); per view, its configurations' plot and a contact sheet.
 
+use crate::directional::tone_map;
 use crate::output::pareto_flags;
 use crate::plot::{self, PlotPoint};
 use crate::scenes::file_stem;
@@ -43,6 +44,7 @@ pub fn write_pictures(dir: &Path, results: &Results) -> Result<(), BoxError> {
         let stem = dir.join(format!("plot_{}", file_stem(&scene.name)));
         plot::write(&points, &title, &stem, PLOT_SIZE_PX)?;
         write_sheet(dir, scene)?;
+        write_ssdo_sheet(dir, scene)?;
     }
     // Per set: each configuration's mean time and mean RMSE over the set's views.
     for set in SETS {
@@ -84,4 +86,26 @@ fn write_sheet(dir: &Path, scene: &SceneResult) -> Result<(), BoxError> {
     let scale = (320 / w.max(1)).clamp(1, 8);
     let path = dir.join(format!("sheet_{}.png", file_stem(&scene.name)));
     sheet::write(&path, &title, &tiles, 4, scale)
+}
+
+/// `ssdo_<view>.png`: the SSDO radiance of one configuration, the reference's and the AO-only
+/// baseline's, tone-mapped alike ([`crate::directional::tone_map`]).
+fn write_ssdo_sheet(dir: &Path, scene: &SceneResult) -> Result<(), BoxError> {
+    let Some((reference, images)) = &scene.ssdo else {
+        return Ok(());
+    };
+    let (w, h) = (scene.reference.width, scene.reference.height);
+    let tile = |label: String, values: &[glam::Vec3]| Tile::rgb(label, &tone_map(values), w, h);
+    let tiles = [
+        tile(format!("SSDO {}", images.label), &images.ssdo)?,
+        tile("reference".into(), reference)?,
+        tile("AO-only baseline".into(), &images.baseline)?,
+    ];
+    let title = format!(
+        "{}: SSDO, reference, AO-only baseline (x/(1+x), sRGB)",
+        scene.name
+    );
+    let scale = (320 / w.max(1)).clamp(1, 8);
+    let path = dir.join(format!("ssdo_{}.png", file_stem(&scene.name)));
+    sheet::write(&path, &title, &tiles, 3, scale)
 }

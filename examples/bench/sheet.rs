@@ -28,6 +28,13 @@ impl Tile {
         Ok(Tile { label, image })
     }
 
+    /// RGB8 pixels.
+    pub fn rgb(label: String, rgb: &[u8], width: u32, height: u32) -> Result<Tile, BoxError> {
+        let image =
+            RgbImage::from_raw(width, height, rgb.to_vec()).ok_or("an RGB image of the wrong size")?;
+        Ok(Tile { label, image })
+    }
+
     /// RGBA8 pixels (heat maps) without their alpha.
     pub fn rgba(label: String, rgba: &[u8], width: u32, height: u32) -> Result<Tile, BoxError> {
         let pixels: Vec<u8> = rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();

@@ -11,16 +11,19 @@
 
 use crate::cli::BenchArgs;
 use crate::common::Provenance;
+use crate::directional::{self, DirectionalRow, SsdoImages};
 use crate::gbuffer::{layers_desc, Frames, Peeled, Request};
 use crate::progress::{self, CostModel, Progress};
 use crate::scenes::{self, View};
+use glam::Vec3;
 use layered_ao::ao::floor::{FetchFloor, FloorTargets};
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::peel::GpuMesh;
 use layered_ao::pipeline::{AoPipeline, FrameInputs, Resolution, Source};
 use layered_ao::raycast::RayCaster;
 use layered_ao::reference::{
-    compute_reference, error_metrics, CacheKey, CacheOutcome, ErrorMetrics, ReferenceCache, ReferenceImage,
+    compute_directional_reference, compute_reference, error_metrics, CacheKey, CacheOutcome,
+    DirectionalImage, DirectionalKey, DirectionalSettings, ErrorMetrics, ReferenceCache, ReferenceImage,
     ReferenceSettings,
 };
 use layered_ao::scene::FlatMesh;
@@ -57,6 +60,8 @@ pub struct Row {
     pub floor_ms: f64,
     pub memory_bytes: u64,
     pub metrics: ErrorMetrics,
+    /// Bent-normal and SSDO errors where `--outputs` asked for them and the method has them.
+    pub directional: Option<DirectionalRow>,
 }
 
 impl Row {
@@ -73,6 +78,9 @@ pub struct SceneResult {
     pub reference: ReferenceImage,
     /// AO images kept for the contact sheet: (label, values).
     pub images: Vec<(String, Vec<f32>)>,
+    /// With `--outputs ssdo`: the reference's radiance and one configuration's SSDO and
+    /// baseline, for the SSDO sheet.
+    pub ssdo: Option<(Vec<Vec3>, SsdoImages)>,
 }
 
 pub struct Results {
@@ -166,6 +174,19 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
     for p in &prepared {
         let view = &p.view;
         progress.working_on(&format!("reference {}", view.name));
+        // First, so that the k_A reference of the same rays, which it stores too, is a hit.
+        let directional_reference = match args.outputs.any() {
+            false => None,
+            true => {
+                let settings = DirectionalSettings::new(view.radius, args.reference_rays);
+                let key = DirectionalKey::new(&p.flat, &view.camera, w, h, &settings);
+                let (reference, _) = cache.get_or_compute_directional(&key, || {
+                    let caster = RayCaster::new(&p.flat);
+                    compute_directional_reference(&p.flat, &caster, &view.camera, w, h, &settings)
+                })?;
+                Some(reference)
+            }
+        };
         let (reference, outcome) = cache.get_or_compute(&p.key, || {
             let caster = RayCaster::new(&p.flat);
             compute_reference(&p.flat, &caster, &view.camera, w, h, &p.settings)
@@ -193,6 +214,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
             family: view.family,
             reference,
             images: Vec::new(),
+            ssdo: None,
         };
         for &k in &args.layers {
             // One peel per normals variant, shared by the methods that read it.
@@ -219,7 +241,13 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
             }
             for &method in &args.methods {
                 if let Some((_, peeled)) = peels.iter().find(|(n, _)| *n == method.uses_normals()) {
-                    let measured = sweep.method(view, peeled, method, k, &mut result, &mut || {
+                    let on = On {
+                        scene: view,
+                        mesh: &mesh,
+                        peeled,
+                        directional: directional_reference.as_ref(),
+                    };
+                    let measured = sweep.method(&on, method, k, &mut result, &mut || {
                         progress.advance(config_s, true)
                     })?;
                     rows.extend(measured);
@@ -230,11 +258,16 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
     }
     let wall_s = progress.finish();
     let pixel_frames = (total * pixels) as f64 * frames as f64;
-    let cost_model = CostModel::measured(
-        (rays_cast > 0.0).then_some((reference_wall_s, rays_cast)),
-        (wall_s - reference_wall_s, pixel_frames),
-        &model,
-    );
+    // A run with bent normals or SSDO also ray-traces their reference and runs more frames per
+    // configuration: its costs are not the model's, so the previous ones are kept.
+    let cost_model = match args.outputs.any() {
+        true => model,
+        false => CostModel::measured(
+            (rays_cast > 0.0).then_some((reference_wall_s, rays_cast)),
+            (wall_s - reference_wall_s, pixel_frames),
+            &model,
+        ),
+    };
     let provenance = Provenance::new(&gpu);
     let monitor = gpu.validation();
     drop(sweep);
@@ -266,20 +299,29 @@ struct Sweep<'a> {
     floor_targets: FloorTargets,
 }
 
+/// What a method is measured on: the view, its mesh, the peel's layers, and the directional
+/// reference where `--outputs` asks for bent normals or SSDO.
+struct On<'a> {
+    scene: &'a View,
+    mesh: &'a GpuMesh,
+    peeled: &'a Peeled,
+    directional: Option<&'a DirectionalImage>,
+}
+
 impl Sweep<'_> {
     /// Every preset and resolution of `method` on the layers of `peeled` (K = `k`): one AO
     /// pipeline on those layers, reconfigured for each. Keeps the contact sheet's images in
     /// `scene_result`.
     fn method(
         &self,
-        scene: &View,
-        peeled: &Peeled,
+        on: &On<'_>,
         method: AoMethod,
         k: u32,
         scene_result: &mut SceneResult,
         done: &mut dyn FnMut(),
     ) -> Result<Vec<Row>, BoxError> {
         let args = self.args;
+        let (scene, peeled) = (on.scene, on.peeled);
         let view = peeled.view();
         let mut rows = Vec::new();
         let mut pipeline: Option<AoPipeline> = None;
@@ -314,6 +356,34 @@ impl Sweep<'_> {
                 })?;
                 let ao = self.gpu.read_image_f32(pipeline.ao_image(), 0)?;
                 let metrics = error_metrics(&ao, &scene_result.reference)?;
+                let directional = match on.directional {
+                    Some(reference) if method.has_directional() => {
+                        let config = directional::Config {
+                            view: scene,
+                            mesh: on.mesh,
+                            ao: ao_settings,
+                            resolution: resolution_of(resolution),
+                            layers: k,
+                        };
+                        let (row, images) = directional::measure(&self.gpu, args, &config, reference)?;
+                        // The sheet's: the first such method's largest K at the last preset and
+                        // the first resolution.
+                        let sheet = k == sheet_k
+                            && preset == sheet_preset
+                            && args.resolutions.first() == Some(&resolution);
+                        if let (true, None, Some((ssdo, baseline))) = (sheet, &scene_result.ssdo, images) {
+                            let label = format!("{} {} K={k} {resolution}", method.name(), preset.name());
+                            let images = SsdoImages {
+                                label,
+                                ssdo,
+                                baseline,
+                            };
+                            scene_result.ssdo = Some((reference.ssdo.clone(), images));
+                        }
+                        Some(row)
+                    }
+                    _ => None,
+                };
                 let row = Row {
                     scene: scene_result.name.clone(),
                     set: scene.set,
@@ -337,6 +407,7 @@ impl Sweep<'_> {
                     // peel's resources and the AO's.
                     memory_bytes: peeled.plan_bytes() + pipeline.plan().total_bytes(),
                     metrics,
+                    directional,
                 };
                 done();
                 rows.push(row);

@@ -68,6 +68,58 @@ fn set_markdown(set: &str, rows: &[Row], views: &[&SceneResult]) -> String {
     md.push('\n');
     md.push_str(&crate::summary::markdown(rows, names.len(), geo_mean));
     md.push_str(&view_tables(rows, views));
+    md.push_str(&directional_tables(rows, views));
+    md
+}
+
+/// With `--outputs bent-normals|ssdo`: per view, each configuration's bent-normal angle and
+/// SSDO error beside its times (`-` where not asked for; ssao has neither).
+fn directional_tables(rows: &[Row], views: &[&SceneResult]) -> String {
+    if rows.iter().all(|r| r.directional.is_none()) {
+        return String::new();
+    }
+    let mut md = String::from(
+        "\n### Bent normals and SSDO\n\nBent normals: angle to the reference's, degrees, over pixels with \
+         reference k_A >= 0.02. SSDO: RMSE and PSNR of linear RGB radiance against the reference; \
+         baseline: this configuration's k_A times the unoccluded sky, no bounce. `SSDO ms`: the AO \
+         stage of a frame that also computes them. ssao reads no normals: it has no directions.\n\n",
+    );
+    let num = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |x| format!("{x:.digits$}"));
+    for scene in views {
+        let _ = writeln!(md, "#### {}\n", scene.name);
+        let _ = writeln!(
+            md,
+            "| method | preset | K | res | AO ms | SSDO ms | bent mean deg | bent p95 deg | SSDO RMSE | SSDO PSNR dB | baseline RMSE | RMSE / baseline |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in rows.iter().filter(|r| r.scene == scene.name) {
+            let head = format!(
+                "| {} | {} | {} | {} | {:.2} |",
+                r.method.name(),
+                r.preset.name(),
+                r.layers_requested,
+                r.resolution,
+                r.ao_ms
+            );
+            let Some(d) = &r.directional else {
+                let _ = writeln!(md, "{head} none (reads no normals) | | | | | | |");
+                continue;
+            };
+            let ratio = d.ssdo_rmse.zip(d.ssdo_baseline_rmse).map(|(a, b)| a / b);
+            let _ = writeln!(
+                md,
+                "{head} {:.2} | {} | {} | {} | {} | {} | {} |",
+                d.directional_ao_ms,
+                num(d.bent_normal_mean_deg, 2),
+                num(d.bent_normal_p95_deg, 2),
+                num(d.ssdo_rmse, 4),
+                num(d.ssdo_psnr, 1),
+                num(d.ssdo_baseline_rmse, 4),
+                num(ratio, 3),
+            );
+        }
+        md.push('\n');
+    }
     md
 }
 

@@ -5,6 +5,7 @@
 #![allow(dead_code)] // each example uses a part
 
 pub mod config;
+pub mod directional;
 pub mod files;
 pub mod values;
 

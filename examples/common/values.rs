@@ -70,6 +70,13 @@ impl ResolutionName {
 }
 
 /// An image side in pixels, 1..=[`MAX_SIDE_PX`].
+/// `--outputs`: a list [`layered_ao::pipeline::Outputs::parse`] reads, kept as given (so a
+/// saved configuration shows it so).
+pub fn outputs_list(s: &str) -> Result<String, String> {
+    layered_ao::pipeline::Outputs::parse(s).map_err(|e| e.to_string())?;
+    Ok(s.to_string())
+}
+
 pub fn side_px(s: &str) -> Result<u32, String> {
     match s.trim().parse::<u32>() {
         Ok(n) if (1..=MAX_SIDE_PX).contains(&n) => Ok(n),

@@ -174,7 +174,7 @@ pub struct Flags {
     /// bent-normals writes bent_normal.exr (world-space unit vectors); ssdo writes ssdo.exr
     /// (indirect radiance under the default sky and sun) and direct.exr (layer 0's unshadowed
     /// sunlight); with --reference also their references and the AO-only baseline.
-    #[arg(long, value_name = "LIST", default_value = "ao", value_parser = outputs_list, help_heading = "Ambient occlusion")]
+    #[arg(long, value_name = "LIST", default_value = "ao", value_parser = values::outputs_list, help_heading = "Ambient occlusion")]
     pub outputs: String,
 
     /// Frames to render; above 1 the camera moves along --path, the kernels' noise rotates
@@ -240,11 +240,6 @@ pub struct Flags {
     #[arg(long, value_name = "FILE", help_heading = "Output and device")]
     #[serde(skip)]
     pub config: Option<PathBuf>,
-}
-
-fn outputs_list(s: &str) -> Result<String, String> {
-    Outputs::parse(s).map_err(|e| e.to_string())?;
-    Ok(s.to_string())
 }
 
 fn fov_deg(s: &str) -> Result<f32, String> {

@@ -9,8 +9,6 @@ use crate::error::RenderError;
 use glam::Vec3;
 use layered_ao::camera::Camera;
 use layered_ao::image_io::write_exr_rgb_f32;
-use layered_ao::pipeline::AoPipeline;
-use layered_ao::vk::Gpu;
 use std::path::Path;
 
 /// What `--outputs` writes.
@@ -22,67 +20,20 @@ pub const REFERENCE_FILES: [&str; 3] = [
     "ssdo_baseline.exr",
 ];
 
-/// The pipeline's directional images of the last frame, on the host, row 0 at the top.
-pub struct GpuDirectional {
-    pub width: u32,
-    pub height: u32,
-    /// World space (the pipeline's are view space); sky 0.
-    pub bent_world: Option<Vec<Vec3>>,
-    pub ssdo: Option<Vec<Vec3>>,
-    pub direct: Option<Vec<Vec3>>,
-}
+/// The pipeline's directional images of the last frame, on the host.
+pub use crate::common::directional::DirectionalImages as GpuDirectional;
 
-fn rgb(texels: Vec<[f32; 4]>) -> Vec<Vec3> {
-    texels.into_iter().map(|t| Vec3::new(t[0], t[1], t[2])).collect()
-}
-
-impl GpuDirectional {
-    /// Reads what `pipeline` computed; `None` when it computed neither quantity.
-    pub fn read(gpu: &Gpu, pipeline: &AoPipeline, camera: &Camera) -> Result<Option<Self>, RenderError> {
-        let bent = pipeline
-            .bent_normal_image()
-            .map(|i| gpu.read_image_rgba16f(i, 0))
-            .transpose()?;
-        let ssdo = pipeline
-            .ssdo_image()
-            .map(|i| gpu.read_image_rgba16f(i, 0))
-            .transpose()?;
-        let direct = pipeline
-            .direct_light_image()
-            .map(|i| gpu.read_image_rgba16f(i, 0))
-            .transpose()?;
-        if bent.is_none() && ssdo.is_none() {
-            return Ok(None);
+/// Writes the files of what `images` holds; returns how many.
+pub fn write(images: &GpuDirectional, dir: &Path) -> Result<usize, RenderError> {
+    let values = [&images.bent_world, &images.ssdo, &images.direct];
+    let mut written = 0;
+    for (name, image) in FILES.iter().zip(values) {
+        if let Some(values) = image {
+            write_rgb(&dir.join(name), images.width, images.height, values)?;
+            written += 1;
         }
-        let desc = pipeline.desc();
-        Ok(Some(Self {
-            width: desc.width,
-            height: desc.height,
-            // The zero vector of a sky pixel stays zero.
-            bent_world: bent.map(|b| {
-                let world_from_view = camera.view_from_world.inverse();
-                rgb(b)
-                    .into_iter()
-                    .map(|v| world_from_view.transform_vector3(v))
-                    .collect()
-            }),
-            ssdo: ssdo.map(rgb),
-            direct: direct.map(rgb),
-        }))
     }
-
-    /// Writes the files of what was computed; returns how many.
-    pub fn write(&self, dir: &Path) -> Result<usize, RenderError> {
-        let images = [&self.bent_world, &self.ssdo, &self.direct];
-        let mut written = 0;
-        for (name, image) in FILES.iter().zip(images) {
-            if let Some(values) = image {
-                write_rgb(&dir.join(name), self.width, self.height, values)?;
-                written += 1;
-            }
-        }
-        Ok(written)
-    }
+    Ok(written)
 }
 
 pub fn write_rgb(path: &Path, width: u32, height: u32, values: &[Vec3]) -> Result<(), RenderError> {
@@ -116,13 +67,11 @@ pub use imp::reference;
 mod imp {
     use super::*;
     use crate::cli::Options;
+    use crate::common::directional::errors::errors;
     use crate::setup::Setup;
     use crate::warn;
     use layered_ao::raycast::RayCaster;
-    use layered_ao::reference::{
-        ao_baseline, bent_normal_metrics, compute_directional_reference, ssdo_metrics, DirectionalKey,
-        DirectionalSettings,
-    };
+    use layered_ao::reference::{compute_directional_reference, DirectionalKey, DirectionalSettings};
     use layered_ao::reference::{CacheOutcome, ReferenceCache};
 
     /// The directional reference of `camera` (cached beside the k_A references, which it
@@ -167,35 +116,11 @@ mod imp {
         let dir = &options.out_dir;
         write_rgb(&dir.join(REFERENCE_FILES[0]), w, h, &reference.bent_normal)?;
         write_rgb(&dir.join(REFERENCE_FILES[1]), w, h, &reference.ssdo)?;
-        let baseline = ao_baseline(ao, &reference)?;
-        write_rgb(&dir.join(REFERENCE_FILES[2]), w, h, &baseline)?;
-        let sky = reference.sky();
-        let mut sky_mismatch_px = 0;
-        let bent_normal = match &gpu.bent_world {
-            None => None,
-            Some(b) => {
-                let estimate: Vec<Vec3> = b
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &v)| match (sky[i], v == Vec3::ZERO) {
-                        (false, true) => {
-                            sky_mismatch_px += 1;
-                            reference.normal[i]
-                        }
-                        _ => v,
-                    })
-                    .collect();
-                let m = bent_normal_metrics(&estimate, &reference)?;
-                Some((m.mean_deg, m.p95_deg, m.pixels))
-            }
-        };
-        let ssdo = match &gpu.ssdo {
-            None => None,
-            Some(s) => {
-                let m = ssdo_metrics(s, &baseline, &reference)?;
-                Some((m.rmse, m.psnr, m.rmse_baseline, m.psnr_baseline))
-            }
-        };
+        let e = errors(gpu, ao, &reference)?;
+        write_rgb(&dir.join(REFERENCE_FILES[2]), w, h, &e.baseline)?;
+        let bent_normal = e.bent_normal.map(|m| (m.mean_deg, m.p95_deg, m.pixels));
+        let ssdo = e.ssdo.map(|m| (m.rmse, m.psnr, m.rmse_baseline, m.psnr_baseline));
+        let sky_mismatch_px = e.sky_mismatch_px;
         Ok(Some(DirectionalSummary {
             bent_normal,
             ssdo,

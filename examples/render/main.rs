@@ -359,7 +359,7 @@ fn run(options: &Options) -> Result<(), RenderError> {
     files_written += output::write_ao(dir, g.width, g.height, &rendered.ao)?.files_written;
     output::remove_stale_files(dir, &directional::FILES)?;
     if let Some(d) = &rendered.directional {
-        files_written += d.write(dir)?;
+        files_written += directional::write(d, dir)?;
     }
     if options.print_plan {
         say(&output::plan_text(
