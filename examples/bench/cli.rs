@@ -303,6 +303,10 @@ mod tests {
     #[test]
     fn defaults_are_the_main_job_and_quick_and_full_set_what_was_not_given() {
         let a = run(&[]).unwrap();
+        // The main job computes k_A alone.
+        assert!(!a.outputs.any());
+        let o = run(&["--outputs", "ao,bent-normals,ssdo"]).unwrap().outputs;
+        assert!(o.bent_normals && o.ssdo);
         assert_eq!(
             (
                 a.width,

@@ -137,7 +137,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_tone_map_is_monotonic_and_maps_black_and_one_as_it_should() {
+    fn the_tone_map_maps_black_one_huge_negative_and_nan_as_defined() {
         let out = tone_map(&[Vec3::new(0.0, 1.0, 1e9), Vec3::new(-1.0, f32::NAN, 0.25)]);
         // 1 maps to 0.5 linear, sRGB 0.7354 -> 188; huge to 255; negative and NaN to 0.
         assert_eq!(out, vec![0, 188, 255, 0, 0, srgb_u8(0.2)]);
