@@ -152,7 +152,7 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
     let estimate_s = total as f64 * config_s + to_compute as f64 * reference_s;
     eprintln!(
         "bench: {} views of the {} set, {total} configurations at {w}x{h} on {}; {} of {} references \
-         to compute ({} rays per pixel). Estimated time: {} (costs: {})",
+         to compute ({} rays per pixel). Estimated time: {} (costs: {}){}",
         prepared.len(),
         args.corpus.name(),
         gpu.device_name(),
@@ -163,6 +163,10 @@ pub fn run(args: &BenchArgs) -> Result<Results, BoxError> {
         match model.source {
             "previous run" => "measured by the previous run in the output directory",
             _ => "measured on the 2-core dev machine under lavapipe; a GPU is far faster",
+        },
+        match args.outputs.any() {
+            true => "; not counted: the directional references and the bent-normal/SSDO frames",
+            false => "",
         },
     );
     let mut progress = Progress::new(estimate_s, total);
