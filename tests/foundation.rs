@@ -356,6 +356,43 @@ fn bad_resource_requests_are_errors_and_leak_nothing() {
         Bound::StorageImage(&img),
     ]);
     let set = set.expect("one use");
+    // A set is the only way to give a dispatch resources, and it is checked against the
+    // reflected layout: a resource the shader has no binding for, or one of another kind, is
+    // refused, so no dispatch can bind what its barriers did not see.
+    assert!(matches!(
+        p.descriptor_set(&[
+            Bound::StorageImage(&img),
+            Bound::StorageImage(&img),
+            Bound::StorageImage(&img),
+            Bound::StorageImage(&img),
+        ]),
+        Err(VkError::InvalidArgument(_))
+    ));
+    assert!(matches!(
+        p.descriptor_set(&[Bound::StorageImage(&img), Bound::StorageImage(&img)]),
+        Err(VkError::InvalidArgument(_))
+    ));
+    let sampled_and_storage = Image::new(
+        &v.gpu,
+        &ImageDesc {
+            format: vk::Format::R32_SFLOAT,
+            width: 4,
+            height: 4,
+            layers: 1,
+            usage: vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::SAMPLED,
+        },
+        "sampled and storage",
+    )
+    .expect("image");
+    assert!(matches!(
+        p.descriptor_set(&[
+            Bound::StorageImage(&img),
+            Bound::SampledImage(&sampled_and_storage),
+            Bound::StorageImage(&img),
+        ]),
+        Err(VkError::InvalidArgument(_))
+    ));
+    drop(sampled_and_storage);
     // ... but one image bound as sampled and as storage in one dispatch would have to be in
     // two layouts at once: refused (blur.comp samples its input and stores its output).
     let both = Image::new(
