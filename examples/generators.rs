@@ -116,10 +116,7 @@ struct Row {
 fn main() -> ExitCode {
     let options = match Options::try_parse() {
         Ok(o) => o,
-        Err(e) => {
-            let _ = e.print();
-            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
-        }
+        Err(e) => return common::usage_exit(e),
     };
     match run(&options) {
         Ok(()) => ExitCode::SUCCESS,

@@ -32,11 +32,7 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let args = match cli::parse(std::env::args_os()) {
         Ok(a) => a,
-        Err(e) => {
-            // Help and version on stdout with status 0, mistakes on stderr with status 2.
-            let _ = e.print();
-            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
-        }
+        Err(e) => return common::usage_exit(e),
     };
     let outcome = if args.tiles {
         tiles::run(&args)

@@ -11,6 +11,14 @@ pub mod values;
 
 use layered_ao::vk::Gpu;
 use serde::Serialize;
+use std::process::ExitCode;
+
+/// Ends a tool whose command line clap refused: help and version on stdout with status 0,
+/// mistakes on stderr with status 2 (clap's own codes).
+pub fn usage_exit(e: clap::Error) -> ExitCode {
+    let _ = e.print();
+    ExitCode::from(e.exit_code().clamp(0, 255) as u8)
+}
 
 /// Where a result came from: the crate's version, the commit when known, the device and driver,
 /// and when (UTC, ISO 8601).

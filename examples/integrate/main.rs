@@ -45,11 +45,7 @@ const AO_FORMAT: vk::Format = vk::Format::R8_UNORM;
 fn main() -> ExitCode {
     let options = match cli::parse() {
         Ok(o) => o,
-        Err(e) => {
-            // Help and version on stdout with status 0, mistakes on stderr with status 2.
-            let _ = e.print();
-            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
-        }
+        Err(e) => return common::usage_exit(e),
     };
     match run(&options) {
         Ok(()) => ExitCode::SUCCESS,
