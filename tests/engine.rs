@@ -9,8 +9,13 @@
 
 #[path = "../examples/integrate/engine.rs"]
 mod engine;
+#[path = "common/engine_io.rs"]
+mod engine_io;
 
 use engine::{Engine, EngineImage as RawImage, NORMAL_FORMAT};
+use engine_io::{
+    depth_next, depth_written, reversed_infinite_camera, wrap, NORMALS_WRITTEN, SAMPLED_BY_ENGINE,
+};
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
@@ -25,36 +30,6 @@ use layered_ao::vk::{ExternalState, Gpu, Image, ImageDesc, VkError};
 
 const WIDTH: u32 = 160;
 const HEIGHT: u32 = 120;
-
-fn depth_written(format: vk::Format) -> ExternalState {
-    ExternalState::new(
-        engine::attachment_layout(format),
-        vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-    )
-}
-
-/// What the engine does with its depth next frame: render into it again.
-fn depth_next(format: vk::Format) -> ExternalState {
-    ExternalState::new(
-        engine::attachment_layout(format),
-        vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
-        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
-    )
-}
-
-const NORMALS_WRITTEN: ExternalState = ExternalState::new(
-    vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-    vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-);
-
-/// The engine's lighting pass samples the AO next.
-const SAMPLED_BY_ENGINE: ExternalState = ExternalState::new(
-    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-    vk::PipelineStageFlags2::FRAGMENT_SHADER,
-    vk::AccessFlags2::SHADER_SAMPLED_READ,
-);
 
 /// The engine's images for one size, and the crate's wrappers of them.
 struct Targets {
@@ -97,22 +72,10 @@ impl Targets {
     }
 
     fn wrap(&self, gpu: &Gpu) -> Result<Wrapped, VkError> {
-        let wrap = |img: &RawImage, name| {
-            let desc = ImageDesc {
-                format: img.format,
-                width: img.width,
-                height: img.height,
-                layers: 1,
-                usage: img.usage,
-            };
-            // SAFETY: the engine made the image with exactly `desc` on the context's device and
-            // destroys it only after the wrapper is dropped and the GPU is idle.
-            unsafe { Image::from_external(gpu, img.raw, &desc, ExternalState::UNDEFINED, name) }
-        };
         Ok(Wrapped {
-            depth: wrap(&self.depth, "engine depth")?,
-            normals: wrap(&self.normals, "engine normals")?,
-            output: wrap(&self.output, "engine output")?,
+            depth: wrap(gpu, &self.depth, "engine depth")?,
+            normals: wrap(gpu, &self.normals, "engine normals")?,
+            output: wrap(gpu, &self.output, "engine output")?,
         })
     }
 
@@ -121,25 +84,6 @@ impl Targets {
             engine.destroy_image(img).expect("engine image freed");
         }
     }
-}
-
-/// The scene's camera with a reversed-infinite projection of the same field of view and near.
-fn reversed_infinite_camera(scene: &str) -> (Camera, f32, f32) {
-    let b = builtin(scene).expect("built-in scene");
-    let (fov_y_rad, near) = match b.camera.projection {
-        Projection::Perspective { fov_y_rad, near, .. } => (fov_y_rad, near),
-        Projection::Orthographic { .. } => panic!("{scene} has a perspective camera"),
-    };
-    let camera = Camera {
-        view_from_world: b.camera.view_from_world,
-        projection: Projection::Perspective {
-            fov_y_rad,
-            near,
-            far: f32::INFINITY,
-            depth: DepthMode::ReversedInfinite,
-        },
-    };
-    (camera, fov_y_rad, near)
 }
 
 /// Renders the engine's depth and normals and records the crate's AO into the output, one
@@ -246,6 +190,7 @@ fn desc(
                 encoding: NormalEncoding::SignedXyz,
                 space: NormalSpace::View,
             }),
+            surface: None,
         },
         ao: settings,
         resolution: Resolution::Full,
@@ -271,7 +216,14 @@ fn engine_inputs<'a>(
 ) -> FrameInputs<'a> {
     FrameInputs {
         output: Some(output),
-        ..FrameInputs::new(camera, Source::Depth { depth, normals })
+        ..FrameInputs::new(
+            camera,
+            Source::Depth {
+                depth,
+                normals,
+                surface: None,
+            },
+        )
     }
 }
 
@@ -284,6 +236,7 @@ fn with_normals<'a>(frame: FrameInputs<'a>, normals: EngineImage<'a>) -> FrameIn
         source: Source::Depth {
             depth,
             normals: Some(normals),
+            surface: None,
         },
         ..frame
     }
@@ -543,6 +496,7 @@ fn misuse_gets_typed_errors_and_records_nothing() {
         input: InputDesc::Depth {
             format: vk::Format::R32_SFLOAT,
             normals: None,
+            surface: None,
         },
         ..good
     };
@@ -568,6 +522,7 @@ fn misuse_gets_typed_errors_and_records_nothing() {
                 encoding: NormalEncoding::UnsignedXyz,
                 space: NormalSpace::World,
             }),
+            surface: None,
         },
         ..good
     };

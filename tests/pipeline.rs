@@ -392,6 +392,7 @@ fn inputs_that_do_not_fit_are_typed_errors_and_record_nothing() {
         Source::Depth {
             depth: engine_depth,
             normals: None,
+            surface: None,
         },
     );
     let extra_output = FrameInputs {

@@ -81,6 +81,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
                 encoding: NormalEncoding::SignedXyz,
                 space: NormalSpace::View,
             }),
+            surface: None,
         }
     };
     PipelineDesc {
@@ -294,6 +295,7 @@ fn run(o: &Options) -> EngineResult<()> {
                         before: STATES.normals_written,
                         after: STATES.normals_written,
                     }),
+                    surface: None,
                 }
             };
             let inputs = FrameInputs {

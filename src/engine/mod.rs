@@ -7,7 +7,8 @@
 //!    view) and its vertex and index buffers with [`crate::vk::Buffer::from_external`].
 //! 3. Make an [`AoPipeline`] for the size, the input (the engine's depth with
 //!    [`InputDesc::Depth`], or its geometry to peel with [`InputDesc::Peel`]), the AO settings,
-//!    full or dual resolution, the temporal filter and the output.
+//!    full or dual resolution, the temporal filter, the output, and the bent normals and SSDO
+//!    with the engine images they go into ([`crate::pipeline::Outputs`]).
 //! 4. Every frame, [`AoPipeline::record`] into the engine's command buffer, naming for each
 //!    engine image the state it is in before and the state to leave it in after.
 //!
@@ -19,6 +20,9 @@
 //! | normals (optional) | `SAMPLED` | as depth | as depth |
 //! | output, [`OutputMode::Store`] | `COLOR_ATTACHMENT` | any layout (`UNDEFINED` allowed: every pixel is written) | [`EngineImage::after`]; written in `COLOR_ATTACHMENT_OPTIMAL` by `COLOR_ATTACHMENT_OUTPUT` / `COLOR_ATTACHMENT_WRITE` in between |
 //! | output, [`OutputMode::Multiply`] | `COLOR_ATTACHMENT` | any layout but `UNDEFINED` (its contents are read) | as Store, plus `COLOR_ATTACHMENT_READ` |
+//! | albedo and direct light ([`SurfaceDesc`], SSDO) | `SAMPLED` | any layout but `UNDEFINED` | as depth |
+//! | bent normals, SSDO ([`DirectionalOutputDesc`]), [`DirectionalMode::Store`] | `COLOR_ATTACHMENT` | any layout (`UNDEFINED` allowed) | as the output's Store |
+//! | SSDO, [`DirectionalMode::Add`] | `COLOR_ATTACHMENT` | any layout but `UNDEFINED` | as the output's Multiply |
 //!
 //! | buffer | needs | before the recorded commands | after |
 //! |---|---|---|---|
@@ -39,10 +43,16 @@
 
 pub mod ao_output;
 pub mod depth_import;
+pub mod directional_output;
+pub mod surface;
 
 pub use crate::pipeline::EngineImage;
 pub use ao_output::{AoOutputPass, OutputMode};
 pub use depth_import::{DepthImport, NormalEncoding, NormalSpace, NormalsDesc};
+pub use directional_output::{
+    DirectionalMode, DirectionalOutput, DirectionalOutputDesc, DirectionalOutputPass,
+};
+pub use surface::SurfaceDesc;
 
 #[allow(unused_imports)] // rustdoc links
 use crate::vk::{Gpu, Image};

@@ -1,16 +1,26 @@
 //! What the pipeline checks before it records anything: the formats of a description, and a
 //! frame's inputs against the description (kinds, sizes, formats, usages, layouts).
 
-use super::{EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Source};
+use super::{
+    EngineImage, FrameInputs, InputDesc, OutputDesc, PipelineDesc, PipelineError, Source, SurfaceImages,
+};
 use crate::engine::depth_import::DEPTH_FORMATS;
-use crate::engine::OutputMode;
+use crate::engine::{DirectionalMode, DirectionalOutput, OutputMode, SurfaceDesc};
 use crate::peel::{DEPTH_FORMAT, NORMAL_FORMAT};
 use crate::vk::ash::vk;
 use crate::vk::{format_features, Gpu, Image, VkError};
 
 /// The formats of `desc` against the crate and the device.
 pub fn check_desc_formats(gpu: &Gpu, desc: &PipelineDesc) -> Result<(), PipelineError> {
-    if let InputDesc::Depth { format, normals } = &desc.input {
+    if let InputDesc::Depth {
+        format,
+        normals,
+        surface,
+    } = &desc.input
+    {
+        if let Some(surface) = surface {
+            surface.check(gpu)?;
+        }
         if !DEPTH_FORMATS.contains(format) {
             return Err(VkError::UnsupportedFormat {
                 image: "engine depth".into(),
@@ -48,9 +58,15 @@ pub fn check_frame(desc: &PipelineDesc, frame: &FrameInputs<'_>) -> Result<(), P
             InputDesc::Depth {
                 format,
                 normals: desc_normals,
+                surface: desc_surface,
             },
-            Source::Depth { depth, normals },
+            Source::Depth {
+                depth,
+                normals,
+                surface,
+            },
         ) => {
+            check_surface(size, desc_surface.as_ref(), surface.as_ref())?;
             check_engine_image("depth", depth, *format, vk::ImageUsageFlags::SAMPLED, size)?;
             if depth.before.layout == vk::ImageLayout::UNDEFINED {
                 return Err(PipelineError::InvalidInput(
@@ -128,6 +144,9 @@ pub fn check_frame(desc: &PipelineDesc, frame: &FrameInputs<'_>) -> Result<(), P
             ))
         }
     }
+    for output in [DirectionalOutput::BentNormals, DirectionalOutput::Ssdo] {
+        check_directional_output(size, desc, output, frame.directional_outputs.get(output))?;
+    }
     match (&desc.output, &frame.output) {
         (OutputDesc::Own, None) => Ok(()),
         (OutputDesc::Engine { format, mode }, Some(out)) => check_output(size, *format, *mode, out),
@@ -137,6 +156,91 @@ pub fn check_frame(desc: &PipelineDesc, frame: &FrameInputs<'_>) -> Result<(), P
         (OutputDesc::Engine { .. }, None) => Err(PipelineError::InvalidInput(
             "the pipeline was made to write an engine image, none given".into(),
         )),
+    }
+}
+
+/// The engine's albedo and direct light against the description's `surface`.
+fn check_surface(
+    size: (u32, u32),
+    desc: Option<&SurfaceDesc>,
+    images: Option<&SurfaceImages<'_>>,
+) -> Result<(), PipelineError> {
+    let (desc, images) = match (desc, images) {
+        (None, None) => return Ok(()),
+        (Some(d), Some(i)) => (d, i),
+        (Some(_), None) => {
+            return Err(PipelineError::InvalidInput(
+                "the pipeline was made for the engine's albedo (surface), none given".into(),
+            ))
+        }
+        (None, Some(_)) => {
+            return Err(PipelineError::InvalidInput(
+                "surface images given, but the pipeline was made without them".into(),
+            ))
+        }
+    };
+    let inputs = [
+        ("albedo", Some(desc.albedo), Some(&images.albedo)),
+        ("direct light", desc.direct_light, images.direct_light.as_ref()),
+    ];
+    for (name, format, image) in inputs {
+        match (format, image) {
+            (None, None) => {}
+            (Some(format), Some(image)) => {
+                check_engine_image(name, image, format, vk::ImageUsageFlags::SAMPLED, size)?;
+                if image.before.layout == vk::ImageLayout::UNDEFINED {
+                    return Err(PipelineError::InvalidInput(format!(
+                        "{name}: before-layout UNDEFINED would discard what SSDO reads"
+                    )));
+                }
+            }
+            (Some(_), None) => {
+                return Err(PipelineError::InvalidInput(format!(
+                    "the pipeline was made for the engine's {name}, none given"
+                )))
+            }
+            (None, Some(_)) => {
+                return Err(PipelineError::InvalidInput(format!(
+                    "{name} given, but the pipeline was made to compute it"
+                )))
+            }
+        }
+    }
+    Ok(())
+}
+
+/// An engine image of a directional output against the description: given exactly when
+/// asked for, its format, `COLOR_ATTACHMENT`, the frame's size, contents to add to.
+fn check_directional_output(
+    size: (u32, u32),
+    desc: &PipelineDesc,
+    output: DirectionalOutput,
+    image: Option<&EngineImage<'_>>,
+) -> Result<(), PipelineError> {
+    let target = desc
+        .outputs
+        .engine
+        .targets()
+        .find(|(o, _)| *o == output)
+        .map(|(_, t)| t);
+    let name = output.name();
+    match (target, image) {
+        (None, None) => Ok(()),
+        (Some(t), Some(image)) => {
+            check_engine_image(name, image, t.format, vk::ImageUsageFlags::COLOR_ATTACHMENT, size)?;
+            if t.mode == DirectionalMode::Add && image.before.layout == vk::ImageLayout::UNDEFINED {
+                return Err(PipelineError::InvalidInput(format!(
+                    "{name}: Add reads the target, its before-layout cannot be UNDEFINED"
+                )));
+            }
+            Ok(())
+        }
+        (Some(_), None) => Err(PipelineError::InvalidInput(format!(
+            "the pipeline was made to write the {name} into an engine image, none given"
+        ))),
+        (None, Some(_)) => Err(PipelineError::InvalidInput(format!(
+            "an image for the {name} given, but the pipeline was made without it"
+        ))),
     }
 }
 

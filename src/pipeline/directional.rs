@@ -11,6 +11,7 @@ use super::graph::{LeftOut, TermKind};
 use super::resources::{Declarations, ImageId, Lifetime};
 use super::{InputDesc, PipelineDesc};
 use crate::ao::directional::{DIRECTIONAL_FORMAT, DIRECTIONAL_USAGE};
+use crate::engine::{DirectionalOutput, DirectionalOutputDesc};
 use crate::lighting::Lighting;
 use crate::vk::ImageDesc;
 use std::fmt;
@@ -24,10 +25,51 @@ pub struct Outputs {
     pub bent_normals: bool,
     /// SSDO: the indirect radiance `L_ssdo` and layer 0's direct light, RGBA16F images
     /// ([`super::AoPipeline::ssdo_image`], [`super::AoPipeline::direct_light_image`]), lit by
-    /// [`super::PipelineDesc::lighting`]. A peel then also writes every layer's albedo.
+    /// [`Outputs::lighting`]. A peel then also writes every layer's albedo.
     pub ssdo: bool,
     /// The sky and sun SSDO is lit by (and the direct light it writes).
     pub lighting: Lighting,
+    /// Engine images the outputs also go into.
+    pub engine: EngineOutputs,
+}
+
+/// The directional outputs that also go into engine images (each given every frame in
+/// [`super::FrameInputs::directional_outputs`]); the crate's own images are written either way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct EngineOutputs {
+    /// Bent normals, stored.
+    pub bent_normals: Option<DirectionalOutputDesc>,
+    /// SSDO radiance, stored or added (to the engine's lit image).
+    pub ssdo: Option<DirectionalOutputDesc>,
+}
+
+impl EngineOutputs {
+    /// The outputs with an engine image, and where each goes.
+    pub fn targets(&self) -> impl Iterator<Item = (DirectionalOutput, DirectionalOutputDesc)> {
+        [
+            self.bent_normals.map(|d| (DirectionalOutput::BentNormals, d)),
+            self.ssdo.map(|d| (DirectionalOutput::Ssdo, d)),
+        ]
+        .into_iter()
+        .flatten()
+    }
+}
+
+/// This frame's engine images of [`EngineOutputs`], exactly those the description names.
+#[derive(Clone, Copy, Default)]
+pub struct EngineOutputImages<'a> {
+    pub bent_normals: Option<super::EngineImage<'a>>,
+    pub ssdo: Option<super::EngineImage<'a>>,
+}
+
+impl<'a> EngineOutputImages<'a> {
+    pub(super) fn get(&self, output: DirectionalOutput) -> Option<&super::EngineImage<'a>> {
+        match output {
+            DirectionalOutput::BentNormals => self.bent_normals.as_ref(),
+            DirectionalOutput::Ssdo => self.ssdo.as_ref(),
+        }
+    }
 }
 
 /// A list that [`Outputs::parse`] refuses.
@@ -53,6 +95,7 @@ impl Outputs {
             bent_normals: true,
             ssdo: true,
             lighting: Lighting::default(),
+            engine: EngineOutputs::default(),
         }
     }
 
@@ -98,6 +141,27 @@ pub(super) fn active(desc: &PipelineDesc) -> bool {
 /// Whether the frame computes SSDO (and a peel writes albedo).
 pub(super) fn ssdo_active(desc: &PipelineDesc) -> bool {
     active(desc) && desc.outputs.ssdo
+}
+
+/// Refuses engine images for outputs the frames do not compute.
+pub(super) fn validate_engine_outputs(desc: &PipelineDesc) -> Result<(), String> {
+    for (output, _) in desc.outputs.engine.targets() {
+        let computed = match output {
+            DirectionalOutput::BentNormals => active(desc) && desc.outputs.bent_normals,
+            DirectionalOutput::Ssdo => ssdo_active(desc),
+        };
+        if !computed {
+            let why = match desc.ao.method.has_directional() {
+                true => "it is not asked for in outputs",
+                false => "the method reads no normals",
+            };
+            return Err(format!(
+                "{} into an engine image, but the frames compute none ({why})",
+                output.name()
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// One term's directional images: its bent normals (or a 1x1 placeholder when only SSDO is

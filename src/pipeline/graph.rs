@@ -12,6 +12,7 @@ use crate::ao::tile_classify::{
 };
 use crate::ao::{AoParams, AoSettings, TileLists, OUTPUT_USAGE, PARAMS_USAGE};
 use crate::dual::{half_size, DualSettings, HALF_USAGE};
+use crate::engine::DirectionalOutput;
 use crate::peel::{
     LayerGenerator, DEPTH_FORMAT, FRAGMENT_LAYER_USAGE, LAYER_USAGE, MAX_LAYERS, NORMAL_FORMAT,
     ZBUFFER_FORMAT,
@@ -110,6 +111,8 @@ pub enum PassKind {
     Temporal,
     /// k_A into the engine's image.
     Output,
+    /// Bent normals or SSDO radiance into the engine's image.
+    DirectionalOutput(DirectionalOutput),
 }
 
 /// One pass of the frame, in recording order.
@@ -274,6 +277,17 @@ pub fn build(desc: &PipelineDesc, layers: u32, generator: &FrameGenerator) -> Fr
             repeats: 1,
             stage: Stage::Output,
             kind: PassKind::Output,
+            also: Vec::new(),
+        });
+    }
+    for (output, _) in desc.outputs.engine.targets() {
+        g.passes.push(Pass {
+            name: output.name(),
+            shaders: "ao_output.vert/directional_output.frag",
+            extent: (w, h),
+            repeats: 1,
+            stage: Stage::Output,
+            kind: PassKind::DirectionalOutput(output),
             also: Vec::new(),
         });
     }

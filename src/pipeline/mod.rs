@@ -4,8 +4,9 @@
 //! A [`PipelineDesc`] says what the frames are: the input (an engine's depth buffer with
 //! optional normals, vertex and index buffers to depth-peel into K layers, or a layered
 //! G-buffer the caller made), the method and its settings, full or dual resolution, the
-//! temporal filter, and where k_A goes (the crate's own R32F image, or stored or multiplied
-//! into an engine image). The pipeline plans the frame from it ([`AoPipeline::plan`]: every
+//! temporal filter, where k_A goes (the crate's own R32F image, or stored or multiplied into
+//! an engine image), and the bent normals and SSDO radiance besides it ([`Outputs`], each also
+//! into an engine image if asked). The pipeline plans the frame from it ([`AoPipeline::plan`]: every
 //! pass it will record, every resource with its bytes, what it leaves out and why), allocates
 //! exactly what the plan lists, and records frames into a command buffer it is given: it
 //! submits nothing unless asked ([`AoPipeline::render`]).
@@ -26,7 +27,7 @@ pub(crate) mod graph;
 mod record;
 mod resources;
 
-pub use directional::{Outputs, UnknownOutput};
+pub use directional::{EngineOutputImages, EngineOutputs, Outputs, UnknownOutput};
 pub use generator::{FragmentOverflow, FrameGenerator};
 pub use graph::LeftOut;
 pub use resources::{BufferDecl, ImageDecl, Lifetime};
@@ -34,7 +35,7 @@ pub use resources::{BufferDecl, ImageDecl, Lifetime};
 use crate::ao::{AoError, AoPass, AoSettings, BlurSettings};
 use crate::camera::Camera;
 use crate::dual::{DualPass, DualSettings};
-use crate::engine::{AoOutputPass, DepthImport, NormalsDesc, OutputMode};
+use crate::engine::{AoOutputPass, DepthImport, DirectionalOutputPass, NormalsDesc, OutputMode, SurfaceDesc};
 use crate::peel::{
     DepthPeeler, FragmentPeeler, GBufferView, LayerGenerator, PeelError, PeelGeometry, PeelSettings,
     VertexLayout, MAX_LAYERS,
@@ -161,6 +162,8 @@ pub enum InputDesc {
         #[cfg_attr(feature = "serde", serde(serialize_with = "crate::vk::names::format"))]
         format: vk::Format,
         normals: Option<NormalsDesc>,
+        /// The engine's albedo (and direct light) for SSDO; read only when SSDO is on.
+        surface: Option<SurfaceDesc>,
     },
     /// Vertex and index buffers (an engine's, or a crate mesh's in [`VertexLayout::CRATE`])
     /// depth-peeled into up to `peel.max_layers` layers. The layer count follows the scene:
@@ -313,6 +316,12 @@ impl PipelineDesc {
         if directional::ssdo_active(self) {
             match self.input {
                 InputDesc::Peel { layout, .. } if layout.albedo.is_some() => {}
+                InputDesc::Depth { surface: Some(_), .. } => {}
+                InputDesc::Depth { surface: None, .. } => {
+                    return bad(
+                        "SSDO over an engine depth buffer reads the engine's albedo: give `surface`".into(),
+                    )
+                }
                 _ => {
                     return bad(
                         "SSDO reads every layer's albedo, which only a peel of vertices with albedo writes"
@@ -324,6 +333,7 @@ impl PipelineDesc {
                 return bad(format!("lighting: {} is unusable", field.name()));
             }
         }
+        directional::validate_engine_outputs(self).or_else(bad)?;
         Ok(())
     }
 }
@@ -341,6 +351,14 @@ pub struct EngineImage<'a> {
     pub after: ExternalState,
 }
 
+/// An engine's surface images of one frame ([`SurfaceDesc`]), the frame's size.
+#[derive(Clone, Copy)]
+pub struct SurfaceImages<'a> {
+    pub albedo: EngineImage<'a>,
+    /// Exactly when the description's `direct_light` names a format.
+    pub direct_light: Option<EngineImage<'a>>,
+}
+
 /// This frame's input, of the kind the pipeline was made for.
 #[derive(Clone, Copy)]
 pub enum Source<'a> {
@@ -349,6 +367,8 @@ pub enum Source<'a> {
     Depth {
         depth: EngineImage<'a>,
         normals: Option<EngineImage<'a>>,
+        /// The albedo and direct light, exactly as the description's `surface` names them.
+        surface: Option<SurfaceImages<'a>>,
     },
     /// [`InputDesc::Peel`]: the buffers, layout, index type and draws with their transforms.
     Geometry(PeelGeometry<'a>),
@@ -374,6 +394,9 @@ pub struct FrameInputs<'a> {
     pub source: Source<'a>,
     /// The engine image k_A goes into, exactly when the output is [`OutputDesc::Engine`].
     pub output: Option<EngineImage<'a>>,
+    /// The engine images bent normals and SSDO go into, exactly those of
+    /// [`Outputs::engine`].
+    pub directional_outputs: EngineOutputImages<'a>,
     /// Forget the temporal history (a camera cut): this frame is its own AO.
     pub camera_cut: bool,
     /// GPU timestamps of this frame's work; the timer needs room for its regions.
@@ -387,6 +410,7 @@ impl<'a> FrameInputs<'a> {
             camera,
             source,
             output: None,
+            directional_outputs: EngineOutputImages::default(),
             camera_cut: false,
             timer: None,
         }
@@ -503,6 +527,8 @@ struct Passes {
     dual: Option<DualPass>,
     temporal: Option<TemporalPass>,
     output: Option<AoOutputPass>,
+    /// One per directional output that goes into an engine image.
+    directional_outputs: Vec<DirectionalOutputPass>,
 }
 
 /// One coverage buffer's state: the frame that last used it and how many layers it recorded.
@@ -566,6 +592,7 @@ impl AoPipeline {
             dual: None,
             temporal: None,
             output: None,
+            directional_outputs: Vec::new(),
         };
         prepare(gpu, desc, &mut passes)?;
         let state = FrameState {
@@ -925,6 +952,17 @@ fn prepare(gpu: &Gpu, desc: &PipelineDesc, passes: &mut Passes) -> Result<(), Pi
             .is_none_or(|o| o.format() != format || o.mode() != mode)
         {
             passes.output = Some(AoOutputPass::new(gpu, format, mode)?);
+        }
+    }
+    for (output, target) in desc.outputs.engine.targets() {
+        let made = passes
+            .directional_outputs
+            .iter()
+            .any(|p| p.made_for() == (output, target));
+        if !made {
+            passes
+                .directional_outputs
+                .push(DirectionalOutputPass::new(gpu, output, target)?);
         }
     }
     Ok(())

@@ -10,11 +10,12 @@ use super::{
 use crate::ao::directional::{layer_slots, DirectionalPush};
 use crate::ao::{AoSettings, DirectionalTargets, SsdoTargets, TermTargets, TileTargets};
 use crate::dual::DirectionalUpsample;
+use crate::engine::DirectionalOutput;
 use crate::peel::{
     next_layer_count, read_counts, FragmentPass, FragmentTargets, GBufferView, LayerRef, MAX_LAYERS,
 };
 use crate::temporal::{accumulating_settings, HistorySlot};
-use crate::vk::{Access, Gpu, Recorder, Use};
+use crate::vk::{Access, Gpu, Image, Recorder, Use};
 
 /// The image that holds the last recorded frame's result.
 pub(super) fn final_ao(graph: &FrameGraph, state: &FrameState) -> ImageId {
@@ -76,6 +77,7 @@ fn directional_targets<'a>(
     ids: &TermIds,
     kind: TermKind,
     full: &GBufferView<'a>,
+    engine_direct: Option<&'a Image>,
     camera: &crate::camera::Camera,
 ) -> Result<Option<DirectionalTargets<'a>>, PipelineError> {
     let Some(images) = ids.directional else {
@@ -86,7 +88,7 @@ fn directional_targets<'a>(
     push.flags = [
         desc.outputs.bent_normals as i32,
         compose as i32,
-        0,
+        engine_direct.is_some() as i32,
         if kind == TermKind::Large { 2 } else { 1 },
     ];
     push.surface_size_px = [full.width as i32, full.height as i32];
@@ -101,7 +103,8 @@ fn directional_targets<'a>(
                 (Some(normals), Some(albedo)) => Some(SsdoTargets {
                     ssdo: res.image(ssdo),
                     aux: res.image(aux),
-                    direct0: albedo[0],
+                    // Bound either way; read only when flags.z says it is the engine's.
+                    direct0: engine_direct.unwrap_or(albedo[0]),
                     normals,
                     albedo,
                 }),
@@ -121,6 +124,14 @@ fn directional_targets<'a>(
         ssdo,
         push,
     }))
+}
+
+/// The engine's direct light of layer 0, where the frame's source has one.
+fn engine_direct<'a>(frame: &FrameInputs<'a>) -> Option<&'a Image> {
+    match &frame.source {
+        Source::Depth { surface: Some(s), .. } => s.direct_light.map(|d| d.image),
+        _ => None,
+    }
 }
 
 /// Reads the coverage of the slot this frame reuses (written `frames_in_flight` frames ago)
@@ -282,22 +293,32 @@ pub(super) fn record_frame(
             }
         }
     }
+    let (depth, normals, surface) = match &frame.source {
+        Source::Depth {
+            depth,
+            normals,
+            surface,
+        } => (Some(depth), normals.as_ref(), surface.as_ref()),
+        _ => (None, None, None),
+    };
     let engine_images = [
-        match &frame.source {
-            Source::Depth { depth, .. } => Some(depth),
-            _ => None,
-        },
-        match &frame.source {
-            Source::Depth { normals, .. } => normals.as_ref(),
-            _ => None,
-        },
+        depth,
+        normals,
+        surface.map(|s| &s.albedo),
+        surface.and_then(|s| s.direct_light.as_ref()),
         frame.output.as_ref(),
+        frame.directional_outputs.bent_normals.as_ref(),
+        frame.directional_outputs.ssdo.as_ref(),
     ];
     for e in engine_images.iter().flatten() {
         e.image.set_external_state(e.before);
     }
     let res: &Resources = res;
-    let own = gbuffer_view(desc, graph, res);
+    let mut own = gbuffer_view(desc, graph, res);
+    if let (Some(s), Some(layer0)) = (surface, own.layers.first_mut()) {
+        // A depth buffer's layer 0 is the engine's surface: its albedo is the engine's.
+        layer0.albedo = Some(s.albedo.image);
+    }
     let full: GBufferView<'_> = match &frame.source {
         Source::Layers(view) => (*view).clone(),
         _ => own,
@@ -383,7 +404,7 @@ fn record_pass(
     match kind {
         PassKind::Import => {
             let (
-                Source::Depth { depth, normals },
+                Source::Depth { depth, normals, .. },
                 InputDesc::Depth {
                     normals: normals_desc,
                     ..
@@ -472,7 +493,8 @@ fn record_pass(
             dual.record_downsample(rec, full, &half, res.image(ids.half_normal))?;
         }
         PassKind::Term(term, ids) => {
-            let directional = directional_targets(desc, res, ids, *term, full, frame.camera)?;
+            let directional =
+                directional_targets(desc, res, ids, *term, full, engine_direct(frame), frame.camera)?;
             let targets = term_targets(res, ids, directional);
             match (term, &desc.resolved_resolution()) {
                 (TermKind::Full, _) => {
@@ -534,7 +556,15 @@ fn record_pass(
                 return Ok(());
             };
             let (large, small) = dual_terms(graph).ok_or_else(|| missing("the dual terms"))?;
-            let directional = upsample_directional(desc, res, graph, &large, &small, first, frame.camera);
+            let directional = upsample_directional(
+                desc,
+                res,
+                graph,
+                (&large, &small),
+                first,
+                engine_direct(frame),
+                frame.camera,
+            );
             dual.record_upsample(
                 rec,
                 *first,
@@ -584,6 +614,24 @@ fn record_pass(
                 None => graph.ao,
             };
             output.record(rec, res.image(result), target.image)?;
+        }
+        PassKind::DirectionalOutput(which) => {
+            let pass = passes
+                .directional_outputs
+                .iter()
+                .find(|p| p.made_for().0 == *which)
+                .ok_or_else(|| missing("the directional output pass"))?;
+            let target = frame
+                .directional_outputs
+                .get(*which)
+                .ok_or_else(|| missing("the engine's directional output image"))?;
+            let images = &graph.directional;
+            let source = match which {
+                DirectionalOutput::BentNormals => images.bent,
+                DirectionalOutput::Ssdo => images.ssdo,
+            }
+            .ok_or_else(|| missing("the directional image"))?;
+            pass.record(rec, res.image(source), target.image)?;
         }
     }
     Ok(())
@@ -678,9 +726,9 @@ fn upsample_directional<'a>(
     desc: &PipelineDesc,
     res: &'a Resources,
     graph: &FrameGraph,
-    large: &TermIds,
-    small: &TermIds,
+    (large, small): (&TermIds, &TermIds),
     first: &LayerRef<'a>,
+    engine_direct: Option<&'a Image>,
     camera: &crate::camera::Camera,
 ) -> Option<DirectionalUpsample<'a>> {
     let (l, s) = (large.directional?, small.directional?);
@@ -708,13 +756,13 @@ fn upsample_directional<'a>(
         small_sky,
         small_bounce,
         albedo,
-        direct0: albedo,
+        direct0: engine_direct.unwrap_or(albedo),
         out_bent: image(out.bent),
         out_ssdo: image(out.ssdo),
         out_direct: image(out.direct),
         write_bent: out.bent.is_some(),
         write_ssdo: out.ssdo.is_some(),
-        direct_from_image: false,
+        direct_from_image: engine_direct.is_some(),
         projection: [px, py, cx, cy],
         sun_view: push.sun_view,
         sun_irradiance: push.sun_irradiance,

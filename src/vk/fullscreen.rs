@@ -17,7 +17,17 @@ pub enum Blend {
     /// target.rgb = target.rgb x fragment.rgb (alpha kept): fixed-function blending, so it
     /// works on every format with the COLOR_ATTACHMENT_BLEND feature.
     Multiply,
+    /// target.rgb = target.rgb + fragment.rgb (alpha kept): light added into a lighting target
+    /// (formats with COLOR_ATTACHMENT_BLEND).
+    Add,
 }
+
+/// The channels a blending draw writes: alpha is the target's own.
+const RGB: vk::ColorComponentFlags = vk::ColorComponentFlags::from_raw(
+    vk::ColorComponentFlags::R.as_raw()
+        | vk::ColorComponentFlags::G.as_raw()
+        | vk::ColorComponentFlags::B.as_raw(),
+);
 
 /// A pipeline that draws one triangle covering the target.
 pub struct FullscreenPipeline {
@@ -78,9 +88,16 @@ impl FullscreenPipeline {
                 .src_alpha_blend_factor(vk::BlendFactor::ZERO)
                 .dst_alpha_blend_factor(vk::BlendFactor::ONE)
                 .alpha_blend_op(vk::BlendOp::ADD)
-                .color_write_mask(
-                    vk::ColorComponentFlags::R | vk::ColorComponentFlags::G | vk::ColorComponentFlags::B,
-                ),
+                .color_write_mask(RGB),
+            Blend::Add => vk::PipelineColorBlendAttachmentState::default()
+                .blend_enable(true)
+                .src_color_blend_factor(vk::BlendFactor::ONE)
+                .dst_color_blend_factor(vk::BlendFactor::ONE)
+                .color_blend_op(vk::BlendOp::ADD)
+                .src_alpha_blend_factor(vk::BlendFactor::ZERO)
+                .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+                .alpha_blend_op(vk::BlendOp::ADD)
+                .color_write_mask(RGB),
         };
         let attachments = [attachment];
         let blend_state = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
@@ -175,7 +192,7 @@ impl Recorder<'_> {
         let load = match pipeline.blend {
             // Every pixel is overwritten, so the old contents need not be read.
             Blend::Replace => vk::AttachmentLoadOp::DONT_CARE,
-            Blend::Multiply => vk::AttachmentLoadOp::LOAD,
+            Blend::Multiply | Blend::Add => vk::AttachmentLoadOp::LOAD,
         };
         let color = [vk::RenderingAttachmentInfo::default()
             .image_view(target.view)

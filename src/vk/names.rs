@@ -25,3 +25,11 @@ pub fn format_at<S: Serializer>(value: &Option<(vk::Format, u32)>, s: S) -> Resu
         None => s.serialize_none(),
     }
 }
+
+/// An optional format by its Vulkan name, or null.
+pub fn optional_format<S: Serializer>(value: &Option<vk::Format>, s: S) -> Result<S::Ok, S::Error> {
+    match value {
+        Some(f) => s.collect_str(&format_args!("{f:?}")),
+        None => s.serialize_none(),
+    }
+}

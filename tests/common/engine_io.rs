@@ -1,0 +1,73 @@
+//! What the engine tests share: the states the engine leaves its images in and wants them
+//! back in, its reversed-infinite camera, and the crate's wrapper of an engine image. Included
+//! with `#[path]` next to `mod engine` (examples/integrate/engine.rs).
+#![allow(dead_code)] // each test binary uses a different subset
+
+use crate::engine::{self, EngineImage as RawImage};
+use layered_ao::camera::{Camera, DepthMode, Projection};
+use layered_ao::scene::builtin::builtin;
+use layered_ao::vk::ash::vk;
+use layered_ao::vk::{ExternalState, Gpu, Image, ImageDesc, VkError};
+
+pub fn depth_written(format: vk::Format) -> ExternalState {
+    ExternalState::new(
+        engine::attachment_layout(format),
+        vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+    )
+}
+
+/// What the engine does with its depth next frame: render into it again.
+pub fn depth_next(format: vk::Format) -> ExternalState {
+    ExternalState::new(
+        engine::attachment_layout(format),
+        vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+        vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
+    )
+}
+
+pub const NORMALS_WRITTEN: ExternalState = ExternalState::new(
+    vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+    vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+);
+
+/// The engine's lighting pass samples the output next.
+pub const SAMPLED_BY_ENGINE: ExternalState = ExternalState::new(
+    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    vk::PipelineStageFlags2::FRAGMENT_SHADER,
+    vk::AccessFlags2::SHADER_SAMPLED_READ,
+);
+
+/// The scene's camera with a reversed-infinite projection of the same field of view and near.
+pub fn reversed_infinite_camera(scene: &str) -> (Camera, f32, f32) {
+    let b = builtin(scene).expect("built-in scene");
+    let (fov_y_rad, near) = match b.camera.projection {
+        Projection::Perspective { fov_y_rad, near, .. } => (fov_y_rad, near),
+        Projection::Orthographic { .. } => panic!("{scene} has a perspective camera"),
+    };
+    let camera = Camera {
+        view_from_world: b.camera.view_from_world,
+        projection: Projection::Perspective {
+            fov_y_rad,
+            near,
+            far: f32::INFINITY,
+            depth: DepthMode::ReversedInfinite,
+        },
+    };
+    (camera, fov_y_rad, near)
+}
+
+/// The crate's wrapper of an engine image (a view of its own; the engine keeps the image).
+pub fn wrap(gpu: &Gpu, img: &RawImage, name: &str) -> Result<Image, VkError> {
+    let desc = ImageDesc {
+        format: img.format,
+        width: img.width,
+        height: img.height,
+        layers: 1,
+        usage: img.usage,
+    };
+    // SAFETY: the engine made the image with exactly `desc` on the context's device and
+    // destroys it only after the wrapper is dropped and the GPU is idle.
+    unsafe { Image::from_external(gpu, img.raw, &desc, ExternalState::UNDEFINED, name) }
+}
