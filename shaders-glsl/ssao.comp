@@ -198,7 +198,7 @@ void main() {
     // The sphere is also clamped to half the image's smaller side: beyond that most of it lies
     // off screen, where the layers say nothing (see on_screen below).
     float radius_px_cap = min(ao.radius_px_max, 0.5 * float(min(ao.size_px.x, ao.size_px.y)));
-    float radius = min(ao.radius_world, radius_px_cap / max(px_per_world(depth), 1e-30));
+    float radius = min(receiver_radius_world(px_per_world(depth)), radius_px_cap / max(px_per_world(depth), 1e-30));
     // Below a pixel the sphere cannot be resolved: nothing to find (early out).
     if (radius * px_per_world(depth) < 1.0) {
         store_ao(p, 1.0);
@@ -232,7 +232,7 @@ void main() {
     bool visibility = ao.layer_count > 1 || ao.deeper_layers_empty != 0;
     // ceil(directions / 2) pairs: an odd count is rounded up so that every sample has its
     // antithetic partner.
-    int pairs = max((ao.directions + 1) / 2, 1);
+    int pairs = max((receiver_directions(px_per_world(depth)) + 1) / 2, 1);
     float visible = 0.0;
     int used = 0;
     // A do-while (pairs >= 1): llvmpipe runs a `for` loop's body once more after its test at

@@ -43,14 +43,16 @@ const uint WHOLE_IMAGE_TILES = 4096u;
 
 // Reach in pixels of a receiver at view depth d. It never grows with d (perspective: r * ppw *
 // d / (d - r) is R k / (d - R) while the radius clamp is off and constant while it is on;
-// orthographic: constant), so a tile's reach is that of its nearest receiver.
+// orthographic: constant), so a tile's reach is that of its nearest receiver. A receiver that
+// takes the full radius where it spans fewer than full_radius_below_px pixels reaches at most
+// that far, so the reach is at least that (plus the margin).
 uint reach_px_at(float d) {
     float ppw = px_per_world(d);
-    float r = min(ao.radius_world, ao.radius_px_max / max(ppw, 1e-30));
+    float r = min(receiver_radius_world(ppw), ao.radius_px_max / max(ppw, 1e-30));
     bool ortho = ao.half_extent_const.y > 0.0;
     if (!ortho && !(d > 1.0001 * r)) return WHOLE_IMAGE_TILES * TILE_PX_U;
     float scale = ortho ? 1.0 : d / (d - r);
-    float reach = r * ppw * scale + 2.0;
+    float reach = max(r * ppw * scale, ao.full_radius_below_px) + 2.0;
     return reach >= float(WHOLE_IMAGE_TILES * TILE_PX_U) ? WHOLE_IMAGE_TILES * TILE_PX_U
                                                          : uint(ceil(reach));
 }

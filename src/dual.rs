@@ -4,7 +4,9 @@
 //!
 //! AO is low-frequency at the large radius, so a quarter of the pixels resolve it; what half
 //! resolution loses is contact detail in creases, which the small-radius full-resolution term
-//! restores. The two terms are combined by their minimum (see [`Combine`]).
+//! restores. The two terms are combined by their minimum (see [`Combine`]). Where the full
+//! radius spans only a few pixels, half resolution resolves nothing of it, and the small term
+//! takes the whole radius there ([`SMALL_FULL_RADIUS_BELOW_PX`]).
 
 use crate::ao::{AoError, AoMethod, AoSettings, Preset};
 use crate::peel::{GBufferView, LayerRef, MAX_LAYERS};
@@ -101,7 +103,28 @@ pub struct DualSettings {
     pub large_steps: Option<u32>,
     /// How bent normals and SSDO join (see [`DirectionalCombine`] for the measurement).
     pub directional_combine: DirectionalCombine,
+    /// Receivers where the full radius spans fewer than this many full-resolution pixels get
+    /// the full radius, and the method's own directions and steps, in the small term (0:
+    /// never); default [`SMALL_FULL_RADIUS_BELOW_PX`].
+    pub small_full_radius_below_px: f32,
 }
+
+/// Where the full radius spans fewer than this many pixels, the small term takes it whole.
+///
+/// There the half-resolution term sees the radius across a handful of texels (fewer than 1 is
+/// read as open), so it misses the small occluders a full-resolution kernel still finds: in
+/// wide views of large scenes (the corpus's city blocks, a radius of 3 px at 640x480 in the
+/// aerial view) dual resolution came out brighter than full and 1.29x its RMSE. A
+/// full-resolution kernel costs per sample, not per pixel of radius, so those receivers cost
+/// what full resolution does and the rest keep dual resolution's saving. Chosen on the tuning
+/// scenes (hbao and gtao high, K = 4, 640x480, 256 rays, guard band off; dual/full RMSE,
+/// geometric mean over the 36 tuning views, worst family in brackets): 0 px hbao 1.062 (city
+/// 1.286), gtao 1.019 (city 1.247); 4 px 1.044 (city 1.163), 1.002 (city 1.122); 8 px 1.021
+/// (terrain 1.064), 0.979 (terrain 1.024); 16 px 1.006 (clutter 1.034), 0.966. 8 px is the
+/// smallest that keeps every family within 10%. Its cost, on city-s2, terrain-s2 and
+/// clutter-sparse-s2 (10 views, one run each on an idle machine): dual/full AO time hbao
+/// 0.364x -> 0.448x (city 0.351x -> 0.589x), gtao 0.575x -> 0.657x; 16 px 0.533x and 0.735x.
+pub const SMALL_FULL_RADIUS_BELOW_PX: f32 = 8.0;
 
 impl Default for DualSettings {
     fn default() -> Self {
@@ -116,6 +139,7 @@ impl Default for DualSettings {
             large_directions: None,
             large_steps: None,
             directional_combine: DirectionalCombine::Blend,
+            small_full_radius_below_px: SMALL_FULL_RADIUS_BELOW_PX,
         }
     }
 }
@@ -126,6 +150,12 @@ impl DualSettings {
             return Err(AoError::InvalidSettings(format!(
                 "small_radius_fraction {} outside (0, 1]",
                 self.small_radius_fraction
+            )));
+        }
+        if !(self.small_full_radius_below_px >= 0.0 && self.small_full_radius_below_px.is_finite()) {
+            return Err(AoError::InvalidSettings(format!(
+                "small_full_radius_below_px {} must be finite and >= 0",
+                self.small_full_radius_below_px
             )));
         }
         let upsample_ok = self.depth_tolerance > 0.0
@@ -157,6 +187,13 @@ impl DualSettings {
         small.intensity = settings.intensity;
         small.thickness = settings.thickness;
         small.frame_index = settings.frame_index;
+        small.full_radius_below =
+            (self.small_full_radius_below_px > 0.0).then_some(crate::ao::FullRadiusBelow {
+                radius_world: settings.radius,
+                below_px: self.small_full_radius_below_px,
+                directions: settings.directions,
+                steps: settings.steps,
+            });
         let (directions, steps) = small_term_samples(settings.method);
         small.directions = self.small_directions.unwrap_or(directions);
         small.steps = self.small_steps.unwrap_or(steps);

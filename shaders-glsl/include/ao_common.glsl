@@ -55,6 +55,14 @@ layout(set = 0, binding = 0, std140) uniform AoParams {
     // size_px without a guard band).
     ivec2 gbuffer_origin_px;
     ivec2 gbuffer_size_px;
+    // Receivers where full_radius_world spans fewer than full_radius_below_px pixels take it
+    // instead of radius_world (0: never). Dual resolution's small term: where the full radius
+    // covers a few pixels, its half-resolution term resolves nothing, and at full resolution the
+    // whole radius costs what the small one does (the sample count is fixed).
+    float full_radius_world;
+    float full_radius_below_px;
+    int full_directions;
+    int full_steps;
 } ao;
 
 layout(set = 0, binding = 1, r32f) uniform writeonly image2D out_ao;
@@ -95,6 +103,25 @@ vec3 view_position(vec2 pixel, float d) {
     vec2 uv = pixel * ao.inv_size_px;
     vec2 ndc = vec2(2.0 * uv.x - 1.0, 1.0 - 2.0 * uv.y);
     return vec3(ndc * (ao.half_extent_per_depth * d + ao.half_extent_const), -d);
+}
+
+// Whether a receiver with `px_per_unit` pixels per world unit takes the full radius and the
+// full sample counts (see full_radius_world).
+bool takes_full_radius(float px_per_unit) {
+    return ao.full_radius_world * px_per_unit < ao.full_radius_below_px;
+}
+
+// The radius of such a receiver.
+float receiver_radius_world(float px_per_unit) {
+    return takes_full_radius(px_per_unit) ? ao.full_radius_world : ao.radius_world;
+}
+
+// Its directions and steps.
+int receiver_directions(float px_per_unit) {
+    return max(takes_full_radius(px_per_unit) ? ao.full_directions : ao.directions, 1);
+}
+int receiver_steps(float px_per_unit) {
+    return max(takes_full_radius(px_per_unit) ? ao.full_steps : ao.steps, 1);
 }
 
 // Fractional pixel coordinates of a view-space point (the inverse of view_position).

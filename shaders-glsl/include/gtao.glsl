@@ -164,7 +164,7 @@ void main() {
     vec3 n = load_normal(p, position);
 
     float px_per_unit = px_per_world(depth);
-    float radius_px = min(ao.radius_world * px_per_unit, ao.radius_px_max);
+    float radius_px = min(receiver_radius_world(px_per_unit) * px_per_unit, ao.radius_px_max);
     // Below a pixel nothing can be resolved; also catches NaN from a degenerate projection.
     if (!(radius_px >= 1.0) || any(isnan(n))) {
         store_ao(p, 1.0);
@@ -183,14 +183,14 @@ void main() {
     float jitter = pixel_noise2(p, 1u);
     // Dithered step count (see hbao.comp): fewer steps when the radius spans few pixels.
     float span_px = max(radius_px - START_PX, 0.0);
-    int steps = clamp(int(floor(span_px / MIN_STEP_PX + pixel_noise(p, 2u))), 1, max(ao.steps, 1));
+    int steps = clamp(int(floor(span_px / MIN_STEP_PX + pixel_noise(p, 2u))), 1, receiver_steps(px_per_unit));
     float step_px = span_px / float(steps);
     // Sector coordinates are (theta - gamma + pi/2) * SECTORS / pi; the bias keeps the first
     // and last bias / pi of the hemisphere unmarkable.
     float bias_sectors = clamp(ao.bias, 0.0, 0.5 * PI) * float(SECTORS) / PI;
     vec2 pc = vec2(p) + 0.5;
 
-    int dirs = max(ao.directions, 1);
+    int dirs = receiver_directions(px_per_unit);
     float visible_sum = 0.0;
     float open_sum = 0.0;
 #ifdef AO_BENT_NORMALS

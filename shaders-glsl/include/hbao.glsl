@@ -178,7 +178,7 @@ void main() {
     vec3 n = load_normal(p, position);
 
     float px_per_unit = px_per_world(depth);
-    float radius_px = min(ao.radius_world * px_per_unit, ao.radius_px_max);
+    float radius_px = min(receiver_radius_world(px_per_unit) * px_per_unit, ao.radius_px_max);
     // Below a pixel nothing can be resolved; also catches NaN from a degenerate projection.
     if (!(radius_px >= 1.0) || any(isnan(n))) {
         store_ao(p, 1.0);
@@ -204,7 +204,7 @@ void main() {
     // the radius; the noise turns the fraction into a probability, so the mean step count
     // varies smoothly with the projected radius instead of banding.
     float span_px = max(radius_px - START_PX, 0.0);
-    int steps = clamp(int(floor(span_px / MIN_STEP_PX + pixel_noise(p, 2u))), 1, max(ao.steps, 1));
+    int steps = clamp(int(floor(span_px / MIN_STEP_PX + pixel_noise(p, 2u))), 1, receiver_steps(px_per_unit));
     float step_px = span_px / float(steps);
     float bias_rad = clamp(ao.bias, 0.0, 0.5 * PI);
     // M(bias) needs these; the bias is the same for every direction.
@@ -212,7 +212,7 @@ void main() {
     float sin_2bias = sin(2.0 * bias_rad);
     vec2 pc = vec2(p) + 0.5;
 
-    int dirs = max(ao.directions, 1);
+    int dirs = receiver_directions(px_per_unit);
     float occlusion = 0.0;
     float hemisphere = 0.0;
 #ifdef AO_BENT_NORMALS

@@ -73,7 +73,7 @@ void main() {
     vec3 t = vec3(1.0 + sgn * n.x * n.x * a, sgn * b, -sgn * n.x);
     vec3 bt = vec3(b, sgn + n.y * n.y * a, -n.y);
 
-    float radius = min(ao.radius_world, ao.radius_px_max / max(px_per_world(depth), 1e-30));
+    float radius = min(receiver_radius_world(px_per_world(depth)), ao.radius_px_max / max(px_per_world(depth), 1e-30));
     // Below a pixel the hemisphere cannot be resolved: nothing to find (early out).
     if (radius * px_per_world(depth) < 1.0) {
         store_ao(p, 1.0);
@@ -99,7 +99,7 @@ void main() {
     // read like the whole-image kernel (src/ao/tile_classify.rs), and has no silhouette.
     bool pin_end = ao.layer_count > 1 || ao.deeper_layers_empty != 0;
     int blocked = 0;
-    int dirs = max(ao.directions, 1);
+    int dirs = receiver_directions(px_per_world(depth));
 #ifdef AO_BENT_NORMALS
     // Over the unblocked rays: their directions, and the sky gradient's max(0, w . up) over the
     // unblocked and over all rays; the blocked rays' blockers' direct light.
@@ -111,7 +111,7 @@ void main() {
     float gradient_open = 0.0;
     vec3 bounce_sum = vec3(0.0);
 #endif
-    int steps = max(ao.steps, 1);
+    int steps = receiver_steps(px_per_world(depth));
     // Do-while loops (each runs at least once): llvmpipe runs a `for` loop's body once more
     // after its test has sent every lane out (solid_entry in include/ao_common.glsl).
     int i = 0;

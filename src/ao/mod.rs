@@ -191,6 +191,23 @@ pub struct AoSettings {
     /// used from [`tile_classify::AUTO_MIN_TILES`] tiles on (320x240; where they measured to
     /// cost on lavapipe below it, see there). `On` forces them at any size, `Off` never.
     pub tiles: TileLists,
+    /// Receivers where `radius_world` spans fewer than `below_px` pixels take it instead of
+    /// [`AoSettings::radius`] (dual resolution's small term, whose half-resolution partner
+    /// resolves nothing there; [`crate::dual::DualSettings::small_full_radius_below_px`]).
+    /// `None` everywhere else.
+    #[cfg_attr(feature = "serde", serde(default, skip_serializing_if = "Option::is_none"))]
+    pub full_radius_below: Option<FullRadiusBelow>,
+}
+
+/// A radius a kernel widens to where it covers few pixels (see
+/// [`AoSettings::full_radius_below`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct FullRadiusBelow {
+    pub radius_world: f32,
+    pub below_px: f32,
+    pub directions: u32,
+    pub steps: u32,
 }
 
 /// Upper bound on directions x steps: beyond it a kernel takes seconds per frame on lavapipe.
@@ -215,6 +232,7 @@ impl AoSettings {
             frame_index: 0,
             blur: None,
             tiles: TileLists::Auto,
+            full_radius_below: None,
         }
     }
 

@@ -31,6 +31,13 @@ crate::vk::gpu_block! {
         /// The image's place in the G-buffer (its guard band): texel = pixel + origin.
         pub gbuffer_origin_px: [i32; 2],
         pub gbuffer_size_px: [i32; 2],
+        /// Receivers where this radius spans fewer than `full_radius_below_px` pixels take it
+        /// instead of `radius_world` (0: never; dual resolution's small term).
+        pub full_radius_world: f32,
+        pub full_radius_below_px: f32,
+        /// The directions and steps of such receivers.
+        pub full_directions: i32,
+        pub full_steps: i32,
     }
 }
 
@@ -67,6 +74,14 @@ impl AoParams {
             tile_list_offset: -1,
             gbuffer_origin_px: [0, 0],
             gbuffer_size_px: [width as i32, height as i32],
+            full_radius_world: settings
+                .full_radius_below
+                .map_or(settings.radius, |f| f.radius_world),
+            full_radius_below_px: settings.full_radius_below.map_or(0.0, |f| f.below_px),
+            full_directions: settings
+                .full_radius_below
+                .map_or(settings.directions, |f| f.directions) as i32,
+            full_steps: settings.full_radius_below.map_or(settings.steps, |f| f.steps) as i32,
         }
     }
 
