@@ -49,6 +49,30 @@ impl DirectionalImages {
     }
 }
 
+/// Linear radiance to sRGB-encoded 8 bits with the tone map `x / (1 + x)` per channel (no
+/// exposure: the scenes' radiance is of order 1).
+pub fn tone_map(values: &[Vec3]) -> Vec<u8> {
+    values
+        .iter()
+        .flat_map(|v| v.to_array())
+        .map(|x| match x.is_nan() {
+            true => 0,
+            false => {
+                let mapped = (x.max(0.0) / (1.0 + x.max(0.0))).clamp(0.0, 1.0);
+                (srgb(mapped) * 255.0).round() as u8
+            }
+        })
+        .collect()
+}
+
+/// The sRGB transfer function of a linear value in 0..=1.
+fn srgb(linear: f32) -> f32 {
+    match linear <= 0.003_130_8 {
+        true => 12.92 * linear,
+        false => 1.055 * linear.powf(1.0 / 2.4) - 0.055,
+    }
+}
+
 /// Against the CPU reference (`reference` feature).
 #[cfg(feature = "reference")]
 pub mod errors {
@@ -106,5 +130,21 @@ pub mod errors {
             baseline,
             sky_mismatch_px,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tone_map_maps_black_one_huge_negative_and_nan_as_defined() {
+        let out = tone_map(&[Vec3::new(0.0, 1.0, 1e9), Vec3::new(-1.0, f32::NAN, 0.25)]);
+        // 1 maps to 0.5 linear, sRGB 0.7354 -> 188; huge to 255; negative and NaN to 0.
+        assert_eq!(out, vec![0, 188, 255, 0, 0, srgb_u8(0.2)]);
+    }
+
+    fn srgb_u8(linear: f32) -> u8 {
+        (srgb(linear) * 255.0).round() as u8
     }
 }
