@@ -10,6 +10,7 @@ use gpu_allocator::vulkan::{
     Allocation, AllocationCreateDesc, AllocationScheme, Allocator, AllocatorCreateDesc,
 };
 use gpu_allocator::MemoryLocation;
+use layered_ao::peel::VertexLayout;
 use layered_ao::scene::FlatMesh;
 use layered_ao::vk::{ExternalDevice, Gpu, ValidationAttachment};
 use std::error::Error;
@@ -19,6 +20,21 @@ pub type EngineResult<T> = Result<T, Box<dyn Error>>;
 
 /// The engine's G-buffer normal format (view-space xyz in [-1, 1]).
 pub const NORMAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
+
+/// The engine's G-buffer albedo format (linear rgb, alpha 1 on surfaces).
+pub const ALBEDO_FORMAT: vk::Format = vk::Format::R8G8B8A8_UNORM;
+
+/// The engine's vertex: position and normal as f32 vec3s, then the linear albedo as RGBA8
+/// (a compact colour, as engines store it), 28 bytes. The crate's peel reads it as declared.
+pub const VERTEX_LAYOUT: VertexLayout = VertexLayout {
+    position_format: vk::Format::R32G32B32_SFLOAT,
+    stride_bytes: 28,
+    position_offset_bytes: 0,
+    normal: Some(NORMAL_ATTRIBUTE),
+    albedo: Some(ALBEDO_ATTRIBUTE),
+};
+const NORMAL_ATTRIBUTE: (vk::Format, u32) = (vk::Format::R32G32B32_SFLOAT, 12);
+const ALBEDO_ATTRIBUTE: (vk::Format, u32) = (vk::Format::R8G8B8A8_UNORM, 24);
 
 pub struct Engine {
     pub entry: ash::Entry,
@@ -72,11 +88,22 @@ impl FrameRing {
     }
 }
 
-/// The depth pre-pass: depth (reversed-infinite, GREATER) plus view-space normals.
+/// The depth pre-pass: depth (reversed-infinite, GREATER) plus view-space normals and, when
+/// made with one, the albedo target.
 pub struct DepthPass {
     layout: vk::PipelineLayout,
     pipeline: vk::Pipeline,
     pub depth_format: vk::Format,
+    /// [`ALBEDO_FORMAT`] when the pass writes albedo.
+    pub albedo_format: Option<vk::Format>,
+}
+
+/// The images one depth pre-pass writes.
+pub struct GBufferTargets<'a> {
+    pub depth: &'a EngineImage,
+    pub normals: &'a EngineImage,
+    /// Exactly when the pass was made with an albedo target.
+    pub albedo: Option<&'a EngineImage>,
 }
 
 pub struct Mesh {
@@ -351,13 +378,19 @@ impl Engine {
         Ok(())
     }
 
-    /// Interleaved position + normal (24 bytes per vertex) and u32 indices.
+    /// Interleaved vertices of [`VERTEX_LAYOUT`] and u32 indices.
     pub fn upload_mesh(&self, mesh: &FlatMesh) -> EngineResult<Mesh> {
-        let mut vertex_bytes = Vec::with_capacity(mesh.positions.len() * 24);
-        for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
+        let stride = VERTEX_LAYOUT.stride_bytes as usize;
+        let mut vertex_bytes = Vec::with_capacity(mesh.positions.len() * stride);
+        for (i, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
             for c in p.to_array().into_iter().chain(n.to_array()) {
                 vertex_bytes.extend_from_slice(&c.to_le_bytes());
             }
+            let albedo = mesh.albedo_at(i).clamp(glam::Vec3::ZERO, glam::Vec3::ONE);
+            for c in albedo.to_array() {
+                vertex_bytes.push((c * 255.0).round() as u8);
+            }
+            vertex_bytes.push(u8::MAX);
         }
         let index_bytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         Ok(Mesh {
@@ -372,7 +405,17 @@ impl Engine {
         self.destroy_buffer(mesh.indices)
     }
 
+    /// The depth pre-pass without an albedo target.
     pub fn create_depth_pass(&self, depth_format: vk::Format) -> EngineResult<DepthPass> {
+        self.create_gbuffer_pass(depth_format, false)
+    }
+
+    /// The depth pre-pass, writing [`ALBEDO_FORMAT`] albedo too when `with_albedo`.
+    pub fn create_gbuffer_pass(
+        &self,
+        depth_format: vk::Format,
+        with_albedo: bool,
+    ) -> EngineResult<DepthPass> {
         let module = |bytes: &[u8]| -> EngineResult<vk::ShaderModule> {
             let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes))?;
             let info = vk::ShaderModuleCreateInfo::default().code(&words);
@@ -405,15 +448,25 @@ impl Engine {
         ];
         let bindings = [vk::VertexInputBindingDescription {
             binding: 0,
-            stride: 24,
+            stride: VERTEX_LAYOUT.stride_bytes,
             input_rate: vk::VertexInputRate::VERTEX,
         }];
-        let attributes = [0u32, 1].map(|i| vk::VertexInputAttributeDescription {
-            location: i,
-            binding: 0,
-            format: vk::Format::R32G32B32_SFLOAT,
-            offset: 12 * i,
-        });
+        let attributes = [
+            (vk::Format::R32G32B32_SFLOAT, 0),
+            NORMAL_ATTRIBUTE,
+            ALBEDO_ATTRIBUTE,
+        ]
+        .iter()
+        .zip(0u32..)
+        .map(
+            |(&(format, offset), location)| vk::VertexInputAttributeDescription {
+                location,
+                binding: 0,
+                format,
+                offset,
+            },
+        )
+        .collect::<Vec<_>>();
         let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
             .vertex_binding_descriptions(&bindings)
             .vertex_attribute_descriptions(&attributes);
@@ -433,13 +486,21 @@ impl Engine {
             .depth_test_enable(true)
             .depth_write_enable(true)
             .depth_compare_op(vk::CompareOp::GREATER);
-        let blend_attachments =
-            [vk::PipelineColorBlendAttachmentState::default()
-                .color_write_mask(vk::ColorComponentFlags::RGBA)];
+        // Without albedo there is no second attachment, and the shader's write to it is
+        // discarded.
+        let albedo_format = with_albedo.then_some(ALBEDO_FORMAT);
+        let colors: Vec<vk::Format> = [Some(NORMAL_FORMAT), albedo_format]
+            .into_iter()
+            .flatten()
+            .collect();
+        let blend_attachments = vec![
+            vk::PipelineColorBlendAttachmentState::default()
+                .color_write_mask(vk::ColorComponentFlags::RGBA);
+            colors.len()
+        ];
         let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-        let colors = [NORMAL_FORMAT];
         let stencil_format = if depth_format == vk::Format::D24_UNORM_S8_UINT {
             depth_format
         } else {
@@ -476,6 +537,7 @@ impl Engine {
             layout,
             pipeline,
             depth_format,
+            albedo_format,
         })
     }
 
@@ -487,9 +549,10 @@ impl Engine {
         }
     }
 
-    /// Records the depth pre-pass: `depth` cleared to 0 (reversed) and `normals` to 0, then the
-    /// mesh. Both images' previous contents are discarded; `previous_*` are the stage/access of
-    /// their last use (what the crate was told to leave them in), so the overwrite waits for it.
+    /// Records the depth pre-pass of a pass without albedo (`create_depth_pass`): `depth`
+    /// cleared to 0 (reversed) and `normals` to 0, then the mesh. Both images' previous contents
+    /// are discarded; the overwrite waits for their last use as attachments (the state the crate
+    /// was told to leave them in).
     #[allow(clippy::too_many_arguments)]
     pub fn record_depth_pass(
         &self,
@@ -501,12 +564,69 @@ impl Engine {
         clip_from_world: Mat4,
         view_from_world: Mat4,
     ) {
+        debug_assert!(
+            pass.albedo_format.is_none(),
+            "an albedo pass needs its albedo target"
+        );
+        let targets = GBufferTargets {
+            depth,
+            normals,
+            albedo: None,
+        };
+        self.record_targets(cmd, pass, mesh, &targets, clip_from_world, view_from_world);
+    }
+
+    /// Records the depth pre-pass into `targets`, the albedo (cleared to 0) as well where the
+    /// pass writes it; refuses targets that do not match the pass.
+    pub fn record_gbuffer_pass(
+        &self,
+        cmd: vk::CommandBuffer,
+        pass: &DepthPass,
+        mesh: &Mesh,
+        targets: &GBufferTargets<'_>,
+        clip_from_world: Mat4,
+        view_from_world: Mat4,
+    ) -> EngineResult<()> {
+        let given = targets.albedo.map(|a| a.format);
+        if given != pass.albedo_format {
+            return Err(format!(
+                "the depth pass writes albedo {:?}, the targets hold {given:?}",
+                pass.albedo_format
+            )
+            .into());
+        }
+        self.record_targets(cmd, pass, mesh, targets, clip_from_world, view_from_world);
+        Ok(())
+    }
+
+    fn record_targets(
+        &self,
+        cmd: vk::CommandBuffer,
+        pass: &DepthPass,
+        mesh: &Mesh,
+        targets: &GBufferTargets<'_>,
+        clip_from_world: Mat4,
+        view_from_world: Mat4,
+    ) {
+        let GBufferTargets { depth, normals, .. } = *targets;
+        // A colour attachment's contents are discarded: it waits for its last write as one.
+        let colour_barrier = |image: &EngineImage| {
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
+                .src_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
+                .dst_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
+                .old_layout(vk::ImageLayout::UNDEFINED)
+                .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .image(image.raw)
+                .subresource_range(range(vk::ImageAspectFlags::COLOR))
+        };
         let depth_stages =
             vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS;
         let depth_access = vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ
             | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE;
         let depth_layout = attachment_layout(depth.format);
-        let barriers = [
+        let mut barriers = vec![
             vk::ImageMemoryBarrier2::default()
                 .src_stage_mask(depth_stages)
                 .src_access_mask(vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE)
@@ -516,24 +636,24 @@ impl Engine {
                 .new_layout(depth_layout)
                 .image(depth.raw)
                 .subresource_range(range(aspect_of(depth.format))),
-            vk::ImageMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
-                .src_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT)
-                .dst_access_mask(vk::AccessFlags2::COLOR_ATTACHMENT_WRITE)
-                .old_layout(vk::ImageLayout::UNDEFINED)
-                .new_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .image(normals.raw)
-                .subresource_range(range(vk::ImageAspectFlags::COLOR)),
+            colour_barrier(normals),
         ];
-        let color = [vk::RenderingAttachmentInfo::default()
-            .image_view(normals.view)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue {
-                color: vk::ClearColorValue { float32: [0.0; 4] },
-            })];
+        barriers.extend(targets.albedo.map(colour_barrier));
+        let colour_attachment = |view: vk::ImageView| {
+            vk::RenderingAttachmentInfo::default()
+                .image_view(view)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue { float32: [0.0; 4] },
+                })
+        };
+        let color: Vec<_> = [Some(normals), targets.albedo]
+            .into_iter()
+            .flatten()
+            .map(|image| colour_attachment(image.view))
+            .collect();
         let depth_attachment = vk::RenderingAttachmentInfo::default()
             .image_view(depth.view)
             .image_layout(depth_layout)
