@@ -4,12 +4,13 @@ use crate::common::values::{self, ResolutionName};
 use clap::error::ErrorKind;
 use clap::{CommandFactory, Parser};
 use layered_ao::ao::AoMethod;
-use layered_ao::pipeline::MAX_FRAMES_IN_FLIGHT;
+use layered_ao::pipeline::{Outputs, MAX_FRAMES_IN_FLIGHT};
 use std::path::PathBuf;
 
 const ABOUT: &str = "A minimal engine (its own instance, device, allocator, command buffers and depth \
 pre-pass) that records the crate's AO into its own command buffers while the camera orbits, and writes \
-the last frame's AO as ao.png.";
+the last frame's AO as ao.png; with --outputs bent-normals,ssdo also the bent normals and SSDO the crate \
+wrote into the engine's images, as bent_normal.png and ssdo.png.";
 
 #[derive(Debug, Parser)]
 #[command(name = "integrate", version, about = ABOUT)]
@@ -35,6 +36,12 @@ pub struct Options {
     /// AO method
     #[arg(long, default_value = "gtao", value_parser = values::method())]
     pub method: AoMethod,
+    /// What the crate writes into the engine's images, a comma-separated list of ao,
+    /// bent-normals, ssdo (the AO always): bent normals stored into an RGBA16F image, SSDO added
+    /// into the engine's RGBA16F lit image (over its depth input, from the albedo its depth
+    /// pre-pass writes)
+    #[arg(long, value_name = "LIST", default_value = "ao", value_parser = outputs_list)]
+    pub outputs: Outputs,
     /// The crate depth-peels the engine's vertex and index buffers instead of reading the
     /// engine's depth pre-pass
     #[arg(long)]
@@ -86,5 +93,16 @@ pub fn parse() -> Result<Options, clap::Error> {
     if o.engine_normals && o.peel {
         return conflict("--engine-normals with --peel: the peel makes its own normals");
     }
+    if o.outputs.any() && !o.method.has_directional() {
+        return conflict(&format!(
+            "--outputs {}: {} reads no normals, so it has no directions for bent normals or SSDO",
+            o.outputs.names().join(","),
+            o.method.name()
+        ));
+    }
     Ok(o)
+}
+
+fn outputs_list(s: &str) -> Result<Outputs, String> {
+    Outputs::parse(s).map_err(|e| e.to_string())
 }

@@ -7,6 +7,7 @@
 //! ```sh
 //! cargo run --release --example integrate -- --scene cornell --frames 4 --out out/integrate
 //! cargo run --release --example integrate -- --peel --layers 4 --resolution dual --temporal
+//! cargo run --release --example integrate -- --outputs ao,bent-normals,ssdo
 //! LAYERED_AO_VALIDATION=1 cargo run --release --example integrate   # validated, fails on any message
 //! ```
 //!
@@ -15,6 +16,13 @@
 //! engine's own vertex and index buffers into `--layers K` layers (`InputDesc::Peel`) and
 //! computes multi-layer AO. `--resolution dual` and `--temporal` (filtering across the orbit's
 //! frames) work with both. `--help` lists every flag.
+//!
+//! `--outputs bent-normals,ssdo`: the crate also writes the view-space bent normals into an
+//! engine RGBA16F image (stored) and adds its SSDO radiance into the engine's RGBA16F lit image,
+//! which the engine cleared to black first (it has no lights of its own). Over the depth input
+//! the engine's pre-pass writes the albedo SSDO reflects (`SurfaceDesc`); a peel reads it from
+//! the engine's vertices (`VertexLayout::albedo`). The last frame's images are written as
+//! `bent_normal.png` (xyz * 0.5 + 0.5) and `ssdo.png` (x / (1 + x), sRGB).
 
 mod cli;
 #[path = "../common/mod.rs"]
@@ -22,14 +30,17 @@ mod common;
 mod engine;
 
 use cli::Options;
-use engine::{Engine, EngineResult, FrameRing, NORMAL_FORMAT};
-use glam::Mat4;
+use engine::{Engine, EngineResult, FrameRing, GBufferTargets, ALBEDO_FORMAT, NORMAL_FORMAT, VERTEX_LAYOUT};
+use glam::{Mat4, Vec3};
 use layered_ao::ao::{AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
-use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
-use layered_ao::peel::{MeshDraw, PeelGeometry, PeelSettings, Placement, VertexLayout};
+use layered_ao::engine::{
+    DirectionalOutputDesc, NormalEncoding, NormalSpace, NormalsDesc, OutputMode, SurfaceDesc,
+};
+use layered_ao::peel::{MeshDraw, PeelGeometry, PeelSettings, Placement};
 use layered_ao::pipeline::{
-    AoPipeline, EngineImage, FrameInputs, GuardBand, InputDesc, OutputDesc, PipelineDesc, Source, Timing,
+    AoPipeline, EngineImage, EngineOutputImages, EngineOutputs, FrameInputs, GuardBand, InputDesc,
+    OutputDesc, Outputs, PipelineDesc, Source, SurfaceImages, Timing,
 };
 use layered_ao::scene::builtin::builtin;
 use layered_ao::temporal::TemporalSettings;
@@ -41,6 +52,8 @@ use std::process::ExitCode;
 const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// The engine's AO target: what a lighting pass samples.
 const AO_FORMAT: vk::Format = vk::Format::R8_UNORM;
+/// The engine's bent-normal and lit images: signed and above-1 values kept.
+const DIRECTIONAL_FORMAT: vk::Format = vk::Format::R16G16B16A16_SFLOAT;
 
 fn main() -> ExitCode {
     let options = match cli::parse() {
@@ -70,8 +83,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
                 normals: o.method.uses_normals(),
                 ..PeelSettings::default()
             },
-            // The engine's mesh is laid out as the crate's: position and normal as f32 vec3s.
-            layout: VertexLayout::CRATE,
+            layout: VERTEX_LAYOUT,
         }
     } else {
         InputDesc::Depth {
@@ -81,8 +93,21 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
                 encoding: NormalEncoding::SignedXyz,
                 space: NormalSpace::View,
             }),
-            surface: None,
+            surface: o.outputs.ssdo.then_some(SurfaceDesc::albedo(ALBEDO_FORMAT)),
         }
+    };
+    let outputs = Outputs {
+        engine: EngineOutputs {
+            bent_normals: o
+                .outputs
+                .bent_normals
+                .then_some(DirectionalOutputDesc::store(DIRECTIONAL_FORMAT)),
+            ssdo: o
+                .outputs
+                .ssdo
+                .then_some(DirectionalOutputDesc::add(DIRECTIONAL_FORMAT)),
+        },
+        ..o.outputs
     };
     PipelineDesc {
         width: o.width,
@@ -97,7 +122,7 @@ fn pipeline_desc(o: &Options, radius: f32) -> PipelineDesc {
         },
         frames_in_flight: o.frames_in_flight,
         guard_band: GuardBand::Off,
-        outputs: Default::default(),
+        outputs,
     }
 }
 
@@ -107,6 +132,7 @@ struct States {
     depth_next: ExternalState,
     normals_written: ExternalState,
     sampled_by_lighting: ExternalState,
+    lit_cleared: ExternalState,
 }
 
 const STATES: States = States {
@@ -135,6 +161,12 @@ const STATES: States = States {
         vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         vk::PipelineStageFlags2::FRAGMENT_SHADER,
         vk::AccessFlags2::SHADER_SAMPLED_READ,
+    ),
+    // Where `Engine::record_clear` leaves the lit image.
+    lit_cleared: ExternalState::new(
+        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        vk::PipelineStageFlags2::CLEAR,
+        vk::AccessFlags2::TRANSFER_WRITE,
     ),
 };
 
@@ -172,16 +204,34 @@ fn run(o: &Options) -> EngineResult<()> {
         );
         let flat = b.scene.flatten();
         let mesh = engine.upload_mesh(&flat)?;
-        let pass = engine.create_depth_pass(DEPTH_FORMAT)?;
+        // Over its depth the engine hands SSDO its G-buffer's albedo; a peel reads the vertices'.
+        let gbuffer_albedo = o.outputs.ssdo && !o.peel;
+        let pass = engine.create_gbuffer_pass(DEPTH_FORMAT, gbuffer_albedo)?;
         let usage_depth = vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
         let usage_normals = vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED;
         // The engine samples the AO in its lighting and copies it out for the PNG.
         let usage_ao = vk::ImageUsageFlags::COLOR_ATTACHMENT
             | vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::TRANSFER_SRC;
-        let depth = engine.create_image(DEPTH_FORMAT, o.width, o.height, usage_depth)?;
-        let normals = engine.create_image(NORMAL_FORMAT, o.width, o.height, usage_normals)?;
-        let ao = engine.create_image(AO_FORMAT, o.width, o.height, usage_ao)?;
+        // The lit image is cleared by the engine (a transfer) before the crate adds into it.
+        let usage_lit = usage_ao | vk::ImageUsageFlags::TRANSFER_DST;
+        let image = |format, usage| engine.create_image(format, o.width, o.height, usage);
+        let depth = image(DEPTH_FORMAT, usage_depth)?;
+        let normals = image(NORMAL_FORMAT, usage_normals)?;
+        let ao = image(AO_FORMAT, usage_ao)?;
+        let albedo = gbuffer_albedo
+            .then(|| image(ALBEDO_FORMAT, usage_normals))
+            .transpose()?;
+        let bent = o
+            .outputs
+            .bent_normals
+            .then(|| image(DIRECTIONAL_FORMAT, usage_ao))
+            .transpose()?;
+        let lit = o
+            .outputs
+            .ssdo
+            .then(|| image(DIRECTIONAL_FORMAT, usage_lit))
+            .transpose()?;
         let wrap = |img: &engine::EngineImage, name| {
             let desc = ImageDesc {
                 format: img.format,
@@ -199,6 +249,10 @@ fn run(o: &Options) -> EngineResult<()> {
             wrap(&normals, "normals")?,
             wrap(&ao, "ao")?,
         );
+        let wrap_some = |img: Option<&engine::EngineImage>, name| img.map(|i| wrap(i, name)).transpose();
+        let albedo_w = wrap_some(albedo.as_ref(), "albedo")?;
+        let bent_w = wrap_some(bent.as_ref(), "bent normals")?;
+        let lit_w = wrap_some(lit.as_ref(), "lit")?;
         // The engine's buffers, wrapped once (the crate creates nothing for them), for the
         // peel input: one draw of all the mesh's indices.
         let wrap_buffer = |b: &engine::EngineBuffer| {
@@ -215,7 +269,7 @@ fn run(o: &Options) -> EngineResult<()> {
         }];
         let geometry = PeelGeometry {
             vertices: &vertices_w,
-            layout: VertexLayout::CRATE,
+            layout: VERTEX_LAYOUT,
             indices: &indices_w,
             index_type: vk::IndexType::UINT32,
             draws: &draws,
@@ -272,18 +326,33 @@ fn run(o: &Options) -> EngineResult<()> {
                 before: ao_before,
                 after: STATES.sampled_by_lighting,
             });
+            // The bent normals are overwritten as the AO is; SSDO is added into the lit image,
+            // which the engine, with no lights of its own, clears to black each frame.
+            let directional_outputs = EngineOutputImages {
+                bent_normals: bent_w.as_ref().map(|image| EngineImage {
+                    image,
+                    before: ao_before,
+                    after: STATES.sampled_by_lighting,
+                }),
+                ssdo: lit_w.as_ref().map(|image| EngineImage {
+                    image,
+                    before: STATES.lit_cleared,
+                    after: STATES.sampled_by_lighting,
+                }),
+            };
+            if let Some(lit) = &lit {
+                engine.record_clear(cmd, lit, [0.0; 4]);
+            }
             let source = if o.peel {
                 Source::Geometry(geometry)
             } else {
-                engine.record_depth_pass(
-                    cmd,
-                    &pass,
-                    &mesh,
-                    &depth,
-                    &normals,
-                    projection * view_from_world,
-                    view_from_world,
-                );
+                let targets = GBufferTargets {
+                    depth: &depth,
+                    normals: &normals,
+                    albedo: albedo.as_ref(),
+                };
+                let clip_from_world = projection * view_from_world;
+                engine.record_gbuffer_pass(cmd, &pass, &mesh, &targets, clip_from_world, view_from_world)?;
                 Source::Depth {
                     depth: EngineImage {
                         image: &depth_w,
@@ -295,11 +364,20 @@ fn run(o: &Options) -> EngineResult<()> {
                         before: STATES.normals_written,
                         after: STATES.normals_written,
                     }),
-                    surface: None,
+                    // Left as the pre-pass wrote it, for its next clear.
+                    surface: albedo_w.as_ref().map(|image| SurfaceImages {
+                        albedo: EngineImage {
+                            image,
+                            before: STATES.normals_written,
+                            after: STATES.normals_written,
+                        },
+                        direct_light: None,
+                    }),
                 }
             };
             let inputs = FrameInputs {
                 output,
+                directional_outputs,
                 timer: Some((timer, Timing::Stages)),
                 ..FrameInputs::new(&camera, source)
             };
@@ -333,8 +411,22 @@ fn run(o: &Options) -> EngineResult<()> {
         let path = o.out.join("ao.png");
         layered_ao::image_io::write_png_gray8(&path, o.width, o.height, &values)?;
         println!("wrote {} ({summary})", path.display());
+        if let Some(b) = &bent_w {
+            let path = o.out.join("bent_normal.png");
+            write_bent_normals(&path, o.width, o.height, &gpu.read_image_rgba16f(b, 0)?)?;
+            println!("wrote {}", path.display());
+        }
+        if let Some(l) = &lit_w {
+            let path = o.out.join("ssdo.png");
+            let summary = write_lit(&path, o.width, o.height, &gpu.read_image_rgba16f(l, 0)?)?;
+            println!("wrote {} ({summary})", path.display());
+        }
         drop((pipeline, timers, vertices_w, indices_w, depth_w, normals_w, ao_w));
-        for img in [depth, normals, ao] {
+        drop((albedo_w, bent_w, lit_w));
+        for img in [Some(depth), Some(normals), Some(ao), albedo, bent, lit]
+            .into_iter()
+            .flatten()
+        {
             engine.destroy_image(img)?;
         }
         engine.destroy_mesh(mesh)?;
@@ -390,5 +482,46 @@ fn check_ao(values: &[f32]) -> EngineResult<String> {
     Ok(format!(
         "k_A mean {mean:.3}, min {min:.3}, {:.1}% of pixels below 0.9",
         100.0 * occluded
+    ))
+}
+
+/// `bent_normal.png`: the view-space bent normal as colour, xyz * 0.5 + 0.5 (sky: grey).
+fn write_bent_normals(
+    path: &std::path::Path,
+    width: u32,
+    height: u32,
+    texels: &[[f32; 4]],
+) -> EngineResult<()> {
+    let rgba: Vec<u8> = texels
+        .iter()
+        .flat_map(|t| {
+            let c = (Vec3::new(t[0], t[1], t[2]) * 0.5 + 0.5).clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
+            [c.x.round() as u8, c.y.round() as u8, c.z.round() as u8, u8::MAX]
+        })
+        .collect();
+    Ok(layered_ao::image_io::write_png_rgba8(path, width, height, &rgba)?)
+}
+
+/// `ssdo.png`: the lit image (black plus the crate's SSDO) tone-mapped as the bench's sheets
+/// are; the summary gives its mean radiance per channel over the pixels it lights.
+fn write_lit(path: &std::path::Path, width: u32, height: u32, texels: &[[f32; 4]]) -> EngineResult<String> {
+    let radiance: Vec<Vec3> = texels.iter().map(|t| Vec3::new(t[0], t[1], t[2])).collect();
+    if let Some(bad) = radiance.iter().find(|v| !v.is_finite() || v.min_element() < 0.0) {
+        return Err(format!("the SSDO radiance has a value {bad} that is negative or not finite").into());
+    }
+    let rgb = common::directional::tone_map(&radiance);
+    let rgba: Vec<u8> = rgb
+        .chunks_exact(3)
+        .flat_map(|c| [c[0], c[1], c[2], u8::MAX])
+        .collect();
+    layered_ao::image_io::write_png_rgba8(path, width, height, &rgba)?;
+    let lit: Vec<Vec3> = radiance.into_iter().filter(|v| *v != Vec3::ZERO).collect();
+    let mean = lit.iter().sum::<Vec3>() / lit.len().max(1) as f32;
+    Ok(format!(
+        "mean radiance rgb ({:.3}, {:.3}, {:.3}) over its {} non-black pixels",
+        mean.x,
+        mean.y,
+        mean.z,
+        lit.len()
     ))
 }
