@@ -486,16 +486,26 @@ fn check_ao(values: &[f32]) -> EngineResult<String> {
 }
 
 /// `bent_normal.png`: the view-space bent normal as colour, xyz * 0.5 + 0.5 (sky: grey).
+/// Refuses an image whose xyz is neither 0 (sky) nor a unit vector: f16 rounding keeps a unit
+/// vector's length within 1e-3, a wrong image misses by far more.
 fn write_bent_normals(
     path: &std::path::Path,
     width: u32,
     height: u32,
     texels: &[[f32; 4]],
 ) -> EngineResult<()> {
+    let xyz = |t: &[f32; 4]| Vec3::new(t[0], t[1], t[2]);
+    if let Some(bad) = texels
+        .iter()
+        .map(xyz)
+        .find(|v| *v != Vec3::ZERO && !(0.99..=1.01).contains(&v.length()))
+    {
+        return Err(format!("a bent normal {bad} is neither 0 (sky) nor of unit length").into());
+    }
     let rgba: Vec<u8> = texels
         .iter()
         .flat_map(|t| {
-            let c = (Vec3::new(t[0], t[1], t[2]) * 0.5 + 0.5).clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
+            let c = (xyz(t) * 0.5 + 0.5).clamp(Vec3::ZERO, Vec3::ONE) * 255.0;
             [c.x.round() as u8, c.y.round() as u8, c.z.round() as u8, u8::MAX]
         })
         .collect();
