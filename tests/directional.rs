@@ -307,3 +307,49 @@ fn the_plan_declares_the_outputs_asked_for_and_refuses_what_cannot_be_given() {
     assert!(matches!(layers.validate(), Err(PipelineError::InvalidDesc(_))));
     assert!(Outputs::parse("ao,sdo").is_err());
 }
+
+/// One output asked for alone, at full and dual resolution, is the output of a frame that
+/// computes both (the kernels' variants and the upsample's combination do not depend on
+/// the other one), and the frame records without a validation message.
+#[test]
+fn one_output_alone_equals_that_output_of_a_frame_with_both() {
+    let v = Validated::new();
+    let scene = builtin("cornell").expect("built-in");
+    let flat = scene.scene.flatten();
+    let mesh = Mesh::upload(&v.gpu, &flat);
+    let frame = |desc: &PipelineDesc| {
+        let mut pipeline = AoPipeline::new(&v.gpu, desc).expect("pipeline");
+        // Twice: the second frame peels the layers the first one counted.
+        for _ in 0..2 {
+            pipeline.render(&mesh.frame(&scene.camera)).expect("frame");
+        }
+        let read =
+            |i: Option<&layered_ao::vk::Image>| i.map(|i| v.gpu.read_image_rgba16f(i, 0).expect("readback"));
+        (read(pipeline.bent_normal_image()), read(pipeline.ssdo_image()))
+    };
+    for dual in [false, true] {
+        let both = desc(64, 48, AoMethod::Gtao, scene.radius, 4, dual);
+        let (bent, ssdo) = frame(&both);
+        for (bent_normals, ssdo_on) in [(true, false), (false, true)] {
+            let alone = PipelineDesc {
+                outputs: Outputs {
+                    bent_normals,
+                    ssdo: ssdo_on,
+                    ..both.outputs
+                },
+                ..both
+            };
+            let (b, s) = frame(&alone);
+            let what = format!("dual={dual} bent={bent_normals} ssdo={ssdo_on}");
+            assert_eq!(b.is_some(), bent_normals, "{what}: bent normal image");
+            assert_eq!(s.is_some(), ssdo_on, "{what}: ssdo image");
+            if bent_normals {
+                assert_eq!(b, bent, "{what}: bent normals");
+            } else {
+                assert_eq!(s, ssdo, "{what}: ssdo");
+            }
+        }
+    }
+    drop(mesh);
+    v.finish();
+}

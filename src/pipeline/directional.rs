@@ -179,6 +179,9 @@ pub struct FrameImages {
     pub bent: Option<ImageId>,
     pub ssdo: Option<ImageId>,
     pub direct: Option<ImageId>,
+    /// Dual resolution with one of the two asked for: the upsample's binding of the other's
+    /// outputs (one texel, never written; an image it reads cannot stand in for one it writes).
+    pub placeholder: Option<ImageId>,
 }
 
 fn image(decls: &mut Declarations, name: String, (w, h): (u32, u32), written_by: &'static str) -> ImageId {
@@ -239,6 +242,14 @@ pub(super) fn upsample_images(decls: &mut Declarations, desc: &PipelineDesc) -> 
         out.ssdo = Some(image(decls, "ssdo".into(), size, "upsample"));
         out.direct = Some(image(decls, "direct light".into(), size, "upsample"));
     }
+    if !(desc.outputs.bent_normals && desc.outputs.ssdo) {
+        out.placeholder = Some(image(
+            decls,
+            "upsample output placeholder".into(),
+            (1, 1),
+            "upsample",
+        ));
+    }
     out
 }
 
@@ -251,6 +262,7 @@ pub(super) fn frame_images(desc: &PipelineDesc, term: Option<TermImages>) -> Fra
         bent: desc.outputs.bent_normals.then_some(t.bent),
         ssdo: t.ssdo.map(|s| s.0),
         direct: t.ssdo.map(|s| s.1),
+        placeholder: None,
     }
 }
 

@@ -733,8 +733,10 @@ fn upsample_directional<'a>(
 ) -> Option<DirectionalUpsample<'a>> {
     let (l, s) = (large.directional?, small.directional?);
     let out = &graph.directional;
+    // Sampled stand-ins may be any image the pass reads; written ones need the placeholder.
     let any = res.image(l.bent);
-    let image = |id: Option<ImageId>| id.map(|i| res.image(i)).unwrap_or(any);
+    let placeholder = out.placeholder.map(|i| res.image(i)).unwrap_or(any);
+    let image = |id: Option<ImageId>| id.map(|i| res.image(i)).unwrap_or(placeholder);
     let (half_sky, half_bounce) = l
         .ssdo
         .map(|(a, b)| (res.image(a), res.image(b)))
