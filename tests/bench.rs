@@ -150,9 +150,11 @@ fn bench_quick_produces_every_output() {
     assert!(md.contains("of the fetch floor") && md.contains("from the cheapest multi-layer configuration"));
 }
 
-/// `--corpus held-out` on one scene of each of two families, one configuration: every row is
-/// in the held-out set with its scene's family, every camera of each scene is a view, and the
-/// report has a table per family and the set's plot.
+/// `--corpus held-out` on one scene of each of two families, ssao and hbao with K = 1 and 4
+/// at full and dual resolution: every row is in the held-out set with its scene's family,
+/// every camera of each scene is a view, and the report has a table per family, the set's
+/// plot and the corpus targets (best configuration per scene, SSAO K = 4 against K = 1 on
+/// every view and resolution, dual against full per family).
 #[test]
 fn bench_held_out_reports_per_family() {
     use layered_ao::scene::corpus::{specs, Split};
@@ -176,13 +178,13 @@ fn bench_held_out_reports_per_family() {
             "--scenes",
             &scenes,
             "--methods",
-            "hbao",
+            "ssao,hbao",
             "--presets",
             "low",
             "--layers",
-            "2",
+            "1,4",
             "--resolutions",
-            "full",
+            "full,dual",
             "--width",
             "40",
             "--height",
@@ -202,11 +204,9 @@ fn bench_held_out_reports_per_family() {
             .cameras
             .len()
     };
-    assert_eq!(
-        rows.len(),
-        cameras(first.name) + cameras(second.name),
-        "one row per view"
-    );
+    let views = cameras(first.name) + cameras(second.name);
+    // Two methods, two layer counts, two resolutions.
+    assert_eq!(rows.len(), 8 * views, "eight rows per view");
     assert!(column(&header, &rows, "set").iter().all(|s| *s == "held-out"));
     for (scene, family) in column(&header, &rows, "scene")
         .iter()
@@ -229,6 +229,19 @@ fn bench_held_out_reports_per_family() {
             "{md}"
         );
     }
+    assert!(md.contains("### Corpus targets, from this run"), "{md}");
+    for spec in [first, second] {
+        assert!(
+            md.contains(&format!("| {} | {} |", spec.name, spec.family.name())),
+            "{md}"
+        );
+    }
+    assert!(md.contains("of 2 scenes reach 28 dB"), "{md}");
+    assert!(
+        md.contains(&format!("of {} (view, preset, resolution) pairs", 2 * views)),
+        "{md}"
+    );
+    assert!(md.contains("| hbao |") && md.contains("| ssao |"), "{md}");
     let img = image::open(out.join("plot_held-out.png")).expect("plot_held-out.png");
     assert_eq!((img.width(), img.height()), (1200, 800));
     assert_svg(&out.join("plot_held-out.svg"));

@@ -13,6 +13,7 @@
 mod cli;
 #[path = "../common/mod.rs"]
 mod common;
+mod corpus_targets;
 mod directional;
 mod font;
 mod gbuffer;

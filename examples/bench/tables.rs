@@ -67,6 +67,7 @@ fn set_markdown(set: &str, rows: &[Row], views: &[&SceneResult]) -> String {
     md.push_str(&ratios(rows, &names));
     md.push('\n');
     md.push_str(&crate::summary::markdown(rows, names.len(), geo_mean));
+    md.push_str(&crate::corpus_targets::markdown(rows));
     md.push_str(&view_tables(rows, views));
     md.push_str(&directional_tables(rows, views));
     md
