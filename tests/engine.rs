@@ -13,9 +13,7 @@ mod engine;
 mod engine_io;
 
 use engine::{Engine, EngineImage as RawImage, NORMAL_FORMAT};
-use engine_io::{
-    depth_next, depth_written, reversed_infinite_camera, wrap, NORMALS_WRITTEN, SAMPLED_BY_ENGINE,
-};
+use engine_io::{depth_next, depth_written, reversed_infinite_camera, NORMALS_WRITTEN, SAMPLED_BY_ENGINE};
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
@@ -73,9 +71,9 @@ impl Targets {
 
     fn wrap(&self, gpu: &Gpu) -> Result<Wrapped, VkError> {
         Ok(Wrapped {
-            depth: wrap(gpu, &self.depth, "engine depth")?,
-            normals: wrap(gpu, &self.normals, "engine normals")?,
-            output: wrap(gpu, &self.output, "engine output")?,
+            depth: self.depth.wrap(gpu, "engine depth")?,
+            normals: self.normals.wrap(gpu, "engine normals")?,
+            output: self.output.wrap(gpu, "engine output")?,
         })
     }
 

@@ -13,9 +13,7 @@ mod engine;
 mod engine_io;
 
 use engine::{Engine, EngineImage as RawImage, NORMAL_FORMAT};
-use engine_io::{
-    depth_next, depth_written, reversed_infinite_camera, wrap, NORMALS_WRITTEN, SAMPLED_BY_ENGINE,
-};
+use engine_io::{depth_next, depth_written, reversed_infinite_camera, NORMALS_WRITTEN, SAMPLED_BY_ENGINE};
 use glam::Vec3;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::camera::Camera;
@@ -177,7 +175,7 @@ impl Rig {
         let images = raw
             .iter()
             .zip(&specs)
-            .map(|(r, (_, _, name))| wrap(&gpu, r, name).expect("wrapped"))
+            .map(|(r, (_, _, name))| r.wrap(&gpu, name).expect("wrapped"))
             .collect();
         Rig {
             gpu,

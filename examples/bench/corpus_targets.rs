@@ -3,7 +3,7 @@
 //! layers against without, what layers buy hbao and gtao on the thin structures, and dual
 //! resolution against full per family. A view is one camera of a scene (`scene/camera`).
 
-use crate::summary::same_config;
+use crate::summary::{config_name, same_config};
 use crate::sweep::Row;
 use crate::tables::geo_mean;
 use layered_ao::ao::AoMethod;
@@ -28,16 +28,6 @@ fn pooled_rmse(rows: &[&Row]) -> f64 {
         .map(|r| r.metrics.rmse * r.metrics.rmse * r.metrics.pixels as f64)
         .sum();
     (se / px.max(1.0)).sqrt()
-}
-
-fn config_name(r: &Row) -> String {
-    format!(
-        "{} {} K={} {}",
-        r.method.name(),
-        r.preset.name(),
-        r.layers_requested,
-        r.resolution
-    )
 }
 
 /// The row of `r`'s view with `r`'s configuration but `layers` layers or `resolution`.

@@ -33,16 +33,20 @@ pub struct MeanConfig<'r> {
     pub on_front: bool,
 }
 
+/// A configuration's name in the report: method, preset, K and resolution.
+pub fn config_name(r: &Row) -> String {
+    format!(
+        "{} {} K={} {}",
+        r.method.name(),
+        r.preset.name(),
+        r.layers_requested,
+        r.resolution
+    )
+}
+
 impl MeanConfig<'_> {
     fn name(&self) -> String {
-        let r = self.row;
-        format!(
-            "{} {} K={} {}",
-            r.method.name(),
-            r.preset.name(),
-            r.layers_requested,
-            r.resolution
-        )
+        config_name(self.row)
     }
 
     fn multi_layer(&self) -> bool {

@@ -62,6 +62,30 @@ pub struct EngineImage {
     allocation: Option<Allocation>,
 }
 
+impl EngineImage {
+    /// The crate's wrapper of the image (a view of its own; the engine keeps the image).
+    pub fn wrap(&self, gpu: &Gpu, name: &str) -> Result<layered_ao::vk::Image, layered_ao::vk::VkError> {
+        let desc = layered_ao::vk::ImageDesc {
+            format: self.format,
+            width: self.width,
+            height: self.height,
+            layers: 1,
+            usage: self.usage,
+        };
+        // SAFETY: the engine created the image with exactly `desc` on the context's device and
+        // destroys it only after the wrapper is gone and the GPU is idle.
+        unsafe {
+            layered_ao::vk::Image::from_external(
+                gpu,
+                self.raw,
+                &desc,
+                layered_ao::vk::ExternalState::UNDEFINED,
+                name,
+            )
+        }
+    }
+}
+
 pub struct EngineBuffer {
     pub raw: vk::Buffer,
     pub size_bytes: u64,

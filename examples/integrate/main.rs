@@ -45,7 +45,7 @@ use layered_ao::pipeline::{
 use layered_ao::scene::builtin::builtin;
 use layered_ao::temporal::TemporalSettings;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{Buffer, ExternalState, GpuTimer, Image, ImageDesc};
+use layered_ao::vk::{Buffer, ExternalState, GpuTimer};
 use std::process::ExitCode;
 
 /// The engine's depth format (reversed-infinite depth needs the float precision).
@@ -232,18 +232,7 @@ fn run(o: &Options) -> EngineResult<()> {
             .ssdo
             .then(|| image(DIRECTIONAL_FORMAT, usage_lit))
             .transpose()?;
-        let wrap = |img: &engine::EngineImage, name| {
-            let desc = ImageDesc {
-                format: img.format,
-                width: img.width,
-                height: img.height,
-                layers: 1,
-                usage: img.usage,
-            };
-            // SAFETY: the engine created the image with exactly `desc` on this device and
-            // destroys it only after the wrapper is gone and the GPU is idle.
-            unsafe { Image::from_external(&gpu, img.raw, &desc, ExternalState::UNDEFINED, name) }
-        };
+        let wrap = |img: &engine::EngineImage, name| img.wrap(&gpu, name);
         let (depth_w, normals_w, ao_w) = (
             wrap(&depth, "depth")?,
             wrap(&normals, "normals")?,

@@ -1,13 +1,13 @@
 //! What the engine tests share: the states the engine leaves its images in and wants them
-//! back in, its reversed-infinite camera, and the crate's wrapper of an engine image. Included
-//! with `#[path]` next to `mod engine` (examples/integrate/engine.rs).
+//! back in, and its reversed-infinite camera. Included with `#[path]` next to `mod engine`
+//! (examples/integrate/engine.rs, whose `EngineImage::wrap` gives the crate's wrapper).
 #![allow(dead_code)] // each test binary uses a different subset
 
-use crate::engine::{self, EngineImage as RawImage};
+use crate::engine;
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::scene::builtin::builtin;
 use layered_ao::vk::ash::vk;
-use layered_ao::vk::{ExternalState, Gpu, Image, ImageDesc, VkError};
+use layered_ao::vk::ExternalState;
 
 pub fn depth_written(format: vk::Format) -> ExternalState {
     ExternalState::new(
@@ -56,18 +56,4 @@ pub fn reversed_infinite_camera(scene: &str) -> (Camera, f32, f32) {
         },
     };
     (camera, fov_y_rad, near)
-}
-
-/// The crate's wrapper of an engine image (a view of its own; the engine keeps the image).
-pub fn wrap(gpu: &Gpu, img: &RawImage, name: &str) -> Result<Image, VkError> {
-    let desc = ImageDesc {
-        format: img.format,
-        width: img.width,
-        height: img.height,
-        layers: 1,
-        usage: img.usage,
-    };
-    // SAFETY: the engine made the image with exactly `desc` on the context's device and
-    // destroys it only after the wrapper is dropped and the GPU is idle.
-    unsafe { Image::from_external(gpu, img.raw, &desc, ExternalState::UNDEFINED, name) }
 }
