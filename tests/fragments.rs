@@ -216,6 +216,46 @@ fn z_fighting_copies_and_a_camera_inside_geometry_agree() {
     rig.finish();
 }
 
+/// `flat` `copies` times, copy i lifted by `(i % 4) * 1e-6 + (i / 4) * 2e-3`: groups of four
+/// z-fighting copies (ties in window depth with different view depths), the groups a little more
+/// than the peel's gap apart at the scenes' depths.
+fn stacked(flat: &FlatMesh, copies: u32) -> FlatMesh {
+    let mut out = FlatMesh {
+        positions: Vec::new(),
+        normals: Vec::new(),
+        indices: Vec::new(),
+        albedo: Vec::new(),
+    };
+    for i in 0..copies {
+        let lift = (i % 4) as f32 * 1e-6 + (i / 4) as f32 * 2e-3;
+        let base = out.positions.len() as u32;
+        out.positions
+            .extend(flat.positions.iter().map(|p| *p + Vec3::new(0.0, lift, 0.0)));
+        out.normals.extend_from_slice(&flat.normals);
+        out.albedo.extend_from_slice(&flat.albedo);
+        out.indices.extend(flat.indices.iter().map(|i| i + base));
+    }
+    out
+}
+
+#[test]
+fn pixels_around_the_register_limit_agree() {
+    // The resolve keeps up to 8 fragments of a pixel in registers and walks the store for
+    // pixels with more: the plane's pixels hold exactly `copies` fragments, on both sides.
+    let rig = Rig::new();
+    let b = builtin("plane").expect("builtin");
+    for copies in [8, 9, 24] {
+        let mesh = GpuMesh::upload(rig.gpu(), &stacked(&b.scene.flatten(), copies)).expect("upload");
+        for (projection, camera) in projections(&b) {
+            let label = format!("plane x{copies} {projection}");
+            let differ = rig.compare(&mesh, &camera, &classic(8), &label);
+            println!("{label}: {differ:?}");
+            assert!(differ.iter().all(|&d| d == 0), "{label}: {differ:?}");
+        }
+    }
+    rig.finish();
+}
+
 /// One layer's raw bits from a pipeline's G-buffer view.
 fn view_bits(gpu: &Gpu, view: &GBufferView<'_>, layers: usize) -> Vec<LayerBits> {
     view.layers
