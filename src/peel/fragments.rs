@@ -85,9 +85,10 @@ pub fn fragment_bytes(normals: bool) -> u64 {
 /// Whether the fragment generator was measured faster than peeling `layers` recorded layers
 /// of a scene with `fragments_per_px` fragments per G-buffer pixel. Measured on the corpus's
 /// tuning scenes (lavapipe, 640x480, docs/performance.md): the peel costs about one full-screen
-/// pass per layer, fragments a near-constant two rasterisations and a resolve that costs about
-/// five; fragments were 0.94x-1.52x the peel's time at 4 recorded layers, 1.00x at 6 and
-/// 0.43x-0.85x at 7-8, up to 2.8 fragments per pixel (beyond that nothing was measured).
+/// pass per layer, fragments a near-constant two rasterisations and a resolve that then cost
+/// about five (it walked the store once per layer; it is cheaper now, the rule was not
+/// re-measured); fragments were 0.94x-1.52x the peel's time at 4 recorded layers, 1.00x at 6
+/// and 0.43x-0.85x at 7-8, up to 2.8 fragments per pixel (beyond that nothing was measured).
 pub fn auto_prefers_fragments(layers: u32, fragments_per_px: f64) -> bool {
     layers >= AUTO_MIN_LAYERS && fragments_per_px <= AUTO_MAX_FRAGMENTS_PER_PX
 }
