@@ -1,6 +1,7 @@
 //! Dual resolution through the pipeline on lavapipe, validated: close to full resolution
 //! against the reference, a downsample that copies one real texel's stack per 2x2 block, no
-//! bleeding across a depth step in the upsample, and odd or one-pixel-wide sizes.
+//! bleeding across a depth step in the upsample, odd or one-pixel-wide sizes, and the small
+//! term's full radius where the radius spans a few pixels.
 #![cfg(feature = "reference")]
 
 mod common;
@@ -300,5 +301,66 @@ fn odd_and_one_pixel_wide_sizes_give_finite_output() {
         );
     }
     drop((p, mesh));
+    v.finish();
+}
+
+/// Where the radius spans a few pixels (the tuning city's aerial view: about 1.5 px at
+/// 320 x 240), the half-resolution term resolves nothing of it; the small term takes the whole
+/// radius there, which brings dual resolution back to full resolution's error. Without that
+/// rule dual resolution is far brighter than full.
+#[test]
+fn where_the_radius_spans_a_few_pixels_the_small_term_takes_it_whole() {
+    let v = Validated::new();
+    let (w, h) = (320, 240);
+    let city = layered_ao::scene::corpus::by_name("city-s2").expect("a tuning scene");
+    let camera = city.camera("aerial").expect("the aerial camera").camera;
+    let flat = city.scene.flatten();
+    let reference = compute_reference(
+        &flat,
+        &RayCaster::new(&flat),
+        &camera,
+        w,
+        h,
+        &ReferenceSettings::new(city.radius_world, 128),
+    )
+    .expect("reference");
+    let mesh = Mesh::upload(&v.gpu, &flat);
+    let settings = AoSettings::new(AoMethod::Hbao, Preset::High, city.radius_world);
+    let full_desc = PipelineDesc::for_mesh(w, h, settings, 4);
+    let rmse = |desc: &PipelineDesc| {
+        let mut pipeline = AoPipeline::new(&v.gpu, desc).expect("pipeline");
+        // Twice: the second frame peels the layers the first one counted.
+        for _ in 0..2 {
+            pipeline.render(&mesh.frame(&camera)).expect("frame");
+        }
+        let m = error_metrics(&read_ao(&v.gpu, &pipeline), &reference).expect("metrics");
+        (m.rmse, m.bias)
+    };
+    let full = rmse(&full_desc);
+    let dual = rmse(&PipelineDesc {
+        resolution: Resolution::dual(),
+        ..full_desc
+    });
+    let without = rmse(&PipelineDesc {
+        resolution: Resolution::Dual(DualSettings {
+            small_full_radius_below_px: 0.0,
+            ..DualSettings::default()
+        }),
+        ..full_desc
+    });
+    eprintln!(
+        "city-s2 aerial (RMSE, bias): full {full:.4?}, dual {dual:.4?}, dual without the rule {without:.4?} \
+         (ref stderr {:.4})",
+        reference.mean_stderr
+    );
+    // Measured (128 rays, stderr 0.004): full 0.0599, dual 0.0591, without the rule 0.0872
+    // with bias +0.023 against dual's +0.014. The target's 10% for dual, and a third of the
+    // rule's measured gain for its absence.
+    assert!(dual.0 <= 1.1 * full.0, "dual {dual:?} vs full {full:?}");
+    assert!(
+        without.0 >= 1.2 * dual.0 && without.1 > dual.1,
+        "without the rule {without:?} vs {dual:?}"
+    );
+    drop(mesh);
     v.finish();
 }
