@@ -7,7 +7,8 @@
 // write for sky). Stage 1 (one invocation per tile): a sky-only tile goes to no list; a tile goes to the
 // multi-layer list when a tile within its reach has a second layer, else to the single-layer
 // list, and the list's indirect dispatch count grows by one. Layers are packed front to back (an empty layer 1 means every
-// deeper layer is empty too), so layer 1 alone decides.
+// deeper layer is empty too), so layer 1 alone decides. With a guard band, a tile whose reach
+// leaves the frame goes to the multi-layer list: the band's texels belong to no tile.
 //
 // The reach bounds every kernel: all of them fetch within the sphere of the clamped world
 // radius r = min(R, radius_px_max / px_per_world(d)) around the receiver at depth d. hbao and
@@ -104,7 +105,11 @@ void build_lists() {
     int reach = int(word >> REACH_SHIFT);
     ivec2 lo = max(tile - ivec2(reach), ivec2(0));
     ivec2 hi = min(tile + ivec2(reach), pc.tiles - 1);
-    bool deeper = false;
+    // A reach past the frame's edge meets the guard band, whose layers no tile classified:
+    // such a tile may need deeper layers, so it takes the multi-layer list.
+    bool guard_band = any(greaterThan(ao.gbuffer_origin_px, ivec2(0)));
+    bool leaves_frame = any(lessThan(tile - ivec2(reach), ivec2(0))) || any(greaterThan(tile + ivec2(reach), pc.tiles - 1));
+    bool deeper = guard_band && leaves_frame;
     for (int y = lo.y; y <= hi.y && !deeper; ++y) {
         for (int x = lo.x; x <= hi.x; ++x) {
             if ((tile_lists.tile_words[y * pc.tiles.x + x] & DEEPER_BIT) != 0u) {

@@ -7,7 +7,7 @@ mod common;
 
 use common::Validated;
 use glam::Vec3;
-use layered_ao::ao::{AoMethod, AoSettings, Preset};
+use layered_ao::ao::{AoMethod, AoSettings, Preset, TileLists};
 use layered_ao::camera::{Camera, Projection};
 use layered_ao::peel::GpuMesh;
 use layered_ao::pipeline::{AoPipeline, FrameInputs, GuardBand, PipelineDesc, Resolution, Source};
@@ -196,6 +196,34 @@ fn a_guard_band_sees_the_occluder_beyond_the_edge() {
         assert!(
             border_with < 0.07,
             "{method:?}: {border_with} (interior {interior})"
+        );
+    }
+    v.finish();
+}
+
+/// Tile lists change nothing with a guard band either: a tile whose reach crosses the frame's
+/// edge may meet deeper layers in the band (here the block's far side beyond the edge), which
+/// the classification, over the frame's tiles, does not see; such tiles take the multi-layer
+/// list.
+#[test]
+fn tile_lists_change_nothing_with_a_guard_band() {
+    let v = Validated::new();
+    let (flat, camera, radius) = floor_and_hidden_wall();
+    for method in [AoMethod::Hbao, AoMethod::Gtao, AoMethod::Ssao] {
+        let mut ao = AoSettings::new(method, Preset::High, radius);
+        let base = PipelineDesc {
+            guard_band: GuardBand::Px(12),
+            ..PipelineDesc::for_mesh(64, 48, ao, 4)
+        };
+        let mut results = Vec::new();
+        for tiles in [TileLists::Off, TileLists::On] {
+            ao.tiles = tiles;
+            results.push(render(&v, &flat, &camera, &PipelineDesc { ao, ..base }));
+        }
+        let differing = results[0].iter().zip(&results[1]).filter(|(a, b)| a != b).count();
+        assert_eq!(
+            differing, 0,
+            "{method:?}: {differing} pixels differ with tile lists"
         );
     }
     v.finish();

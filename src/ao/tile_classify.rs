@@ -13,7 +13,9 @@
 //! A single-layer tile reads exactly what the whole-image kernel would have read there: every
 //! pixel it can fetch has an empty layer 1 (hence empty deeper layers), and its parameter block
 //! says so (`deeper_layers_empty`), so the kernels treat a missing exit as an open surface as
-//! they do after reading the empty layer. The output is the same, bit for bit (tests/plan.rs).
+//! they do after reading the empty layer. With a guard band the border's texels belong to no
+//! tile, so a tile whose reach leaves the frame takes the multi-layer list. The output is the
+//! same, bit for bit (tests/plan.rs; with a guard band, tests/guard_band.rs).
 
 use super::AoError;
 use crate::vk::ash::vk;
