@@ -238,7 +238,8 @@ fn bench_held_out_reports_per_family() {
     }
     assert!(md.contains("of 2 scenes reach 28 dB"), "{md}");
     assert!(
-        md.contains(&format!("of {} (view, preset, resolution) pairs", 2 * views)),
+        md.contains("- full resolution, Crytek SSAO K = 4 RMSE <= K = 1 on every view: ")
+            && md.contains(&format!("of {views} (view, preset) pairs")),
         "{md}"
     );
     assert!(md.contains("| hbao |") && md.contains("| ssao |"), "{md}");

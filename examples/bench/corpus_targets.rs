@@ -89,12 +89,22 @@ fn best_per_scene(rows: &[Row]) -> String {
     md
 }
 
-/// Crytek SSAO's K = 4 against K = 1 on every view, and hbao's and gtao's on the thin family.
+/// Crytek SSAO's K = 4 against K = 1 on every view, and hbao's and gtao's on the thin family,
+/// per resolution (dual resolution's terms see the layers differently).
 fn layers_help(rows: &[Row]) -> String {
+    let mut md: String = ["full", "dual"]
+        .iter()
+        .map(|res| layers_help_at(rows, res))
+        .collect();
+    md.push('\n');
+    md
+}
+
+fn layers_help_at(rows: &[Row], resolution: &str) -> String {
     let mut md = String::new();
     let pairs = |m: AoMethod| -> Vec<(&Row, f64)> {
         rows.iter()
-            .filter(|r| r.method == m && r.layers_requested == 4)
+            .filter(|r| r.method == m && r.layers_requested == 4 && r.resolution == resolution)
             .filter_map(|r| {
                 partner(rows, r, 1, r.resolution).map(|one| (r, r.metrics.rmse / one.metrics.rmse))
             })
@@ -105,12 +115,12 @@ fn layers_help(rows: &[Row]) -> String {
         let worse: Vec<String> = ssao
             .iter()
             .filter(|(_, q)| *q > 1.0)
-            .map(|(r, q)| format!("{} {} ({q:.3}x)", r.scene, r.resolution))
+            .map(|(r, q)| format!("{} ({q:.3}x)", r.scene))
             .collect();
         let _ = writeln!(
             md,
-            "- Crytek SSAO K = 4 RMSE <= K = 1 on every view: {} of {} (view, preset, resolution) \
-             pairs, geometric mean {:.3}x; {}.",
+            "- {resolution} resolution, Crytek SSAO K = 4 RMSE <= K = 1 on every view: {} of {} \
+             (view, preset) pairs, geometric mean {:.3}x; {}.",
             ssao.len() - worse.len(),
             ssao.len(),
             geo_mean(&ssao.iter().map(|p| p.1).collect::<Vec<_>>()).unwrap_or(f64::NAN),
@@ -131,14 +141,13 @@ fn layers_help(rows: &[Row]) -> String {
         let worst = thin.iter().copied().fold(0.0, f64::max);
         let _ = writeln!(
             md,
-            "- {} K = 4 / K = 1 RMSE on the thin family (geometric mean over {} pairs) at most \
-             {THIN_K4_RATIO}: {g:.3}x (worst {worst:.3}x); {}.",
+            "- {resolution} resolution, {} K = 4 / K = 1 RMSE on the thin family (geometric mean \
+             over {} views) at most {THIN_K4_RATIO}: {g:.3}x (worst {worst:.3}x); {}.",
             m.name(),
             thin.len(),
             if g <= THIN_K4_RATIO { "met" } else { "not met" }
         );
     }
-    md.push('\n');
     md
 }
 
