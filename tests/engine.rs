@@ -13,7 +13,10 @@ mod engine;
 mod engine_io;
 
 use engine::{Engine, EngineImage as RawImage, NORMAL_FORMAT};
-use engine_io::{depth_next, depth_written, reversed_infinite_camera, NORMALS_WRITTEN, SAMPLED_BY_ENGINE};
+use engine_io::{
+    depth_next, depth_written, expect_err, finish, reversed_infinite_camera, NORMALS_WRITTEN,
+    SAMPLED_BY_ENGINE,
+};
 use layered_ao::ao::{AoMethod, AoSettings, BlurSettings, Preset};
 use layered_ao::camera::{Camera, DepthMode, Projection};
 use layered_ao::engine::{NormalEncoding, NormalSpace, NormalsDesc, OutputMode};
@@ -374,23 +377,6 @@ fn compare_with_crate_path(scene: &str, share_allocator: bool, depth_format: vk:
     finish(engine);
 }
 
-/// Tears the engine down and fails on any validation message (object tracking at device
-/// destruction included).
-fn finish(engine: Engine) {
-    if let Some(allocator) = &engine.allocator {
-        let live = allocator
-            .lock()
-            .expect("lock")
-            .generate_report()
-            .allocations
-            .len();
-        assert_eq!(live, 0, "allocations left in the engine's allocator");
-    }
-    let monitor = engine.monitor().expect("validation was on");
-    drop(engine);
-    monitor.assert_clean();
-}
-
 #[test]
 fn engine_depth_matches_the_crates_own_path_with_a_shared_allocator() {
     compare_with_crate_path("cornell", true, vk::Format::D32_SFLOAT);
@@ -473,13 +459,6 @@ fn frame_for<'a>(camera: &'a Camera, depth: &'a Image, output: &'a Image) -> Fra
 }
 
 type ErrorCheck = fn(&PipelineError) -> bool;
-
-fn expect_err<T>(result: Result<T, PipelineError>, what: &str, matches: impl Fn(&PipelineError) -> bool) {
-    match result {
-        Ok(_) => panic!("{what}: accepted"),
-        Err(e) => assert!(matches(&e), "{what}: wrong error {e:?}"),
-    }
-}
 
 #[test]
 fn misuse_gets_typed_errors_and_records_nothing() {

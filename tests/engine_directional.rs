@@ -13,7 +13,10 @@ mod engine;
 mod engine_io;
 
 use engine::{Engine, EngineImage as RawImage, NORMAL_FORMAT};
-use engine_io::{depth_next, depth_written, reversed_infinite_camera, NORMALS_WRITTEN, SAMPLED_BY_ENGINE};
+use engine_io::{
+    depth_next, depth_written, expect_err, finish, reversed_infinite_camera, NORMALS_WRITTEN,
+    SAMPLED_BY_ENGINE,
+};
 use glam::Vec3;
 use layered_ao::ao::{AoMethod, AoSettings, Preset};
 use layered_ao::camera::Camera;
@@ -306,9 +309,7 @@ impl Rig {
         assert_eq!(self.gpu.live_allocations(), 0, "crate allocations left");
         let Rig { gpu, engine, .. } = self;
         drop(gpu);
-        let monitor = engine.monitor().expect("validation was on");
-        drop(engine);
-        monitor.assert_clean();
+        finish(engine);
     }
 }
 
@@ -550,13 +551,6 @@ fn engine_direct_light_is_the_bounce_and_ssdo_adds_into_a_lit_image() {
     }
     drop((adding, own));
     rig.finish();
-}
-
-fn expect_err<T>(result: Result<T, PipelineError>, what: &str, matches: impl Fn(&PipelineError) -> bool) {
-    match result {
-        Ok(_) => panic!("{what}: accepted"),
-        Err(e) => assert!(matches(&e), "{what}: wrong error {e:?}"),
-    }
 }
 
 /// Descriptions and frames that do not fit are typed errors, and leave nothing behind.

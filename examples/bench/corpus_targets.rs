@@ -5,7 +5,7 @@
 
 use crate::summary::{config_name, same_config};
 use crate::sweep::Row;
-use crate::tables::geo_mean;
+use crate::tables::{find_res, geo_mean};
 use layered_ao::ao::AoMethod;
 use std::fmt::Write as _;
 
@@ -28,17 +28,6 @@ fn pooled_rmse(rows: &[&Row]) -> f64 {
         .map(|r| r.metrics.rmse * r.metrics.rmse * r.metrics.pixels as f64)
         .sum();
     (se / px.max(1.0)).sqrt()
-}
-
-/// The row of `r`'s view with `r`'s configuration but `layers` layers or `resolution`.
-fn partner<'r>(rows: &'r [Row], r: &Row, layers: u32, resolution: &str) -> Option<&'r Row> {
-    rows.iter().find(|o| {
-        o.scene == r.scene
-            && o.method == r.method
-            && o.preset == r.preset
-            && o.layers_requested == layers
-            && o.resolution == resolution
-    })
 }
 
 pub fn markdown(rows: &[Row]) -> String {
@@ -106,7 +95,8 @@ fn layers_help_at(rows: &[Row], resolution: &str) -> String {
         rows.iter()
             .filter(|r| r.method == m && r.layers_requested == 4 && r.resolution == resolution)
             .filter_map(|r| {
-                partner(rows, r, 1, r.resolution).map(|one| (r, r.metrics.rmse / one.metrics.rmse))
+                find_res(rows, &r.scene, r.method, r.preset, 1, r.resolution)
+                    .map(|one| (r, r.metrics.rmse / one.metrics.rmse))
             })
             .collect()
     };
@@ -156,7 +146,9 @@ fn dual_per_family(rows: &[Row]) -> String {
     let duals: Vec<(&Row, &Row)> = rows
         .iter()
         .filter(|r| r.resolution == "dual")
-        .filter_map(|r| partner(rows, r, r.layers_requested, "full").map(|f| (r, f)))
+        .filter_map(|r| {
+            find_res(rows, &r.scene, r.method, r.preset, r.layers_requested, "full").map(|f| (r, f))
+        })
         .collect();
     if duals.is_empty() {
         return String::new();

@@ -237,7 +237,14 @@ fn find<'r>(rows: &'r [Row], scene: &str, m: AoMethod, p: Preset, k: u32) -> Opt
     find_res(rows, scene, m, p, k, "full")
 }
 
-fn find_res<'r>(rows: &'r [Row], scene: &str, m: AoMethod, p: Preset, k: u32, res: &str) -> Option<&'r Row> {
+pub fn find_res<'r>(
+    rows: &'r [Row],
+    scene: &str,
+    m: AoMethod,
+    p: Preset,
+    k: u32,
+    res: &str,
+) -> Option<&'r Row> {
     rows.iter().find(|r| {
         r.scene == scene && r.method == m && r.preset == p && r.layers_requested == k && r.resolution == res
     })

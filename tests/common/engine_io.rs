@@ -3,8 +3,9 @@
 //! (examples/integrate/engine.rs, whose `EngineImage::wrap` gives the crate's wrapper).
 #![allow(dead_code)] // each test binary uses a different subset
 
-use crate::engine;
+use crate::engine::{self, Engine};
 use layered_ao::camera::{Camera, DepthMode, Projection};
+use layered_ao::pipeline::PipelineError;
 use layered_ao::scene::builtin::builtin;
 use layered_ao::vk::ash::vk;
 use layered_ao::vk::ExternalState;
@@ -56,4 +57,29 @@ pub fn reversed_infinite_camera(scene: &str) -> (Camera, f32, f32) {
         },
     };
     (camera, fov_y_rad, near)
+}
+
+/// Tears the engine down and fails on any validation message (object tracking at device
+/// destruction included).
+pub fn finish(engine: Engine) {
+    if let Some(allocator) = &engine.allocator {
+        let live = allocator
+            .lock()
+            .expect("lock")
+            .generate_report()
+            .allocations
+            .len();
+        assert_eq!(live, 0, "allocations left in the engine's allocator");
+    }
+    let monitor = engine.monitor().expect("validation was on");
+    drop(engine);
+    monitor.assert_clean();
+}
+
+/// `result` must be refused with an error `matches` accepts.
+pub fn expect_err<T>(result: Result<T, PipelineError>, what: &str, matches: impl Fn(&PipelineError) -> bool) {
+    match result {
+        Ok(_) => panic!("{what}: accepted"),
+        Err(e) => assert!(matches(&e), "{what}: wrong error {e:?}"),
+    }
 }
