@@ -101,9 +101,40 @@ fn exr_error(path: &Path, e: exr::error::Error, writing: bool) -> ImageIoError {
 /// Writes a one-channel 32-bit float EXR (channel [`EXR_CHANNEL`]); `values` is row-major,
 /// row 0 at the top. Values are stored bit-exactly, NaN and infinities included.
 pub fn write_exr_gray_f32(path: &Path, width: u32, height: u32, values: &[f32]) -> Result<(), ImageIoError> {
-    use exr::prelude::*;
     check_size(path, width, height, values.len())?;
-    let channel = AnyChannel::new(EXR_CHANNEL, FlatSamples::F32(values.to_vec()));
+    write_exr_f32_channels(path, width, height, vec![(EXR_CHANNEL, values.to_vec())])
+}
+
+/// Writes a three-channel (R, G, B) 32-bit float EXR of `values` (row-major, row 0 at the
+/// top), bit-exactly: bent normals, radiance.
+pub fn write_exr_rgb_f32(
+    path: &Path,
+    width: u32,
+    height: u32,
+    values: &[[f32; 3]],
+) -> Result<(), ImageIoError> {
+    check_size(path, width, height, values.len())?;
+    let channel = |name, c: usize| (name, values.iter().map(|v| v[c]).collect());
+    write_exr_f32_channels(
+        path,
+        width,
+        height,
+        vec![channel("R", 0), channel("G", 1), channel("B", 2)],
+    )
+}
+
+/// Writes named f32 channels of `width` x `height` values each (sizes already checked).
+fn write_exr_f32_channels(
+    path: &Path,
+    width: u32,
+    height: u32,
+    channels: Vec<(&str, Vec<f32>)>,
+) -> Result<(), ImageIoError> {
+    use exr::prelude::*;
+    let channels: Vec<AnyChannel<FlatSamples>> = channels
+        .into_iter()
+        .map(|(name, values)| AnyChannel::new(name, FlatSamples::F32(values)))
+        .collect();
     // ZIP over scan lines: lossless (the round trip is exact), small, read by every tool.
     let encoding = Encoding {
         compression: Compression::ZIP16,
@@ -115,40 +146,7 @@ pub fn write_exr_gray_f32(path: &Path, width: u32, height: u32, values: &[f32]) 
         (width as usize, height as usize),
         LayerAttributes::default(),
         encoding,
-        AnyChannels::sort(SmallVec::from_vec(vec![channel])),
-    );
-    Image::from_layer(layer)
-        .write()
-        .to_file(path)
-        .map_err(|e| exr_error(path, e, true))
-}
-
-/// Writes a three-channel (R, G, B) 32-bit float EXR of `values` (row-major, row 0 at the
-/// top), bit-exactly: bent normals, radiance.
-pub fn write_exr_rgb_f32(
-    path: &Path,
-    width: u32,
-    height: u32,
-    values: &[[f32; 3]],
-) -> Result<(), ImageIoError> {
-    use exr::prelude::*;
-    check_size(path, width, height, values.len())?;
-    let channel =
-        |name: &str, c: usize| AnyChannel::new(name, FlatSamples::F32(values.iter().map(|v| v[c]).collect()));
-    let encoding = Encoding {
-        compression: Compression::ZIP16,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
-    let layer = Layer::new(
-        (width as usize, height as usize),
-        LayerAttributes::default(),
-        encoding,
-        AnyChannels::sort(SmallVec::from_vec(vec![
-            channel("R", 0),
-            channel("G", 1),
-            channel("B", 2),
-        ])),
+        AnyChannels::sort(SmallVec::from_vec(channels)),
     );
     Image::from_layer(layer)
         .write()
